@@ -1,0 +1,36 @@
+"""Exceptions shared by the whole package.
+
+Every error raised on bad input derives from :class:`UvmsWbcError`, so callers can catch
+one type; the subclasses say what was wrong. Subpackages (``uvms_wbc.solvers``) define
+their own exceptions on top of these.
+"""
+
+from __future__ import annotations
+
+
+class UvmsWbcError(Exception):
+    """Base class of every error raised by uvms_wbc."""
+
+
+class ModelFileError(UvmsWbcError):
+    """A URDF or parameter file is missing, unreadable or malformed."""
+
+
+class ParameterError(UvmsWbcError, ValueError):
+    """A model or scenario parameter is missing, unknown or out of its physical range."""
+
+
+class ShapeError(UvmsWbcError, ValueError):
+    """An array argument has the wrong shape."""
+
+
+class NonFiniteError(UvmsWbcError, ValueError):
+    """An array argument holds NaN or Inf."""
+
+
+class QuaternionNormError(UvmsWbcError, ValueError):
+    """A base quaternion in a configuration vector is not of unit norm."""
+
+
+class ThrusterAllocationError(UvmsWbcError):
+    """Thrust allocation failed (the QP could not be solved)."""
