@@ -1,0 +1,118 @@
+"""Strict reading of TOML data files (model parameters, scenarios).
+
+A :class:`Section` wraps one TOML table and hands out typed values; every error names the file and the
+dotted key, and :meth:`Section.finish` refuses keys nobody asked for, so a typo never passes silently.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uvms_wbc.exceptions import ModelFileError, ParameterError
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file; a missing or malformed file raises :class:`ModelFileError` naming it."""
+    path = Path(path)
+    if not path.is_file():
+        raise ModelFileError(f"file not found: {path}")
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelFileError(f"{path}: malformed TOML: {exc}") from exc
+
+
+class Section:
+    """One TOML table, read key by key with checks; ``where`` is ``"file.toml [table]"`` for messages."""
+
+    def __init__(self, data: dict[str, Any], where: str):
+        if not isinstance(data, dict):
+            raise ParameterError(f"{where}: expected a table, got {type(data).__name__}")
+        self._data = data
+        self._used: set[str] = set()
+        self.where = where
+
+    def has(self, key: str) -> bool:
+        return key in self._data
+
+    def _get(self, key: str, default: Any) -> Any:
+        self._used.add(key)
+        if key not in self._data:
+            if default is _REQUIRED:
+                raise ParameterError(f"{self.where}: missing key '{key}'")
+            return default
+        return self._data[key]
+
+    def section(self, key: str, required: bool = True) -> Section | None:
+        value = self._get(key, _REQUIRED if required else None)
+        return None if value is None else Section(value, f"{self.where}.{key}")
+
+    def number(self, key: str, default: Any = None, *, positive: bool = False,
+               nonnegative: bool = False) -> float:
+        value = self._get(key, _REQUIRED if default is None else default)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ParameterError(f"{self.where}.{key}: expected a number, got {value!r}")
+        value = float(value)
+        if not np.isfinite(value):
+            raise ParameterError(f"{self.where}.{key}: must be finite, got {value}")
+        if positive and value <= 0.0:
+            raise ParameterError(f"{self.where}.{key}: must be > 0, got {value}")
+        if nonnegative and value < 0.0:
+            raise ParameterError(f"{self.where}.{key}: must be >= 0, got {value}")
+        return value
+
+    def vector(self, key: str, size: int | None = None, default: Any = None, *,
+               nonnegative: bool = False) -> np.ndarray:
+        value = self._get(key, _REQUIRED if default is None else default)
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(f"{self.where}.{key}: expected a list of numbers, got {value!r}") from exc
+        if arr.ndim != 1 or (size is not None and arr.size != size):
+            want = f"{size} numbers" if size is not None else "a list of numbers"
+            raise ParameterError(f"{self.where}.{key}: expected {want}, got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ParameterError(f"{self.where}.{key}: must be finite, got {value!r}")
+        if nonnegative and np.any(arr < 0.0):
+            raise ParameterError(f"{self.where}.{key}: entries must be >= 0, got {value!r}")
+        return arr
+
+    def matrix(self, key: str, shape: tuple[int | None, int]) -> np.ndarray:
+        value = self._get(key, _REQUIRED)
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ParameterError(f"{self.where}.{key}: expected a table of numbers, got {value!r}") from exc
+        if arr.ndim != 2 or (shape[0] is not None and arr.shape[0] != shape[0]) or arr.shape[1] != shape[1]:
+            raise ParameterError(f"{self.where}.{key}: expected shape {shape}, got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ParameterError(f"{self.where}.{key}: must be finite")
+        return arr
+
+    def string(self, key: str, default: Any = None, choices: tuple[str, ...] | None = None) -> str:
+        value = self._get(key, _REQUIRED if default is None else default)
+        if not isinstance(value, str):
+            raise ParameterError(f"{self.where}.{key}: expected a string, got {value!r}")
+        if choices is not None and value not in choices:
+            raise ParameterError(f"{self.where}.{key}: must be one of {', '.join(choices)}, got '{value}'")
+        return value
+
+    def strings(self, key: str) -> list[str]:
+        value = self._get(key, _REQUIRED)
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise ParameterError(f"{self.where}.{key}: expected a list of strings, got {value!r}")
+        return list(value)
+
+    def finish(self) -> None:
+        """Raise :class:`ParameterError` if the table holds keys that were never read."""
+        unknown = sorted(set(self._data) - self._used)
+        if unknown:
+            raise ParameterError(f"{self.where}: unknown key(s) {', '.join(repr(k) for k in unknown)}")
+
+
+_REQUIRED = object()

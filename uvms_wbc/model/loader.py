@@ -1,0 +1,158 @@
+"""Load a UVMS from a URDF and a parameter file: :func:`load_uvms`.
+
+The URDF gives the rigid bodies, joints, limits and geometry; the root becomes a Pinocchio free-flyer.
+Hydrodynamics come from the collision geometry of each body, reduced to cylinders (URDF cylinders exactly,
+boxes, spheres and meshes through the cylinder that fills their bounding box) and the coefficients of the
+parameter file; a ``[vehicle]`` section replaces the estimate for the root body with published numbers.
+Any URDF of a vehicle with a serial arm loads this way; without a parameter file the defaults of
+:class:`~uvms_wbc.model.parameters.UVMSParameters` apply.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from uvms_wbc.exceptions import ModelFileError, ParameterError
+from uvms_wbc.model import hydrodynamics as hydro
+from uvms_wbc.model.parameters import UVMSParameters, load_parameters
+from uvms_wbc.model.robot import UVMS
+from uvms_wbc.model.urdf_builder import build_uvms_urdf
+
+DEFAULT_URDF = "uvms.urdf"
+DEFAULT_PARAMETERS = "uvms.toml"
+
+
+def model_dir() -> Path:
+    """The folder of the shipped model files: inside the installed package, or the repository's ``models/``."""
+    here = Path(__file__).resolve().parent.parent
+    for candidate in (here / "_models", here.parent / "models"):
+        if (candidate / DEFAULT_URDF).is_file():
+            return candidate
+    raise ModelFileError(f"the shipped model files were not found next to {here}")
+
+
+def example_robot_data_dir() -> Path:
+    """The ``share`` folder of the installed example-robot-data package (its URDFs and meshes)."""
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError as exc:
+        raise ModelFileError("example-robot-data is not installed") from exc
+    return Path(str(dist.locate_file("cmeel.prefix/share")))
+
+
+def load_uvms(urdf: str | Path | None = None, params: str | Path | UVMSParameters | None = None, *,
+              package_dirs: list[str | Path] | None = None) -> UVMS:
+    """Load a UVMS. With no arguments: the paper's vehicle and arm (``models/uvms.urdf`` and ``uvms.toml``).
+
+    ``urdf``: path of a URDF whose root link is the vehicle. ``params``: a parameter file path or a
+    :class:`UVMSParameters`; when ``urdf`` is given without ``params``, the defaults apply.
+    ``package_dirs``: where ``package://`` mesh paths resolve (example-robot-data's share folder is added).
+    """
+    if urdf is None:
+        urdf = model_dir() / DEFAULT_URDF
+        if params is None:
+            params = model_dir() / DEFAULT_PARAMETERS
+    urdf = Path(urdf)
+    if not urdf.is_file():
+        raise ModelFileError(f"URDF not found: {urdf}")
+    if params is None:
+        params = UVMSParameters()
+    elif not isinstance(params, UVMSParameters):
+        params = load_parameters(params)
+    text = urdf.read_text()
+    try:
+        model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
+    except (RuntimeError, ValueError) as exc:
+        raise ModelFileError(f"{urdf}: not a valid URDF: {exc}") from exc
+    if model.nv <= 6:
+        raise ModelFileError(f"{urdf}: the model has no arm joints (nv = {model.nv})")
+    g = params.gravity if params.world_frame == "NED" else -params.gravity
+    model.gravity = pin.Motion(np.array([0.0, 0.0, g]), np.zeros(3))
+
+    dirs = [str(d) for d in (package_dirs or [])]
+    try:
+        dirs.append(str(example_robot_data_dir()))
+    except ModelFileError:
+        pass
+    try:
+        collision = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.COLLISION, package_dirs=dirs)
+        visual = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.VISUAL, package_dirs=dirs)
+    except (RuntimeError, ValueError, OSError) as exc:
+        raise ModelFileError(f"{urdf}: geometry could not be loaded: {exc}") from exc
+    elements = build_elements(model, collision, params)
+    return UVMS(model, visual, elements, params, text)
+
+
+def build_elements(model: pin.Model, collision: pin.GeometryModel, params: UVMSParameters) -> hydro.HydroElements:
+    """One hydrodynamic element per collision geometry (the root body's replaced by ``[vehicle]``)."""
+    rho, coeffs = params.water_density, params.links
+    cylinders: list[tuple[str, int, hydro.Cylinder | None]] = []
+    for go in collision.geometryObjects:
+        j = int(go.parentJoint)
+        if j == 1 and params.vehicle is not None:
+            continue
+        cylinders.append((go.name, j, _equivalent_cylinder(go)))
+    # split each body's mass over its elements by volume (for the axial added mass)
+    volumes: dict[int, float] = {}
+    for _, j, cyl in cylinders:
+        volumes[j] = volumes.get(j, 0.0) + np.pi * cyl.radius**2 * cyl.length
+    names, joints, placements, added, lin, quad, vol, cob = [], [], [], [], [], [], [], []
+    if params.vehicle is not None:
+        a, dl, dq, v, rb = hydro.vehicle_coefficients(params.vehicle, rho, params.gravity)
+        names.append("vehicle")
+        joints.append(1)
+        placements.append(pin.SE3.Identity())
+        added.append(a), lin.append(dl), quad.append(dq), vol.append(v), cob.append(rb)
+    for name, j, cyl in cylinders:
+        v = np.pi * cyl.radius**2 * cyl.length
+        share = v / volumes[j] if volumes[j] > 0 else 0.0
+        body = hydro.Cylinder(cyl.placement, cyl.radius, cyl.length, model.inertias[j].mass * share)
+        a, dl, dq, v = hydro.cylinder_coefficients(body, rho, coeffs)
+        names.append(name)
+        joints.append(j)
+        placements.append(cyl.placement)
+        added.append(a), lin.append(dl), quad.append(dq), vol.append(v), cob.append(np.zeros(3))
+    if not names:
+        raise ParameterError("the model has no collision geometry and no [vehicle] data: no hydrodynamics")
+    return hydro.HydroElements(
+        names=names, joint=np.array(joints, dtype=int), placement=placements,
+        added_mass=np.array(added), linear_damping=np.array(lin), quadratic_damping=np.array(quad),
+        volume=np.array(vol, dtype=float), center_of_buoyancy=np.array(cob, dtype=float),
+    )
+
+
+def _equivalent_cylinder(go: pin.GeometryObject) -> hydro.Cylinder:
+    """The cylinder standing for one collision geometry, its frame's x axis along the cylinder axis."""
+    geom = go.geometry
+    kind = type(geom).__name__
+    if kind == "Cylinder":
+        R = hydro.axis_to_x(np.array([0.0, 0.0, 1.0]))
+        local = pin.SE3(R, np.zeros(3))
+        return hydro.Cylinder(go.placement * local, float(geom.radius), 2.0 * float(geom.halfLength), 0.0)
+    if kind == "Box":
+        half = np.asarray(geom.halfSide, float)
+        centre, axis, r, length = hydro.box_to_cylinder(-half, half)
+    elif kind == "Sphere":
+        rad = float(geom.radius)
+        centre, axis, r, length = hydro.box_to_cylinder(np.full(3, -rad), np.full(3, rad))
+    else:
+        try:
+            geom.computeLocalAABB()
+            box = geom.aabb_local
+            centre, axis, r, length = hydro.box_to_cylinder(np.asarray(box.min_), np.asarray(box.max_))
+        except (AttributeError, RuntimeError) as exc:
+            raise ModelFileError(f"geometry '{go.name}' ({kind}) has no usable bounding box") from exc
+    local = pin.SE3(hydro.axis_to_x(axis), centre)
+    return hydro.Cylinder(go.placement * local, r, length, 0.0)
+
+
+def urdf_from_parameters(params: UVMSParameters, name: str = "uvms") -> str:
+    """The URDF text of a parameter file's vehicle and arm (how ``models/uvms.urdf`` is made)."""
+    if params.vehicle is None or params.arm is None:
+        raise ParameterError("building a URDF needs both [vehicle] and [arm] sections")
+    v = params.vehicle
+    return build_uvms_urdf(name, v.mass, tuple(v.inertia), tuple(v.size), params.arm)

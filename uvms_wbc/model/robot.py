@@ -1,0 +1,267 @@
+"""The UVMS: a Pinocchio free-flyer model with hydrodynamics, thrusters, friction and bounds.
+
+State: ``q`` (nq = 7 + n) is Pinocchio's configuration, ``[x, y, z, qx, qy, qz, qw, q_1..q_n]`` (position of
+B in I, base quaternion in Pinocchio's (x, y, z, w) order, joint angles); ``v`` = the paper's ``zeta`` (nv =
+6 + n): B's linear and angular velocity in B, then the joint rates. Generalized forces ``tau`` use the same
+layout (vehicle wrench in B at B's origin, joint torques).
+
+Dynamics (paper (5)): ``M(q) zeta_dot + n(q, zeta) = tau + J_m^I(q)^T f_ee`` with
+``n = C zeta + D zeta + g + friction`` including every hydrodynamic term (:mod:`.hydrodynamics`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+
+from uvms_wbc.exceptions import ParameterError, QuaternionNormError
+from uvms_wbc.model import hydrodynamics as hydro
+from uvms_wbc.model.bounds import Bounds
+from uvms_wbc.model.parameters import UVMSParameters
+from uvms_wbc.model.thrusters import ThrusterSet
+from uvms_wbc.validation import as_vector
+
+QUAT_TOL = 1e-6   # |1 - ||quaternion|| | accepted in a configuration
+
+
+class UVMS:
+    """An underwater vehicle-manipulator system. Build it with :func:`uvms_wbc.load_uvms`."""
+
+    def __init__(self, model: pin.Model, visual_model: pin.GeometryModel, elements: hydro.HydroElements,
+                 params: UVMSParameters, urdf_text: str, *, damping: bool = True, friction: bool = True):
+        self.model = model
+        self.data = model.createData()
+        self.visual_model = visual_model
+        self.hydro = elements
+        self.params = params
+        self.urdf_text = urdf_text
+        self.damping_enabled = damping
+        self.friction_enabled = friction
+        self.nq, self.nv = model.nq, model.nv
+        self.n_joints = model.nv - 6
+        self.gravity_I = model.gravity.linear.copy()
+        self.ee_frame = params.ee_frame
+        self.tool_frame = params.tool_frame
+        self.ee_frame_id = self._frame_id(params.ee_frame)
+        self.tool_frame_id = self._frame_id(params.tool_frame) if params.tool_frame else None
+        fr = params.joint_friction if params.joint_friction is not None else np.zeros(self.n_joints)
+        if fr.size != self.n_joints:
+            raise ParameterError(f"joint_friction has {fr.size} entries, the model has {self.n_joints} joints")
+        self.joint_friction = np.asarray(fr, float)
+        self.thrusters = ThrusterSet(params.thrusters) if params.thrusters is not None else None
+        self.bounds = self._make_bounds()
+        # element bookkeeping for the vectorised hydrodynamics
+        self._joints = sorted(set(int(j) for j in elements.joint))
+        self._elem_slot = np.array([self._joints.index(int(j)) for j in elements.joint], dtype=int)
+        self._X = elements.action_stack()
+        self._water = hydro.displaced_water_model(model, elements, params.water_density)
+        self._water_data = self._water.createData()
+        self._zero = np.zeros(self.nv)
+
+    # ------------------------------------------------------------------ construction helpers
+    def _frame_id(self, name: str) -> int:
+        if not self.model.existFrame(name):
+            raise ParameterError(f"frame '{name}' is not in the model (frames: "
+                                 f"{', '.join(f.name for f in self.model.frames)})")
+        return self.model.getFrameId(name)
+
+    def _make_bounds(self) -> Bounds:
+        b, m = self.params.bounds, self.model
+        n = self.n_joints
+        vel_joint = m.velocityLimit[6:]
+        eff_joint = m.effortLimit[6:]
+        if self.thrusters is not None and self.thrusters.rank == 6 and self.thrusters.count == 6:
+            cap = self.thrusters.axis_capability()
+        else:
+            cap = np.full(6, np.inf)
+        vel = np.concatenate([b.linear_velocity_limit, b.angular_velocity_limit, vel_joint])
+        eff = np.concatenate([cap, eff_joint])
+        return Bounds(
+            pose_lower=np.concatenate([b.position_lower, b.attitude_lower, m.lowerPositionLimit[7:7 + n]]),
+            pose_upper=np.concatenate([b.position_upper, b.attitude_upper, m.upperPositionLimit[7:7 + n]]),
+            velocity_lower=-vel, velocity_upper=vel, effort_lower=-eff, effort_upper=eff,
+        )
+
+    def with_options(self, *, damping: bool | None = None, friction: bool | None = None) -> UVMS:
+        """A copy (own Pinocchio data) with damping and/or joint friction switched on or off."""
+        return UVMS(self.model, self.visual_model, self.hydro, self.params, self.urdf_text,
+                    damping=self.damping_enabled if damping is None else damping,
+                    friction=self.friction_enabled if friction is None else friction)
+
+    def copy(self) -> UVMS:
+        """An independent copy (deep-copied Pinocchio model and parameters)."""
+        return UVMS(self.model.copy(), self.visual_model, replace(self.hydro), self.params, self.urdf_text,
+                    damping=self.damping_enabled, friction=self.friction_enabled)
+
+    # ------------------------------------------------------------------ configurations
+    def check_configuration(self, q) -> np.ndarray:
+        """Validate ``q`` (shape, finite, unit base quaternion) and return it as a float array."""
+        q = as_vector(q, self.nq, "q")
+        norm = float(np.linalg.norm(q[3:7]))
+        if abs(norm - 1.0) > QUAT_TOL:
+            raise QuaternionNormError(f"q[3:7] (base quaternion x, y, z, w) has norm {norm:.9g}, not 1")
+        return q
+
+    def check_velocity(self, v, name: str = "v") -> np.ndarray:
+        return as_vector(v, self.nv, name)
+
+    def neutral(self) -> np.ndarray:
+        """Vehicle at the origin, level, joints at zero."""
+        return pin.neutral(self.model)
+
+    def configuration(self, position=(0.0, 0.0, 0.0), rpy=None, quaternion=None, joints=None) -> np.ndarray:
+        """``q`` from the vehicle position in I [m], its attitude as roll-pitch-yaw [rad] (ZYX) *or* as a
+        quaternion (w, x, y, z), and the joint angles [rad]."""
+        if rpy is not None and quaternion is not None:
+            raise ParameterError("give the attitude as rpy or as a quaternion, not both")
+        q = self.neutral()
+        q[:3] = as_vector(position, 3, "position")
+        if rpy is not None:
+            quat = pin.Quaternion(pin.rpy.rpyToMatrix(as_vector(rpy, 3, "rpy")))
+            q[3:7] = quat.coeffs()
+        elif quaternion is not None:
+            w, x, y, z = as_vector(quaternion, 4, "quaternion")
+            q[3:7] = [x, y, z, w]
+            self.check_configuration(q)
+        if joints is not None:
+            q[7:] = as_vector(joints, self.n_joints, "joints")
+        return q
+
+    def pose_vector(self, q) -> np.ndarray:
+        """``eta = [x, y, z, roll, pitch, yaw, q_1..q_n]`` (the paper's pose, Euler ZYX)."""
+        q = self.check_configuration(q)
+        R = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
+        return np.concatenate([q[:3], pin.rpy.matrixToRpy(R), q[7:]])
+
+    def integrate(self, q, v, dt: float) -> np.ndarray:
+        """``q (+) v dt`` on the configuration manifold (SE(3) x R^n)."""
+        return pin.integrate(self.model, self.check_configuration(q), self.check_velocity(v) * float(dt))
+
+    def difference(self, q0, q1) -> np.ndarray:
+        """The velocity ``v`` (nv,) with ``integrate(q0, v, 1) = q1``."""
+        return pin.difference(self.model, self.check_configuration(q0), self.check_configuration(q1))
+
+    # ------------------------------------------------------------------ dynamics
+    def dynamics(self, q, v) -> tuple[np.ndarray, np.ndarray]:
+        """``(M, n)``: the mass matrix (nv, nv), rigid body plus added mass, and the nonlinear effects
+        (nv,) ``C v + D v + g + friction`` with every hydrodynamic term."""
+        q = self.check_configuration(q)
+        v = self.check_velocity(v)
+        return self._dynamics(q, v)
+
+    def _dynamics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        model, data, el, nv = self.model, self.data, self.hydro, self.nv
+        pin.forwardKinematics(model, data, q, v, self._zero)
+        acc = data.a
+        a0_j = np.array([acc[j].vector for j in self._joints])
+        pin.computeJointJacobians(model, data, q)
+        J_j = np.array([pin.getJointJacobian(model, data, j, pin.LOCAL) for j in self._joints])
+        J_e = np.matmul(self._X, J_j[self._elem_slot])                 # (ne, 6, nv) element body Jacobians
+        nu = np.matmul(J_e, v)                                          # (ne, 6) element twists
+        a0 = np.matmul(self._X, a0_j[self._elem_slot][..., None])[..., 0]
+        w = hydro.added_mass_bias(el.added_mass, nu, a0)
+        if self.damping_enabled:
+            w += hydro.damping_wrench(el.linear_damping, el.quadratic_damping, nu)
+        J_flat = J_e.reshape(-1, nv)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T + J_flat.T @ np.matmul(el.added_mass, J_e).reshape(-1, nv)
+        n = pin.nonLinearEffects(model, data, q, v) + J_flat.T @ w.reshape(-1)
+        n -= pin.computeGeneralizedGravity(self._water, self._water_data, q)
+        if self.friction_enabled:
+            n[6:] += self.joint_friction * v[6:]
+        return M, n
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """(nv, nv) generalized inertia, rigid body plus added mass of every body."""
+        return self.dynamics(q, self._zero)[0]
+
+    def nonlinear_effects(self, q, v) -> np.ndarray:
+        """(nv,) ``C(q, v) v + D(q, v) v + g(q) + friction``; at ``v = 0`` the restoring forces alone."""
+        return self.dynamics(q, v)[1]
+
+    def restoring_forces(self, q) -> np.ndarray:
+        """(nv,) gravity and buoyancy ``g(q)`` (generalized, in the layout of ``tau``)."""
+        return self.dynamics(q, self._zero)[1]
+
+    def forward_dynamics(self, q, v, tau, f_ee=None) -> np.ndarray:
+        """``zeta_dot`` (nv,) from ``M zeta_dot + n = tau + J_m^I^T f_ee``; ``f_ee`` is a wrench (6,) on E:
+        force at E's origin and moment, both in I [N, N m]."""
+        q = self.check_configuration(q)
+        v = self.check_velocity(v)
+        rhs = as_vector(tau, self.nv, "tau").copy()
+        M, n = self._dynamics(q, v)
+        rhs -= n
+        if f_ee is not None:
+            f = as_vector(f_ee, 6, "f_ee")
+            rhs += pin.getFrameJacobian(self.model, self.data, self.ee_frame_id,
+                                        pin.LOCAL_WORLD_ALIGNED).T @ f
+        return np.linalg.solve(M, rhs)
+
+    def kinetic_energy(self, q, v) -> float:
+        """``v^T M v / 2`` [J], added mass included."""
+        v = self.check_velocity(v)
+        return 0.5 * float(v @ self.mass_matrix(q) @ v)
+
+    def potential_energy(self, q) -> float:
+        """Gravity plus buoyancy potential [J], zero at the origin of I."""
+        q = self.check_configuration(q)
+        rigid = pin.computePotentialEnergy(self.model, self.data, q)
+        return float(rigid - pin.computePotentialEnergy(self._water, self._water_data, q))
+
+    def net_buoyancy(self) -> float:
+        """Net upward force at rest [N]: total buoyancy minus total weight (positive floats up)."""
+        g = float(np.linalg.norm(self.gravity_I))
+        weight = sum(inertia.mass for inertia in self.model.inertias) * g
+        return float(self.params.water_density * self.hydro.volume.sum() * g - weight)
+
+    # ------------------------------------------------------------------ kinematics
+    def frame_placement(self, q, frame: str | int) -> pin.SE3:
+        """Placement of a frame in I."""
+        fid = frame if isinstance(frame, int) else self._frame_id(frame)
+        pin.framesForwardKinematics(self.model, self.data, self.check_configuration(q))
+        return self.data.oMf[fid].copy()
+
+    def frame_jacobian(self, q, frame: str | int, world_aligned: bool = True) -> np.ndarray:
+        """(6, nv) frame Jacobian: linear and angular velocity of the frame's origin in I
+        (``world_aligned=True``, LOCAL_WORLD_ALIGNED) or in the frame itself (LOCAL)."""
+        fid = frame if isinstance(frame, int) else self._frame_id(frame)
+        ref = pin.LOCAL_WORLD_ALIGNED if world_aligned else pin.LOCAL
+        return pin.computeFrameJacobian(self.model, self.data, self.check_configuration(q), fid, ref)
+
+    def ee_placement(self, q) -> pin.SE3:
+        """Placement of the end-effector frame E in I."""
+        return self.frame_placement(q, self.ee_frame_id)
+
+    def ee_jacobian(self, q) -> np.ndarray:
+        """(6, nv) ``J_m^I``: E's linear and angular velocity, expressed in I."""
+        return self.frame_jacobian(q, self.ee_frame_id, world_aligned=True)
+
+    def ee_jacobian_local(self, q) -> np.ndarray:
+        """(6, nv) ``J_m^E``: E's linear and angular velocity, expressed in E (paper (4))."""
+        return self.frame_jacobian(q, self.ee_frame_id, world_aligned=False)
+
+    def tool_placement(self, q) -> pin.SE3:
+        """Placement of the tool tip in I."""
+        if self.tool_frame_id is None:
+            raise ParameterError("this model has no tool frame")
+        return self.frame_placement(q, self.tool_frame_id)
+
+    def summary(self) -> dict:
+        """Numbers a person wants to see first: bodies, masses, buoyancy, DOF, thrusters."""
+        m = self.model
+        bodies = [(m.names[j], float(m.inertias[j].mass)) for j in range(1, m.njoints)]
+        g = float(np.linalg.norm(self.gravity_I))
+        return {
+            "nq": self.nq, "nv": self.nv, "joints": self.n_joints,
+            "bodies": bodies,
+            "total_mass": float(sum(mass for _, mass in bodies)),
+            "displaced_volume": float(self.hydro.volume.sum()),
+            "buoyancy": float(self.params.water_density * self.hydro.volume.sum() * g),
+            "net_buoyancy": self.net_buoyancy(),
+            "hydro_elements": list(self.hydro.names),
+            "thrusters": list(self.thrusters.names) if self.thrusters else [],
+            "thrust_map_rank": self.thrusters.rank if self.thrusters else 0,
+        }
+
