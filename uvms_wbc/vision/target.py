@@ -87,11 +87,14 @@ class Target:
         n = R_I_A[:, 2]
         centroid = P.mean(axis=0)
         local = (P - centroid) @ R_I_A  # coordinates in A's axes, relative to the centroid
-        off_plane = np.flatnonzero(np.abs(local[:, 2]) > _PLANE_TOL)
+        # Distance of each point from the plane through the median offset, so a single
+        # stray point is the one named.
+        heights = local[:, 2] - np.median(local[:, 2])
+        off_plane = np.flatnonzero(np.abs(heights) > _PLANE_TOL)
         if off_plane.size:
             raise DegenerateTargetError(
                 f"target points {off_plane.tolist()} are off the plane of normal {n.tolist()} "
-                f"(largest distance {np.abs(local[:, 2]).max():.3g} m)"
+                f"(largest distance {np.abs(heights).max():.3g} m)"
             )
         planar = local[:, :2]
         dist = np.linalg.norm(planar[:, None, :] - planar[None, :, :], axis=-1)

@@ -1,0 +1,100 @@
+"""Force sensor: SNR-referred noise, reproducibility, low-pass filter."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from uvms_wbc.exceptions import NonFiniteError, ParameterError, ShapeError
+from uvms_wbc.force_sensor import ForceSensor
+
+
+def _run(sensor: ForceSensor, true_force: float, n: int) -> np.ndarray:
+    return np.array([sensor.measure(true_force) for _ in range(n)])
+
+
+def test_noise_std_definition() -> None:
+    assert ForceSensor(snr_db=10.0, reference_force=10.0).noise_std == pytest.approx(10.0 / math.sqrt(10.0))
+    assert ForceSensor(snr_db=20.0, reference_force=-5.0).noise_std == pytest.approx(0.5)
+    assert ForceSensor(snr_db=math.inf).noise_std == 0.0
+
+
+def test_requested_snr_is_met_statistically() -> None:
+    sensor = ForceSensor(snr_db=10.0, reference_force=10.0, seed=1)
+    y = _run(sensor, 0.0, 100_000)  # the true force is 0 at the start of a run: noise is still 3.16 N
+    assert np.std(y) == pytest.approx(3.1623, rel=0.02)
+    assert abs(np.mean(y)) < 4 * 3.1623 / math.sqrt(y.size)
+    y10 = _run(sensor, 10.0, 100_000)
+    snr = 10 * math.log10(10.0**2 / np.var(y10 - 10.0))
+    assert snr == pytest.approx(10.0, abs=0.2)
+
+
+def test_same_seed_same_samples_different_seed_different() -> None:
+    a = _run(ForceSensor(seed=42), 10.0, 50)
+    b = _run(ForceSensor(seed=42), 10.0, 50)
+    c = _run(ForceSensor(seed=43), 10.0, 50)
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a, c)
+
+
+def test_reset_replays_the_sequence() -> None:
+    sensor = ForceSensor(seed=5, cutoff_hz=5.0, dt=1e-3)
+    a = _run(sensor, 3.0, 30)
+    sensor.reset()
+    np.testing.assert_array_equal(_run(sensor, 3.0, 30), a)
+
+
+def test_no_noise_at_infinite_snr() -> None:
+    assert ForceSensor(snr_db=math.inf, seed=0).measure(7.5) == 7.5
+
+
+def test_filter_reduces_variance_as_predicted() -> None:
+    dt = 1e-3
+    raw = ForceSensor(seed=9)
+    filt = ForceSensor(seed=9, cutoff_hz=20.0, dt=dt)
+    y_raw = _run(raw, 10.0, 40_000)
+    y_f = _run(filt, 10.0, 40_000)[1000:]  # past the start-up transient
+    alpha = filt.alpha
+    assert alpha == pytest.approx(1.0 - math.exp(-2 * math.pi * 20.0 * dt))
+    assert np.var(y_f) < 0.2 * np.var(y_raw)
+    assert np.var(y_f) == pytest.approx(raw.noise_std**2 * alpha / (2.0 - alpha), rel=0.1)
+    assert np.mean(y_f) == pytest.approx(10.0, abs=0.1)
+
+
+def test_filter_tracks_a_step_with_its_time_constant() -> None:
+    dt, fc = 1e-3, 2.0
+    sensor = ForceSensor(snr_db=math.inf, cutoff_hz=fc, dt=dt)
+    sensor.measure(0.0)
+    tau = 1.0 / (2 * math.pi * fc)
+    n = round(tau / dt)
+    y = _run(sensor, 10.0, n)
+    assert y[-1] == pytest.approx(10.0 * (1 - math.exp(-n * dt / tau)), rel=1e-9)
+
+
+def test_vector_measurement_has_independent_channels() -> None:
+    sensor = ForceSensor(seed=3)
+    y = np.array([sensor.measure(np.zeros(6)) for _ in range(20_000)])
+    assert y.shape == (20_000, 6)
+    c = np.corrcoef(y.T)
+    assert np.max(np.abs(c - np.eye(6))) < 0.05
+
+
+def test_bad_arguments() -> None:
+    with pytest.raises(ParameterError):
+        ForceSensor(cutoff_hz=5.0)  # dt missing
+    with pytest.raises(ParameterError):
+        ForceSensor(cutoff_hz=-1.0, dt=1e-3)
+    with pytest.raises(ParameterError):
+        ForceSensor(dt=0.0)
+    with pytest.raises(ParameterError):
+        ForceSensor(snr_db=math.nan)
+    with pytest.raises(NonFiniteError):
+        ForceSensor(reference_force=math.inf)
+    with pytest.raises(NonFiniteError):
+        ForceSensor(seed=0).measure(math.nan)
+    sensor = ForceSensor(seed=0, cutoff_hz=5.0, dt=1e-3)
+    sensor.measure(np.zeros(3))
+    with pytest.raises(ShapeError):
+        sensor.measure(np.zeros(6))
