@@ -35,40 +35,40 @@
   </joint>
   <link name="link1">
     <inertial>
-      <origin xyz="0.0375 0 0" rpy="0 1.570796327 0"/>
+      <origin xyz="0.0375 0 0" rpy="0 1.5707963267949 0"/>
       <mass value="5"/>
       <inertia ixx="0.017375" ixy="0" ixz="0" iyy="0.017375" iyz="0" izz="0.016"/>
     </inertial>
     <visual>
-      <origin xyz="0.0375 0 0" rpy="0 1.570796327 0"/>
+      <origin xyz="0.0375 0 0" rpy="0 1.5707963267949 0"/>
       <geometry><cylinder radius="0.08" length="0.15"/></geometry>
       <material name="arm"/>
     </visual>
     <collision>
-      <origin xyz="0.0375 0 0" rpy="0 1.570796327 0"/>
+      <origin xyz="0.0375 0 0" rpy="0 1.5707963267949 0"/>
       <geometry><cylinder radius="0.08" length="0.15"/></geometry>
     </collision>
   </link>
   <joint name="joint2" type="revolute">
     <parent link="link1"/>
     <child link="link2"/>
-    <origin xyz="0.075 0 0" rpy="1.570796327 0 0"/>
+    <origin xyz="0.075 0 0" rpy="1.5707963267949 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-2.967" upper="2.967" velocity="1" effort="120"/>
   </joint>
   <link name="link2">
     <inertial>
-      <origin xyz="0.1525 0 0" rpy="0 1.570796327 0"/>
+      <origin xyz="0.1525 0 0" rpy="0 1.5707963267949 0"/>
       <mass value="8"/>
-      <inertia ixx="0.09446666667" ixy="0" ixz="0" iyy="0.09446666667" iyz="0" izz="0.0256"/>
+      <inertia ixx="0.0944666666666667" ixy="0" ixz="0" iyy="0.0944666666666667" iyz="0" izz="0.0256"/>
     </inertial>
     <visual>
-      <origin xyz="0.1525 0 0" rpy="0 1.570796327 0"/>
+      <origin xyz="0.1525 0 0" rpy="0 1.5707963267949 0"/>
       <geometry><cylinder radius="0.08" length="0.35"/></geometry>
       <material name="arm"/>
     </visual>
     <collision>
-      <origin xyz="0.1525 0 0" rpy="0 1.570796327 0"/>
+      <origin xyz="0.1525 0 0" rpy="0 1.5707963267949 0"/>
       <geometry><cylinder radius="0.08" length="0.35"/></geometry>
     </collision>
   </link>
@@ -81,24 +81,24 @@
   </joint>
   <link name="link3">
     <inertial>
-      <origin xyz="0.0275 0 0" rpy="0 1.570796327 0"/>
+      <origin xyz="0.0275 0 0" rpy="0 1.5707963267949 0"/>
       <mass value="4"/>
       <inertia ixx="0.0139" ixy="0" ixz="0" iyy="0.0139" iyz="0" izz="0.0128"/>
     </inertial>
     <visual>
-      <origin xyz="0.0275 0 0" rpy="0 1.570796327 0"/>
+      <origin xyz="0.0275 0 0" rpy="0 1.5707963267949 0"/>
       <geometry><cylinder radius="0.08" length="0.15"/></geometry>
       <material name="arm"/>
     </visual>
     <collision>
-      <origin xyz="0.0275 0 0" rpy="0 1.570796327 0"/>
+      <origin xyz="0.0275 0 0" rpy="0 1.5707963267949 0"/>
       <geometry><cylinder radius="0.08" length="0.15"/></geometry>
     </collision>
   </link>
   <joint name="joint4" type="revolute">
     <parent link="link3"/>
     <child link="link4"/>
-    <origin xyz="0.055 0 0" rpy="1.570796327 0 0"/>
+    <origin xyz="0.055 0 0" rpy="1.5707963267949 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-2.967" upper="2.967" velocity="1.5" effort="30"/>
   </joint>
@@ -121,7 +121,7 @@
   <joint name="joint5" type="revolute">
     <parent link="link4"/>
     <child link="link5"/>
-    <origin xyz="0 0 0.305" rpy="1.570796327 0 0"/>
+    <origin xyz="0 0 0.305" rpy="1.5707963267949 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-2.094" upper="2.094" velocity="1.5" effort="30"/>
   </joint>
@@ -129,7 +129,7 @@
     <inertial>
       <origin xyz="0 0 -0.0285" rpy="0 0 0"/>
       <mass value="4"/>
-      <inertia ixx="0.006933333333" ixy="0" ixz="0" iyy="0.006933333333" iyz="0" izz="0.0072"/>
+      <inertia ixx="0.00693333333333333" ixy="0" ixz="0" iyy="0.00693333333333333" iyz="0" izz="0.0072"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.0285" rpy="0 0 0"/>
@@ -144,7 +144,7 @@
   <joint name="joint6" type="revolute">
     <parent link="link5"/>
     <child link="link6"/>
-    <origin xyz="0 0 -0.057" rpy="1.570796327 0 0"/>
+    <origin xyz="0 0 -0.057" rpy="1.5707963267949 0 0"/>
     <axis xyz="0 0 1"/>
     <limit lower="-2.967" upper="2.967" velocity="1.5" effort="15"/>
   </joint>

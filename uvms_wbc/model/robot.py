@@ -78,9 +78,14 @@ class UVMS:
             cap = np.full(6, np.inf)
         vel = np.concatenate([b.linear_velocity_limit, b.angular_velocity_limit, vel_joint])
         eff = np.concatenate([cap, eff_joint])
+        lo, hi = np.full(n, -np.pi), np.full(n, np.pi)      # continuous joints: one turn either way
+        for j in range(2, m.njoints):
+            iq, iv = m.joints[j].idx_q, m.joints[j].idx_v - 6
+            if m.joints[j].nq == 1:
+                lo[iv], hi[iv] = m.lowerPositionLimit[iq], m.upperPositionLimit[iq]
         return Bounds(
-            pose_lower=np.concatenate([b.position_lower, b.attitude_lower, m.lowerPositionLimit[7:7 + n]]),
-            pose_upper=np.concatenate([b.position_upper, b.attitude_upper, m.upperPositionLimit[7:7 + n]]),
+            pose_lower=np.concatenate([b.position_lower, b.attitude_lower, lo]),
+            pose_upper=np.concatenate([b.position_upper, b.attitude_upper, hi]),
             velocity_lower=-vel, velocity_upper=vel, effort_lower=-eff, effort_upper=eff,
         )
 
@@ -126,14 +131,22 @@ class UVMS:
             q[3:7] = [x, y, z, w]
             self.check_configuration(q)
         if joints is not None:
-            q[7:] = as_vector(joints, self.n_joints, "joints")
+            dq = np.concatenate([np.zeros(6), as_vector(joints, self.n_joints, "joints")])
+            q = pin.integrate(self.model, q, dq)   # also right for continuous (cos, sin) joints
         return q
+
+    def joint_angles(self, q) -> np.ndarray:
+        """The joint angles [rad] (n,) of ``q`` (continuous joints unwrapped to (-pi, pi])."""
+        q = self.check_configuration(q)
+        ref = self.neutral()
+        ref[:7] = q[:7]
+        return pin.difference(self.model, ref, q)[6:]
 
     def pose_vector(self, q) -> np.ndarray:
         """``eta = [x, y, z, roll, pitch, yaw, q_1..q_n]`` (the paper's pose, Euler ZYX)."""
         q = self.check_configuration(q)
         R = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
-        return np.concatenate([q[:3], pin.rpy.matrixToRpy(R), q[7:]])
+        return np.concatenate([q[:3], pin.rpy.matrixToRpy(R), self.joint_angles(q)])
 
     def integrate(self, q, v, dt: float) -> np.ndarray:
         """``q (+) v dt`` on the configuration manifold (SE(3) x R^n)."""

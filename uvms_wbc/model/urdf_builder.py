@@ -44,7 +44,7 @@ class ArmGeometry:
 
 
 def _f(x: float) -> str:
-    return f"{x:.10g}"
+    return f"{x:.15g}"
 
 
 def _vec(v) -> str:

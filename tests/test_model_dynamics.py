@@ -1,0 +1,182 @@
+"""Mass matrix, restoring forces and energy of the UVMS, against independent computations."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import random_state
+
+from uvms_wbc.model.integrators import rk4_step
+
+SEEDS = range(6)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_mass_matrix_is_spd_and_added_mass_only_adds(robot, seed):
+    q, _ = random_state(robot, np.random.default_rng(seed))
+    M = robot.mass_matrix(q)
+    np.testing.assert_allclose(M, M.T, atol=1e-12)
+    assert np.linalg.eigvalsh(M).min() > 0.0
+    rigid = pin.crba(robot.model, robot.model.createData(), q)
+    rigid = np.triu(rigid) + np.triu(rigid, 1).T
+    assert np.linalg.eigvalsh(M - rigid).min() > -1e-9
+    # the vehicle's own added mass shows on the base block when the arm is folded away
+    assert np.trace(M - rigid) > robot.params.vehicle.added_mass.sum()
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_kinetic_energy_is_the_sum_over_bodies(robot, seed):
+    """v^T M v / 2 = rigid-body energy + sum over elements of nu_e^T M_A,e nu_e / 2, element twists
+    computed from Pinocchio's joint velocities and the element placements (no Jacobians)."""
+    q, v = random_state(robot, np.random.default_rng(seed))
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q, v)
+    rigid = pin.computeKineticEnergy(robot.model, data, q, v)
+    added = 0.0
+    for j, placement, m_a in zip(
+        robot.hydro.joint, robot.hydro.placement, robot.hydro.added_mass, strict=True
+    ):
+        nu = placement.actInv(data.v[int(j)]).vector
+        added += 0.5 * nu @ m_a @ nu
+    assert robot.kinetic_energy(q, v) == pytest.approx(rigid + added, rel=1e-12)
+
+
+def fossen_restoring(W, B, r_g, r_b, roll, pitch):
+    """Fossen (2011) eq. (4.6): g(eta) of a vehicle in NED, body frame forward-starboard-down."""
+    xg, yg, zg = r_g
+    xb, yb, zb = r_b
+    cth, sth, cph, sph = np.cos(pitch), np.sin(pitch), np.cos(roll), np.sin(roll)
+    return np.array(
+        [
+            (W - B) * sth,
+            -(W - B) * cth * sph,
+            -(W - B) * cth * cph,
+            -(yg * W - yb * B) * cth * cph + (zg * W - zb * B) * cth * sph,
+            (zg * W - zb * B) * sth + (xg * W - xb * B) * cth * cph,
+            -(xg * W - xb * B) * cth * sph - (yg * W - yb * B) * sth,
+        ]
+    )
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_restoring_forces_match_fossen_plus_the_arm(robot, seed):
+    rng = np.random.default_rng(seed)
+    q, _ = random_state(robot, rng)
+    roll, pitch, _ = robot.pose_vector(q)[3:6]
+    g = robot.params.gravity
+    veh = robot.params.vehicle
+    expected = fossen_restoring(veh.mass * g, veh.buoyancy, np.zeros(3), veh.center_of_buoyancy, roll, pitch)
+    # the arm: weight at each link's CoM, buoyancy at each cylinder's centre, as forces on the base
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q)
+    oMb = data.oMi[1]
+    gravity_I = np.array([0.0, 0.0, g])
+    for j in range(2, robot.model.njoints):
+        com = data.oMi[j].act(robot.model.inertias[j].lever)
+        loads = [(com, robot.model.inertias[j].mass * gravity_I)]
+        for e in np.flatnonzero(robot.hydro.joint == j):
+            centre = (data.oMi[j] * robot.hydro.placement[e]).translation
+            loads.append((centre, -robot.params.water_density * robot.hydro.volume[e] * gravity_I))
+        for point, force_I in loads:
+            f_B = oMb.rotation.T @ force_I
+            r_B = oMb.actInv(point)
+            expected -= np.concatenate([f_B, np.cross(r_B, f_B)])
+    np.testing.assert_allclose(robot.restoring_forces(q)[:6], expected, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_restoring_forces_are_the_gradient_of_potential_energy(robot, seed):
+    q, _ = random_state(robot, np.random.default_rng(seed))
+    h = 1e-5
+    grad = np.empty(robot.nv)
+    for k in range(robot.nv):
+        e = np.zeros(robot.nv)
+        e[k] = h
+        grad[k] = (
+            robot.potential_energy(robot.integrate(q, e, 1.0))
+            - robot.potential_energy(robot.integrate(q, -e, 1.0))
+        ) / (2 * h)
+    np.testing.assert_allclose(robot.restoring_forces(q), grad, atol=1e-5)
+
+
+def test_restoring_forces_change_with_attitude(robot):
+    joints = np.deg2rad([0.0, -60.0, -60.0, 0.0, 0.0, 0.0])
+    level = robot.restoring_forces(robot.configuration(joints=joints))
+    rolled = robot.restoring_forces(robot.configuration(rpy=[0.3, 0.0, 0.0], joints=joints))
+    # CoB above CoM: a positive roll meets a negative (righting) roll moment ... n holds +g, so positive
+    assert rolled[3] - level[3] > 0.0
+    veh = robot.params.vehicle
+    zb_b = -veh.center_of_buoyancy[2] * veh.buoyancy
+    assert rolled[3] - level[3] == pytest.approx(zb_b * np.sin(0.3), rel=0.1)
+
+
+def _energy_trace(robot, q, v, torque, energy, steps=1000, dt=1e-3):
+    def accel(qq, vv):
+        return robot.forward_dynamics(qq, vv, torque(qq))
+
+    out = [energy(q, v)]
+    for _ in range(steps):
+        q, v = rk4_step(robot.model, q, v, accel, dt)
+        out.append(energy(q, v))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_kinetic_energy_is_conserved_without_dissipation(robot, seed):
+    """tau = g(q) cancels the restoring forces; with no damping or friction only C v remains, which does
+    no work iff the added-mass Coriolis terms are right."""
+    ideal = robot.with_options(damping=False, friction=False)
+    q, v = random_state(ideal, np.random.default_rng(seed), speed=0.5)
+    ke = _energy_trace(ideal, q, v, ideal.restoring_forces, ideal.kinetic_energy)
+    assert np.abs(ke - ke[0]).max() < 1e-9 * ke[0]
+
+
+def test_total_energy_is_conserved_with_restoring_forces(robot):
+    ideal = robot.with_options(damping=False, friction=False)
+    q, v = random_state(ideal, np.random.default_rng(7), speed=0.5)
+    total = _energy_trace(
+        ideal,
+        q,
+        v,
+        lambda qq: np.zeros(ideal.nv),
+        lambda qq, vv: ideal.kinetic_energy(qq, vv) + ideal.potential_energy(qq),
+    )
+    assert np.abs(total - total[0]).max() < 1e-8 * ideal.kinetic_energy(q, v)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_damping_and_friction_only_remove_energy(robot, seed):
+    q, v = random_state(robot, np.random.default_rng(seed), speed=0.5)
+    ke = _energy_trace(robot, q, v, robot.restoring_forces, robot.kinetic_energy, steps=500)
+    assert np.all(np.diff(ke) <= 1e-12 * ke[0])
+    assert ke[-1] < 0.9 * ke[0]
+
+
+def test_forward_dynamics_solves_the_equation_of_motion(robot):
+    rng = np.random.default_rng(3)
+    q, v = random_state(robot, rng)
+    tau, f_ee = rng.normal(size=robot.nv) * 10.0, rng.normal(size=6) * 5.0
+    a = robot.forward_dynamics(q, v, tau, f_ee)
+    M, n = robot.dynamics(q, v)
+    np.testing.assert_allclose(M @ a + n, tau + robot.ee_jacobian(q).T @ f_ee, atol=1e-9)
+
+
+def test_a_force_on_the_end_effector_moves_it_along_the_force(robot):
+    """From rest, E's initial acceleration has a positive component along an applied force."""
+    ideal = robot.with_options(damping=False, friction=False)
+    q = ideal.configuration(joints=np.deg2rad([0.0, -60.0, -60.0, 0.0, 0.0, 0.0]))
+    v = np.zeros(ideal.nv)
+    g = ideal.restoring_forces(q)
+    J = ideal.ee_jacobian(q)
+    for axis in range(3):
+        f = np.zeros(6)
+        f[axis] = 10.0
+        acc = J @ ideal.forward_dynamics(q, v, g, f)
+        assert acc[axis] > 0.0
+
+
+def test_net_buoyancy_is_small_and_positive(robot):
+    """The parameter file trims the vehicle so the whole UVMS floats up gently (10 N)."""
+    assert robot.net_buoyancy() == pytest.approx(10.0, abs=0.5)
+    q = robot.configuration(joints=np.deg2rad([0.0, -60.0, -60.0, 0.0, 0.0, 0.0]))
+    # level vehicle: the vertical restoring force (NED, on the left-hand side) is +net buoyancy
+    assert robot.restoring_forces(q)[2] == pytest.approx(robot.net_buoyancy(), rel=1e-9)
