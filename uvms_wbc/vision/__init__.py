@@ -6,6 +6,7 @@ Works on camera poses and twists only; the robot model composes it with the arm'
 
 from uvms_wbc.vision.camera import PinholeCamera
 from uvms_wbc.vision.camera_mount import CameraMount
+from uvms_wbc.vision.config import ContactChange, VisionSetup, default_config_path, load_vision_config
 from uvms_wbc.vision.exceptions import (
     DegenerateTargetError,
     TargetNotVisibleError,
@@ -34,13 +35,16 @@ from uvms_wbc.vision.target import Target, plane_axes
 __all__ = [
     "L_A",
     "CameraMount",
+    "ContactChange",
     "DegenerateTargetError",
     "PinholeCamera",
     "Target",
     "TargetNotVisibleError",
     "VisionConfigError",
     "VisionError",
+    "VisionSetup",
     "centred_moments",
+    "default_config_path",
     "desired_area",
     "feature_jacobian",
     "feature_jacobian_camera",
@@ -51,6 +55,7 @@ __all__ = [
     "image_jacobian",
     "image_point_jacobian",
     "image_points",
+    "load_vision_config",
     "normalized_moments",
     "plane_axes",
     "points_in_camera",
