@@ -150,7 +150,8 @@ class ContactPlane:
         F = self.force_on_robot(p_tip, v_tip_I)
         w = np.zeros(6)
         w[:3] = F
-        w[3:] = np.cross(p_tip - p_ref, F)
+        r = p_tip - p_ref
+        w[3:] = (r[1] * F[2] - r[2] * F[1], r[2] * F[0] - r[0] * F[2], r[0] * F[1] - r[1] * F[0])  # r x F
         return w
 
     def __repr__(self) -> str:
