@@ -1,5 +1,18 @@
-"""uvms_wbc: whole-body strict-priority vision/force control of underwater vehicle-manipulator systems."""
+"""uvms_wbc: whole-body strict-priority vision/force control of underwater vehicle-manipulator systems.
+
+    import uvms_wbc
+    robot = uvms_wbc.load_uvms()       # the paper's vehicle and 6-DOF arm, hydrodynamics included
+"""
 
 from __future__ import annotations
 
 __version__ = "0.1.0"
+
+from uvms_wbc import exceptions
+from uvms_wbc.exceptions import UvmsWbcError
+from uvms_wbc.model import UVMS, Bounds, ThrusterSet, UVMSParameters, load_parameters, load_uvms
+
+__all__ = [
+    "UVMS", "Bounds", "ThrusterSet", "UVMSParameters", "UvmsWbcError", "__version__", "exceptions",
+    "load_parameters", "load_uvms",
+]

@@ -6,6 +6,7 @@ dotted key, and :meth:`Section.finish` refuses keys nobody asked for, so a typo 
 
 from __future__ import annotations
 
+import difflib
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -44,7 +45,9 @@ class Section:
         self._used.add(key)
         if key not in self._data:
             if default is _REQUIRED:
-                raise ParameterError(f"{self.where}: missing key '{key}'")
+                close = difflib.get_close_matches(key, [k for k in self._data if k not in self._used], n=1)
+                hint = f" (is '{close[0]}' a misspelling of it?)" if close else ""
+                raise ParameterError(f"{self.where}: missing key '{key}'{hint}")
             return default
         return self._data[key]
 
