@@ -87,9 +87,7 @@ def test_sign_of_L_a() -> None:
 @pytest.mark.parametrize("seed", range(5))
 def test_camera_jacobian_matches_finite_differences(seed: int) -> None:
     rng = np.random.default_rng(seed)
-    T = _camera_pose(
-        tuple(rng.uniform(-0.4, 0.4, size=3)), (rng.uniform(0.5, 0.8), *rng.uniform(-0.1, 0.1, 2))
-    )
+    T = _camera_pose(tuple(rng.uniform(-0.4, 0.4, size=3)), (rng.uniform(0.5, 0.8), *rng.uniform(-0.1, 0.1, 2)))
     L = feature_jacobian_camera(T, TARGET)
     assert L.shape == (3, 6)
     np.testing.assert_allclose(L[:, 3:], 0.0)
@@ -176,6 +174,22 @@ def test_never_a_nan_feature(rpy: tuple[float, float, float], p: tuple[float, fl
         return
     assert np.all(np.isfinite(s))
     assert s[2] > 0.0
+
+
+def test_never_a_nan_feature_near_the_field_of_view_border() -> None:
+    rng = np.random.default_rng(21)
+    seen = hidden = 0
+    for _ in range(1500):
+        T = _camera_pose(tuple(rng.uniform(-1.2, 1.2, size=3)), (rng.uniform(0.9, 1.2), *rng.uniform(-0.3, 0.3, 2)))
+        try:
+            s = _s(T)
+        except TargetNotVisibleError as err:
+            hidden += 1
+            assert err.behind or err.outside or "far side" in str(err)
+            continue
+        seen += 1
+        assert np.all(np.isfinite(s)) and s[2] > 0.0
+    assert seen > 50 and hidden > 50  # both branches exercised
 
 
 def test_bad_inputs() -> None:
