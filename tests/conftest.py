@@ -1,4 +1,3 @@
-import numpy as np
 import pytest
 
 from uvms_wbc.model import load_uvms
