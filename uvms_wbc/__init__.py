@@ -8,11 +8,14 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from uvms_wbc import exceptions
+from uvms_wbc import exceptions, vision
+from uvms_wbc.contact import ContactPlane
 from uvms_wbc.exceptions import UvmsWbcError
+from uvms_wbc.force_sensor import ForceSensor
 from uvms_wbc.model import UVMS, Bounds, ThrusterSet, UVMSParameters, load_parameters, load_uvms
+from uvms_wbc.scene import Observation, Scene
 
 __all__ = [
-    "UVMS", "Bounds", "ThrusterSet", "UVMSParameters", "UvmsWbcError", "__version__", "exceptions",
-    "load_parameters", "load_uvms",
+    "UVMS", "Bounds", "ContactPlane", "ForceSensor", "Observation", "Scene", "ThrusterSet", "UVMSParameters",
+    "UvmsWbcError", "__version__", "exceptions", "load_parameters", "load_uvms", "vision",
 ]

@@ -1,0 +1,182 @@
+"""The paper's set-up in one object: the UVMS, the camera on its end-effector, the target on the wall,
+the contact and the force sensor; and the :class:`Observation` that tasks read once per control step.
+
+    scene = uvms_wbc.Scene.default()
+    q = scene.initial_configuration()
+    scene.features(q)            # (3,) [x_n, y_n, a_n]
+    scene.feature_jacobian(q)    # (3, nv) J_sa, paper (14)
+    scene.contact_force(q, v)    # normal force on the wall [N], >= 0
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from uvms_wbc.contact import ContactPlane
+from uvms_wbc.exceptions import ParameterError
+from uvms_wbc.force_sensor import ForceSensor
+from uvms_wbc.model import UVMS, load_uvms
+from uvms_wbc.vision import (
+    Target,
+    VisionSetup,
+    feature_jacobian_camera,
+    features,
+    image_point_jacobian,
+    image_points,
+    load_vision_config,
+    plane_axes,
+)
+
+#: The paper's initial joint angles, q0 = (0, -60, -60, 0, 0, 0) deg (Sec. 5.1, minus signs restored).
+PAPER_Q0 = np.deg2rad([0.0, -60.0, -60.0, 0.0, 0.0, 0.0])
+#: The paper's initial features s = (x_n, y_n, a_n) (Sec. 5.1).
+PAPER_S0 = np.array([0.263, 0.530, 0.502])
+#: Where the vehicle starts: 2 m deep (NED), on the wall's normal through I's origin; its x is set so the
+#: camera starts at a_n = 0.502 m from the wall (our choice: the paper gives no vehicle position).
+DEFAULT_DEPTH = 2.0
+
+
+@dataclass(frozen=True)
+class Observation:
+    """Everything the tasks need at one control step, computed once (frames and units in the names).
+
+    ``eta``: pose ``[x, y, z, roll, pitch, yaw, q]``; ``T_I_E``/``T_I_C``: E and camera in I;
+    ``J_m_I``: (6, nv) E's velocity in I; ``J_m_E``: (6, nv) in E; ``s``: features (3,);
+    ``J_sa``: (3, nv); ``image_xy``: (N, 2) normalized image points in C; ``J_image``: (2N, nv);
+    ``force``: the (measured) normal contact force [N] the controller sees.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    eta: np.ndarray
+    T_I_E: pin.SE3
+    T_I_C: pin.SE3
+    J_m_I: np.ndarray
+    J_m_E: np.ndarray
+    s: np.ndarray
+    J_sa: np.ndarray
+    image_xy: np.ndarray
+    J_image: np.ndarray
+    force: float
+
+
+class Scene:
+    """Robot, camera, target, wall and sensor of one experiment. The wall and sensor are stateful (a run
+    may change the contact; the sensor draws noise), so each run builds its own scene."""
+
+    def __init__(self, robot: UVMS, setup: VisionSetup, target: Target, *, sensor_seed: int | None = 0,
+                 sensor_dt: float = 1e-3):
+        if robot.tool_frame_id is None:
+            raise ParameterError("the scene needs a robot with a tool frame (the contact point)")
+        tip = robot.model.frames[robot.tool_frame_id].placement
+        ee = robot.model.frames[robot.ee_frame_id].placement
+        tip_E = (ee.inverse() * tip).translation
+        if not np.allclose(tip_E, setup.tool_tip_E, atol=1e-9):
+            raise ParameterError(f"tool tip in E differs: robot {tip_E.tolist()} vs {setup.source.name} "
+                                 f"{setup.tool_tip_E.tolist()}")
+        self.robot = robot
+        self.setup = setup
+        self.camera = setup.camera
+        self.mount = setup.mount
+        self.target = target
+        self.contact: ContactPlane = setup.make_contact()
+        self.sensor: ForceSensor = setup.make_force_sensor(sensor_dt, seed=sensor_seed)
+        self.z_star = setup.z_star
+        self.a_star = setup.a_star(target)
+        self.offset = setup.tangential_offset
+        self._Jc = self.mount.twist_matrix
+
+    @classmethod
+    def default(cls, robot: UVMS | None = None, vision: str | Path | None = None,
+                initial_features=PAPER_S0, **kwargs) -> Scene:
+        """The paper's set-up; the target is placed on the wall so that the UVMS at
+        :meth:`initial_configuration` sees the paper's initial features ``s = (0.263, 0.530, 0.502)``."""
+        robot = robot if robot is not None else load_uvms()
+        setup = load_vision_config(vision)
+        s0 = np.asarray(initial_features, dtype=float)
+        q0 = _start_configuration(robot, setup, float(s0[2]))
+        T_I_C = setup.mount.camera_pose(robot.ee_placement(q0))
+        R_I_A = plane_axes(setup.wall_normal_I, setup.target_x_axis_hint_I)
+        centre = T_I_C.translation + R_I_A @ np.array([s0[0] - setup.tangential_offset[0],
+                                                       s0[1] - setup.tangential_offset[1], s0[2]])
+        scene = cls(robot, setup, setup.make_target(centre), **kwargs)
+        scene._q0 = q0
+        return scene
+
+    def initial_configuration(self) -> np.ndarray:
+        """The paper's start: vehicle level, joints at q0, camera at a_n = 0.502 m from the wall."""
+        q0 = getattr(self, "_q0", None)
+        if q0 is None:
+            q0 = _start_configuration(self.robot, self.setup, float(PAPER_S0[2]))
+        return q0.copy()
+
+    # ---------------------------------------------------------------- vision
+    def camera_pose(self, q) -> pin.SE3:
+        """Placement of the camera frame C in I."""
+        return self.mount.camera_pose(self.robot.ee_placement(q))
+
+    def features(self, q) -> np.ndarray:
+        """(3,) ``[x_n, y_n, a_n]`` [m]; raises ``TargetNotVisibleError`` if any target point is not seen."""
+        return features(self.camera_pose(q), self.target, self.camera, self.a_star, self.z_star, self.offset)
+
+    def feature_jacobian(self, q) -> np.ndarray:
+        """(3, nv) ``J_sa = L_a J_c^a J_e^c J_m^E`` (paper (14)): ``s_dot = J_sa zeta``."""
+        T_I_C = self.camera_pose(q)
+        return feature_jacobian_camera(T_I_C, self.target) @ self._Jc @ self.robot.ee_jacobian_local(q)
+
+    # ---------------------------------------------------------------- contact
+    def tool_state(self, q, v) -> tuple[np.ndarray, np.ndarray]:
+        """Tool-tip position [m] and linear velocity [m/s], both in I."""
+        r = self.robot
+        q = r.check_configuration(q)
+        v = r.check_velocity(v)
+        J = pin.computeFrameJacobian(r.model, r.data, q, r.tool_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        pin.updateFramePlacement(r.model, r.data, r.tool_frame_id)
+        return r.data.oMf[r.tool_frame_id].translation.copy(), J[:3] @ v
+
+    def contact_force(self, q, v) -> float:
+        """True normal contact force [N] (>= 0) of the wall on the tool tip."""
+        return self.contact.normal_force(*self.tool_state(q, v))
+
+    def contact_wrench(self, q, v) -> np.ndarray:
+        """(6,) contact wrench on the robot referred to E's origin, in I: what ``forward_dynamics`` takes."""
+        p, pd = self.tool_state(q, v)
+        return self.contact.wrench_on_robot_about(p, pd, self.robot.data.oMf[self.robot.ee_frame_id].translation)
+
+    # ---------------------------------------------------------------- everything at once
+    def observe(self, q, v, force: float | None = None) -> Observation:
+        """One pass of kinematics and vision for the tasks. ``force``: the measured normal force [N]
+        (default: the true one)."""
+        r = self.robot
+        q = r.check_configuration(q)
+        v = r.check_velocity(v)
+        model, data = r.model, r.data
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        T_I_E = data.oMf[r.ee_frame_id].copy()
+        J_m_E = pin.getFrameJacobian(model, data, r.ee_frame_id, pin.LOCAL)
+        J_m_I = pin.getFrameJacobian(model, data, r.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        T_I_C = self.mount.camera_pose(T_I_E)
+        J_c = self._Jc @ J_m_E
+        s = features(T_I_C, self.target, self.camera, self.a_star, self.z_star, self.offset)
+        J_sa = feature_jacobian_camera(T_I_C, self.target) @ J_c
+        xy = image_points(T_I_C, self.target, self.camera)
+        J_image = image_point_jacobian(T_I_C, self.target, self.camera) @ J_c
+        if force is None:
+            force = self.contact_force(q, v)
+        return Observation(q=q, v=v, eta=r.pose_vector(q), T_I_E=T_I_E, T_I_C=T_I_C, J_m_I=J_m_I,
+                           J_m_E=J_m_E, s=s, J_sa=J_sa, image_xy=xy, J_image=J_image, force=float(force))
+
+
+def _start_configuration(robot: UVMS, setup: VisionSetup, a_n0: float) -> np.ndarray:
+    """Vehicle level at depth DEFAULT_DEPTH, joints at the paper's q0, moved along the wall normal so the
+    camera is ``a_n0`` from the wall."""
+    q = robot.configuration(position=[0.0, 0.0, DEFAULT_DEPTH], joints=PAPER_Q0[: robot.n_joints])
+    p_C = setup.mount.camera_pose(robot.ee_placement(q)).translation
+    gap = setup.wall_x_e - float(setup.wall_normal_I @ p_C)
+    q[:3] += (gap - a_n0) * setup.wall_normal_I
+    return q

@@ -1,0 +1,83 @@
+"""The task abstraction: from an :class:`~uvms_wbc.scene.Observation` and the time to a solver
+:class:`~uvms_wbc.solvers.Level` ``lower <= J zeta <= upper``.
+
+An equality task fills two methods, :meth:`Task.compute_error` (``e = x* - x``) and
+:meth:`Task.compute_jacobian` (``J`` with ``x_dot = J zeta``), and gets the paper's reference law
+``x_dot* = lambda e`` (+ the reference's rate as feed-forward when one is given) as the level
+``J zeta = x_dot*``. An inequality task overrides :meth:`Task.bounds`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from uvms_wbc.exceptions import ParameterError
+from uvms_wbc.scene import Observation
+from uvms_wbc.solvers import Level
+from uvms_wbc.validation import as_vector
+
+ReferenceLike = ArrayLike | Callable[[float], ArrayLike]
+
+
+class Reference:
+    """A reference that is a constant or a function of time [s], with an optional rate function for
+    feed-forward. ``size`` is checked at every evaluation."""
+
+    def __init__(self, value: ReferenceLike, size: int, name: str,
+                 rate: Callable[[float], ArrayLike] | None = None):
+        self.size, self.name = size, name
+        self._value, self._rate = value, rate
+        if not callable(value):
+            self._const = as_vector(np.atleast_1d(value), size, name)
+        if rate is not None and not callable(rate):
+            raise ParameterError(f"{name}: the rate must be a function of time")
+
+    def __call__(self, t: float) -> np.ndarray:
+        if callable(self._value):
+            return as_vector(np.atleast_1d(self._value(t)), self.size, f"{self.name}({t:g})")
+        return self._const
+
+    def rate(self, t: float) -> np.ndarray:
+        """d/dt of the reference (zeros if no rate was given)."""
+        if self._rate is None:
+            return np.zeros(self.size)
+        return as_vector(np.atleast_1d(self._rate(t)), self.size, f"d/dt {self.name}({t:g})")
+
+
+class Task(ABC):
+    """A task of the stack. ``name`` labels its level; ``gain`` is the paper's lambda [1/s]."""
+
+    def __init__(self, name: str, gain: float):
+        if not np.isfinite(gain) or gain < 0.0:
+            raise ParameterError(f"task {name!r}: the gain must be finite and >= 0, got {gain}")
+        self.name = name
+        self.gain = float(gain)
+
+    @abstractmethod
+    def compute_jacobian(self, obs: Observation) -> np.ndarray:
+        """(m, nv) Jacobian of the task variable: ``x_dot = J zeta``."""
+
+    def compute_error(self, obs: Observation, t: float) -> np.ndarray:
+        """(m,) ``e = x* - x`` (equality tasks)."""
+        raise NotImplementedError
+
+    def feedforward(self, t: float) -> np.ndarray | float:
+        """The reference's rate, added to ``lambda e`` (zero unless the task's reference has one)."""
+        return 0.0
+
+    def bounds(self, obs: Observation, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) of ``J zeta``; equality tasks: both ``lambda e + feedforward``."""
+        target = self.gain * self.compute_error(obs, t) + self.feedforward(t)
+        return target, target
+
+    def level(self, obs: Observation, t: float) -> Level:
+        """The task as a solver level at time ``t`` [s]."""
+        lower, upper = self.bounds(obs, t)
+        return Level(self.compute_jacobian(obs), lower, upper, self.name)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(name={self.name!r}, gain={self.gain:g})"
