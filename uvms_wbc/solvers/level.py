@@ -1,0 +1,143 @@
+"""One priority level of a stack: the rows ``lower <= J zeta <= upper``.
+
+A row with ``lower == upper`` is an equality (a velocity reference ``J zeta = xdot``); a row with
+``lower < upper`` is an inequality, one-sided when a bound is ``-inf`` or ``+inf``. This is the
+paper's task ``L_i(J_i, xdot_l, xdot_u)`` (Sec. 3.1).
+
+The slack of a row at ``zeta`` is the paper's ``w``: ``w = J zeta - clip(J zeta, lower, upper)``,
+zero inside the bounds, signed outside them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from uvms_wbc.solvers.exceptions import BoundsOrderError
+from uvms_wbc.validation import as_matrix, as_vector
+
+
+def _bound_vector(x: ArrayLike, m: int, what: str) -> np.ndarray:
+    """A bound as a fresh float vector of length ``m``; a scalar is broadcast to every row."""
+    if np.ndim(x) == 0:
+        x = np.full(m, float(x))  # type: ignore[arg-type]
+    return np.array(as_vector(x, m, what, allow_inf=True), dtype=float)
+
+
+@dataclass(frozen=True, slots=True, eq=False, repr=False)
+class Level:
+    """Rows ``lower <= J zeta <= upper`` of one priority level (``J``: m x n, bounds: m).
+
+    Validated at construction: ``J`` must be a finite 2-D array, ``lower``/``upper`` vectors of
+    length m (or scalars) with no NaN, ``lower <= upper`` row by row, no ``lower = +inf`` and no
+    ``upper = -inf``. Raises :class:`~uvms_wbc.exceptions.ShapeError`,
+    :class:`~uvms_wbc.exceptions.NonFiniteError` or :class:`BoundsOrderError`.
+
+    The arrays are copied and made read-only, so a level cannot change under a solver.
+    """
+
+    J: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    name: str = ""
+    is_equality: bool = field(init=False)
+    """True when every row is an equality (``lower == upper``)."""
+    equality_rows: np.ndarray = field(init=False)
+    """Boolean mask of the equality rows."""
+    _JE: np.ndarray | None = field(init=False)
+    _bE: np.ndarray | None = field(init=False)
+    _JI: np.ndarray | None = field(init=False)
+    _lI: np.ndarray | None = field(init=False)
+    _uI: np.ndarray | None = field(init=False)
+
+    def __post_init__(self) -> None:
+        label = f"level {self.name!r}" if self.name else "level"
+        J = np.array(as_matrix(self.J, (None, None), f"{label} J"), dtype=float)
+        m = J.shape[0]
+        lower = _bound_vector(self.lower, m, f"{label} lower")
+        upper = _bound_vector(self.upper, m, f"{label} upper")
+        bad = (lower > upper) | (lower == np.inf) | (upper == -np.inf)
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            raise BoundsOrderError(
+                f"{label} row {i}: lower={lower[i]} > upper={upper[i]} (or an unsatisfiable infinite bound)"
+            )
+        for arr in (J, lower, upper):
+            arr.setflags(write=False)
+        object.__setattr__(self, "J", J)
+        object.__setattr__(self, "lower", lower)
+        object.__setattr__(self, "upper", upper)
+        object.__setattr__(self, "name", str(self.name))
+        self._split()
+
+    def _split(self) -> None:
+        """Pre-split the rows into the equality block (J_E, b_E) and the inequality block."""
+        eq = self.lower == self.upper
+        put = object.__setattr__
+        put(self, "equality_rows", eq)
+        put(self, "is_equality", bool(eq.all()))
+        if eq.all():
+            put(self, "_JE", self.J if self.J.shape[0] else None)
+            put(self, "_bE", self.lower if self.J.shape[0] else None)
+            put(self, "_JI", None)
+            put(self, "_lI", None)
+            put(self, "_uI", None)
+            return
+        ineq = ~eq
+        put(self, "_JE", self.J[eq] if eq.any() else None)
+        put(self, "_bE", self.lower[eq] if eq.any() else None)
+        put(self, "_JI", self.J[ineq])
+        put(self, "_lI", self.lower[ineq])
+        put(self, "_uI", self.upper[ineq])
+
+    @classmethod
+    def _trusted(cls, J: np.ndarray, lower: np.ndarray, upper: np.ndarray, name: str) -> Level:
+        """Build without validation: for bounds derived inside the solvers from validated levels."""
+        self = object.__new__(cls)
+        put = object.__setattr__
+        put(self, "J", J)
+        put(self, "lower", lower)
+        put(self, "upper", upper)
+        put(self, "name", name)
+        self._split()
+        return self
+
+    @classmethod
+    def equality(cls, J: ArrayLike, target: ArrayLike, name: str = "") -> Level:
+        """The equality level ``J zeta = target``."""
+        J = as_matrix(J, (None, None), f"level {name!r} J")
+        t = _bound_vector(target, J.shape[0], f"level {name!r} target")
+        return cls(J, t, t.copy(), name)
+
+    def with_bounds(self, lower: ArrayLike, upper: ArrayLike) -> Level:
+        """The same Jacobian with new (validated) bounds."""
+        return Level(self.J, lower, upper, self.name)
+
+    def renamed(self, name: str) -> Level:
+        """The same rows under another name."""
+        return Level._trusted(self.J, self.lower, self.upper, name)
+
+    @property
+    def rows(self) -> int:
+        """Number of rows m."""
+        return self.J.shape[0]
+
+    @property
+    def n(self) -> int:
+        """Number of variables (columns of J)."""
+        return self.J.shape[1]
+
+    def slack(self, zeta: ArrayLike) -> np.ndarray:
+        """The paper's slack ``w = J zeta - clip(J zeta, lower, upper)`` (m,), in the row's units."""
+        v = self.J @ np.asarray(zeta, dtype=float)
+        return v - np.clip(v, self.lower, self.upper)
+
+    def residual_norm(self, zeta: ArrayLike) -> float:
+        """``||w||_2``: how far ``zeta`` is from satisfying every row of this level."""
+        return float(np.linalg.norm(self.slack(zeta)))
+
+    def __repr__(self) -> str:
+        kind = "equality" if self.is_equality else "inequality"
+        return f"Level(name={self.name!r}, rows={self.rows}, n={self.n}, {kind})"
