@@ -166,8 +166,8 @@
   </link>
   <link name="E">
     <visual>
-      <origin xyz="0 0 0.18" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.012" length="0.36"/></geometry>
+      <origin xyz="0 0 0.1808" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.012" length="0.3616"/></geometry>
       <material name="tool"/>
     </visual>
   </link>
@@ -180,6 +180,6 @@
   <joint name="tool_joint" type="fixed">
     <parent link="E"/>
     <child link="tool_tip"/>
-    <origin xyz="0 0 0.36" rpy="0 0 0"/>
+    <origin xyz="0 0 0.3616" rpy="0 0 0"/>
   </joint>
 </robot>

@@ -71,7 +71,7 @@ def test_losing_the_target_is_reported_by_name(scene):
 def test_a_tool_that_disagrees_with_the_vision_file_is_refused(robot, tmp_path):
     from uvms_wbc.vision.config import default_config_path
 
-    text = default_config_path().read_text().replace("tip = [0.0, 0.0, 0.36]", "tip = [0.0, 0.0, 0.30]")
+    text = default_config_path().read_text().replace("tip = [0.0, 0.0, 0.3616]", "tip = [0.0, 0.0, 0.30]")
     path = tmp_path / "vision.toml"
     path.write_text(text)
     with pytest.raises(ParameterError, match="tool tip"):

@@ -32,7 +32,7 @@ def test_default_setup_numbers() -> None:
     assert math.degrees(s.camera.h_fov) == pytest.approx(100.0)
     np.testing.assert_allclose(s.mount.l_c_E, [0.08, 0.0, 0.0])
     np.testing.assert_allclose(s.mount.R_E_C, np.eye(3))
-    np.testing.assert_allclose(s.tool_tip_E, [0.0, 0.0, 0.36])
+    np.testing.assert_allclose(s.tool_tip_E, [0.0, 0.0, 0.3616])
     assert (s.wall_x_e, s.contact_stiffness, s.contact_damping) == (1.14, 1000.0, 300.0)
     assert (s.contact_change.time, s.contact_change.x_e, s.contact_change.stiffness) == (12.0, 1.12, 600.0)
     assert s.z_star == 0.3516
@@ -98,7 +98,7 @@ def test_missing_section_is_named(tmp_path: Path) -> None:
     text = TEXT.replace("[tool]", "[tool_gone]")
     with pytest.raises(VisionConfigError, match=r"unknown section \[tool_gone\]"):
         load_vision_config(_write(tmp_path, text))
-    text = TEXT.replace("[tool]\n", "").replace("tip = [0.0, 0.0, 0.36]", "")
+    text = TEXT.replace("[tool]\n", "").replace("tip = [0.0, 0.0, 0.3616]", "")
     with pytest.raises(VisionConfigError, match=r"missing section \[tool\]"):
         load_vision_config(_write(tmp_path, text))
 

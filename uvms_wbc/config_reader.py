@@ -105,6 +105,12 @@ class Section:
             raise ParameterError(f"{self.where}.{key}: must be one of {', '.join(choices)}, got '{value}'")
         return value
 
+    def flag(self, key: str, default: bool | None = None) -> bool:
+        value = self._get(key, _REQUIRED if default is None else default)
+        if not isinstance(value, bool):
+            raise ParameterError(f"{self.where}.{key}: expected true or false, got {value!r}")
+        return value
+
     def strings(self, key: str) -> list[str]:
         value = self._get(key, _REQUIRED)
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):

@@ -92,13 +92,13 @@ class Scene:
 
     @classmethod
     def default(cls, robot: UVMS | None = None, vision: str | Path | None = None,
-                initial_features=PAPER_S0, **kwargs) -> Scene:
+                initial_features=PAPER_S0, initial_joints=PAPER_Q0, **kwargs) -> Scene:
         """The paper's set-up; the target is placed on the wall so that the UVMS at
         :meth:`initial_configuration` sees the paper's initial features ``s = (0.263, 0.530, 0.502)``."""
         robot = robot if robot is not None else load_uvms()
         setup = load_vision_config(vision)
         s0 = np.asarray(initial_features, dtype=float)
-        q0 = _start_configuration(robot, setup, float(s0[2]))
+        q0 = _start_configuration(robot, setup, float(s0[2]), initial_joints)
         T_I_C = setup.mount.camera_pose(robot.ee_placement(q0))
         R_I_A = plane_axes(setup.wall_normal_I, setup.target_x_axis_hint_I)
         centre = T_I_C.translation + R_I_A @ np.array([s0[0] - setup.tangential_offset[0],
@@ -172,10 +172,10 @@ class Scene:
                            J_m_E=J_m_E, s=s, J_sa=J_sa, image_xy=xy, J_image=J_image, force=float(force))
 
 
-def _start_configuration(robot: UVMS, setup: VisionSetup, a_n0: float) -> np.ndarray:
-    """Vehicle level at depth DEFAULT_DEPTH, joints at the paper's q0, moved along the wall normal so the
-    camera is ``a_n0`` from the wall."""
-    q = robot.configuration(position=[0.0, 0.0, DEFAULT_DEPTH], joints=PAPER_Q0[: robot.n_joints])
+def _start_configuration(robot: UVMS, setup: VisionSetup, a_n0: float, joints=PAPER_Q0) -> np.ndarray:
+    """Vehicle level at depth DEFAULT_DEPTH, joints at ``joints`` (the paper's q0), moved along the wall
+    normal so the camera is ``a_n0`` from the wall."""
+    q = robot.configuration(position=[0.0, 0.0, DEFAULT_DEPTH], joints=np.asarray(joints, float)[: robot.n_joints])
     p_C = setup.mount.camera_pose(robot.ee_placement(q)).translation
     gap = setup.wall_x_e - float(setup.wall_normal_I @ p_C)
     q[:3] += (gap - a_n0) * setup.wall_normal_I

@@ -17,8 +17,8 @@ class NormalForceTask(Task):
     that it drops them). ``f`` is the *measured* force of the observation.
     """
 
-    def __init__(self, reference: ReferenceLike = 10.0, gain: float = 0.0036, name: str = "L_f"):
-        super().__init__(name, gain)
+    def __init__(self, reference: ReferenceLike = 10.0, gain: float = 0.0036, max_rate: float | None = None, name: str = "L_f"):
+        super().__init__(name, gain, max_rate)
         self.reference = Reference(reference, 1, f"{name} reference")
 
     def compute_error(self, obs: Observation, t: float) -> np.ndarray:
@@ -26,7 +26,7 @@ class NormalForceTask(Task):
         return self.reference(t) - np.array([obs.force])
 
     def bounds(self, obs: Observation, t: float) -> tuple[np.ndarray, np.ndarray]:
-        target = -self.gain * self.compute_error(obs, t)
+        target = self.saturate(-self.gain * self.compute_error(obs, t))
         return target, target
 
     def compute_jacobian(self, obs: Observation) -> np.ndarray:

@@ -18,9 +18,9 @@ class TangentialMomentsTask(Task):
     (feed-forward, optional: the paper's law has none).
     """
 
-    def __init__(self, reference: ReferenceLike, gain: float = 1.5, name: str = "L_ps",
+    def __init__(self, reference: ReferenceLike, gain: float = 1.5, max_rate: float | None = None, name: str = "L_ps",
                  rate: Callable[[float], ArrayLike] | None = None):
-        super().__init__(name, gain)
+        super().__init__(name, gain, max_rate)
         self.reference = Reference(reference, 2, f"{name} reference", rate)
 
     def compute_error(self, obs: Observation, t: float) -> np.ndarray:

@@ -49,13 +49,21 @@ class Reference:
 
 
 class Task(ABC):
-    """A task of the stack. ``name`` labels its level; ``gain`` is the paper's lambda [1/s]."""
+    """A task of the stack. ``name`` labels its level; ``gain`` is the paper's lambda [1/s].
 
-    def __init__(self, name: str, gain: float):
+    ``max_rate`` (optional) caps the norm of the reference rate ``lambda e`` (direction kept): far from its
+    reference a proportional law asks for more speed than the vehicle has, and a stack whose every level is
+    cut by the hard velocity bounds is no longer the stack that was designed.
+    """
+
+    def __init__(self, name: str, gain: float, max_rate: float | None = None):
         if not np.isfinite(gain) or gain < 0.0:
             raise ParameterError(f"task {name!r}: the gain must be finite and >= 0, got {gain}")
+        if max_rate is not None and not max_rate > 0.0:
+            raise ParameterError(f"task {name!r}: max_rate must be > 0, got {max_rate}")
         self.name = name
         self.gain = float(gain)
+        self.max_rate = None if max_rate is None else float(max_rate)
 
     @abstractmethod
     def compute_jacobian(self, obs: Observation) -> np.ndarray:
@@ -71,8 +79,15 @@ class Task(ABC):
 
     def bounds(self, obs: Observation, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) of ``J zeta``; equality tasks: both ``lambda e + feedforward``."""
-        target = self.gain * self.compute_error(obs, t) + self.feedforward(t)
+        target = self.saturate(self.gain * self.compute_error(obs, t)) + self.feedforward(t)
         return target, target
+
+    def saturate(self, rate: np.ndarray) -> np.ndarray:
+        """``rate`` scaled down to norm ``max_rate`` if it is longer (unchanged without a cap)."""
+        if self.max_rate is None:
+            return rate
+        norm = float(np.linalg.norm(rate))
+        return rate if norm <= self.max_rate else rate * (self.max_rate / norm)
 
     def level(self, obs: Observation, t: float) -> Level:
         """The task as a solver level at time ``t`` [s]."""
