@@ -1,0 +1,79 @@
+"""``uvms-wbc replay`` and ``uvms-wbc plot``: argparse sub-commands for :mod:`uvms_wbc.cli`.
+
+    uvms-wbc replay RUN_DIR                  # live meshcat viewer on 127.0.0.1 until Ctrl-C
+    uvms-wbc replay RUN_DIR --no-serve       # write RUN_DIR/replay.html and exit
+    uvms-wbc replay RUN_DIR --html out.html  # write out.html, then serve live (add --no-serve to skip)
+    uvms-wbc plot RUN_DIR                    # the PNG figures into RUN_DIR
+
+The heavy imports (meshcat, Pinocchio's visualizer, matplotlib) happen when a command runs, not when the
+parser is built.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from uvms_wbc.sim.recorder import RunFileError
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from uvms_wbc.viz.replay import serve_replay, write_replay_html
+
+    try:
+        if args.html is not None or args.no_serve:
+            out = write_replay_html(args.run_dir, args.html, fps=args.fps)
+            print(f"wrote {out} (open it in a browser; it needs no server)")
+        if not args.no_serve:
+            serve_replay(args.run_dir, open_browser=args.open, fps=args.fps, block=True)
+    except RunFileError as exc:
+        print(f"uvms-wbc replay: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from uvms_wbc.viz.plots import plot_run
+
+    try:
+        paths = plot_run(args.run_dir, out_dir=args.out)
+    except RunFileError as exc:
+        print(f"uvms-wbc plot: error: {exc}", file=sys.stderr)
+        return 2
+    for p in paths:
+        print(f"wrote {p}")
+    return 0
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def add_replay_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``replay RUN_DIR [--html FILE] [--fps N] [--no-serve] [--open]`` to ``subparsers``; its
+    ``func(args)`` returns the exit code (0, or 2 for a missing, partial or corrupt run folder)."""
+    p = subparsers.add_parser("replay", help="replay a recorded run in meshcat (live, or as one HTML file)",
+                              description="Replay a recorded run in meshcat: a live viewer on 127.0.0.1 "
+                                          "(until Ctrl-C) and/or a self-contained HTML file.")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="run folder (holding run.h5)")
+    p.add_argument("--html", type=Path, default=None, metavar="FILE",
+                   help="write the offline replay to FILE (with --no-serve and no --html: RUN_DIR/replay.html)")
+    p.add_argument("--fps", type=_positive, default=30.0, metavar="N",
+                   help="animation frames per second of sim time (default 30)")
+    p.add_argument("--no-serve", action="store_true", help="write the HTML file only, start no server")
+    p.add_argument("--open", action="store_true", help="open the live viewer in the default browser")
+    p.set_defaults(func=_cmd_replay)
+    return p
+
+
+def add_plot_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``plot RUN_DIR [--out DIR]`` (the paper-style PNGs of one run) to ``subparsers``."""
+    p = subparsers.add_parser("plot", help="PNG plots of a recorded run (features, quaternion, force, velocities)")
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="run folder (holding run.h5)")
+    p.add_argument("--out", type=Path, default=None, metavar="DIR", help="where to write (default: RUN_DIR)")
+    p.set_defaults(func=_cmd_plot)
+    return p
