@@ -6,6 +6,7 @@
 """
 
 from uvms_wbc.sim.recorder import RunFileError
+from uvms_wbc.viz.plots import PlotError, plot_comparison, plot_run
 from uvms_wbc.viz.replay import (
     DEFAULT_FPS,
     FORCE_SCALE,
@@ -22,6 +23,7 @@ from uvms_wbc.viz.stack_state import StackState, stack_state
 __all__ = [
     "DEFAULT_FPS",
     "FORCE_SCALE",
+    "PlotError",
     "Replay",
     "ReplayRun",
     "ReplayServer",
@@ -30,6 +32,8 @@ __all__ = [
     "build_replay",
     "frame_rows",
     "load_replay_run",
+    "plot_comparison",
+    "plot_run",
     "replay_html",
     "serve_replay",
     "stack_state",

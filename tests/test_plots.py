@@ -1,0 +1,120 @@
+"""PNG figures of a run (paper Figs. 4-16): written, not blank, labelled with units; comparison of runs;
+missing channels skip one figure with a warning; bad run folders raise RunFileError."""
+
+from __future__ import annotations
+
+import matplotlib.image as mpimg
+import numpy as np
+import pytest
+from _synthetic_run import make_synthetic_run
+from matplotlib.figure import Figure
+
+from uvms_wbc.sim.recorder import RunFileError, RunRecorder
+from uvms_wbc.viz import load_replay_run, plots
+from uvms_wbc.viz.plots import ee_velocity_normal, insertion_times, plot_comparison, plot_run
+
+FIGURES = ["tangential_moments.png", "ee_quaternion.png", "normal_moment_force.png", "vehicle_velocity.png",
+           "joint_velocity.png", "ee_velocity_x.png"]
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory, robot):
+    base = tmp_path_factory.mktemp("runs")
+    return {
+        "CWBC": make_synthetic_run(base / "cwbc", controller="cwbc", robot=robot),
+        "HWBC": make_synthetic_run(base / "hwbc", controller="hwbc", force_ripple=6.0, seed=1, robot=robot),
+        "stopped": make_synthetic_run(base / "stopped", complete=False, stop_at=4.5, robot=robot),
+    }
+
+
+def _not_blank(path, min_std=0.04, min_ink=0.02) -> tuple[float, float]:
+    img = mpimg.imread(path)[..., :3]
+    grey = img.mean(axis=2)
+    ink = float((grey < 0.9).mean())
+    assert grey.std() > min_std and ink > min_ink, f"{path.name} looks blank (std {grey.std():.3f}, ink {ink:.3f})"
+    return float(grey.std()), ink
+
+
+def _copy_without(src, dst, drop: str):
+    run = load_replay_run(src)
+    arrays = {n: a for n, a in run.run.arrays.items() if n != drop}
+    attrs = {k: v for k, v in run.attrs.items() if k not in ("schema", "complete", "stop_reason")}
+    rec = RunRecorder(dst / "run.h5", {n: (a.shape[1:], a.dtype.str) for n, a in arrays.items()}, attrs)
+    for k in range(len(run.t)):
+        rec.append(**{n: a[k] for n, a in arrays.items()})
+    rec.close(True, "finished")
+    return dst
+
+
+def test_plot_run_writes_the_paper_figures(runs):
+    paths = plot_run(runs["CWBC"])
+    assert [p.name for p in paths] == FIGURES
+    for p in paths:
+        assert p.parent == runs["CWBC"] and p.stat().st_size > 10_000
+        _not_blank(p)
+
+
+def test_the_blank_check_catches_a_blank_figure(tmp_path):
+    path = tmp_path / "blank.png"
+    Figure(figsize=(8, 5)).savefig(path, dpi=120)
+    with pytest.raises(AssertionError, match="looks blank"):
+        _not_blank(path)
+
+
+def test_axes_carry_units_and_titles_name_the_run(runs, monkeypatch, tmp_path):
+    figures: list[Figure] = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    plot_run(runs["stopped"], out_dir=tmp_path)
+    assert len(figures) == len(FIGURES)
+    for fig in figures:
+        title = fig.get_suptitle()
+        assert "synthetic_fixed_contact (cwbc)" in title and "paper Fig" in title
+        assert "stopped early at t = 4.50 s" in title
+        for ax in fig.axes:
+            assert "[" in ax.get_ylabel() and ax.get_ylabel().endswith("]"), ax.get_ylabel()
+        assert fig.axes[-1].get_xlabel() == "time [s]"
+
+
+def test_insertion_time_and_end_effector_velocity(runs):
+    run = load_replay_run(runs["CWBC"])
+    assert insertion_times(run) == [pytest.approx(2.7)]
+    vel, how = ee_velocity_normal(run)
+    assert "J_m^I zeta" in how and "wall normal" in how
+    fd = np.gradient(run["p_ee"] @ np.asarray(run.attrs["wall_normal_I"]), run.t)
+    assert np.abs(vel - fd)[2:-2].max() < 2e-3 and np.abs(vel).max() > 0.03
+
+
+def test_plot_comparison_overlays_runs(runs, tmp_path):
+    out = plot_comparison({k: runs[k] for k in ("CWBC", "HWBC")}, tmp_path / "force.png")
+    assert out.is_file()
+    _not_blank(out)
+    out = plot_comparison(runs, tmp_path / "sub" / "vel.png", quantity="ee_velocity_x")
+    _not_blank(out)
+    with pytest.raises(ValueError, match="unknown quantity 'torque'"):
+        plot_comparison(runs, tmp_path / "x.png", quantity="torque")
+    with pytest.raises(ValueError, match="at least one run"):
+        plot_comparison({}, tmp_path / "x.png")
+
+
+def test_a_missing_channel_skips_its_figure(runs, tmp_path):
+    lean = _copy_without(runs["CWBC"], tmp_path / "lean", "quat_ee")
+    with pytest.warns(RuntimeWarning, match=r"ee_quaternion.png not drawn: .*channel 'quat_ee' missing"):
+        paths = plot_run(lean)
+    assert [p.name for p in paths] == [f for f in FIGURES if f != "ee_quaternion.png"]
+    # without v, the end-effector velocity comes from finite differences of p_ee
+    no_v = _copy_without(runs["CWBC"], tmp_path / "no_v", "v")
+    with pytest.warns(RuntimeWarning) as caught:
+        paths = plot_run(no_v)
+    assert sorted(str(w.message).split(" not drawn")[0] for w in caught) == ["joint_velocity.png",
+                                                                            "vehicle_velocity.png"]
+    assert "ee_velocity_x.png" in [p.name for p in paths]
+    assert "finite differences" in ee_velocity_normal(load_replay_run(no_v))[1]
+
+
+def test_bad_run_folders_raise_named_errors(tmp_path):
+    with pytest.raises(RunFileError, match="run folder not found"):
+        plot_run(tmp_path / "missing")
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "run.h5").write_bytes(b"\x00" * 512)
+    with pytest.raises(RunFileError, match="unreadable run file"):
+        plot_comparison({"a": tmp_path / "junk"}, tmp_path / "x.png")

@@ -1,0 +1,347 @@
+"""PNG figures of a recorded run, after the paper's Sec. 5 (Figs. 4-16): :func:`plot_run` and
+:func:`plot_comparison`.
+
+Figures of one run (written into the run folder):
+
+===========================  ==============================================================  ============
+file                         content                                                         paper
+===========================  ==============================================================  ============
+``tangential_moments.png``   ``x_n``, ``y_n`` [m] and their references                       Figs. 4, 9
+``ee_quaternion.png``        E's attitude quaternion (w, x, y, z) in I and its reference     Figs. 5, 10
+``normal_moment_force.png``  ``a_n`` [m] and the contact force [N] (true, measured, reference),  Figs. 6, 11
+                             with L_f's insertion marked
+``vehicle_velocity.png``     ``zeta[0:6]``: B's linear [m/s] and angular [rad/s] velocity in B  Figs. 7, 12
+``joint_velocity.png``       ``zeta[6:]`` [rad/s]                                            Figs. 8, 13
+``ee_velocity_x.png``        E's linear velocity along the wall normal, in I [m/s]           Fig. 16
+===========================  ==============================================================  ============
+
+:func:`plot_comparison` overlays one quantity (the contact force by default) of several runs: Figs. 14, 15.
+
+Every plot shades the transitions (rows with a finite ``alpha``) and marks where L_f enters the stack.
+Matplotlib is used through :class:`matplotlib.figure.Figure` (the Agg canvas): no pyplot state, no display.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from uvms_wbc.sim.recorder import RunFileError
+from uvms_wbc.viz.run_data import ReplayRun, load_replay_run
+
+DPI = 120
+FORCE_LEVEL = "L_f"
+REF_STYLE = {"linestyle": "--", "linewidth": 1.2, "color": "0.25"}
+COMPARABLE = ("force", "force_measured", "a_n", "x_n", "y_n", "ee_velocity_x")
+
+
+class PlotError(RunFileError):
+    """A run lacks what a plot needs (the message names the channel)."""
+
+
+# ---------------------------------------------------------------------- helpers
+def _spans(mask: np.ndarray) -> list[tuple[int, int]]:
+    """``[(start, stop)]`` row ranges where ``mask`` is True (stop exclusive)."""
+    edges = np.diff(np.concatenate([[0], mask.astype(int), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
+
+
+def insertion_times(run: ReplayRun, level: str = FORCE_LEVEL) -> list[float]:
+    """Times [s] at which ``level`` becomes active: from ``level_position`` when the run has it, else from
+    the ``events`` whose text names the level."""
+    pos = run.get("level_position")
+    names = run.attrs.get("level_names")
+    if pos is not None and pos.ndim == 2 and isinstance(names, list) and level in names:
+        active = pos[:, names.index(level)] >= 0
+        rising = np.flatnonzero(active[1:] & ~active[:-1]) + 1
+        return [float(run.t[i]) for i in rising]
+    events = run.attrs.get("events")
+    out = []
+    for e in events if isinstance(events, list) else []:
+        if isinstance(e, dict) and level in str(e.get("what", "")):
+            try:
+                out.append(float(e["t"]))
+            except (KeyError, TypeError, ValueError):
+                continue
+    return out[:1]
+
+
+def _decorate(ax: Axes, run: ReplayRun, label_events: bool = False) -> None:
+    """Shade transitions and mark L_f's insertion on ``ax``."""
+    t = run.t
+    alpha = run.get("alpha")
+    if alpha is not None and alpha.ndim == 1:
+        for i, (a, b) in enumerate(_spans(np.isfinite(alpha))):
+            ax.axvspan(t[a], t[min(b, len(t) - 1)], color="#f5d76e", alpha=0.35, linewidth=0,
+                       label="transition" if label_events and i == 0 else None)
+    for i, ti in enumerate(insertion_times(run)):
+        ax.axvline(ti, color="tab:purple", linestyle=":", linewidth=1.4,
+                   label=f"{FORCE_LEVEL} inserted" if label_events and i == 0 else None)
+    ax.grid(True, alpha=0.3)
+
+
+def _title(run: ReplayRun, what: str, paper: str) -> str:
+    text = f"{what} — {run.title()}"
+    if not run.complete:
+        text += f"\n(stopped early at t = {float(run.t[-1]):.2f} s: {run.stop_reason})"
+    return f"{text}   [{paper}]"
+
+
+def _need(run: ReplayRun, name: str, columns: int | None = None) -> np.ndarray:
+    a = run.get(name)
+    if a is None:
+        raise PlotError(f"{run.path}: channel '{name}' missing")
+    if columns is not None and (a.ndim != 2 or a.shape[1] < columns):
+        raise PlotError(f"{run.path}: channel '{name}' has shape {a.shape}, expected (rows, {columns})")
+    return a
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    fig.savefig(path, dpi=DPI)
+    return path
+
+
+def _figure(rows: int, height: float = 2.3) -> tuple[Figure, list[Axes]]:
+    fig = Figure(figsize=(8.0, 1.0 + height * rows), layout="constrained")
+    axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
+    return fig, list(axes)
+
+
+# ---------------------------------------------------------------------- one figure each
+def plot_tangential_moments(run: ReplayRun, path: Path) -> Path:
+    """``x_n``, ``y_n`` [m] and their references against time."""
+    s = _need(run, "s", 2)
+    s_ref = run.get("s_ref")
+    fig, axes = _figure(2)
+    for i, (ax, name) in enumerate(zip(axes, ("x_n", "y_n"), strict=True)):
+        ax.plot(run.t, s[:, i], label=name, color="tab:blue")
+        if s_ref is not None and s_ref.ndim == 2:
+            ax.plot(run.t, s_ref[:, i], label=f"{name} reference", **REF_STYLE)
+        _decorate(ax, run, label_events=i == 0)
+        ax.set_ylabel(f"{name} [m]")
+        ax.legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(_title(run, "Tangential image moments", "paper Figs. 4, 9"), fontsize=10)
+    return _save(fig, path)
+
+
+def _align_quaternions(quat: np.ndarray, ref: np.ndarray | None) -> np.ndarray:
+    """Flip the sign of rows of ``quat`` (w, x, y, z) so each is in the reference's hemisphere (or, without
+    a reference, continuous): q and -q are the same attitude."""
+    out = np.array(quat, float)
+    if ref is not None:
+        out[np.einsum("ij,ij->i", out, ref) < 0] *= -1.0
+        return out
+    for k in range(1, len(out)):
+        if out[k] @ out[k - 1] < 0:
+            out[k] *= -1.0
+    return out
+
+
+def plot_ee_quaternion(run: ReplayRun, path: Path) -> Path:
+    """E's unit quaternion (w, x, y, z) in I and its reference."""
+    ref = run.get("quat_ee_ref")
+    ref = ref if ref is not None and ref.ndim == 2 and ref.shape[1] == 4 else None
+    quat = _align_quaternions(_need(run, "quat_ee", 4), ref)
+    fig, axes = _figure(4, height=1.5)
+    for i, (ax, name) in enumerate(zip(axes, ("w", "x", "y", "z"), strict=True)):
+        ax.plot(run.t, quat[:, i], color="tab:blue", label=f"q_{name}")
+        if ref is not None:
+            ax.plot(run.t, ref[:, i], label=f"q_{name} reference", **REF_STYLE)
+        _decorate(ax, run, label_events=i == 0)
+        ax.set_ylabel(f"q_{name} [-]")
+        ax.legend(loc="best", fontsize=7)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(_title(run, "End-effector quaternion (E in I)", "paper Figs. 5, 10"), fontsize=10)
+    return _save(fig, path)
+
+
+def plot_normal_moment_force(run: ReplayRun, path: Path) -> Path:
+    """``a_n`` [m] with its reference, and the normal contact force [N]: true, measured, reference."""
+    s = _need(run, "s", 3)
+    force = _need(run, "force_true")
+    s_ref = run.get("s_ref")
+    fig, axes = _figure(2, height=2.6)
+    ax = axes[0]
+    ax.plot(run.t, s[:, 2], color="tab:blue", label="a_n")
+    if s_ref is not None and s_ref.ndim == 2 and s_ref.shape[1] >= 3:
+        ax.plot(run.t, s_ref[:, 2], label="a_n reference", **REF_STYLE)
+    _decorate(ax, run, label_events=True)
+    ax.set_ylabel("a_n [m]")
+    ax.legend(loc="best", fontsize=8)
+    ax = axes[1]
+    measured = run.get("force_measured")
+    if measured is not None:
+        ax.plot(run.t, measured, color="tab:orange", alpha=0.5, linewidth=0.8, label="measured")
+    ax.plot(run.t, force, color="tab:green", linewidth=1.6, label="true")
+    ref = run.get("force_ref")
+    if ref is not None:
+        ax.plot(run.t, ref, label="reference", **REF_STYLE)
+    _decorate(ax, run, label_events=True)
+    ax.set_ylabel("normal contact force [N]")
+    ax.set_xlabel("time [s]")
+    ax.legend(loc="best", fontsize=8)
+    fig.suptitle(_title(run, "Normal image moment and contact force", "paper Figs. 6, 11"), fontsize=10)
+    return _save(fig, path)
+
+
+def plot_vehicle_velocity(run: ReplayRun, path: Path) -> Path:
+    """``zeta[0:6]``: B's linear velocity (u, v, w) [m/s] and angular velocity (p, q, r) [rad/s], in B."""
+    v = _need(run, "v", 6)
+    fig, axes = _figure(2)
+    for i, name in enumerate(("u", "v", "w")):
+        axes[0].plot(run.t, v[:, i], label=name)
+    for i, name in enumerate(("p", "q", "r")):
+        axes[1].plot(run.t, v[:, 3 + i], label=name)
+    axes[0].set_ylabel("linear, in B [m/s]")
+    axes[1].set_ylabel("angular, in B [rad/s]")
+    for i, ax in enumerate(axes):
+        _decorate(ax, run, label_events=i == 0)
+        ax.legend(loc="best", fontsize=8, ncol=4)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(_title(run, "Vehicle velocities", "paper Figs. 7, 12"), fontsize=10)
+    return _save(fig, path)
+
+
+def plot_joint_velocity(run: ReplayRun, path: Path) -> Path:
+    """``zeta[6:]``: the joint rates [rad/s]."""
+    v = _need(run, "v", 7)
+    fig, axes = _figure(1, height=3.5)
+    ax = axes[0]
+    for j in range(6, v.shape[1]):
+        ax.plot(run.t, v[:, j], label=f"q_{j - 5}")
+    _decorate(ax, run, label_events=True)
+    ax.set_ylabel("joint velocity [rad/s]")
+    ax.set_xlabel("time [s]")
+    ax.legend(loc="best", fontsize=8, ncol=4)
+    fig.suptitle(_title(run, "Joint velocities", "paper Figs. 8, 13"), fontsize=10)
+    return _save(fig, path)
+
+
+def ee_velocity_normal(run: ReplayRun) -> tuple[np.ndarray, str]:
+    """E's linear velocity along the wall normal, in I [m/s] (K,), and how it was obtained.
+
+    From the robot of the run (``urdf`` attribute) and ``q``, ``v``: ``n^T J_m^I[:3] zeta`` with E's
+    LOCAL_WORLD_ALIGNED Jacobian; without ``v`` or the frame, by central differences of ``p_ee``. The normal
+    is ``wall_normal_I``, or I's x axis (the paper's Fig. 16) when the run does not give it.
+    """
+    normal = run.attrs.get("wall_normal_I")
+    try:
+        n = np.asarray(normal, float).reshape(3)
+        n = n / np.linalg.norm(n)
+        axis = "wall normal"
+    except (TypeError, ValueError):
+        n, axis = np.array([1.0, 0.0, 0.0]), "x axis of I"
+    v = run.get("v")
+    try:
+        robot = run.robot_models()
+    except RunFileError:
+        robot = None
+    if v is not None and robot is not None and robot.ee_frame_id is not None and v.shape[1] == robot.model.nv:
+        model, data = robot.model, robot.model.createData()
+        out = np.empty(len(run.t))
+        for k, (qk, vk) in enumerate(zip(run["q"], v, strict=True)):
+            pin.forwardKinematics(model, data, qk, vk)
+            out[k] = n @ pin.getFrameVelocity(model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED).linear
+        return out, f"along the {axis}, from J_m^I zeta"
+    p = _need(run, "p_ee", 3)
+    if len(run.t) < 2:
+        raise PlotError(f"{run.path}: one row is not enough to differentiate 'p_ee'")
+    return np.gradient(p @ n, run.t), f"along the {axis}, finite differences of p_ee"
+
+
+def plot_ee_velocity_x(run: ReplayRun, path: Path) -> Path:
+    """E's velocity along the wall normal (the force direction) [m/s]."""
+    vel, how = ee_velocity_normal(run)
+    fig, axes = _figure(1, height=3.2)
+    ax = axes[0]
+    ax.plot(run.t, vel, color="tab:red", label="v_E . n")
+    _decorate(ax, run, label_events=True)
+    ax.set_ylabel("E velocity along n, in I [m/s]")
+    ax.set_xlabel("time [s]")
+    ax.legend(loc="best", fontsize=8)
+    fig.suptitle(_title(run, f"End-effector velocity {how}", "paper Fig. 16"), fontsize=10)
+    return _save(fig, path)
+
+
+FIGURES: dict[str, Callable[[ReplayRun, Path], Path]] = {
+    "tangential_moments.png": plot_tangential_moments,
+    "ee_quaternion.png": plot_ee_quaternion,
+    "normal_moment_force.png": plot_normal_moment_force,
+    "vehicle_velocity.png": plot_vehicle_velocity,
+    "joint_velocity.png": plot_joint_velocity,
+    "ee_velocity_x.png": plot_ee_velocity_x,
+}
+
+
+def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
+    """Write the figures of one run (see the module table) into ``out_dir`` (default: the run folder) and
+    return their paths. A figure whose channels the run lacks is skipped with a warning naming the channel;
+    a missing, partial or corrupt run raises :class:`RunFileError`."""
+    run = load_replay_run(run_dir)
+    out = Path(out_dir) if out_dir is not None else run.path.parent
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, draw in FIGURES.items():
+        try:
+            written.append(draw(run, out / name))
+        except PlotError as exc:
+            warnings.warn(f"{name} not drawn: {exc}", RuntimeWarning, stacklevel=2)
+    return written
+
+
+# ---------------------------------------------------------------------- several runs
+def _quantity(run: ReplayRun, quantity: str) -> tuple[np.ndarray, str]:
+    if quantity == "force":
+        return _need(run, "force_true"), "normal contact force [N]"
+    if quantity == "force_measured":
+        return _need(run, "force_measured"), "measured normal force [N]"
+    if quantity in ("a_n", "x_n", "y_n"):
+        return _need(run, "s", 3)[:, ("x_n", "y_n", "a_n").index(quantity)], f"{quantity} [m]"
+    if quantity == "ee_velocity_x":
+        return ee_velocity_normal(run)[0], "E velocity along the wall normal [m/s]"
+    raise ValueError(f"unknown quantity {quantity!r} (one of {', '.join(COMPARABLE)})")
+
+
+def plot_comparison(run_dirs: dict[str, str | Path], out_path: str | Path, quantity: str = "force") -> Path:
+    """Overlay ``quantity`` of several runs (``{label: run folder}``) in one PNG at ``out_path``: the contact
+    force (paper Figs. 14, 15), or ``force_measured``, ``a_n``, ``x_n``, ``y_n``, ``ee_velocity_x`` (Fig. 16).
+    The first run's reference (``force_ref`` or ``s_ref``) is drawn dashed and each run's L_f insertion dotted.
+    """
+    if quantity not in COMPARABLE:
+        raise ValueError(f"unknown quantity {quantity!r} (one of {', '.join(COMPARABLE)})")
+    if not run_dirs:
+        raise ValueError("plot_comparison needs at least one run")
+    runs = {label: load_replay_run(d) for label, d in run_dirs.items()}
+    fig, axes = _figure(1, height=3.6)
+    ax = axes[0]
+    ylabel = quantity
+    for i, (label, run) in enumerate(runs.items()):
+        values, ylabel = _quantity(run, quantity)
+        suffix = "" if run.complete else f" (stopped at {float(run.t[-1]):.1f} s)"
+        line = ax.plot(run.t, values, linewidth=1.4, label=f"{label}{suffix}")[0]
+        for ti in insertion_times(run):
+            ax.axvline(ti, color=line.get_color(), linestyle=":", linewidth=1.0)
+        if i == 0:
+            ref = run.get("force_ref") if quantity.startswith("force") else None
+            if quantity in ("a_n", "x_n", "y_n") and run.get("s_ref") is not None:
+                ref = run["s_ref"][:, ("x_n", "y_n", "a_n").index(quantity)]
+            if ref is not None:
+                ax.plot(run.t, ref, label="reference", **REF_STYLE)
+    ax.grid(True, alpha=0.3)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.legend(loc="best", fontsize=8)
+    first = next(iter(runs.values()))
+    scenario = first.attrs.get("scenario_name") or first.path.parent.name
+    fig.suptitle(f"{ylabel.split(' [')[0].capitalize()}: {', '.join(runs)} — {scenario}   "
+                 "[paper Figs. 14, 15]", fontsize=10)
+    out = Path(out_path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return _save(fig, out)
