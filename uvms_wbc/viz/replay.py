@@ -47,7 +47,7 @@ FORCE_SCALE = 0.02          # [m / N] arrow length per newton
 FORCE_MIN = 1e-6            # [N] below this the arrow is hidden
 ROOT = "replay"
 MAX_LABELS = 24             # distinct stack / transition labels drawn as sprites
-VIEW_DIRECTION = np.array([-0.2, -1.0, 0.12])    # from the scene centre to the viewer's camera, in V
+VIEW_DIRECTION = np.array([0.05, -1.0, 0.55])    # from the scene centre to the viewer's camera, in V
 BACKGROUND_TOP, BACKGROUND_BOTTOM = [0.62, 0.78, 0.88], [0.10, 0.22, 0.36]
 
 

@@ -97,7 +97,7 @@ def draw_wall(node: meshcat.Visualizer, point_I: np.ndarray, normal_I: np.ndarra
     node.set_transform(homogeneous(R, on_plane + 0.5 * thickness * n))
 
 
-def draw_target_points(node: meshcat.Visualizer, points_I: np.ndarray, radius: float = 0.008) -> None:
+def draw_target_points(node: meshcat.Visualizer, points_I: np.ndarray, radius: float = 0.012) -> None:
     """One small sphere per target point (``points_I``: (N, 3) in I)."""
     for i, p in enumerate(np.asarray(points_I, float)):
         child = node[f"p{i}"]
