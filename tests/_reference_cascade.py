@@ -105,3 +105,42 @@ def qp_cascade(
     x = _solve(np.eye(n), np.zeros(n), G, h, lb, ub, solver)
     assert x is not None, f"reference {solver} failed on the minimum-norm level"
     return x, np.array(norms)
+
+
+def random_stack(
+    rng: np.random.Generator,
+    n: int,
+    kinds: Sequence[str],
+    *,
+    max_rows: int = 3,
+    duplicate: Sequence[bool] = (),
+    width: float = 0.5,
+) -> list[Level]:
+    """A random stack for the tests: one level per entry of ``kinds``.
+
+    ``kinds``: ``"eq"`` (equality rows), ``"ineq"`` (two-sided), ``"upper"`` (``-inf`` below),
+    ``"mixed"`` (equality and inequality rows). ``duplicate[k]`` copies the first row of a random
+    higher level into level k (an exactly rank-deficient stack, the case that breaks naive fixing).
+    """
+    levels: list[Level] = []
+    for k, kind in enumerate(kinds):
+        m = int(rng.integers(1, max_rows + 1))
+        J = rng.standard_normal((m, n))
+        if k < len(duplicate) and duplicate[k] and levels:
+            src = levels[int(rng.integers(len(levels)))]
+            J[0] = src.J[0]
+        c = rng.standard_normal(m)
+        half = width * (0.2 + rng.random(m))
+        if kind == "eq":
+            lo, hi = c, c.copy()
+        elif kind == "ineq":
+            lo, hi = c - half, c + half
+        elif kind == "upper":
+            lo, hi = np.full(m, -np.inf), c
+        elif kind == "mixed":
+            eq = rng.random(m) < 0.5
+            lo, hi = np.where(eq, c, c - half), np.where(eq, c, c + half)
+        else:
+            raise ValueError(kind)
+        levels.append(Level(J, lo, hi, f"L{k}"))
+    return levels

@@ -1,5 +1,24 @@
-"""Solvers: weighted (OWBC), strict hierarchical (HWBC) and continuous transitions (CWBC)."""
+"""Solvers for stacks of :class:`Level` (rows ``lower <= J zeta <= upper``), highest priority first.
 
+- OWBC, one weighted QP: :func:`solve_weighted`, :class:`WeightedSolver`.
+- HWBC, the strict cascade of Algorithm 1: :func:`solve_hierarchy`, :class:`HierarchicalSolver`.
+- CWBC, continuous transitions (Algorithms 2 and 3): :func:`solve_insert`, :func:`solve_remove`,
+  :func:`solve_swap`, :class:`ContinuousSolver`, and the scheduler :class:`TransitionStack`.
+- Activation profiles for ``alpha(t)``: :data:`ACTIVATIONS`, :func:`get_activation`.
+
+The solvers know nothing of UVMSs: they take matrices and bounds.
+"""
+
+from uvms_wbc.solvers.activation import (
+    ACTIVATIONS,
+    cosine_ramp,
+    get_activation,
+    linear,
+    sigmoid,
+    smootherstep,
+    smoothstep,
+    transition_alpha,
+)
 from uvms_wbc.solvers.diagnostics import Diagnostics, LevelReport, SolveResult
 from uvms_wbc.solvers.exceptions import (
     ActivationError,
@@ -11,10 +30,20 @@ from uvms_wbc.solvers.exceptions import (
 )
 from uvms_wbc.solvers.hierarchical import HierarchicalSolver, solve_hierarchy
 from uvms_wbc.solvers.level import Level
+from uvms_wbc.solvers.transitions import (
+    ContinuousSolver,
+    TransitionStack,
+    solve_insert,
+    solve_remove,
+    solve_swap,
+)
+from uvms_wbc.solvers.weighted import WeightedSolver, solve_weighted
 
 __all__ = [
+    "ACTIVATIONS",
     "ActivationError",
     "BoundsOrderError",
+    "ContinuousSolver",
     "Diagnostics",
     "HierarchicalSolver",
     "IterationLimitError",
@@ -23,6 +52,19 @@ __all__ = [
     "SolveResult",
     "SolverError",
     "StackError",
+    "TransitionStack",
     "UnknownLevelError",
+    "WeightedSolver",
+    "cosine_ramp",
+    "get_activation",
+    "linear",
+    "sigmoid",
+    "smootherstep",
+    "smoothstep",
     "solve_hierarchy",
+    "solve_insert",
+    "solve_remove",
+    "solve_swap",
+    "solve_weighted",
+    "transition_alpha",
 ]

@@ -10,46 +10,47 @@ hard variable bounds ``lb <= zeta <= ub`` above every level. Level k minimises i
 and the answer is the minimum-norm point of ``S_N`` (a final level ``min ||zeta||^2``), so it is
 unique. No lower level can make a higher level's residual worse, by construction.
 
-Formulation of one level (our choice; exact, see the notes in the docstrings below):
+Formulation (our choice; exact up to the tolerances below):
 
-- The rows of level k split into equality rows E (``lower == upper``, target ``b``) and inequality
-  rows I. The level QP over ``x = (zeta, w_I)`` is::
-
-      min  ||J_E zeta - b||^2 + ||w_I||^2 + damping ||zeta||^2
-      s.t. lower_I <= J_I zeta - w_I <= upper_I          (own inequality rows, slacked as in (42))
-           Q zeta = Q zeta_cur                           (fixed directions of the levels above)
-           l_j + w_j* - tol <= J_j zeta <= u_j + w_j* + tol   for every inequality row j above
-           lb <= zeta <= ub                              (ProxSuite box)
-
-  Equality rows need no slack variable: their least-squares term goes into the objective, which is
-  the same optimum as (42) with ``w = J zeta - b`` eliminated.
-- What the levels above fix is kept in two forms. The *fixed directions*: at level k the solution
-  makes ``J_E zeta`` (and ``J_r zeta = bound + w_r*`` for every violated inequality row) the same at
-  every optimal point, so these rows are frozen. We freeze them as an orthonormal basis ``Q`` of the
-  row space they add (from an SVD of the rows projected on the free subspace ``N``), with the
-  right-hand side ``Q zeta_cur`` taken from the current point. So the equality block is always
-  well conditioned and consistent, even when a lower level repeats a higher level's rows
-  (rank-deficient stacks): no 1e-9 infeasibility can build up. The *relaxed inequality rows* of
-  (42) stay as inequality rows, widened by ``tol`` (``feasibility_tol``).
-- Closed-form certificate (``closed_form=True``, the default). Before calling ProxSuite, each
-  level solves its equality relaxation (drop every inequality row, minimise over the affine set
-  ``zeta_cur + span(N)``) by an SVD. If that point satisfies every inequality row of the level and
-  above and the bounds, it is optimal for the level (a relaxation's minimiser that is feasible is a
-  minimiser), and the QP is skipped. An inequality-only level whose rows the current point already
-  satisfies has ``w* = 0`` and needs no QP either. Otherwise ProxSuite solves the level QP above.
-  With ``closed_form=False`` every level (and the final minimum-norm level) goes through ProxSuite.
+- What the levels above leave is an affine set ``zeta_cur + span(N)`` (N: orthonormal basis of the
+  free directions, from SVDs of the rows each level freezes) intersected with the relaxed
+  inequality rows of (42), ``l_j + w_j* - tol <= J_j zeta <= u_j + w_j* + tol``, and the bounds. A
+  level freezes ``J_E zeta`` of its equality rows (the same at every optimal point), and
+  ``J_r zeta = bound + w_r*`` of every violated inequality row; those directions leave N. A row
+  that a lower level repeats is dependent on frozen directions, and the SVD sees it: no
+  accumulation of 1e-9 inconsistencies between "fixed" equalities can make a QP infeasible.
+- Closed-form certificate (``closed_form=True``, the default). The chain of equality relaxations
+  (drop every inequality row; each level a least-squares step ``zeta + N y`` from an SVD, then the
+  minimum-norm point) is computed first. If its end point satisfies every inequality row and bound
+  it lies in every level's relaxed optimal set, which certifies every level at once (a
+  relaxation's minimiser that is feasible is a minimiser), and no QP is solved. Otherwise the
+  levels are taken one by one: a level whose closed-form point is feasible (or an inequality-only
+  level whose rows the current point satisfies, ``w* = 0``) is certified; the others go to
+  ProxSuite. With ``closed_form=False`` every level and the final minimum-norm level are QPs.
   Both modes give the same answer (the tests check it).
+- The level QP is posed in the free coordinates, ``zeta = zeta_cur + N y``, over ``x = (y, w_I)``::
+
+      min  ||J_E N y - e||^2 + ||w_I||^2 + damping ||zeta_cur + N y||^2      (e = b - J_E zeta_cur)
+      s.t. l_I - J_I zeta_cur <= J_I N y - w_I <= u_I - J_I zeta_cur          (own rows, (42))
+           relaxed rows above and the bounds, as rows on y
+
+  so no equality block is needed, and the fixed directions stay fixed to rounding. Equality rows
+  need no slack: their least-squares term is (42) with ``w = J zeta - b`` eliminated. Before a QP,
+  rows with no component left in span(N) (constant from here on) are dropped and rows that are
+  parallel in span(N) are merged (bounds intersected): degenerate copies of one constraint made
+  ProxSuite stall at max_iter on a feasible problem.
 - Warm start: one ProxSuite ``dense.QP`` per (branch, level position), kept between calls; its
   ``initial_guess`` is set to WARM_START_WITH_PREVIOUS_RESULT before ``init`` (changing it after
   ``init`` segfaults ProxSuite 0.8), and later calls use ``update`` + ``solve``. A workspace is
-  rebuilt only when its sizes change (a level's row count, the rank of the fixed directions, or the
-  number of inequality rows above it).
+  rebuilt only when its sizes change (free dimension, a level's row count, or the number of
+  inequality rows above it): constant while the stack's structure is.
 - Failure policy: a QP that ends in any status other than PROXQP_SOLVED (or with a non-finite x) is
-  retried once on a freshly built workspace (a run stopped by ``max_iter`` whose residuals are below
-  ``accept_tol`` is kept instead, reported as ``"inaccurate"``); if that fails too, :class:`IterationLimitError`
-  (status MAX_ITER_REACHED) or :class:`SolverError` is raised, naming the level. Nothing is
-  returned in that case. (:class:`~uvms_wbc.solvers.transitions.TransitionStack` can hold the
-  previous zeta instead, flagged.)
+  retried on a fresh workspace, then on one with ProxSuite's other penalty-update rule; a run
+  stopped by ``max_iter`` with residuals below ``accept_tol`` (and a duality gap below
+  ``sqrt(accept_tol)`` relative) is used if nothing better comes, reported as ``"inaccurate"``.
+  If all fail, :class:`IterationLimitError` (status MAX_ITER_REACHED) or :class:`SolverError` is
+  raised, naming the level: nothing is returned.
+  (:class:`~uvms_wbc.solvers.transitions.TransitionStack` can hold the previous zeta instead, flagged.)
 """
 
 from __future__ import annotations
@@ -89,6 +90,9 @@ _STATUS_MAX_ITER = _PQ.QPSolverOutput.PROXQP_MAX_ITER_REACHED
 _WARM = _PQ.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
 
 Bounds = tuple[ArrayLike, ArrayLike] | None
+
+_PROX = 1e-9
+"""Weight of ``||y||^2`` (y = free coordinates from the current point) added to every level QP."""
 
 
 def _svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -135,24 +139,22 @@ def infer_n(levels: Sequence[Level], n: int | None) -> int:
 
 
 class CascadeState:
-    """What the levels solved so far leave: the current point and the fixed rows.
+    """What the levels solved so far leave: the current point and the rows that bind the rest.
 
     ``z`` is a point of ``S_k``; ``N`` an orthonormal basis (n x d) of the directions still free
-    (``None`` = all of R^n); ``Q[:nq]`` orthonormal rows spanning the fixed directions (the
-    complement of N); ``C, cl, cu`` the stacked inequality rows of the levels so far with their
-    relaxed bounds.
+    (``None`` = all of R^n); ``C, cl, cu`` the stacked inequality rows of the levels so far with
+    their relaxed bounds. ``methods``, ``statuses``, ``iters`` log one entry per level.
     """
 
     __slots__ = (
         "C",
         "N",
-        "Q",
         "cl",
+        "csq",
         "cu",
         "depth",
         "iters",
         "methods",
-        "nq",
         "qp_count",
         "statuses",
         "total_iterations",
@@ -162,11 +164,10 @@ class CascadeState:
     def __init__(self, z: np.ndarray) -> None:
         self.z = z
         self.N: np.ndarray | None = None
-        self.Q = np.empty((z.shape[0], z.shape[0]))
-        self.nq = 0
         self.C: np.ndarray | None = None
         self.cl: np.ndarray | None = None
         self.cu: np.ndarray | None = None
+        self.csq: np.ndarray | None = None  # squared row norms of C
         self.depth = 0
         self.methods: list[str] = []
         self.statuses: list[str] = []
@@ -175,46 +176,33 @@ class CascadeState:
         self.qp_count = 0
 
     def copy(self) -> CascadeState:
-        """A branch: later pushes on the copy leave this state unchanged."""
+        """A branch: later levels on the copy leave this state unchanged (arrays are never mutated)."""
         c = CascadeState.__new__(CascadeState)
-        c.z, c.N, c.C, c.cl, c.cu = self.z, self.N, self.C, self.cl, self.cu
-        c.Q = self.Q.copy()
-        c.nq = self.nq
+        c.z, c.N, c.C, c.cl, c.cu, c.csq = self.z, self.N, self.C, self.cl, self.cu, self.csq
         c.depth = self.depth
         c.methods, c.statuses, c.iters = list(self.methods), list(self.statuses), list(self.iters)
         c.total_iterations, c.qp_count = self.total_iterations, self.qp_count
         return c
 
-    def fixed_rank(self) -> int:
-        """Number of fixed directions (rows of Q)."""
-        return self.nq
-
-    def fix(self, q: np.ndarray) -> None:
-        """Append fixed directions (orthonormal rows, orthogonal to those already fixed)."""
-        r = q.shape[0]
-        self.Q[self.nq : self.nq + r] = q
-        self.nq += r
+    @property
+    def free_dim(self) -> int:
+        """Dimension d of the directions still free."""
+        return self.z.shape[0] if self.N is None else self.N.shape[1]
 
 
 class _Workspace:
-    """One ProxSuite dense QP of fixed sizes and its preallocated data, reused across steps."""
+    """One ProxSuite dense QP of fixed sizes (no equality block, no box) and its preallocated data.
 
-    __slots__ = ("A", "C", "H", "b", "box", "diag", "fresh", "g", "l", "lb", "qp", "sig", "u", "ub")
+    Variables ``x = (y, w)`` (d + s); the last s inequality rows carry ``-I`` on w (the slacks of
+    (42)) and H has ``I`` on the slack block.
+    """
 
-    def __init__(
-        self,
-        n: int,
-        s: int,
-        nq: int,
-        nc: int,
-        bounds: tuple[np.ndarray, np.ndarray] | None,
-        eps_abs: float,
-        max_iter: int,
-    ) -> None:
-        nv = n + s
-        self.sig = (s, nq, nc)
-        self.box = bounds is not None
-        self.qp = _DENSE.QP(nv, nq, nc, self.box)
+    __slots__ = ("C", "H", "diag", "fresh", "g", "l", "qp", "sig", "u")
+
+    def __init__(self, d: int, s: int, nc: int, eps_abs: float, max_iter: int, bcl: bool = True) -> None:
+        nv = d + s
+        self.sig = (d, s, nc)
+        self.qp = _DENSE.QP(nv, 0, nc, False)
         st = self.qp.settings
         st.initial_guess = _WARM  # must precede init (ProxSuite 0.8 segfaults otherwise)
         st.eps_abs = eps_abs
@@ -222,48 +210,36 @@ class _Workspace:
         st.max_iter = max_iter
         st.verbose = False
         # Our QPs are feasible and bounded by construction (the current point is feasible, the
-        # objective is >= 0); ProxSuite's infeasibility tests give false alarms on these degenerate
-        # problems (seen: PRIMAL_INFEASIBLE from a cold start on a feasible box-limited QP).
-        st.eps_primal_inf = 0.0  # 1e-14 still gave false alarms; 0 switches the tests off
+        # objective is >= 0), and ProxSuite's infeasibility tests gave false alarms on them (seen:
+        # PRIMAL_INFEASIBLE on a feasible QP, with eps_primal_inf = 1e-14); 0 switches them off.
+        st.eps_primal_inf = 0.0
         st.eps_dual_inf = 0.0
         # With a semidefinite H (slack-only objectives) ProxSuite can stop on small residuals at a
         # point that is not optimal (seen: duality gap 0.45 reported as SOLVED); test the gap too.
         st.check_duality_gap = True
         st.eps_duality_gap_abs = 10.0 * eps_abs
         st.eps_duality_gap_rel = 1e-7
+        st.bcl_update = bcl
         self.H = np.zeros((nv, nv))
         if s:
-            self.H[n:, n:] = np.eye(s)
-        self.diag = (np.arange(n), np.arange(n))
+            self.H[d:, d:] = np.eye(s)
+        self.diag = (np.arange(d), np.arange(d))
         self.g = np.zeros(nv)
-        self.A = np.zeros((nq, nv)) if nq else None
-        self.b = np.zeros(nq) if nq else None
         self.C = np.zeros((nc, nv)) if nc else None
         if s:
-            self.C[nc - s :, n:] = -np.eye(s)  # type: ignore[index]
+            self.C[nc - s :, d:] = -np.eye(s)  # type: ignore[index]
         self.l = np.zeros(nc) if nc else None
         self.u = np.zeros(nc) if nc else None
-        if bounds is not None:
-            self.lb = np.full(nv, -np.inf)
-            self.ub = np.full(nv, np.inf)
-            self.lb[:n], self.ub[:n] = bounds
-        else:
-            self.lb = self.ub = None
         self.fresh = True
 
     def run(self) -> tuple[np.ndarray, Any, int]:
         """init (first call) or update, then solve; return a copy of x, the status and iterations."""
         qp = self.qp
         if self.fresh:
-            if self.box:
-                qp.init(self.H, self.g, self.A, self.b, self.C, self.l, self.u, self.lb, self.ub)
-            else:
-                qp.init(self.H, self.g, self.A, self.b, self.C, self.l, self.u)
+            qp.init(self.H, self.g, None, None, self.C, self.l, self.u)
             self.fresh = False
-        elif self.box:
-            qp.update(self.H, self.g, self.A, self.b, self.C, self.l, self.u, l_box=self.lb, u_box=self.ub)
         else:
-            qp.update(self.H, self.g, self.A, self.b, self.C, self.l, self.u)
+            qp.update(self.H, self.g, None, None, self.C, self.l, self.u)
         qp.solve()
         res = qp.results
         return res.x.copy(), res.info.status, int(res.info.iter)
@@ -282,7 +258,8 @@ class HierarchicalSolver:
         eps_abs: ProxSuite absolute tolerance.
         max_iter: ProxSuite iteration limit per QP.
         accept_tol: a QP stopped by ``max_iter`` is still accepted (status ``"inaccurate"``) when its
-            primal and dual residuals and duality gap are below this; 0 makes every stop an error.
+            primal and dual residuals are below this and its duality gap below
+            ``sqrt(accept_tol) * (1 + |objective|)``; 0 makes every stop an error.
         feasibility_tol: widening of the fixed inequality rows of the levels above, and the tolerance
             of the closed-form certificate and of the bounds.
         rank_tol: singular values below ``rank_tol * max(1, s_max)`` do not fix a direction.
@@ -339,6 +316,7 @@ class HierarchicalSolver:
             self._z0 = np.clip(np.zeros(self.n), lb, ub)
             self._lbt = lb - self.feasibility_tol
             self._ubt = ub + self.feasibility_tol
+            self._bounded = np.flatnonzero(np.isfinite(lb) | np.isfinite(ub))
         self._ws: dict[tuple[str, int | str], _Workspace] = {}
 
     # ------------------------------------------------------------------ public API
@@ -425,7 +403,6 @@ class HierarchicalSolver:
         """
         z = st.z
         N = st.N
-        fixed: list[np.ndarray] = []
         cache: list[Any] = []
         ineq: list[Level] = []
         for lev in levels:
@@ -437,11 +414,8 @@ class HierarchicalSolver:
                 NV = Vt.T if N is None else N @ Vt.T
                 z = z + self._ls_increment(U, s, NV, rank, lev._bE - JE @ z, z)  # type: ignore[operator]
                 N_out = NV[:, rank:] if rank else N
-                q_new = NV[:, :rank].T if rank else None
-                entry = (N, U, s, rank, NV, N_out, q_new)
-                if rank:
-                    fixed.append(q_new)  # type: ignore[arg-type]
-                    N = N_out
+                entry = (N, U, s, rank, NV, N_out)
+                N = N_out
             cache.append(entry)
             if lev._JI is not None:
                 ineq.append(lev)
@@ -460,8 +434,6 @@ class HierarchicalSolver:
         out = st.copy()
         out.z = self._clip(z) if minimum_norm else z
         out.N = N
-        for q in fixed:
-            out.fix(q)
         out.depth += len(levels)
         for lev in levels:
             out.methods.append(CLOSED_FORM if lev.J.shape[0] else EMPTY)
@@ -484,29 +456,31 @@ class HierarchicalSolver:
         N = st.N
         JE = level._JE
         JI = level._JI
-        NV = None
+        free = N is None or N.shape[1] > 0
         rank = 0
-        N_out = q_new = None
+        NV = N_out = None
         zc = z
-        if JE is not None and (N is None or N.shape[1] > 0):
+        if JE is not None and free:
             if entry is not None and entry[0] is N:
-                _, U, s, rank, NV, N_out, q_new = entry
+                _, U, s, rank, NV, N_out = entry
             else:
                 U, s, Vt = _svd(JE if N is None else JE @ N)
                 rank = self._rank(s)
                 NV = Vt.T if N is None else N @ Vt.T
                 N_out = NV[:, rank:]
-                q_new = NV[:, :rank].T
             if self.closed_form:
                 zc = z + self._ls_increment(U, s, NV, rank, level._bE - JE @ z, z)  # type: ignore[operator]
-        if self.closed_form and self._certify(st, zc, level, zc is not z):
+        if not free or (self.closed_form and self._certify(st, zc, level, zc is not z)):
+            # certified closed-form step (or nothing left free: the level only reads its residual)
             st.z = zc
             st.methods.append(CLOSED_FORM)
             st.statuses.append(SOLVED)
             st.iters.append(0)
             if JI is not None:
+                v = JI @ zc
+                w = v - np.clip(v, level._lI, level._uI)
                 tol = self.feasibility_tol
-                self._append_rows(st, JI, level._lI - tol, level._uI + tol)  # type: ignore[operator]
+                self._append_rows(st, JI, level._lI + w - tol, level._uI + w + tol)  # type: ignore[operator]
         else:
             zq, status, iters = self._level_qp(st, level, key)
             st.z = zq
@@ -525,18 +499,15 @@ class HierarchicalSolver:
                     lo = (level._lI + w - tol)[keep]  # type: ignore[operator]
                     hi = (level._uI + w + tol)[keep]  # type: ignore[operator]
                     self._append_rows(st, JI[keep], lo, hi)
-                if viol.any() and (N is None or N.shape[1] > 0):
-                    # A violated row sits at bound + w* at every optimal point: freeze it as a fixed
-                    # direction (and not also as a relaxed inequality row: that duplicate made the
-                    # next QPs degenerate enough for ProxSuite to stall at max_iter).
+                if viol.any():
+                    # A violated row sits at bound + w* at every optimal point: freeze its direction
+                    # (and drop it from the inequality rows, where it would only be a degenerate copy).
                     R = JI[viol] if JE is None else np.vstack((JE, JI[viol]))
                     _, s, Vt = _svd(R if N is None else R @ N)
                     rank = self._rank(s)
                     NV = Vt.T if N is None else N @ Vt.T
                     N_out = NV[:, rank:]
-                    q_new = NV[:, :rank].T
         if rank > 0:
-            st.fix(q_new)  # type: ignore[arg-type]
             st.N = N_out
 
     def _finish(self, st: CascadeState, branch: str) -> None:
@@ -608,68 +579,131 @@ class HierarchicalSolver:
 
     @staticmethod
     def _append_rows(st: CascadeState, J: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+        """Append relaxed inequality rows ``lo <= J zeta <= hi`` (new arrays: branches share the old)."""
+        sq = np.einsum("ij,ij->i", J, J)
         if st.C is None:
-            st.C, st.cl, st.cu = J, lo, hi
+            st.C, st.cl, st.cu, st.csq = J, lo, hi, sq
         else:
             st.C = np.vstack((st.C, J))
             st.cl = np.concatenate((st.cl, lo))  # type: ignore[arg-type]
             st.cu = np.concatenate((st.cu, hi))  # type: ignore[arg-type]
+            st.csq = np.concatenate((st.csq, sq))  # type: ignore[arg-type]
 
-    def _workspace(self, key: tuple[str, int | str], s: int, nq: int, nc: int) -> _Workspace:
-        ws = self._ws.get(key)
-        if ws is None or ws.sig != (s, nq, nc):
-            ws = _Workspace(self.n, s, nq, nc, self.bounds, self.eps_abs, self.max_iter)
-            self._ws[key] = ws
-        return ws
+    def _reduced_rows(self, st: CascadeState) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The rows above and the bounds as ``lo <= G y <= hi`` on the free coordinates y.
 
-    def _fill_common(self, ws: _Workspace, st: CascadeState) -> None:
-        """Fixed directions (equality block) and relaxed rows of the levels above (inequality block)."""
-        n = self.n
-        if ws.A is not None:
-            Qm = st.Q[: st.nq]
-            ws.A[:, :n] = Qm
-            ws.b[:] = Qm @ st.z  # type: ignore[index]
+        Rows with no component left in span(N) are constant from here on and dropped; rows
+        parallel in span(N) are merged into one with the intersected interval.
+        """
+        z, N = st.z, st.N
+        Gs, los, his, scales = [], [], [], []
         if st.C is not None:
-            m = st.C.shape[0]
-            ws.C[:m, :n] = st.C  # type: ignore[index]
-            ws.l[:m] = st.cl  # type: ignore[index]
-            ws.u[:m] = st.cu  # type: ignore[index]
+            C = st.C
+            v = C @ z
+            Gs.append(C if N is None else C @ N)
+            los.append(st.cl - v)  # type: ignore[operator]
+            his.append(st.cu - v)  # type: ignore[operator]
+            scales.append(st.csq)
+        if self.bounds is not None:
+            idx = self._bounded
+            Gs.append(np.eye(self.n)[idx] if N is None else N[idx])
+            los.append(self.bounds[0][idx] - z[idx])
+            his.append(self.bounds[1][idx] - z[idx])
+            scales.append(np.ones(idx.shape[0]))
+        if not Gs:
+            return None
+        G = Gs[0] if len(Gs) == 1 else np.vstack(Gs)
+        lo = los[0] if len(los) == 1 else np.concatenate(los)
+        hi = his[0] if len(his) == 1 else np.concatenate(his)
+        sq = np.einsum("ij,ij->i", G, G)
+        if N is not None:  # rows orthogonal to span(N) are constant from here on
+            live = sq > 1e-18 * (scales[0] if len(scales) == 1 else np.concatenate(scales))
+            if not live.all():
+                G, lo, hi, sq = G[live], lo[live], hi[live], sq[live]
+        m = G.shape[0]
+        if m == 0:
+            return None
+        if m > 1:
+            nrm = np.sqrt(sq)
+            U = G / nrm[:, None]
+            cos = U @ U.T
+            par = np.abs(cos) > 1.0 - 1e-13
+            if np.count_nonzero(par) > m:  # the diagonal is always there
+                lo, hi = lo.copy(), hi.copy()
+                keep = np.ones(m, dtype=bool)
+                for i in range(m):
+                    if not keep[i]:
+                        continue
+                    for j in np.flatnonzero(par[i, i + 1 :]) + i + 1:
+                        if not keep[j]:
+                            continue
+                        r = nrm[j] / nrm[i] * (1.0 if cos[i, j] > 0.0 else -1.0)  # G_j = r G_i
+                        a, b = lo[j] / r, hi[j] / r
+                        if r < 0.0:
+                            a, b = b, a
+                        lo[i], hi[i] = max(lo[i], a), min(hi[i], b)
+                        keep[j] = False
+                    if lo[i] > hi[i]:  # only by rounding: both intervals hold the current point
+                        lo[i] = hi[i] = 0.5 * (lo[i] + hi[i])
+                G, lo, hi = G[keep], lo[keep], hi[keep]
+        return G, lo, hi
 
     def _level_qp(self, st: CascadeState, level: Level, key: tuple[str, int]) -> tuple[np.ndarray, str, int]:
-        n = self.n
+        """The level QP in the free coordinates; returns the new zeta (clipped to the bounds)."""
+        z, N = st.z, st.N
+        d = st.free_dim
         JE, JI = level._JE, level._JI
         s = 0 if JI is None else JI.shape[0]
-        nc0 = 0 if st.C is None else st.C.shape[0]
+        rows = self._reduced_rows(st)
+        m = 0 if rows is None else rows[0].shape[0]
+        M = None if JE is None else (JE if N is None else JE @ N)
+        JN = None if JI is None else (JI if N is None else JI @ N)
+        lam = self.damping
 
         def fill(ws: _Workspace) -> None:
-            H = ws.H
-            if JE is not None:
-                H[:n, :n] = JE.T @ JE
-                ws.g[:n] = -(JE.T @ level._bE)
+            H, g = ws.H, ws.g
+            if M is not None:
+                H[:d, :d] = M.T @ M
+                g[:d] = -(M.T @ (level._bE - JE @ z))  # type: ignore[operator]
             else:
-                H[:n, :n] = 0.0
-            if self.damping:
-                H[ws.diag] += self.damping
-            self._fill_common(ws, st)
+                H[:d, :d] = 0.0
+                g[:d] = 0.0
+            # A tiny pull of the free coordinates to the current point: the level's optimal set is
+            # usually unbounded in y (H singular) and ProxSuite then returned |y| ~ 1e15.
+            H[ws.diag] += lam + _PROX
+            if lam:
+                g[:d] += lam * (z if N is None else N.T @ z)
+            if rows is not None:
+                ws.C[:m, :d] = rows[0]  # type: ignore[index]
+                ws.l[:m] = rows[1]  # type: ignore[index]
+                ws.u[:m] = rows[2]  # type: ignore[index]
             if s:
-                ws.C[nc0:, :n] = JI  # type: ignore[index]
-                ws.l[nc0:] = level._lI  # type: ignore[index]
-                ws.u[nc0:] = level._uI  # type: ignore[index]
+                v = JI @ z  # type: ignore[operator]
+                ws.C[m:, :d] = JN  # type: ignore[index]
+                ws.l[m:] = level._lI - v  # type: ignore[index, operator]
+                ws.u[m:] = level._uI - v  # type: ignore[index, operator]
 
-        x, status, iters = self._run(key, s, st.fixed_rank(), nc0 + s, fill, st, level.name, st.depth - 1)
-        return self._clip(x[:n]), status, iters
+        x, status, iters = self._run(key, d, s, m + s, fill, st, level.name, st.depth - 1)
+        y = x[:d]
+        return self._clip(z + (y if N is None else N @ y)), status, iters
 
     def _final_qp(self, st: CascadeState, branch: str) -> np.ndarray:
-        n = self.n
-        nc = 0 if st.C is None else st.C.shape[0]
+        """``min ||zeta_cur + N y||`` over the rows above and the bounds."""
+        z, N = st.z, st.N
+        d = st.free_dim
+        rows = self._reduced_rows(st)
+        m = 0 if rows is None else rows[0].shape[0]
 
         def fill(ws: _Workspace) -> None:
-            if ws.H[0, 0] == 0.0:
-                ws.H[:n, :n] = np.eye(n)
-            self._fill_common(ws, st)
+            ws.H[ws.diag] = 1.0
+            ws.g[:] = z if N is None else N.T @ z
+            if rows is not None:
+                ws.C[:m] = rows[0]  # type: ignore[index]
+                ws.l[:] = rows[1]  # type: ignore[index]
+                ws.u[:] = rows[2]  # type: ignore[index]
 
-        x, _, _ = self._run((branch, "final"), 0, st.fixed_rank(), nc, fill, st, "<minimum norm>", -1)
-        return x[:n]
+        x, _, _ = self._run((branch, "final"), d, 0, m, fill, st, "<minimum norm>", -1)
+        return z + (x if N is None else N @ x)
 
     def _clip(self, z: np.ndarray) -> np.ndarray:
         """Put a QP answer back inside the hard bounds (ProxSuite may leave them by ~eps_abs), so the
@@ -681,50 +715,54 @@ class HierarchicalSolver:
     def _run(
         self,
         key: tuple[str, int | str],
+        d: int,
         s: int,
-        nq: int,
         nc: int,
         fill: Any,
         st: CascadeState,
         name: str,
         index: int,
     ) -> tuple[np.ndarray, str, int]:
-        """Fill and solve a workspace; on failure retry once on a fresh one, then raise.
-
-        A run that stops at ``max_iter`` with primal and dual residuals and duality gap all below
-        ``accept_tol`` is accepted with status ``"inaccurate"`` (ProxSuite can stall a little above
-        ``eps_abs`` on degenerate levels, where many rows are active at one point).
-        """
-        ws = self._workspace(key, s, nq, nc)
-        fill(ws)
-        x, status, iters = ws.run()
-        st.qp_count += 1
-        st.total_iterations += iters
-        verdict = self._verdict(ws, x, status)
-        if verdict is None:
-            ws = _Workspace(self.n, s, nq, nc, self.bounds, self.eps_abs, self.max_iter)
-            self._ws[key] = ws
+        """Fill and solve the workspace of ``key``; on failure retry fresh, then with the other
+        penalty-update rule; fall back to an ``"inaccurate"`` run; else raise."""
+        ws = self._ws.get(key)
+        attempts: list[bool | None] = [None, True, False]  # None: the kept (warm) workspace
+        if ws is None or ws.sig != (d, s, nc):
+            attempts = [True, False]
+        iters = 0
+        spare: tuple[np.ndarray, _Workspace] | None = None
+        status: Any = None
+        for bcl in attempts:
+            if bcl is not None:
+                ws = _Workspace(d, s, nc, self.eps_abs, self.max_iter, bcl)
             fill(ws)
-            x, status, iters2 = ws.run()
+            x, status, it = ws.run()  # type: ignore[union-attr]
             st.qp_count += 1
-            st.total_iterations += iters2
-            iters += iters2
-            verdict = self._verdict(ws, x, status)
-            if verdict is None:
-                del self._ws[key]
-                cls = IterationLimitError if status == _STATUS_MAX_ITER else SolverError
-                info = ws.qp.results.info
-                raise cls(
-                    f"ProxSuite failed on level {index} ({name!r}, branch {key[0]!r}): "
-                    f"{status.name} after {iters} iterations (max_iter={self.max_iter}, "
-                    f"primal residual {info.pri_res:.2e}, dual residual {info.dua_res:.2e})",
-                    level_name=name,
-                    level_index=index,
-                    branch=key[0],
-                    status=status.name,
-                    iterations=iters,
-                )
-        return x, verdict, iters
+            st.total_iterations += it
+            iters += it
+            verdict = self._verdict(ws, x, status)  # type: ignore[arg-type]
+            if verdict == SOLVED:
+                self._ws[key] = ws  # type: ignore[assignment]
+                return x, SOLVED, iters
+            if verdict == INACCURATE and spare is None:
+                spare = (x, ws)  # type: ignore[assignment]
+        if spare is not None:
+            self._ws[key] = spare[1]
+            return spare[0], INACCURATE, iters
+        self._ws.pop(key, None)
+        cls = IterationLimitError if status == _STATUS_MAX_ITER else SolverError
+        info = ws.qp.results.info  # type: ignore[union-attr]
+        raise cls(
+            f"ProxSuite failed on level {index} ({name!r}, branch {key[0]!r}): "
+            f"{status.name} after {iters} iterations in {len(attempts)} attempts "
+            f"(max_iter={self.max_iter}, primal residual {info.pri_res:.2e}, "
+            f"dual residual {info.dua_res:.2e})",
+            level_name=name,
+            level_index=index,
+            branch=key[0],
+            status=status.name,
+            iterations=iters,
+        )
 
     def _verdict(self, ws: _Workspace, x: np.ndarray, status: Any) -> str | None:
         """``"solved"``, ``"inaccurate"`` (max_iter, but residuals below accept_tol) or None (failed)."""
@@ -733,9 +771,13 @@ class HierarchicalSolver:
         if status == _STATUS_SOLVED:
             return SOLVED
         if status == _STATUS_MAX_ITER and self.accept_tol > 0.0:
+            # On degenerate QPs (more active rows than free directions, seen after a few levels
+            # with active bounds) the multipliers grow like 1/tol and ProxSuite's duality gap stops
+            # closing although x has converged; accept small residuals with a loose relative gap.
             info = ws.qp.results.info
             tol = self.accept_tol
-            if info.pri_res <= tol and info.dua_res <= tol and abs(info.duality_gap) <= tol:
+            gap_ok = abs(info.duality_gap) <= math.sqrt(tol) * (1.0 + abs(info.objValue))
+            if info.pri_res <= tol and info.dua_res <= tol and gap_ok:
                 return INACCURATE
         return None
 

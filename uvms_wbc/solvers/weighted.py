@@ -1,0 +1,137 @@
+"""OWBC: one weighted QP, priorities only through weights (paper (35)-(37)).
+
+    min_{zeta, s}  sum_k w_k ( ||J_E,k zeta - b_k||^2 + ||s_k||^2 ) + regularization ||zeta||^2
+    s.t.           lower_I,k <= J_I,k zeta - s_k <= upper_I,k      (every inequality row, slacked)
+                   lb <= zeta <= ub                                (optional hard bounds)
+
+Equality rows enter as weighted least squares, the paper's ``(J zeta - xdot)^T Q (J zeta - xdot)``
+with ``Q = diag(w)``. Inequality rows are the natural generalisation: their violation ``s`` (zero
+inside the bounds) is penalised with the same weight, which is ``w ||w_slack||^2`` of (42). The small
+``regularization`` makes the answer unique when the stacked Jacobian is rank deficient. A weight
+is a positive number per level or a positive vector with one entry per row.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from uvms_wbc.exceptions import NonFiniteError, ShapeError
+from uvms_wbc.solvers.diagnostics import QP, Diagnostics, SolveResult
+from uvms_wbc.solvers.hierarchical import Bounds, CascadeState, HierarchicalSolver, _Workspace, infer_n
+from uvms_wbc.solvers.level import Level
+
+
+def _row_weights(levels: Sequence[Level], weights: Sequence[float | ArrayLike]) -> list[np.ndarray]:
+    """One positive weight per row of every level."""
+    if len(weights) != len(levels):
+        raise ShapeError(f"got {len(weights)} weights for {len(levels)} levels")
+    out = []
+    for k, (lev, w) in enumerate(zip(levels, weights, strict=True)):
+        arr = np.asarray(w, dtype=float)
+        if arr.ndim == 0:
+            arr = np.full(lev.rows, float(arr))
+        if arr.shape != (lev.rows,):
+            raise ShapeError(f"weight of level {k} ({lev.name!r}) must be a scalar or shape ({lev.rows},)")
+        if not np.all(np.isfinite(arr)):
+            raise NonFiniteError(f"weight of level {k} ({lev.name!r}) is not finite")
+        if np.any(arr <= 0.0):
+            raise ValueError(f"weight of level {k} ({lev.name!r}) must be > 0")
+        out.append(arr)
+    return out
+
+
+class WeightedSolver:
+    """Stateful OWBC solver: one ProxSuite QP per call, warm-started across calls of the same sizes.
+
+    ``solve(levels, weights)`` returns a :class:`SolveResult`; the diagnostics hold one report per
+    level (residual norm ``||w_k||`` at the answer) and the QP's status and iterations.
+    Options ``eps_abs``, ``max_iter``, ``accept_tol`` as for :class:`HierarchicalSolver`.
+    """
+
+    def __init__(self, n: int, bounds: Bounds = None, *, regularization: float = 1e-8, **options: Any) -> None:
+        if not np.isfinite(regularization) or regularization < 0.0:
+            raise ValueError(f"regularization must be a finite number >= 0, got {regularization!r}")
+        self._engine = HierarchicalSolver(n, bounds, **options)
+        self.n = self._engine.n
+        self.bounds = self._engine.bounds
+        self.regularization = float(regularization)
+
+    def solve(self, levels: Sequence[Level], weights: Sequence[float | ArrayLike]) -> SolveResult:
+        """Minimise the weighted sum of the levels' squared residuals."""
+        t0 = time.perf_counter()
+        eng = self._engine
+        eng.check(levels)
+        w_rows = _row_weights(levels, weights)
+        n = self.n
+        JE = [(lev._JE, lev._bE, w[lev.equality_rows]) for lev, w in zip(levels, w_rows, strict=True)]
+        JI = [
+            (lev._JI, lev._lI, lev._uI, w[~lev.equality_rows])
+            for lev, w in zip(levels, w_rows, strict=True)
+            if lev._JI is not None
+        ]
+        s = sum(j[0].shape[0] for j in JI)  # type: ignore[union-attr]
+        if self.bounds is not None:
+            idx = eng._bounded
+            mb = idx.shape[0]
+            B = np.eye(n)[idx]
+            blo, bhi = self.bounds[0][idx], self.bounds[1][idx]
+        else:
+            mb = 0
+
+        def fill(ws: _Workspace) -> None:
+            H = ws.H
+            H[:n, :n] = 0.0
+            ws.g[:n] = 0.0
+            for J, b, w in JE:
+                if J is not None:
+                    WJ = J * w[:, None]
+                    H[:n, :n] += J.T @ WJ
+                    ws.g[:n] -= WJ.T @ b
+            H[ws.diag] += self.regularization
+            if mb:
+                ws.C[:mb, :n] = B  # type: ignore[index]
+                ws.l[:mb] = blo  # type: ignore[index]
+                ws.u[:mb] = bhi  # type: ignore[index]
+            r = 0
+            for J, lo, hi, w in JI:
+                m = J.shape[0]  # type: ignore[union-attr]
+                H[n + r : n + r + m, n + r : n + r + m] = np.diag(w)
+                ws.C[mb + r : mb + r + m, :n] = J  # type: ignore[index]
+                ws.l[mb + r : mb + r + m] = lo  # type: ignore[index]
+                ws.u[mb + r : mb + r + m] = hi  # type: ignore[index]
+                r += m
+
+        st = CascadeState(eng._z0)
+        x, status, iters = eng._run(("weighted", 0), n, s, mb + s, fill, st, "<weighted>", 0)
+        z = eng._clip(x[:n])
+        diag = Diagnostics(
+            levels,
+            z,
+            [QP] * len(levels),
+            [status] * len(levels),
+            [iters] * len(levels),
+            solve_time=time.perf_counter() - t0,
+            total_iterations=st.total_iterations,
+            qp_count=st.qp_count,
+        )
+        return SolveResult(z, diag)
+
+
+def solve_weighted(
+    levels: Sequence[Level],
+    weights: Sequence[float | ArrayLike],
+    n: int | None = None,
+    bounds: Bounds = None,
+    **options: Any,
+) -> np.ndarray:
+    """OWBC: zeta (n,) minimising ``sum_k w_k ||w_k(zeta)||^2`` (+ regularisation) in one QP.
+
+    ``options`` go to :class:`WeightedSolver` (``regularization``, ``eps_abs``, ``max_iter``, ...).
+    """
+    n = infer_n(levels, n)
+    return WeightedSolver(n, bounds, **options).solve(levels, weights).zeta
