@@ -268,10 +268,11 @@ def test_the_overlay_follows_the_animation_clock(chromium, html, stopped_html):
     text = _overlay_text(dump_dom(replay_url(html, T_CONTACT_VIEW), budget_ms=1500))
     assert "t = 5.50 s" in text and "phase: contact" in text and "in transition" not in text
     assert "contact force: 10.00 N" in text
-    # playing (no fragment), the clock moves the overlay on; a run that stopped early plays to its last row
-    # (t = 3.2 s, frame 96) and says so
-    dom = dump_dom(replay_url(stopped_html), budget_ms=4500)
+    # playing (no fragment), the clock moves the overlay on (how far depends on the machine's load: Chromium's
+    # virtual time budget does not pin the animation clock)
+    dom = dump_dom(replay_url(stopped_html), budget_ms=3000)
     frame = int(re.search(r'id="uvms-overlay" data-frame="(\d+)"', dom).group(1))
-    text = _overlay_text(dom)
-    assert frame == 96, f"the overlay did not follow the animation to its end (frame {frame})"
+    assert frame > 0, "the overlay did not move with the animation"
+    # a run that stopped early: the slider ends at its last row (t = 3.2 s), and the panel says so
+    text = _overlay_text(dump_dom(replay_url(stopped_html, 10.0), budget_ms=1500))
     assert "run stopped early at t = 3.20 s" in text and "t = 3.20 s" in text

@@ -149,7 +149,7 @@ _SCRIPT = """
   var tries = 0;
   function applyFragment() {
     var a = (typeof viewer !== "undefined") ? viewer.animator : null;
-    if ((!a || a.actions.length === 0) && tries++ < 100) { window.setTimeout(applyFragment, 20); return; }
+    if ((!a || a.actions.length === 0) && tries++ < 500) { window.setTimeout(applyFragment, 20); return; }
     var h = new URLSearchParams(window.location.hash.slice(1));
     if (h.get("labels") !== "1") { viewer.set_property(["meshcat", "replay", "labels"], "visible", false); }
     if (h.has("hide")) {
