@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -46,6 +47,65 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_metrics(label: str, m: dict) -> None:
+    f = m.get("force")
+    line = f"{label}: {'complete' if m.get('complete') else 'STOPPED: ' + m.get('stop_reason', '?')}"
+    if f:
+        line += (f"; force from t = {f['t_insert']:.2f} s: RMSE {f['rmse']:.2f} N, settling {f['settling_time']:.2f} s,"
+                 f" overshoot {f['overshoot']:.2f} N")
+    if "force_mean_last_2s" in m:
+        line += f"; mean force over the last 2 s {m['force_mean_last_2s']:.2f} N"
+    if "contact_change" in m:
+        line += f"; back within 5 % {m['contact_change']['recovery_time']:.2f} s after the contact change"
+    line += f"; real-time factor {m.get('real_time_factor', 0):.1f}"
+    print(line)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from uvms_wbc.sim.experiments import run_one
+    from uvms_wbc.sim.scenario import load_scenario
+    from uvms_wbc.sim.simulator import SimulationError
+
+    if args.scenario is None:           # the headline: the paper's Sec. 5.4 comparison
+        args.scenario = "transition"
+        return _cmd_compare(args)
+    scenario = load_scenario(args.scenario)
+    controller = args.controller or scenario.controller
+    out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{controller}"
+    try:
+        result = run_one(scenario, controller, out, seed=args.seed, duration=args.duration,
+                         progress=not args.quiet, plots=not args.no_plots, replay=not args.no_replay)
+    except SimulationError as exc:
+        print(f"uvms-wbc: the run stopped early: {exc}\n  what was recorded is in {out}", file=sys.stderr)
+        return 1
+    _print_metrics(f"{scenario.name}/{controller}", result.metrics)
+    print(f"run folder: {out}")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from uvms_wbc.sim.experiments import compare, format_table
+    from uvms_wbc.sim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out) if args.out else Path("runs") / scenario.name
+    controllers = tuple(args.controllers.split(",")) if getattr(args, "controllers", None) else None
+    table = compare(scenario, out, controllers=controllers, seed=args.seed, duration=args.duration,
+                    progress=not args.quiet, plots=not args.no_plots, replay=not args.no_replay)
+    print(format_table(table))
+    print(f"run folders and table.json / table.md in {out}")
+    return 1 if table["failures"] else 0
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", default=None, help="output folder (default: runs/...)")
+    p.add_argument("--duration", type=float, default=None, help="simulated time [s] (default: the scenario's)")
+    p.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
+    p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
+    p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="uvms-wbc", description=__doc__)
     parser.add_argument("--version", action="version", version=f"uvms_wbc {__version__}")
@@ -55,6 +115,27 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--params", default=None, help="its parameter file (TOML)")
     info.add_argument("--duration", type=float, default=1.0, help="free-decay duration [s]")
     info.set_defaults(func=_cmd_info)
+
+    run = sub.add_parser("run", help="run a scenario (no argument: the paper's Sec. 5.4 CWBC vs HWBC comparison)")
+    run.add_argument("scenario", nargs="?", default=None,
+                     help="fixed-contact | moving-contact | gain-study | transition, or a scenario TOML file")
+    run.add_argument("--controller", choices=("owbc", "hwbc", "cwbc"), default=None,
+                     help="whole-body controller (default: the scenario's)")
+    _add_run_options(run)
+    run.set_defaults(func=_cmd_run)
+
+    cmp = sub.add_parser("compare", help="run a scenario with several controllers (or gain cases) side by side")
+    cmp.add_argument("scenario", nargs="?", default="transition")
+    cmp.add_argument("--controllers", default=None, help="comma-separated (default: the scenario's list)")
+    _add_run_options(cmp)
+    cmp.set_defaults(func=_cmd_compare)
+
+    try:
+        from uvms_wbc.viz.replay_cli import add_replay_parser
+    except ImportError:  # pragma: no cover - the viz extra is part of the default install
+        pass
+    else:
+        add_replay_parser(sub)
     return parser
 
 

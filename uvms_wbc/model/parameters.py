@@ -50,6 +50,7 @@ class ThrusterLayout:
     directions: np.ndarray    # (k, 3) unit vectors
     min_thrust: np.ndarray    # (k,) [N]
     max_thrust: np.ndarray    # (k,) [N]
+    time_constant: float = 0.0  # [s] first-order lag of the delivered thrust (0: instantaneous)
 
 
 @dataclass(frozen=True)
@@ -179,8 +180,9 @@ def _thrusters(s: Section | None) -> ThrusterLayout | None:
     lo, hi = s.vector("min_thrust", k), s.vector("max_thrust", k)
     if np.any(lo > hi):
         raise ParameterError(f"{s.where}: min_thrust exceeds max_thrust")
+    lag = s.number("time_constant", default=0.0, nonnegative=True)
     s.finish()
-    return ThrusterLayout(tuple(names), pos, dirs, lo, hi)
+    return ThrusterLayout(tuple(names), pos, dirs, lo, hi, lag)
 
 
 def _bounds(s: Section | None) -> VehicleBounds:

@@ -1,0 +1,27 @@
+"""Force metrics against closed forms."""
+
+import numpy as np
+import pytest
+
+from uvms_wbc.sim.metrics import force_metrics, rmse, settling_time
+
+
+def test_first_order_step_metrics_match_the_closed_form():
+    t = np.linspace(0.0, 20.0, 20001)
+    t0, tau, f_ref = 2.0, 0.8, 10.0
+    f = np.where(t < t0, 0.0, f_ref * (1.0 - np.exp(-(t - t0) / tau)))
+    m = force_metrics(t, f, f_ref, t0)
+    assert m["settling_time"] == pytest.approx(tau * np.log(1.0 / 0.05), abs=2e-3)   # 5 % band
+    assert m["overshoot"] == 0.0
+    expected = np.sqrt(np.mean((f[t >= t0] - f_ref) ** 2))
+    assert m["rmse"] == pytest.approx(expected)
+    analytic = f_ref * np.sqrt(tau / (2 * 18.0))                    # int_0^18 e^{-2s/tau} ds / 18
+    assert m["rmse"] == pytest.approx(analytic, rel=2e-3)
+
+
+def test_overshoot_and_a_signal_that_never_settles():
+    t = np.linspace(0.0, 10.0, 1001)
+    f = 10.0 + 3.0 * np.exp(-t) * np.sin(4 * t)
+    assert force_metrics(t, f, 10.0, 0.0)["overshoot"] == pytest.approx(np.max(f) - 10.0)
+    assert np.isnan(settling_time(t, 10.0 + np.sin(t), 10.0, 0.5, 0.0))
+    assert rmse(np.array([3.0, -4.0])) == pytest.approx(np.sqrt(12.5))

@@ -1,0 +1,92 @@
+"""Dynamic velocity controller: the whole-body solution zeta* -> generalized forces tau.
+
+The paper's controller ([42] in the paper) is not available; this is the law we use instead, a model-based
+velocity tracker with integral action on the controller's own (10 % wrong) model:
+
+    e     = zeta* - zeta
+    tau   = M^(q) (K_p e + K_i int(e) dt) + n^_0(q, zeta) + F^ (qdot* + omega_q int(e_q) dt)   (12,)
+
+``M^`` and ``n^_0`` (Coriolis, damping, restoring: hydrodynamics included, joint friction excluded) come from
+the controller's model, so the model error shows as a disturbance, which the integral removes together with
+the contact force and the end-effector disturbance f_d. The joint friction ``F^`` is compensated on the
+*reference* rates, not the measured ones: on the wrist, friction (6 N m s) over inertia (~0.004 kg m^2) is
+~1500 /s, so cancelling it on measured rates with a 10 % error is positive feedback of ~150 /s, far above
+any velocity gain a 1 kHz loop can hold (we saw the wrist run away at once). Uncompensated, the passive
+friction only adds damping, and its feed-forward on ``qdot*`` keeps tracking exact when the model is. Where
+friction dominates a joint (``F >> M K_p``), the error obeys ``F e_dot ~ -M K_i int e``: a slow pole at
+``M K_i / F`` (seconds on the wrist), so the integral also acts through ``F^ omega_q``, which puts that
+pole back near ``omega_q``.
+
+For the closed loop ``e_dot = -K_p e - K_i int e`` (exact model) we choose ``K_p = 2 omega``,
+``K_i = omega^2`` (critically damped) with ``omega = 5 rad/s`` on the vehicle
+(over three times the fastest task gain, 1.5 /s, and what its thrusters can follow) and ``omega = 20 rad/s``
+on the joints: the wrist links weigh grams of inertia against newton-metres of coupling torque (the 10 N
+disturbance on E alone puts ~2 N m on them), so their integral must act within ~0.1 s. Both are far
+below the 1 kHz loop rate (``K_p dt <= 0.04``). Why this law: it is the velocity-level
+counterpart of computed torque, it needs no force model, and its integral term is what lets a kinematic
+force task regulate a contact force through velocities.
+
+Effort limits: the vehicle part ``tau_v`` (a wrench in B) is allocated to the thrusters within their limits;
+the joint part is clipped to the joints' effort limits. Anti-windup: the integral stops on the components
+whose effort saturated (all six vehicle components when any thruster saturates).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uvms_wbc.exceptions import ParameterError
+from uvms_wbc.model.robot import UVMS
+from uvms_wbc.model.thrusters import Allocation
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """One control step: the commanded generalized forces after saturation, the thrusts, what saturated."""
+
+    tau: np.ndarray            # (nv,) applied: [B u, clipped tau_q]
+    tau_requested: np.ndarray  # (nv,) before saturation
+    thrust: np.ndarray         # (k,) thruster commands [N]
+    allocation: Allocation | None
+    saturated: np.ndarray      # (nv,) bool
+
+
+class VelocityController:
+    """Tracks zeta* with the law in the module doc, on the controller's model ``model``."""
+
+    def __init__(self, model: UVMS, omega: float = 5.0, omega_joints: float = 20.0,
+                 kp: float | np.ndarray | None = None, ki: float | np.ndarray | None = None):
+        if model.thrusters is None or model.thrusters.rank < 6:
+            raise ParameterError("the velocity controller needs a fully actuated thruster set (rank 6)")
+        nv = model.nv
+        w = np.concatenate([np.full(6, omega), np.full(nv - 6, omega_joints)])
+        self._omega_q = float(omega_joints)
+        self.model = model
+        self._model0 = model.with_options(friction=False)
+        self._friction = model.joint_friction if model.friction_enabled else np.zeros(model.n_joints)
+        self.kp = np.broadcast_to(np.asarray(2.0 * w if kp is None else kp, float), (nv,)).copy()
+        self.ki = np.broadcast_to(np.asarray(w**2 if ki is None else ki, float), (nv,)).copy()
+        if np.any(self.kp < 0) or np.any(self.ki < 0):
+            raise ParameterError("velocity controller gains must be >= 0")
+        self.integral = np.zeros(nv)
+        self._eff_lo = model.bounds.effort_lower[6:]
+        self._eff_hi = model.bounds.effort_upper[6:]
+
+    def reset(self) -> None:
+        self.integral[:] = 0.0
+
+    def step(self, q: np.ndarray, v: np.ndarray, zeta_ref: np.ndarray, dt: float) -> ControlOutput:
+        """The generalized forces for one control period ``dt`` [s]."""
+        e = zeta_ref - v
+        M, n0 = self._model0.dynamics(q, v)
+        trial = self.integral + e * dt
+        tau_req = M @ (self.kp * e + self.ki * trial) + n0
+        tau_req[6:] += self._friction * (zeta_ref[6:] + self._omega_q * trial[6:])
+        alloc = self.model.thrusters.allocate(tau_req[:6])
+        tau_q = np.clip(tau_req[6:], self._eff_lo, self._eff_hi)
+        saturated = np.concatenate([np.full(6, alloc.any_saturated), tau_q != tau_req[6:]])
+        self.integral = np.where(saturated, self.integral, trial)
+        tau = np.concatenate([alloc.wrench, tau_q])
+        return ControlOutput(tau, tau_req, alloc.thrust, alloc, saturated)

@@ -1,0 +1,103 @@
+"""Whole-body controllers: the task stack, solved as OWBC (weights), HWBC (strict, direct switching) or
+CWBC (strict, continuous transitions), turns an observation into the reference velocity zeta*.
+
+The controller owns the tasks and the order of the stack; the transition scheduler
+(:class:`~uvms_wbc.solvers.TransitionStack`) owns alpha(t); the simulator owns time and passes it in.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from uvms_wbc.exceptions import ParameterError
+from uvms_wbc.scene import Observation
+from uvms_wbc.solvers import Level
+from uvms_wbc.solvers.transitions import TransitionStack
+
+try:
+    from uvms_wbc.solvers import solve_weighted
+except ImportError:  # TEMP
+    solve_weighted = None
+from uvms_wbc.tasks import Task
+
+MODES = ("owbc", "hwbc", "cwbc")
+
+
+@dataclass(frozen=True)
+class WholeBodyOutput:
+    """zeta* (nv,) with the solve's diagnostics, the active stack (highest first) and alpha (NaN if none)."""
+
+    zeta: np.ndarray
+    diagnostics: object
+    active: tuple[str, ...]
+    alpha: float
+    phase: str
+    levels: dict[str, Level]
+
+
+class WholeBodyController:
+    """``tasks``: every task the run may use, by name; ``stack``: the initial order (highest first).
+
+    ``mode``: ``"owbc"`` (one weighted QP, ``weights`` by task name), ``"hwbc"`` (strict cascade, stack
+    changes take effect at once) or ``"cwbc"`` (strict cascade, changes blended over ``transition_duration``
+    seconds with the ``activation`` profile). ``bounds``: hard limits ``(lower, upper)`` on zeta.
+    """
+
+    def __init__(self, tasks: Mapping[str, Task] | Sequence[Task], stack: Sequence[str], mode: str, n: int,
+                 bounds: tuple[np.ndarray, np.ndarray] | None = None, weights: Mapping[str, float] | None = None,
+                 transition_duration: float = 1.0, activation: str = "cosine", **solver_options):
+        if mode not in MODES:
+            raise ParameterError(f"unknown controller '{mode}' (choose from {', '.join(MODES)})")
+        self.tasks: dict[str, Task] = dict(tasks) if isinstance(tasks, Mapping) else {t.name: t for t in tasks}
+        unknown = [name for name in stack if name not in self.tasks]
+        if unknown:
+            raise ParameterError(f"stack names unknown task(s) {unknown} (tasks: {sorted(self.tasks)})")
+        self.mode, self.n, self.bounds = mode, n, bounds
+        self.transition_duration = float(transition_duration)
+        if mode == "owbc":
+            weights = dict(weights or {})
+            missing = [name for name in self.tasks if name not in weights]
+            if missing:
+                raise ParameterError(f"OWBC needs a weight for every task; missing {missing}")
+            self.weights = weights
+            self._active = list(stack)
+            self._stack = None
+        else:
+            self.weights = None
+            self._stack = TransitionStack(list(stack), n=n, bounds=bounds, activation=activation,
+                                          direct=(mode == "hwbc"), **solver_options)
+
+    @property
+    def active(self) -> tuple[str, ...]:
+        return tuple(self._active) if self._stack is None else tuple(self._stack.active_names)
+
+    def add(self, name: str, index: int, t: float) -> None:
+        """Insert task ``name`` at priority ``index`` (0 = top) at time ``t`` [s]."""
+        if name not in self.tasks:
+            raise ParameterError(f"unknown task '{name}'")
+        if self._stack is None:
+            self._active.insert(index, name)
+        else:
+            self._stack.add(name, index, self.transition_duration, t=t)
+
+    def remove(self, name: str, t: float) -> None:
+        if self._stack is None:
+            self._active.remove(name)
+        else:
+            self._stack.remove(name, self.transition_duration, t=t)
+
+    def step(self, t: float, obs: Observation) -> WholeBodyOutput:
+        """zeta* at time ``t`` [s] for the observation ``obs``."""
+        levels = {name: task.level(obs, t) for name, task in self.tasks.items()}
+        if self._stack is None:
+            active = [levels[name] for name in self._active]
+            zeta = solve_weighted(active, [self.weights[name] for name in self._active], n=self.n,
+                                  bounds=self.bounds)
+            return WholeBodyOutput(zeta, None, tuple(self._active), float("nan"), "steady", levels)
+        result = self._stack.step(t, levels)
+        d = result.diagnostics
+        alpha = d.alpha if d.alpha is not None else float("nan")
+        return WholeBodyOutput(result.zeta, d, tuple(self._stack.active_names), alpha, d.phase, levels)

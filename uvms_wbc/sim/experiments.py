@@ -1,0 +1,110 @@
+"""The paper's experiments as runs and comparisons: one run folder per controller (or gain case) and a
+Table-3-like table of the contact-force metrics."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+from uvms_wbc.sim.scenario import Scenario
+from uvms_wbc.sim.simulator import RunResult, Simulation, SimulationError
+
+TABLE_COLUMNS = ("RMSE (N)", "ST (s)", "OS (N)")
+
+
+def run_one(scenario: Scenario, controller: str, out_dir: Path | None, *, seed: int | None = None,
+            duration: float | None = None, progress: bool = False, plots: bool = True,
+            replay: bool = True) -> RunResult:
+    """Run, then write plots and the replay next to the run file (when their modules are available)."""
+    sim = Simulation(scenario, controller=controller, seed=seed, duration=duration)
+    try:
+        result = sim.run(out_dir, progress=progress)
+    except SimulationError:
+        if out_dir is not None:
+            _extras(out_dir, plots, replay)
+        raise
+    if out_dir is not None:
+        _extras(out_dir, plots, replay)
+    return result
+
+
+def _extras(out_dir: Path, plots: bool, replay: bool) -> None:
+    if plots:
+        from uvms_wbc.viz.plots import plot_run
+
+        plot_run(out_dir)
+    if replay:
+        from uvms_wbc.viz.replay import write_replay_html
+
+        write_replay_html(out_dir)
+
+
+def cases(scenario: Scenario, controllers: tuple[str, ...] | None = None) -> dict[str, tuple[Scenario, str]]:
+    """The runs a comparison makes, by label: one per controller, or one per force-gain factor for a gain
+    study (``case1`` = lambda_f, ``case2`` = lambda_f / 5, ...)."""
+    if scenario.gain_factors:
+        return {f"case{i + 1}": (scenario.with_gain("L_f", f), scenario.controller)
+                for i, f in enumerate(scenario.gain_factors)}
+    return {c: (scenario, c) for c in (controllers or scenario.compare)}
+
+
+def compare(scenario: Scenario, out_dir: Path, *, controllers: tuple[str, ...] | None = None,
+            seed: int | None = None, duration: float | None = None, progress: bool = False,
+            plots: bool = True, replay: bool = True) -> dict:
+    """Run every case into ``out_dir/<label>/`` and write ``table.json`` and ``table.md``."""
+    out_dir = Path(out_dir)
+    rows: dict[str, dict] = {}
+    failures: dict[str, str] = {}
+    for label, (sc, controller) in cases(scenario, controllers).items():
+        try:
+            result = run_one(sc, controller, out_dir / label, seed=seed, duration=duration, progress=progress,
+                             plots=plots, replay=replay)
+            rows[label] = _row(label, controller, sc, result.metrics)
+        except SimulationError as exc:
+            failures[label] = str(exc)
+            metrics_path = out_dir / label / "metrics.json"
+            metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
+            rows[label] = _row(label, controller, sc, metrics)
+    table = {"scenario": scenario.name, "rows": rows, "failures": failures}
+    (out_dir / "table.json").write_text(json.dumps(table, indent=2))
+    (out_dir / "table.md").write_text(format_table(table))
+    if plots and rows:
+        from uvms_wbc.viz.plots import plot_comparison
+
+        plot_comparison({label: out_dir / label for label in rows}, out_dir / "force_comparison.png")
+    return table
+
+
+def _row(label: str, controller: str, sc: Scenario, m: dict) -> dict:
+    f = m.get("force", {})
+    row = {"label": label, "controller": controller, "lambda_f": sc.gains.get("L_f"),
+           "rmse": f.get("rmse"), "settling_time": f.get("settling_time"), "overshoot": f.get("overshoot"),
+           "t_insert": f.get("t_insert"), "force_mean_last_2s": m.get("force_mean_last_2s"),
+           "complete": m.get("complete", False), "real_time_factor": m.get("real_time_factor")}
+    if "contact_change" in m:
+        row["contact_recovery_time"] = m["contact_change"].get("recovery_time")
+    return row
+
+
+def _fmt(x, digits=2) -> str:
+    return "-" if x is None or x != x else f"{x:.{digits}f}"
+
+
+def format_table(table: dict) -> str:
+    """The comparison as a Markdown table (the paper's Table 3 columns, plus a few)."""
+    lines = [f"Contact force from the insertion of L_f, scenario `{table['scenario']}`", "",
+             "| run | controller | lambda_f | RMSE (N) | ST (s) | OS (N) | mean f, last 2 s (N) | complete |",
+             "|---|---|---|---|---|---|---|---|"]
+    for label, r in table["rows"].items():
+        lines.append(f"| {label} | {r['controller']} | {_fmt(r['lambda_f'], 4)} | {_fmt(r['rmse'])} | "
+                     f"{_fmt(r['settling_time'])} | {_fmt(r['overshoot'])} | {_fmt(r['force_mean_last_2s'])} | "
+                     f"{'yes' if r['complete'] else 'no'} |")
+    for label, why in table.get("failures", {}).items():
+        lines.append(f"\n{label} stopped early: {why}")
+    return "\n".join(lines) + "\n"
+
+
+def shorter(scenario: Scenario, duration: float) -> Scenario:
+    """A copy that runs ``duration`` seconds (tests and quick looks)."""
+    return replace(scenario, duration=duration)

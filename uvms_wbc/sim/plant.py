@@ -1,0 +1,64 @@
+"""One step of the plant (the true model) on the configuration manifold.
+
+Default method: semi-implicit (symplectic) Euler with the joint friction taken implicitly,
+
+    (M + dt F) zeta' = M zeta + dt (tau + J^T f - n_0),     q' = q (+) zeta' dt,
+
+where ``n_0`` is everything in ``n`` but the viscous joint friction ``F qdot``. Friction of up to
+30 N m s on wrist links of ~0.004 kg m^2 makes an explicit step unstable above ~1.2 ms; implicit in ``F``
+it is stable at any step, and the rest of the dynamics is slow enough for 1 kHz. ``"rk4"`` is the classical
+Runge-Kutta step (4 evaluations), for reference runs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from uvms_wbc.model.integrators import rk4_step
+from uvms_wbc.model.robot import UVMS
+
+ExternalWrench = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+class Plant:
+    """The true UVMS and its state; ``external(q, v)`` gives the (6,) wrench on E in I at a state."""
+
+    def __init__(self, robot: UVMS, q: np.ndarray, v: np.ndarray, method: str = "semi-implicit-euler",
+                 thruster_lag: float = 0.0):
+        self.robot = robot
+        self._no_friction = robot.with_options(friction=False)
+        self._F = np.concatenate([np.zeros(6), robot.joint_friction if robot.friction_enabled else
+                                  np.zeros(robot.n_joints)])
+        self.q = robot.check_configuration(q).copy()
+        self.v = robot.check_velocity(v).copy()
+        if method not in ("semi-implicit-euler", "rk4"):
+            raise ValueError(f"unknown integrator '{method}'")
+        self.method = method
+        self.thruster_lag = float(thruster_lag)
+        self.tau_v = np.zeros(6)      # wrench the thrusters deliver now, in B (first-order lag on the command)
+
+    def step(self, tau: np.ndarray, external: ExternalWrench, dt: float) -> None:
+        """Advance the state by ``dt`` [s] under generalized forces ``tau`` (held over the step); the vehicle
+        part goes through the thrusters' first-order lag when ``thruster_lag`` > 0."""
+        if self.thruster_lag > 0.0:
+            self.tau_v += (dt / (self.thruster_lag + dt)) * (tau[:6] - self.tau_v)
+            tau = np.concatenate([self.tau_v, tau[6:]])
+        else:
+            self.tau_v = np.asarray(tau[:6], float).copy()
+        if self.method == "rk4":
+            def accel(q, v):
+                return self.robot.forward_dynamics(q, v, tau, external(q, v))
+            self.q, self.v = rk4_step(self.robot.model, self.q, self.v, accel, dt)
+            return
+        r = self._no_friction
+        q, v = self.q, self.v
+        f = external(q, v)
+        M, n0 = r._dynamics(q, v)
+        rhs = tau - n0 - self._F * v
+        if f is not None:
+            rhs = rhs + r.ee_jacobian(q).T @ f
+        M[np.diag_indices_from(M)] += dt * self._F
+        self.v = v + dt * np.linalg.solve(M, rhs)
+        self.q = r.integrate(q, self.v, dt)
