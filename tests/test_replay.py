@@ -83,6 +83,14 @@ def _overlay_text(dom: str) -> str:
     return re.sub(r"<[^>]+>", "", m.group(1)).replace("&gt;", ">").replace("&lt;", "<").replace("&amp;", "&")
 
 
+def _steps(keys: list[dict], n_frames: int) -> np.ndarray:
+    """Per-frame values of a discrete (boolean) track whose keys sit where the value changes."""
+    out = np.empty(n_frames, dtype=object)
+    for a, b in zip(keys, [*keys[1:], {"time": n_frames}], strict=True):
+        out[a["time"]:b["time"]] = a["value"]
+    return out.astype(bool)
+
+
 # ---------------------------------------------------------------------- data, no browser
 def test_frames_are_subsampled_to_the_frame_rate():
     t = np.arange(0.0, 6.0 + 1e-9, 0.01)
@@ -122,10 +130,17 @@ def test_the_animation_records_every_moving_part(run_dir):
     # the force arrow: hidden before contact, 0.02 m per N in contact, tail at the tool tip
     force = tracks["/meshcat/replay/force"]
     f = run["force_true"][replay.rows]
-    visible = np.array([k["value"] for k in force[".visible"]])
+    visible = _steps(force[".visible"], n_frames)
     assert not visible[0] and visible[-1] and np.array_equal(visible, f > 1e-6)
     assert force[".scale"][-1]["value"][1] == pytest.approx(0.02 * f[-1])
     assert np.allclose(force[".position"][-1]["value"], run["p_tool"][-1])
+    # the stack sprites: one per order, switched where the stack changes; alpha to 0.1 while in transition
+    stacks = [_steps(tracks[f"/meshcat/replay/labels/stack{i}"][".visible"], n_frames) for i in range(2)]
+    state = replay.state
+    assert np.array_equal(stacks[1], state.order[replay.rows] == 1) and np.array_equal(stacks[0], ~stacks[1])
+    k = round(T_TRANSITION_VIEW * 30)
+    assert _steps(tracks["/meshcat/replay/labels/transition1_3"][".visible"], n_frames)[k]
+    assert len(tracks["/meshcat/replay/labels/transition1_3"][".visible"]) < 5
     # the camera frustum ends near the wall: uniform scale track
     assert len(tracks["/meshcat/replay/camera"][".scale"]) == n_frames
     assert "set_animation" in [c["type"] for c in window.commands][-1]
@@ -276,3 +291,13 @@ def test_the_overlay_follows_the_animation_clock(chromium, html, stopped_html):
     # a run that stopped early: the slider ends at its last row (t = 3.2 s), and the panel says so
     text = _overlay_text(dump_dom(replay_url(stopped_html, 10.0), budget_ms=1500))
     assert "run stopped early at t = 3.20 s" in text and "t = 3.20 s" in text
+
+
+def test_the_live_viewer_renders_in_headless_chromium(chromium, run_dir, tmp_path):
+    server = serve_replay(run_dir, block=False)
+    try:
+        shot = mpimg.imread(screenshot(server.url, tmp_path / "live.png", budget_ms=3000))[..., :3]
+    finally:
+        server.close()
+    hull = (shot[..., 0] > 0.7) & (shot[..., 1] > 0.5) & (shot[..., 2] < 0.35)
+    assert shot.std() > 0.05 and hull[150:620, 150:870].mean() > 0.05, "the live viewer shows no robot"

@@ -47,6 +47,7 @@ FORCE_SCALE = 0.02          # [m / N] arrow length per newton
 FORCE_MIN = 1e-6            # [N] below this the arrow is hidden
 ROOT = "replay"
 MAX_LABELS = 24             # distinct stack / transition labels drawn as sprites
+ALPHA_STEPS = 10            # the transition sprite gives alpha to 1 / ALPHA_STEPS
 VIEW_DIRECTION = np.array([0.05, -1.0, 0.55])    # from the scene centre to the viewer's camera, in V
 BACKGROUND_TOP, BACKGROUND_BOTTOM = [0.62, 0.78, 0.88], [0.10, 0.22, 0.36]
 
@@ -207,6 +208,7 @@ def build_replay(run: str | Path | ReplayRun, vis: meshcat.Visualizer, fps: floa
     vmodel, vdata = robot.visual_model, robot.visual_model.createData()
     names = [visualizer.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in vmodel.geometryObjects]
     R_force = geo.arrow_rotation(-wall_normal) if show_force else None
+    switch = _Switch()
     for k, r in enumerate(rows):
         pin.forwardKinematics(model, data, q[r])
         pin.updateGeometryPlacements(model, data, vmodel, vdata)
@@ -225,7 +227,7 @@ def build_replay(run: str | Path | ReplayRun, vis: meshcat.Visualizer, fps: floa
                 on = abs(f) > FORCE_MIN
                 frame[f"{ROOT}/force"].set_transform(geo.homogeneous(R_force, tool[r]))
                 frame[f"{ROOT}/force"].set_property("scale", "vector3", [1.0, max(abs(f) * force_scale, 1e-4), 1.0])
-                frame[f"{ROOT}/force"].set_property("visible", "boolean", bool(on))
+                switch.set(frame, f"{ROOT}/force", bool(on))
             if tool_ref is not None and np.all(np.isfinite(tool_ref[r])):
                 frame[f"{ROOT}/tool_ref"].set_transform(geo.homogeneous(p=tool_ref[r]))
             labels.animate(frame, r)
@@ -245,37 +247,50 @@ def _frustum_scale(T_I_C: pin.SE3, wall_point_I: np.ndarray, wall_normal_I: np.n
     return float(np.clip(depth / length, 0.2, 3.0))
 
 
-class _Labels:
-    """Text sprites for the stack (one per distinct order / transition, shown only while current) and an
-    alpha bar, under ``labels``."""
+class _Switch:
+    """``visible`` keyframes written only where the value changes (three.js holds a boolean key until the
+    next one), so a long run does not carry one key per frame and per label."""
 
-    def __init__(self, node: meshcat.Visualizer, state: StackState | None, order_nodes: list[str],
-                 transition_nodes: list[str], bar: str | None) -> None:
-        self.node, self.state = node, state
-        self.order_nodes, self.transition_nodes, self.bar = order_nodes, transition_nodes, bar
+    def __init__(self) -> None:
+        self._last: dict[str, bool] = {}
+
+    def set(self, frame: meshcat.animation.AnimationFrameVisualizer, path: str, value: bool) -> None:
+        if self._last.get(path) is not value:
+            self._last[path] = value
+            frame[path].set_property("visible", "boolean", value)
+
+
+class _Labels:
+    """Text sprites under ``labels``: one per distinct stack order and one per (transition, alpha to 0.1),
+    each shown only while current, and an alpha bar. They are the live viewer's only text."""
+
+    def __init__(self, state: StackState | None, order_nodes: list[str],
+                 transition_nodes: dict[tuple[int, int], str], bar: str | None) -> None:
+        self.state, self.order_nodes, self.transition_nodes, self.bar = state, order_nodes, transition_nodes, bar
+        self.switch = _Switch()
 
     def animate(self, frame: meshcat.animation.AnimationFrameVisualizer, row: int) -> None:
         if self.state is None:
             return
         base = f"{ROOT}/labels"
-        order = int(self.state.order[row])
+        order = min(int(self.state.order[row]), len(self.order_nodes) - 1)
         for i, name in enumerate(self.order_nodes):
-            frame[f"{base}/{name}"].set_property("visible", "boolean", i == min(order, len(self.order_nodes) - 1))
+            self.switch.set(frame, f"{base}/{name}", i == order)
         moving = int(self.state.in_transition[row])
         alpha = float(self.state.alpha[row])
-        for i, name in enumerate(self.transition_nodes):
-            frame[f"{base}/{name}"].set_property("visible", "boolean",
-                                                 bool(np.isfinite(alpha) and i + 1 == moving))
+        step = round(float(np.clip(alpha, 0.0, 1.0)) * ALPHA_STEPS) if np.isfinite(alpha) else -1
+        for (i, d), name in self.transition_nodes.items():
+            self.switch.set(frame, f"{base}/{name}", i == moving and d == step)
         if self.bar is not None:
             a = alpha if np.isfinite(alpha) else 0.0
             frame[f"{base}/{self.bar}"].set_property("scale", "vector3", [max(a, 1e-3), 1.0, 1.0])
-            frame[f"{base}/{self.bar}"].set_property("visible", "boolean", bool(np.isfinite(alpha)))
+            self.switch.set(frame, f"{base}/{self.bar}", bool(np.isfinite(alpha)))
 
 
 def _draw_labels(node: meshcat.Visualizer, run: ReplayRun, state: StackState | None, centre_I: np.ndarray,
                  up_I: np.ndarray, span: float) -> _Labels:
-    """Sprites above the scene: the active stack, the level in transition with an alpha bar, and a line
-    saying the run stopped early when it did."""
+    """Sprites above the scene: the active stack, the level in transition with alpha (to 0.1) and an alpha
+    bar, and a line saying the run stopped early when it did."""
     width = 0.35 + 0.5 * span
     top = centre_I + up_I * (0.5 * span + 0.35)
     line = 0.11 * width
@@ -283,26 +298,29 @@ def _draw_labels(node: meshcat.Visualizer, run: ReplayRun, state: StackState | N
         geo.draw_label(node["stopped"], f"stopped early at t = {float(run.t[-1]):.2f} s",
                        top + 2 * line * up_I, width)
     if state is None:
-        return _Labels(node, None, [], [], None)
-    order_nodes, transition_nodes = [], []
+        return _Labels(None, [], {}, None)
+    order_nodes = []
     for i in range(min(len(state.orders), MAX_LABELS)):
         name = f"stack{i}"
         text = state.order_text(i) if i < MAX_LABELS - 1 or len(state.orders) <= MAX_LABELS else "(other stacks)"
         geo.draw_label(node[name], text, top + line * up_I, width)
         node[name].set_property("visible", i == int(state.order[0]))
         order_nodes.append(name)
+    transition_nodes = {}
     for i in range(1, min(len(state.transitions), MAX_LABELS)):
-        name = f"transition{i}"
-        geo.draw_label(node[name], f"{state.transition_text(i) or 'a level'} in transition", top, width)
-        node[name].set_property("visible", False)
-        transition_nodes.append(name)
+        who = state.transition_text(i) or "a level"
+        for d in range(ALPHA_STEPS + 1):
+            name = f"transition{i}_{d}"
+            geo.draw_label(node[name], f"{who} in transition, alpha = {d / ALPHA_STEPS:.1f}", top, width)
+            node[name].set_property("visible", False)
+            transition_nodes[(i, d)] = name
     bar = None
     if len(state.transitions) > 1:
         bar = "alpha"
         geo.draw_bar(node[bar], 0.5 * width, 0.02 * width, geo.ALPHA_BAR_COLOR)
         node[bar].set_transform(geo.homogeneous(p=top - 0.5 * line * up_I))
         node[bar].set_property("visible", False)
-    return _Labels(node, state, order_nodes, transition_nodes, bar)
+    return _Labels(state, order_nodes, transition_nodes, bar)
 
 
 # ---------------------------------------------------------------------- servers and files
