@@ -18,6 +18,14 @@ import qpsolvers
 from uvms_wbc.solvers import Level
 
 
+def _pinv(A: np.ndarray, tol: float) -> np.ndarray:
+    """Pseudo-inverse dropping singular values <= tol (absolute: a projected Jacobian that the
+    levels above have emptied must count as zero, not be inverted at its rounding-noise scale)."""
+    U, s, Vt = np.linalg.svd(A, full_matrices=False)
+    inv = np.where(s > tol, 1.0 / np.where(s > tol, s, 1.0), 0.0)
+    return (Vt.T * inv) @ U.T
+
+
 def nullspace_cascade(levels: Sequence[Level], n: int, rcond: float = 1e-9) -> np.ndarray:
     """``z_k = z_{k-1} + pinv(J_k P_{k-1}) (b_k - J_k z_{k-1})``, ``P_k = P_{k-1} - pinv(J_k P_{k-1}) J_k P_{k-1}``."""
     z = np.zeros(n)
@@ -25,9 +33,10 @@ def nullspace_cascade(levels: Sequence[Level], n: int, rcond: float = 1e-9) -> n
     for lev in levels:
         assert lev.is_equality
         JP = lev.J @ P
-        pinv = np.linalg.pinv(JP, rcond=rcond)
+        pinv = _pinv(JP, rcond * max(1.0, float(np.linalg.norm(lev.J, 2))))
         z = z + pinv @ (lev.lower - lev.J @ z)
         P = P - pinv @ JP
+        P = 0.5 * (P + P.T)
     return z
 
 

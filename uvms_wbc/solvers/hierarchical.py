@@ -91,9 +91,6 @@ _WARM = _PQ.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
 
 Bounds = tuple[ArrayLike, ArrayLike] | None
 
-_PROX = 1e-9
-"""Weight of ``||y||^2`` (y = free coordinates from the current point) added to every level QP."""
-
 
 def _svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Full SVD ``M = U diag(s) Vt`` (U: r x r, s: min(r, d), Vt: d x d)."""
@@ -318,6 +315,8 @@ class HierarchicalSolver:
             self._ubt = ub + self.feasibility_tol
             self._bounded = np.flatnonzero(np.isfinite(lb) | np.isfinite(ub))
         self._ws: dict[tuple[str, int | str], _Workspace] = {}
+        self.workspaces_built = 0
+        """ProxSuite QP objects built so far (``init`` calls): constant while the stack's sizes are."""
 
     # ------------------------------------------------------------------ public API
     def solve(self, levels: Sequence[Level]) -> SolveResult:
@@ -414,7 +413,7 @@ class HierarchicalSolver:
                 NV = Vt.T if N is None else N @ Vt.T
                 z = z + self._ls_increment(U, s, NV, rank, lev._bE - JE @ z, z)  # type: ignore[operator]
                 N_out = NV[:, rank:] if rank else N
-                entry = (N, U, s, rank, NV, N_out)
+                entry = (N, U, s, Vt, rank, NV, N_out)
                 N = N_out
             cache.append(entry)
             if lev._JI is not None:
@@ -459,15 +458,17 @@ class HierarchicalSolver:
         free = N is None or N.shape[1] > 0
         rank = 0
         NV = N_out = None
+        svd = None
         zc = z
         if JE is not None and free:
             if entry is not None and entry[0] is N:
-                _, U, s, rank, NV, N_out = entry
+                _, U, s, Vt, rank, NV, N_out = entry
             else:
                 U, s, Vt = _svd(JE if N is None else JE @ N)
                 rank = self._rank(s)
                 NV = Vt.T if N is None else N @ Vt.T
                 N_out = NV[:, rank:]
+            svd = (U, s, Vt, rank)
             if self.closed_form:
                 zc = z + self._ls_increment(U, s, NV, rank, level._bE - JE @ z, z)  # type: ignore[operator]
         if not free or (self.closed_form and self._certify(st, zc, level, zc is not z)):
@@ -482,7 +483,7 @@ class HierarchicalSolver:
                 tol = self.feasibility_tol
                 self._append_rows(st, JI, level._lI + w - tol, level._uI + w + tol)  # type: ignore[operator]
         else:
-            zq, status, iters = self._level_qp(st, level, key)
+            zq, status, iters = self._level_qp(st, level, key, svd)
             st.z = zq
             st.methods.append(QP)
             st.statuses.append(status)
@@ -648,30 +649,46 @@ class HierarchicalSolver:
                 G, lo, hi = G[keep], lo[keep], hi[keep]
         return G, lo, hi
 
-    def _level_qp(self, st: CascadeState, level: Level, key: tuple[str, int]) -> tuple[np.ndarray, str, int]:
-        """The level QP in the free coordinates; returns the new zeta (clipped to the bounds)."""
+    def _level_qp(self, st: CascadeState, level: Level, key: tuple[str, int], svd: Any) -> tuple[np.ndarray, str, int]:
+        """The level QP in the free coordinates; returns the new zeta (clipped to the bounds).
+
+        The projected rows are cleaned first: ``J_E N`` is rebuilt from its SVD truncated at the
+        numerical rank, and an inequality row with no component left in span(N) gets an exact
+        zero row. Rounding noise of 1e-16 in a row that the levels above have frozen would
+        otherwise be "used" by the QP, at the price of |y| ~ 1e16.
+        """
         z, N = st.z, st.N
         d = st.free_dim
         JE, JI = level._JE, level._JI
         s = 0 if JI is None else JI.shape[0]
         rows = self._reduced_rows(st)
         m = 0 if rows is None else rows[0].shape[0]
-        M = None if JE is None else (JE if N is None else JE @ N)
-        JN = None if JI is None else (JI if N is None else JI @ N)
+        Hy = gy = None
+        if svd is not None and svd[3] > 0:
+            U, sv, Vt, r = svd
+            Vr = Vt[:r].T * sv[:r]  # V_r S_r: M^T M = Vr Vr^T, M^T e = Vr U_r^T e
+            Hy = Vr @ Vr.T
+            gy = -(Vr @ (U[:, :r].T @ (level._bE - JE @ z)))  # type: ignore[operator]
+        JN = None
+        if JI is not None:
+            JN = JI if N is None else JI @ N
+            if N is not None:
+                dead = np.einsum("ij,ij->i", JN, JN) <= 1e-18 * np.einsum("ij,ij->i", JI, JI)
+                if dead.any():
+                    JN = JN.copy()
+                    JN[dead] = 0.0
         lam = self.damping
 
         def fill(ws: _Workspace) -> None:
             H, g = ws.H, ws.g
-            if M is not None:
-                H[:d, :d] = M.T @ M
-                g[:d] = -(M.T @ (level._bE - JE @ z))  # type: ignore[operator]
+            if Hy is not None:
+                H[:d, :d] = Hy
+                g[:d] = gy
             else:
                 H[:d, :d] = 0.0
                 g[:d] = 0.0
-            # A tiny pull of the free coordinates to the current point: the level's optimal set is
-            # usually unbounded in y (H singular) and ProxSuite then returned |y| ~ 1e15.
-            H[ws.diag] += lam + _PROX
             if lam:
+                H[ws.diag] += lam
                 g[:d] += lam * (z if N is None else N.T @ z)
             if rows is not None:
                 ws.C[:m, :d] = rows[0]  # type: ignore[index]
@@ -735,6 +752,7 @@ class HierarchicalSolver:
         for bcl in attempts:
             if bcl is not None:
                 ws = _Workspace(d, s, nc, self.eps_abs, self.max_iter, bcl)
+                self.workspaces_built += 1
             fill(ws)
             x, status, it = ws.run()  # type: ignore[union-attr]
             st.qp_count += 1
