@@ -8,8 +8,8 @@ depends on the pose (``p_tool``, ``p_ee``, ``quat_ee``, the contact force, ``a_n
 default robot; the rest (torques, thrusts, the stack's bookkeeping) is plausible filler.
 
 The stack follows the paper's S1 -> S2 insertion of L_f: S1 = {L_c, L_q, L_pn, L_ps, L_pr} until
-``0.45 * duration``, then a transition of ``0.15 * duration`` (``alpha`` rising 0 -> 1) with L_f at priority 1,
-then S2.
+``0.45 * duration``, then a transition of ``0.15 * duration`` (``alpha`` rising 0 -> 1, phase "insert"), then S2
+with L_f at priority 1. As the simulator records it, L_f's ``level_position`` stays -1 while it is blended in.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from uvms_wbc.scene import PAPER_S0, Scene
 from uvms_wbc.sim.recorder import RunRecorder
 
 LEVEL_NAMES = ["L_c", "L_f", "L_q", "L_pn", "L_ps", "L_pr"]
-PHASE_NAMES = ["approach", "transition", "contact"]
+PHASE_NAMES = ["steady", "insert", "remove", "swap", "direct"]      # the simulator's
 S_REF = np.array([0.86, 0.74, 0.3516])
 QUAT_EE_REF = np.array([0.707, 0.0, 0.707, 0.0])     # (w, x, y, z), the paper's eta_eq*
 FORCE_REF = 10.0                                    # [N]
@@ -136,15 +136,15 @@ def make_synthetic_run(run_dir: str | Path, *, duration: float = 6.0, dt: float 
     rec = RunRecorder(run_dir / "run.h5", channels, attrs, flush_every=100)
     for k, tk in enumerate(t):
         in_transition = t_ins <= tk < t_full
-        inserted = tk >= t_ins
+        inserted = tk >= t_full
         alpha = (tk - t_ins) / (t_full - t_ins) if in_transition else np.nan
         position = np.array([0, 1, 2, 3, 4, 5] if inserted else [0, -1, 1, 2, 3, 4], dtype=np.int8)
         status = np.where(position >= 0, 0, -1).astype(np.int8)
-        if in_transition and k % 7 == 0:
-            status[1] = 1
+        if in_transition and 0.25 <= alpha < 0.45:
+            status[2] = 1                                   # L_q solved inaccurately for a while
         residual = np.where(position >= 0, np.abs(rng.normal(0.0, 1e-3, nl)), np.nan)
         quat = pin.Quaternion(ee[k].rotation)
-        phase = 0 if not inserted else (1 if in_transition else 2)
+        phase = 1 if in_transition else 0
         rec.append(
             t=tk, q=qs[k], v=vs[k], zeta_ref=1.05 * vs[k] + rng.normal(0.0, 1e-3, robot.nv),
             tau=20.0 * np.sin(0.8 * tk + np.arange(robot.nv)), thrust=15.0 * np.cos(0.6 * tk + np.arange(6)),

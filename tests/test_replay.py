@@ -112,6 +112,21 @@ def test_stack_state_names_the_level_in_transition(run_dir):
     assert "transition" not in state.describe(0) and "transition" not in state.describe(len(run.t) - 1)
 
 
+def test_a_level_placed_in_the_stack_at_the_start_of_its_transition_is_named_too(tmp_path, run_dir):
+    q0 = load_replay_run(run_dir)["q"][0]
+    inside = [0, 1, 2, 3, 4, 5]
+    before = [0, -1, 1, 2, 3, 4]
+    channels = {"t": ((), "f8", lambda k: 0.1 * k), "q": ((13,), "f8", lambda k: q0),
+                "alpha": ((), "f8", lambda k: (k - 3) / 4 if 3 <= k < 7 else np.nan),
+                "level_position": ((6,), "i1", lambda k: inside if k >= 3 else before)}
+    run = load_replay_run(_write_run(tmp_path / "early", channels, 10, {"level_names": LEVEL_NAMES}))
+    state = stack_state(run)
+    assert state.transitions[1:] == [(1,)] and "L_f in transition, alpha = 0.50" in state.describe(5)
+    from uvms_wbc.viz.plots import insertion_times
+
+    assert insertion_times(run) == [pytest.approx(0.3)]
+
+
 def test_the_animation_records_every_moving_part(run_dir):
     window = RecordingWindow()
     replay = build_replay(run_dir, meshcat.Visualizer(window=window), fps=30)
@@ -278,10 +293,11 @@ def test_the_scene_renders_in_headless_chromium(chromium, html, tmp_path):
 
 def test_the_overlay_follows_the_animation_clock(chromium, html, stopped_html):
     text = _overlay_text(dump_dom(replay_url(html, T_TRANSITION_VIEW), budget_ms=1500))
-    assert "t = 3.00 s" in text and "phase: transition" in text
-    assert re.search(r"2\. L_f .*in transition, alpha = 0\.33", text)
+    assert "t = 3.00 s" in text and "phase: insert" in text and "1. L_c" in text and "2. L_q  (inaccurate)" in text
+    assert re.search(r"~ L_f in transition, alpha = 0\.33 .*outside the strict order", text)
     text = _overlay_text(dump_dom(replay_url(html, T_CONTACT_VIEW), budget_ms=1500))
-    assert "t = 5.50 s" in text and "phase: contact" in text and "in transition" not in text
+    assert "t = 5.50 s" in text and "phase: steady" in text and "in transition" not in text
+    assert "2. L_f  (solved)" in text
     assert "contact force: 10.00 N" in text
     # playing (no fragment), the clock moves the overlay on (how far depends on the machine's load: Chromium's
     # virtual time budget does not pin the animation clock)

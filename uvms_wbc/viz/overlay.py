@@ -122,8 +122,15 @@ _SCRIPT = """
         }
         out.push(row);
       }
-      if (alpha !== null && !moving) {
-        out.push('<span class="moving">transition, alpha = ' + num(alpha, 2) + "</span>");
+      if (alpha !== null) {
+        var listed = order.map(function (j) { return D.levels[j]; });
+        var outside = moving ? moving.split(", ").filter(function (m) { return listed.indexOf(m) < 0; }) : [];
+        if (!moving) { outside = ["a level"]; }
+        outside.forEach(function (m) {
+          out.push('<span class="moving">  ~ ' + esc(m) + " in transition, alpha = " + num(alpha, 2) +
+                   ' <span class="bar" style="width:' + Math.round(60 * alpha) + 'px"></span>' +
+                   " (blended, outside the strict order)</span>");
+        });
       }
     }
     if (D.force_true) {

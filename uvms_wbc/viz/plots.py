@@ -53,14 +53,26 @@ def _spans(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def insertion_times(run: ReplayRun, level: str = FORCE_LEVEL) -> list[float]:
-    """Times [s] at which ``level`` becomes active: from ``level_position`` when the run has it, else from
-    the ``events`` whose text names the level."""
+    """Times [s] at which ``level`` starts to enter the stack.
+
+    From ``level_position``: each row where the level becomes active; when that row ends (or lies in) a
+    transition (finite ``alpha``), the transition's first row, since a level being blended in may be recorded
+    as inactive until its transition is over. Without ``level_position``: the first event naming the level.
+    """
     pos = run.get("level_position")
     names = run.attrs.get("level_names")
     if pos is not None and pos.ndim == 2 and isinstance(names, list) and level in names:
         active = pos[:, names.index(level)] >= 0
-        rising = np.flatnonzero(active[1:] & ~active[:-1]) + 1
-        return [float(run.t[i]) for i in rising]
+        alpha = run.get("alpha")
+        moving = np.isfinite(alpha) if alpha is not None and alpha.ndim == 1 else np.zeros(len(active), bool)
+        out = []
+        for i in np.flatnonzero(active[1:] & ~active[:-1]) + 1:
+            j = int(i) if moving[i] else int(i) - 1 if moving[i - 1] else int(i)
+            if moving[j]:
+                while j > 0 and moving[j - 1]:
+                    j -= 1
+            out.append(float(run.t[j]))
+        return out
     events = run.attrs.get("events")
     out = []
     for e in events if isinstance(events, list) else []:
