@@ -25,3 +25,28 @@ def test_overshoot_and_a_signal_that_never_settles():
     assert force_metrics(t, f, 10.0, 0.0)["overshoot"] == pytest.approx(np.max(f) - 10.0)
     assert np.isnan(settling_time(t, 10.0 + np.sin(t), 10.0, 0.5, 0.0))
     assert rmse(np.array([3.0, -4.0])) == pytest.approx(np.sqrt(12.5))
+
+
+def test_the_window_ends_before_a_contact_change_and_the_transient_is_reported_apart():
+    t = np.linspace(0.0, 30.0, 3001)
+    f = np.where(t < 4.0, 0.0, 10.0 + 3.0 * np.exp(-(t - 4.0)) * np.sin(3.0 * (t - 4.0)))
+    f = np.where((t > 20.0) & (t < 21.0), 18.0, f)               # a spike after a contact change at 20 s
+    whole = force_metrics(t, f, 10.0, 4.0)
+    windowed = force_metrics(t, f, 10.0, 4.0, t_end=20.0)
+    assert whole["overshoot"] == pytest.approx(8.0)
+    assert windowed["overshoot"] < 3.0 and windowed["t_end"] < 20.0
+    assert windowed["transition_overshoot"] == pytest.approx(windowed["overshoot"])
+    late = np.where(t > 15.0, f + 1.5, f)
+    assert force_metrics(t, late, 10.0, 4.0, transient=5.0)["transition_overshoot"] < 2.0
+
+
+def test_smoothed_settling_ignores_a_ripple_but_not_a_trend():
+    rng = np.random.default_rng(0)
+    t = np.linspace(0.0, 20.0, 2001)
+    step = np.where(t < 2.0, 0.0, 10.0 * (1.0 - np.exp(-(t - 2.0) / 0.5)))
+    noisy = step + 0.3 * rng.standard_normal(t.size)
+    m = force_metrics(t, noisy, 10.0, 2.0)
+    assert m["settling_time"] > 10.0                              # chance excursions beyond 0.5 N, late
+    assert m["settling_time_smoothed"] < 3.0                     # ~0.5 ln 20 plus the 1 s window
+    drift = step + np.where(t > 15.0, 1.0, 0.0)
+    assert np.isnan(force_metrics(t, drift, 10.0, 2.0)["settling_time_smoothed"])

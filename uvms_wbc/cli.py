@@ -130,12 +130,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_options(cmp)
     cmp.set_defaults(func=_cmd_compare)
 
-    try:
-        from uvms_wbc.viz.replay_cli import add_replay_parser
-    except ImportError:  # pragma: no cover - the viz extra is part of the default install
-        pass
-    else:
-        add_replay_parser(sub)
+    from uvms_wbc.viz.replay_cli import add_plot_parser, add_replay_parser
+
+    add_replay_parser(sub)
+    add_plot_parser(sub)
     return parser
 
 

@@ -44,18 +44,34 @@ class WholeBodyController:
     ``mode``: ``"owbc"`` (one weighted QP, ``weights`` by task name), ``"hwbc"`` (strict cascade, stack
     changes take effect at once) or ``"cwbc"`` (strict cascade, changes blended over ``transition_duration``
     seconds with the ``activation`` profile). ``bounds``: hard limits ``(lower, upper)`` on zeta.
+
+    ``velocity_cost`` (n,), optional: what a unit of each component of zeta costs in the solution's final
+    minimum-norm choice, ``min sum_i c_i zeta_i^2`` over what the levels leave free. The levels are solved in
+    the scaled variables ``zeta = S z``, ``S = diag(c^-1/2)``: a change of variables, so every level's optimum
+    (the hierarchy) is unchanged; only the use of the redundancy is.
     """
 
     def __init__(self, tasks: Mapping[str, Task] | Sequence[Task], stack: Sequence[str], mode: str, n: int,
                  bounds: tuple[np.ndarray, np.ndarray] | None = None, weights: Mapping[str, float] | None = None,
-                 transition_duration: float = 1.0, activation: str = "cosine", **solver_options):
+                 transition_duration: float = 1.0, activation: str = "cosine",
+                 velocity_cost: np.ndarray | None = None, **solver_options):
         if mode not in MODES:
             raise ParameterError(f"unknown controller '{mode}' (choose from {', '.join(MODES)})")
         self.tasks: dict[str, Task] = dict(tasks) if isinstance(tasks, Mapping) else {t.name: t for t in tasks}
         unknown = [name for name in stack if name not in self.tasks]
         if unknown:
             raise ParameterError(f"stack names unknown task(s) {unknown} (tasks: {sorted(self.tasks)})")
-        self.mode, self.n, self.bounds = mode, n, bounds
+        self.mode, self.n = mode, n
+        if velocity_cost is not None:
+            cost = np.asarray(velocity_cost, float)
+            if cost.shape != (n,) or np.any(~(cost > 0)):
+                raise ParameterError(f"velocity_cost must be {n} positive numbers, got {velocity_cost!r}")
+            self._scale = 1.0 / np.sqrt(cost)
+        else:
+            self._scale = None
+        if bounds is not None and self._scale is not None:
+            bounds = (np.asarray(bounds[0]) / self._scale, np.asarray(bounds[1]) / self._scale)
+        self.bounds = bounds
         self.transition_duration = float(transition_duration)
         if mode == "owbc":
             weights = dict(weights or {})
@@ -92,12 +108,17 @@ class WholeBodyController:
     def step(self, t: float, obs: Observation) -> WholeBodyOutput:
         """zeta* at time ``t`` [s] for the observation ``obs``."""
         levels = {name: task.level(obs, t) for name, task in self.tasks.items()}
+        solved = levels if self._scale is None else {
+            name: Level(lv.J * self._scale, lv.lower, lv.upper, name) for name, lv in levels.items()}
         if self._stack is None:
-            active = [levels[name] for name in self._active]
-            zeta = solve_weighted(active, [self.weights[name] for name in self._active], n=self.n,
-                                  bounds=self.bounds)
-            return WholeBodyOutput(zeta, None, tuple(self._active), float("nan"), "steady", levels)
-        result = self._stack.step(t, levels)
+            active = [solved[name] for name in self._active]
+            z = solve_weighted(active, [self.weights[name] for name in self._active], n=self.n, bounds=self.bounds)
+            return WholeBodyOutput(self._unscale(z), None, tuple(self._active), float("nan"), "steady", levels)
+        result = self._stack.step(t, solved)
         d = result.diagnostics
         alpha = d.alpha if d.alpha is not None else float("nan")
-        return WholeBodyOutput(result.zeta, d, tuple(self._stack.active_names), alpha, d.phase, levels)
+        return WholeBodyOutput(self._unscale(result.zeta), d, tuple(self._stack.active_names), alpha, d.phase,
+                               levels)
+
+    def _unscale(self, z: np.ndarray) -> np.ndarray:
+        return z if self._scale is None else z * self._scale

@@ -4,6 +4,11 @@ On the true (noise-free) normal force from the moment the force task enters the 
 - RMSE of ``f - f*``;
 - settling time: from ``t_f`` until ``|f - f*|`` stays within ``band`` (5 %) of ``f*`` to the end;
 - overshoot: ``max(f) - f*`` (0 if the force never exceeds ``f*``).
+
+The 10 dB sensor noise leaves a ripple of a few tenths of a newton on the *true* force too (it reaches
+the contact through the force task and the contact damper), and a 5 % band (0.5 N) is only about two of
+its standard deviations: the strict settling time then reports the last chance excursion. So we also give
+``settling_time_smoothed``, the same definition on the force averaged over the trailing ``smooth`` seconds.
 """
 
 from __future__ import annotations
@@ -29,13 +34,25 @@ def settling_time(t: np.ndarray, value: np.ndarray, target: float, band: float, 
     return float(tt[min(last + 1, tt.size - 1)] - t0)
 
 
-def force_metrics(t: np.ndarray, force: np.ndarray, f_ref: float, t_insert: float, band: float = 0.05) -> dict:
-    """RMSE [N], settling time [s], overshoot [N] of the force from ``t_insert`` (see the module doc)."""
-    mask = t >= t_insert
+def force_metrics(t: np.ndarray, force: np.ndarray, f_ref: float, t_insert: float, band: float = 0.05,
+                  t_end: float | None = None, transient: float = 5.0, smooth: float = 1.0) -> dict:
+    """RMSE [N], settling time [s], overshoot [N] of the force on ``[t_insert, t_end)`` (see the module doc;
+    ``t_end`` defaults to the end of the run, a contact change ends the window before it). Also the
+    overshoot within the first ``transient`` seconds after the insertion, which isolates the switch from
+    the noise-driven ripple of the rest of the run."""
+    end = np.inf if t_end is None else t_end
+    mask = (t >= t_insert) & (t < end)
     f = force[mask]
+    early = force[(t >= t_insert) & (t < min(end, t_insert + transient))]
+    window = max(1, round(smooth / float(np.median(np.diff(t))))) if t.size > 1 else 1
+    trailing = np.convolve(force, np.ones(window) / window)[: force.size]
+    trailing[: window - 1] = np.cumsum(force[: window - 1]) / np.arange(1, window)
     return {
         "rmse": rmse(f - f_ref),
-        "settling_time": settling_time(t, force, f_ref, band * abs(f_ref), t_insert),
+        "settling_time": settling_time(t[t < end], force[t < end], f_ref, band * abs(f_ref), t_insert),
+        "settling_time_smoothed": settling_time(t[t < end], trailing[t < end], f_ref, band * abs(f_ref), t_insert),
         "overshoot": float(max(0.0, f.max() - f_ref)) if f.size else float("nan"),
+        "transition_overshoot": float(max(0.0, early.max() - f_ref)) if early.size else float("nan"),
         "t_insert": float(t_insert),
+        "t_end": float(t[mask][-1]) if f.size else float("nan"),
     }

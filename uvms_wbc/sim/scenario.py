@@ -76,6 +76,7 @@ class Scenario:
     transition_duration: float           # [s]
     activation: str
     solver_damping: float
+    velocity_cost: np.ndarray | None     # (nv,) cost of each zeta component in the final min-norm choice
     # velocity controller
     velocity_omega: float                # [rad/s] vehicle axes
     velocity_omega_joints: float         # [rad/s] joints
@@ -238,6 +239,7 @@ def parse_scenario(text: str, path: Path | None = None) -> Scenario:
     transition = stack.number("transition_duration", default=1.0, positive=True)
     activation = stack.string("activation", default="cosine")
     solver_damping = stack.number("solver_damping", default=0.0, nonnegative=True)
+    velocity_cost = stack.vector("velocity_cost") if stack.has("velocity_cost") else None
     stack.finish()
     for task in (*initial_stack, *([insert_task] if insert_task else [])):
         if task not in TASK_NAMES:
@@ -265,6 +267,7 @@ def parse_scenario(text: str, path: Path | None = None) -> Scenario:
         gains=gains, weights=weights, max_rates=max_rates, fov_buffer=fov_buffer, initial_stack=initial_stack,
         insert_task=insert_task, insert_index=insert_index, insert_trigger_a_n=trigger,
         transition_duration=transition, activation=activation, solver_damping=solver_damping,
+        velocity_cost=velocity_cost,
         velocity_omega=omega, velocity_omega_joints=omega_joints, gain_factors=factors,
         source_text=text, source=path,
     )

@@ -32,7 +32,7 @@ from uvms_wbc.force_sensor import ForceSensor
 from uvms_wbc.model import load_uvms
 from uvms_wbc.scene import Scene
 from uvms_wbc.sim.disturbance import paper_disturbance
-from uvms_wbc.sim.metrics import force_metrics, rmse, settling_time
+from uvms_wbc.sim.metrics import force_metrics, rmse
 from uvms_wbc.sim.plant import Plant
 from uvms_wbc.sim.recorder import RunRecorder
 from uvms_wbc.sim.scenario import TASK_NAMES, Scenario
@@ -109,6 +109,7 @@ class Simulation:
         self.wbc = WholeBodyController(self.tasks, sc.initial_stack, self.controller, n=self.robot.nv,
                                        bounds=(b.velocity_lower, b.velocity_upper), weights=sc.weights,
                                        transition_duration=sc.transition_duration, activation=sc.activation,
+                                       velocity_cost=sc.velocity_cost,
                                        **({"damping": sc.solver_damping} if self.controller != "owbc" else {}))
         self.velocity = VelocityController(self.model, omega=sc.velocity_omega, omega_joints=sc.velocity_omega_joints)
         q0 = self.scene.initial_configuration()
@@ -144,6 +145,7 @@ class Simulation:
                        "height": cam.height},
             "camera_l_c_E": scene.mount.l_c_E, "camera_quaternion_E_C": [R.w, R.x, R.y, R.z],
             "ee_frame": self.robot.ee_frame, "tool_frame": self.robot.tool_frame,
+            "world_frame": self.robot.params.world_frame,
         }
 
     def _tool_reference(self, s_ref: np.ndarray) -> np.ndarray:
@@ -299,7 +301,8 @@ class Simulation:
             return out
         force = np.array(m["force"])
         if np.isfinite(t_insert):
-            out["force"] = force_metrics(t, force, sc.force_ref, t_insert)
+            t_end = sc.contact_change.time if sc.contact_change is not None else None
+            out["force"] = force_metrics(t, force, sc.force_ref, t_insert, t_end=t_end)
         last = t >= t[-1] - 2.0
         out["force_mean_last_2s"] = float(force[last].mean())
         s, s_ref = np.array(m["s"]), np.array(m["s_ref"])
@@ -312,10 +315,13 @@ class Simulation:
         }
         if sc.contact_change is not None and np.isfinite(t_insert):
             tc = sc.contact_change.time
+            after = force_metrics(t, force, sc.force_ref, tc)
             out["contact_change"] = {
                 "time": tc,
-                "recovery_time": settling_time(t, force, sc.force_ref, 0.05 * sc.force_ref, tc),
+                "recovery_time": after["settling_time"],
+                "recovery_time_smoothed": after["settling_time_smoothed"],
                 "peak_force": float(force[t >= tc].max()) if np.any(t >= tc) else float("nan"),
+                "rmse_after": after["rmse"],
             }
         res = np.array(m["residual"])
         out["max_residual"] = {name: float(np.nanmax(res[:, i])) if np.any(np.isfinite(res[:, i])) else None

@@ -17,7 +17,8 @@ class NormalForceTask(Task):
     that it drops them). ``f`` is the *measured* force of the observation.
     """
 
-    def __init__(self, reference: ReferenceLike = 10.0, gain: float = 0.0036, max_rate: float | None = None, name: str = "L_f"):
+    def __init__(self, reference: ReferenceLike = 10.0, gain: float = 0.0036,
+                 max_rate: float | None = None, name: str = "L_f"):
         super().__init__(name, gain, max_rate)
         self.reference = Reference(reference, 1, f"{name} reference")
 

@@ -11,7 +11,8 @@ from uvms_wbc.tasks.task import Reference, ReferenceLike, Task
 class NormalMomentTask(Task):
     """Row ``J_sa[2] zeta = lambda (a_n* - a_n)``; ``reference``: ``a_n*`` [m]."""
 
-    def __init__(self, reference: ReferenceLike, gain: float = 0.7, max_rate: float | None = None, name: str = "L_pn"):
+    def __init__(self, reference: ReferenceLike, gain: float = 0.7,
+                 max_rate: float | None = None, name: str = "L_pn"):
         super().__init__(name, gain, max_rate)
         self.reference = Reference(reference, 1, f"{name} reference")
 

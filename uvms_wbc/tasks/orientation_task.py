@@ -27,7 +27,8 @@ class OrientationTask(Task):
     ``reference``: quaternion (w, x, y, z) of E in I, constant or a function of time.
     """
 
-    def __init__(self, reference: ReferenceLike, gain: float = 1.5, max_rate: float | None = None, name: str = "L_q"):
+    def __init__(self, reference: ReferenceLike, gain: float = 1.5,
+                 max_rate: float | None = None, name: str = "L_q"):
         super().__init__(name, gain, max_rate)
         self.reference = Reference(reference, 4, f"{name} reference")
 

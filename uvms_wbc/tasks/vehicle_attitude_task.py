@@ -17,7 +17,8 @@ def euler_rate_rows(roll: float, pitch: float) -> np.ndarray:
 class VehicleAttitudeTask(Task):
     """Rows ``[roll_dot, pitch_dot] = lambda ([roll*, pitch*] - [roll, pitch])``; reference [rad], default 0."""
 
-    def __init__(self, reference: ReferenceLike = (0.0, 0.0), gain: float = 1.0, max_rate: float | None = None, name: str = "L_pr"):
+    def __init__(self, reference: ReferenceLike = (0.0, 0.0), gain: float = 1.0,
+                 max_rate: float | None = None, name: str = "L_pr"):
         super().__init__(name, gain, max_rate)
         self.reference = Reference(reference, 2, f"{name} reference")
 
