@@ -782,12 +782,35 @@ class HierarchicalSolver:
             iterations=iters,
         )
 
+    @staticmethod
+    def _complementary(ws: _Workspace, x: np.ndarray) -> bool:
+        """Does every nonzero multiplier sit on an active bound?
+
+        ProxSuite's residuals do not test complementarity, and a warm start can end at once
+        (0 iterations, SOLVED) with the previous step's multiplier on a row that is no longer
+        active: the old x is then returned for new data. Seen in transitions; caught here.
+        """
+        if ws.C is None:
+            return True
+        zm = ws.qp.results.z
+        v = ws.C @ x
+        su = ws.u - v  # type: ignore[operator]
+        sl = v - ws.l  # type: ignore[operator]
+        # ProxSuite leaves an active row up to ~mu_in * z inside its bound: a row is only "wrongly
+        # released" if it is clearly inside and its share of the duality gap is clearly too big.
+        far = 1e-6 * (1.0 + np.abs(v))
+        zt = 1e-6 * (1.0 + float(np.abs(zm).max()))  # below: rounding noise, no effect on x
+        with np.errstate(invalid="ignore"):
+            bad_up = (zm > zt) & (su > far) & (zm * su > 1e-8)
+            bad_lo = (zm < -zt) & (sl > far) & (-zm * sl > 1e-8)
+        return not bool(bad_up.any() or bad_lo.any())
+
     def _verdict(self, ws: _Workspace, x: np.ndarray, status: Any) -> str | None:
         """``"solved"``, ``"inaccurate"`` (max_iter, but residuals below accept_tol) or None (failed)."""
         if not math.isfinite(float(x @ x)):  # any NaN/Inf (or absurd magnitude) in x
             return None
         if status == _STATUS_SOLVED:
-            return SOLVED
+            return SOLVED if self._complementary(ws, x) else None
         if status == _STATUS_MAX_ITER and self.accept_tol > 0.0:
             # On degenerate QPs (more active rows than free directions, seen after a few levels
             # with active bounds) the multipliers grow like 1/tol and ProxSuite's duality gap stops
