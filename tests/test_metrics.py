@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from uvms_wbc.sim.metrics import force_metrics, rmse, settling_time
+from uvms_wbc.sim.metrics import force_metrics, peak_rate, rmse, settling_time
 
 
 def test_first_order_step_metrics_match_the_closed_form():
@@ -50,3 +50,12 @@ def test_smoothed_settling_ignores_a_ripple_but_not_a_trend():
     assert m["settling_time_smoothed"] < 3.0                     # ~0.5 ln 20 plus the 1 s window
     drift = step + np.where(t > 15.0, 1.0, 0.0)
     assert np.isnan(force_metrics(t, drift, 10.0, 2.0)["settling_time_smoothed"])
+
+
+def test_peak_rate_of_a_ramp_and_of_a_step():
+    t = np.linspace(0.0, 10.0, 1001)
+    ramp = np.clip(t - 2.0, 0.0, 4.0) * 2.0                       # 2 N/s from 2 s to 6 s
+    assert peak_rate(t, ramp, 2.0, 7.0) == pytest.approx(2.0)
+    step = np.where(t < 3.0, 0.0, 8.0)
+    assert peak_rate(t, step, 2.0, 7.0) == pytest.approx(8.0 / 0.01)
+    assert force_metrics(t, step, 8.0, 2.0)["transition_peak_rate"] == pytest.approx(800.0)

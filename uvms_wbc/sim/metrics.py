@@ -7,7 +7,8 @@ On the true (noise-free) normal force from the moment the force task enters the 
 
 The 10 dB sensor noise leaves a ripple of a few tenths of a newton on the *true* force too (it reaches
 the contact through the force task and the contact damper), and a 5 % band (0.5 N) is only about two of
-its standard deviations: the strict settling time then reports the last chance excursion. So we also give
+its standard deviations: the strict settling time then reports the last chance excursion. And the peak
+rate of change of the force in the first seconds after the insertion says how abrupt the switch was. So we also give
 ``settling_time_smoothed``, the same definition on the force averaged over the trailing ``smooth`` seconds.
 """
 
@@ -34,6 +35,14 @@ def settling_time(t: np.ndarray, value: np.ndarray, target: float, band: float, 
     return float(tt[min(last + 1, tt.size - 1)] - t0)
 
 
+def peak_rate(t: np.ndarray, value: np.ndarray, t0: float, t1: float) -> float:
+    """Largest ``|d value / dt|`` on ``[t0, t1)`` from consecutive samples [units / s]: how abrupt a change is."""
+    mask = (t >= t0) & (t < t1)
+    if mask.sum() < 2:
+        return float("nan")
+    return float(np.max(np.abs(np.diff(value[mask]) / np.diff(t[mask]))))
+
+
 def force_metrics(t: np.ndarray, force: np.ndarray, f_ref: float, t_insert: float, band: float = 0.05,
                   t_end: float | None = None, transient: float = 5.0, smooth: float = 1.0) -> dict:
     """RMSE [N], settling time [s], overshoot [N] of the force on ``[t_insert, t_end)`` (see the module doc;
@@ -53,6 +62,7 @@ def force_metrics(t: np.ndarray, force: np.ndarray, f_ref: float, t_insert: floa
         "settling_time_smoothed": settling_time(t[t < end], trailing[t < end], f_ref, band * abs(f_ref), t_insert),
         "overshoot": float(max(0.0, f.max() - f_ref)) if f.size else float("nan"),
         "transition_overshoot": float(max(0.0, early.max() - f_ref)) if early.size else float("nan"),
+        "transition_peak_rate": peak_rate(t, force, t_insert, min(end, t_insert + transient)),
         "t_insert": float(t_insert),
         "t_end": float(t[mask][-1]) if f.size else float("nan"),
     }
