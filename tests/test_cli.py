@@ -20,3 +20,47 @@ def test_info_prints_the_model_and_a_dissipating_free_decay(capsys):
 def test_info_reports_a_bad_model_file_cleanly(capsys, tmp_path):
     assert main(["info", "--urdf", str(tmp_path / "missing.urdf")]) == 2
     assert "URDF not found" in capsys.readouterr().err
+
+
+def test_run_writes_a_run_folder_and_prints_its_metrics(capsys, tmp_path):
+    out = tmp_path / "run"
+    assert main(["run", "transition", "--controller", "hwbc", "--duration", "4.5", "--out", str(out),
+                 "--no-replay", "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "transition/hwbc: complete" in text and "overshoot" in text
+    for name in ("run.h5", "metrics.json", "normal_moment_force.png", "tangential_moments.png"):
+        assert (out / name).is_file(), name
+
+
+def test_compare_writes_one_folder_per_controller_and_a_table(capsys, tmp_path):
+    assert main(["compare", "fixed-contact", "--controllers", "cwbc,owbc", "--duration", "4.5",
+                 "--out", str(tmp_path), "--no-replay", "--no-plots", "--quiet"]) == 0
+    table = (tmp_path / "table.md").read_text()
+    assert "| cwbc | cwbc |" in table and "| owbc | owbc |" in table
+    assert (tmp_path / "cwbc" / "run.h5").is_file() and (tmp_path / "owbc" / "run.h5").is_file()
+    assert "RMSE (N)" in capsys.readouterr().out
+
+
+def test_run_without_a_scenario_is_the_sec_5_4_comparison(monkeypatch):
+    import uvms_wbc.cli as cli
+
+    seen = {}
+
+    def fake_compare(args):
+        seen["scenario"] = args.scenario
+        return 0
+
+    monkeypatch.setattr(cli, "_cmd_compare", fake_compare)
+    assert main(["run", "--duration", "1"]) == 0
+    assert seen["scenario"] == "transition"
+
+
+def test_a_run_that_stops_early_exits_non_zero(capsys, tmp_path):
+    scenario = tmp_path / "away.toml"
+    scenario.write_text('extends = "transition"\nname = "away"\n[references]\n'
+                        'ee_quaternion = [0.7071, 0.0, -0.7071, 0.0]\n[stack]\n'
+                        'initial = ["L_q", "L_c", "L_pn", "L_ps", "L_pr"]\n[tasks.max_rates]\nL_q = 5.0\n')
+    assert main(["run", str(scenario), "--duration", "5", "--out", str(tmp_path / "o"), "--no-replay",
+                 "--no-plots", "--quiet"]) == 1
+    assert "stopped early" in capsys.readouterr().err
+    assert (tmp_path / "o" / "run.h5").is_file()
