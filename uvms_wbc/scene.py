@@ -138,6 +138,14 @@ class Scene:
         pin.updateFramePlacement(r.model, r.data, r.tool_frame_id)
         return r.data.oMf[r.tool_frame_id].translation.copy(), J[:3] @ v
 
+    def contact_wrench_from_data(self, robot: UVMS, v: np.ndarray) -> np.ndarray:
+        """The contact wrench on E's origin in I (6,), from the joint kinematics ``robot.data`` holds (as
+        :meth:`UVMS.frame_state` reads them): the plant's fast path, no kinematics recomputed."""
+        tip, J_tip = robot.frame_state(robot.tool_frame_id)
+        p_tip = tip.translation
+        p_ee = robot.frame_state(robot.ee_frame_id)[0].translation
+        return self.contact.wrench_on_robot_about(p_tip, J_tip[:3] @ v, p_ee)
+
     def contact_force(self, q, v) -> float:
         """True normal contact force [N] (>= 0) of the wall on the tool tip."""
         return self.contact.normal_force(*self.tool_state(q, v))

@@ -38,6 +38,8 @@ def as_matrix(x: ArrayLike, shape: tuple[int | None, int | None], name: str) -> 
 
 def check_finite(arr: np.ndarray, name: str, *, allow_inf: bool = False) -> None:
     """Raise :class:`NonFiniteError` if ``arr`` holds NaN (or Inf, unless ``allow_inf``)."""
+    if np.isfinite(arr).all():
+        return
     bad = np.isnan(arr) if allow_inf else ~np.isfinite(arr)
     if np.any(bad):
         idx = np.argwhere(bad)[0].tolist()

@@ -80,7 +80,7 @@ class VelocityController:
     def step(self, q: np.ndarray, v: np.ndarray, zeta_ref: np.ndarray, dt: float) -> ControlOutput:
         """The generalized forces for one control period ``dt`` [s]."""
         e = zeta_ref - v
-        M, n0 = self._model0.dynamics(q, v)
+        M, n0 = self._model0._dynamics(q, v)      # q, v come from the plant: valid by construction
         trial = self.integral + e * dt
         tau_req = M @ (self.kp * e + self.ki * trial) + n0
         tau_req[6:] += self._friction * (zeta_ref[6:] + self._omega_q * trial[6:])

@@ -59,6 +59,7 @@ class UVMS:
         self._water = hydro.displaced_water_model(model, elements, params.water_density)
         self._water_data = self._water.createData()
         self._zero = np.zeros(self.nv)
+        self._lower = np.tril_indices(self.nv, -1)
 
     # ------------------------------------------------------------------ construction helpers
     def _frame_id(self, name: str) -> int:
@@ -165,10 +166,15 @@ class UVMS:
         return self._dynamics(q, v)
 
     def _dynamics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Unchecked ``(M, n)``. Leaves ``self.data`` with the joint placements and Jacobians at ``q``, so
+        :meth:`frame_state` can follow at no extra kinematics cost."""
         model, data, el, nv = self.model, self.data, self.hydro, self.nv
         pin.forwardKinematics(model, data, q, v, self._zero)
         acc = data.a
         a0_j = np.array([acc[j].vector for j in self._joints])
+        M = pin.crba(model, data, q)
+        M[self._lower] = M.T[self._lower]                              # crba fills the upper triangle
+        n = pin.nonLinearEffects(model, data, q, v) - pin.computeGeneralizedGravity(self._water, self._water_data, q)
         pin.computeJointJacobians(model, data, q)
         J_j = np.array([pin.getJointJacobian(model, data, j, pin.LOCAL) for j in self._joints])
         J_e = np.matmul(self._X, J_j[self._elem_slot])                 # (ne, 6, nv) element body Jacobians
@@ -178,13 +184,18 @@ class UVMS:
         if self.damping_enabled:
             w += hydro.damping_wrench(el.linear_damping, el.quadratic_damping, nu)
         J_flat = J_e.reshape(-1, nv)
-        M = pin.crba(model, data, q)
-        M = np.triu(M) + np.triu(M, 1).T + J_flat.T @ np.matmul(el.added_mass, J_e).reshape(-1, nv)
-        n = pin.nonLinearEffects(model, data, q, v) + J_flat.T @ w.reshape(-1)
-        n -= pin.computeGeneralizedGravity(self._water, self._water_data, q)
+        M += J_flat.T @ np.matmul(el.added_mass, J_e).reshape(-1, nv)
+        n += J_flat.T @ w.reshape(-1)
         if self.friction_enabled:
             n[6:] += self.joint_friction * v[6:]
         return M, n
+
+    def frame_state(self, frame_id: int) -> tuple[pin.SE3, np.ndarray]:
+        """Placement in I and (6, nv) LOCAL_WORLD_ALIGNED Jacobian of a frame, from the joint kinematics that
+        the last :meth:`_dynamics` (or any call that computed joint Jacobians) left in ``self.data``."""
+        pin.updateFramePlacement(self.model, self.data, frame_id)
+        J = pin.getFrameJacobian(self.model, self.data, frame_id, pin.LOCAL_WORLD_ALIGNED)
+        return self.data.oMf[frame_id], J
 
     def mass_matrix(self, q) -> np.ndarray:
         """(nv, nv) generalized inertia, rigid body plus added mass of every body."""
@@ -204,12 +215,11 @@ class UVMS:
         q = self.check_configuration(q)
         v = self.check_velocity(v)
         rhs = as_vector(tau, self.nv, "tau").copy()
+        f = None if f_ee is None else as_vector(f_ee, 6, "f_ee")
         M, n = self._dynamics(q, v)
         rhs -= n
-        if f_ee is not None:
-            f = as_vector(f_ee, 6, "f_ee")
-            rhs += pin.getFrameJacobian(self.model, self.data, self.ee_frame_id,
-                                        pin.LOCAL_WORLD_ALIGNED).T @ f
+        if f is not None:
+            rhs += self.frame_state(self.ee_frame_id)[1].T @ f
         return np.linalg.solve(M, rhs)
 
     def kinetic_energy(self, q, v) -> float:

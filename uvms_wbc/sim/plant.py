@@ -15,15 +15,20 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+import pinocchio as pin
 
 from uvms_wbc.model.integrators import rk4_step
 from uvms_wbc.model.robot import UVMS
 
-ExternalWrench = Callable[[np.ndarray, np.ndarray], np.ndarray]
+ExternalWrench = Callable[[UVMS, np.ndarray], np.ndarray]
 
 
 class Plant:
-    """The true UVMS and its state; ``external(q, v)`` gives the (6,) wrench on E in I at a state."""
+    """The true UVMS and its state.
+
+    ``external(robot, v)`` gives the (6,) wrench on E in I; it is called right after ``robot``'s dynamics at
+    the current configuration, so it can read frames with ``robot.frame_state`` at no extra cost.
+    """
 
     def __init__(self, robot: UVMS, q: np.ndarray, v: np.ndarray, method: str = "semi-implicit-euler",
                  thruster_lag: float = 0.0):
@@ -31,6 +36,7 @@ class Plant:
         self._no_friction = robot.with_options(friction=False)
         self._F = np.concatenate([np.zeros(6), robot.joint_friction if robot.friction_enabled else
                                   np.zeros(robot.n_joints)])
+        self._diag = np.diag_indices(robot.nv)
         self.q = robot.check_configuration(q).copy()
         self.v = robot.check_velocity(v).copy()
         if method not in ("semi-implicit-euler", "rk4"):
@@ -48,17 +54,20 @@ class Plant:
         else:
             self.tau_v = np.asarray(tau[:6], float).copy()
         if self.method == "rk4":
+            robot = self.robot
+
             def accel(q, v):
-                return self.robot.forward_dynamics(q, v, tau, external(q, v))
-            self.q, self.v = rk4_step(self.robot.model, self.q, self.v, accel, dt)
+                M, n = robot._dynamics(q, v)
+                f = external(robot, v)
+                return np.linalg.solve(M, tau - n + robot.frame_state(robot.ee_frame_id)[1].T @ f)
+
+            self.q, self.v = rk4_step(robot.model, self.q, self.v, accel, dt)
             return
         r = self._no_friction
         q, v = self.q, self.v
-        f = external(q, v)
         M, n0 = r._dynamics(q, v)
-        rhs = tau - n0 - self._F * v
-        if f is not None:
-            rhs = rhs + r.ee_jacobian(q).T @ f
-        M[np.diag_indices_from(M)] += dt * self._F
+        f = external(r, v)
+        rhs = tau - n0 - self._F * v + r.frame_state(r.ee_frame_id)[1].T @ f
+        M[self._diag] += dt * self._F
         self.v = v + dt * np.linalg.solve(M, rhs)
-        self.q = r.integrate(q, self.v, dt)
+        self.q = pin.integrate(r.model, q, self.v * dt)

@@ -217,9 +217,10 @@ class Simulation:
                     self._record(recorder, t, q, v, zeta_ref, ctrl, f_true, f_meas, wbc_out)
                 t0 = time.perf_counter()
                 f_d = paper_disturbance(t, sc.disturbance_amplitude, sc.disturbance_frequency)
-                plant.step(ctrl.tau, lambda qq, vv, f_d=f_d: scene.contact_wrench(qq, vv) + f_d, self.dt)
+                plant.step(ctrl.tau, lambda robot, vv, f_d=f_d: scene.contact_wrench_from_data(robot, vv) + f_d,
+                           self.dt)
                 self.timing["integration"] += time.perf_counter() - t0
-                self._check(t + self.dt)
+                self._check(t + self.dt, full=(k + 1) % self.every_stack == 0)
                 if bar is not None and k % 100 == 0:
                     bar.update(min(100, steps - k))
         except (SimulationError, UvmsWbcError) as exc:
@@ -237,10 +238,13 @@ class Simulation:
             self.metrics = metrics
         return RunResult(out, metrics, complete, reason)
 
-    def _check(self, t: float) -> None:
+    def _check(self, t: float, full: bool = True) -> None:
+        """Divergence every step; the bounds (which need Euler angles) when ``full`` (at the stack rate)."""
         q, v = self.plant.q, self.plant.v
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
             raise SimulationError(f"t = {t:.3f} s: the state is not finite (diverged)")
+        if not full:
+            return
         b = self.robot.bounds
         eta = self.robot.pose_vector(q)
         bad = [f"pose[{i}] = {eta[i]:.3f}" for i in np.flatnonzero((eta < b.pose_lower) | (eta > b.pose_upper))]
