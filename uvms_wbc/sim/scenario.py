@@ -8,7 +8,7 @@ of their own with the same keys. Unknown or missing keys, wrong types and bad va
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -84,7 +84,6 @@ class Scenario:
     gain_factors: tuple[float, ...] = ()
     source_text: str = ""
     source: Path | None = None
-    extras: dict = field(default_factory=dict)
 
     def features_reference(self, t: float) -> np.ndarray:
         """``s*(t)``: the paper's circle ``x_n* = c_x + r sin(w t + phi)``, ``y_n* = c_y + r cos(w t + phi)``."""
@@ -97,8 +96,6 @@ class Scenario:
 
     def with_gain(self, task: str, factor: float) -> Scenario:
         """A copy with one task's gain multiplied by ``factor``."""
-        from dataclasses import replace
-
         gains = dict(self.gains)
         gains[task] *= factor
         return replace(self, gains=gains)
