@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
@@ -54,10 +55,13 @@ def _two_sided(C: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarra
     return G, h
 
 
-def _solve(P, q, G, h, lb, ub, solver):  # type: ignore[no-untyped-def]
-    """``qpsolvers.solve_qp`` with ``solver``; on failure retry with daqp."""
+def reference_qp(P, q, G, h, lb=None, ub=None, solver="clarabel"):  # type: ignore[no-untyped-def]
+    """``qpsolvers.solve_qp`` with ``solver`` (dense matrices, its conversion warning muted);
+    on failure retry with daqp. ``None`` if both fail."""
     for name in (solver, "daqp"):
-        x = qpsolvers.solve_qp(P, q, G, h, lb=lb, ub=ub, solver=name)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            x = qpsolvers.solve_qp(P, q, G, h, lb=lb, ub=ub, solver=name)
         if x is not None:
             return x
     return None
@@ -98,7 +102,7 @@ def qp_cascade(
         if lb is not None:
             vlb = np.concatenate((lb, np.full(m, -np.inf)))
             vub = np.concatenate((ub, np.full(m, np.inf)))
-        x = _solve(P, q, G, h, vlb, vub, solver)
+        x = reference_qp(P, q, G, h, vlb, vub, solver)
         assert x is not None, f"reference {solver} failed on level {lev.name!r}"
         z = x[:n] if lb is None else np.clip(x[:n], lb, ub)
         w = slack(lev, z)
@@ -111,7 +115,7 @@ def qp_cascade(
         G, h = _two_sided(np.vstack(fixed_C), np.concatenate(fixed_lo), np.concatenate(fixed_hi))
     else:
         G, h = None, None
-    x = _solve(np.eye(n), np.zeros(n), G, h, lb, ub, solver)
+    x = reference_qp(np.eye(n), np.zeros(n), G, h, lb, ub, solver)
     assert x is not None, f"reference {solver} failed on the minimum-norm level"
     return x, np.array(norms)
 

@@ -99,7 +99,7 @@ def test_smooth_profiles_start_and_end_flat(name):
     assert (1.0 - f(1.0 - h)) / h < 1e-2
 
 
-@settings(max_examples=50, deadline=None)
+@settings(max_examples=50, deadline=None, derandomize=True)
 @given(
     t=st.floats(-10, 10),
     t0=st.floats(-5, 5),

@@ -796,13 +796,14 @@ class HierarchicalSolver:
         v = ws.C @ x
         su = ws.u - v  # type: ignore[operator]
         sl = v - ws.l  # type: ignore[operator]
-        # ProxSuite leaves an active row up to ~mu_in * z inside its bound: a row is only "wrongly
-        # released" if it is clearly inside and its share of the duality gap is clearly too big.
-        far = 1e-6 * (1.0 + np.abs(v))
+        # ProxSuite leaves an active row up to ~mu_in * z inside its bound (seen: 1e-6 with
+        # eps_abs = 1e-9): a row is only "wrongly released" if it is clearly inside and its share
+        # of the duality gap is clearly too big. (The stale case seen: z = 0.08 at 2e-3 inside.)
+        far = 1e-4 * (1.0 + np.abs(v))
         zt = 1e-6 * (1.0 + float(np.abs(zm).max()))  # below: rounding noise, no effect on x
         with np.errstate(invalid="ignore"):
-            bad_up = (zm > zt) & (su > far) & (zm * su > 1e-8)
-            bad_lo = (zm < -zt) & (sl > far) & (-zm * sl > 1e-8)
+            bad_up = (zm > zt) & (su > far) & (zm * su > 1e-6)
+            bad_lo = (zm < -zt) & (sl > far) & (-zm * sl > 1e-6)
         return not bool(bad_up.any() or bad_lo.any())
 
     def _verdict(self, ws: _Workspace, x: np.ndarray, status: Any) -> str | None:

@@ -7,8 +7,10 @@
 Equality rows enter as weighted least squares, the paper's ``(J zeta - xdot)^T Q (J zeta - xdot)``
 with ``Q = diag(w)``. Inequality rows are the natural generalisation: their violation ``s`` (zero
 inside the bounds) is penalised with the same weight, which is ``w ||w_slack||^2`` of (42). The small
-``regularization`` makes the answer unique when the stacked Jacobian is rank deficient. A weight
-is a positive number per level or a positive vector with one entry per row.
+``regularization`` (default 1e-6) makes the answer unique when the stacked Jacobian is rank
+deficient; ProxSuite resolves a direction of curvature ``regularization`` only to about
+``eps_abs / regularization``, so do not make it much smaller. A weight is a positive number per
+level or a positive vector with one entry per row.
 """
 
 from __future__ import annotations
@@ -53,7 +55,7 @@ class WeightedSolver:
     Options ``eps_abs``, ``max_iter``, ``accept_tol`` as for :class:`HierarchicalSolver`.
     """
 
-    def __init__(self, n: int, bounds: Bounds = None, *, regularization: float = 1e-8, **options: Any) -> None:
+    def __init__(self, n: int, bounds: Bounds = None, *, regularization: float = 1e-6, **options: Any) -> None:
         if not np.isfinite(regularization) or regularization < 0.0:
             raise ValueError(f"regularization must be a finite number >= 0, got {regularization!r}")
         self._engine = HierarchicalSolver(n, bounds, **options)
