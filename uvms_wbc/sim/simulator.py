@@ -116,7 +116,9 @@ class Simulation:
         self.plant = Plant(self.robot, q0, np.zeros(self.robot.nv), sc.integrator,
                            thruster_lag=self.robot.thrusters.layout.time_constant if sc.thruster_lag is None
                            else sc.thruster_lag)
-        self.timing = {"model": 0.0, "tasks": 0.0, "solver": 0.0, "controller": 0.0, "integration": 0.0}
+        # wall time by stage [s]: observation (kinematics, vision), solver (task levels + whole-body solve),
+        # controller (velocity controller + allocation), integration (plant dynamics, contact, step)
+        self.timing = {"model": 0.0, "solver": 0.0, "controller": 0.0, "integration": 0.0}
 
     # ------------------------------------------------------------------ run file layout
     def _channels(self) -> dict:
