@@ -57,7 +57,7 @@ class VelocityController:
     """Tracks zeta* with the law in the module doc, on the controller's model ``model``."""
 
     def __init__(self, model: UVMS, omega: float = 5.0, omega_joints: float = 20.0,
-                 kp: float | np.ndarray | None = None, ki: float | np.ndarray | None = None):
+                 kp: float | np.ndarray | None = None, ki: float | np.ndarray | None = None, model_every: int = 1):
         if model.thrusters is None or model.thrusters.rank < 6:
             raise ParameterError("the velocity controller needs a fully actuated thruster set (rank 6)")
         nv = model.nv
@@ -70,17 +70,26 @@ class VelocityController:
         self.ki = np.broadcast_to(np.asarray(w**2 if ki is None else ki, float), (nv,)).copy()
         if np.any(self.kp < 0) or np.any(self.ki < 0):
             raise ParameterError("velocity controller gains must be >= 0")
+        if int(model_every) < 1:
+            raise ParameterError(f"model_every must be >= 1, got {model_every}")
+        self.model_every = int(model_every)   # evaluate M^, n^_0 every this many steps, hold them between
+        self._calls = 0
+        self._terms: tuple[np.ndarray, np.ndarray] | None = None
         self.integral = np.zeros(nv)
         self._eff_lo = model.bounds.effort_lower[6:]
         self._eff_hi = model.bounds.effort_upper[6:]
 
     def reset(self) -> None:
         self.integral[:] = 0.0
+        self._calls, self._terms = 0, None
 
     def step(self, q: np.ndarray, v: np.ndarray, zeta_ref: np.ndarray, dt: float) -> ControlOutput:
         """The generalized forces for one control period ``dt`` [s]."""
         e = zeta_ref - v
-        M, n0 = self._model0._dynamics(q, v)      # q, v come from the plant: valid by construction
+        if self._calls % self.model_every == 0 or self._terms is None:
+            self._terms = self._model0._dynamics(q, v)   # q, v come from the plant: valid by construction
+        self._calls += 1
+        M, n0 = self._terms
         trial = self.integral + e * dt
         tau_req = M @ (self.kp * e + self.ki * trial) + n0
         tau_req[6:] += self._friction * (zeta_ref[6:] + self._omega_q * trial[6:])

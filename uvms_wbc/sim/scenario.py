@@ -80,6 +80,7 @@ class Scenario:
     # velocity controller
     velocity_omega: float                # [rad/s] vehicle axes
     velocity_omega_joints: float         # [rad/s] joints
+    velocity_model_rate: float           # [Hz] how often the controller evaluates its model
     # a gain study repeats the run with the force gain times each factor
     gain_factors: tuple[float, ...] = ()
     source_text: str = ""
@@ -245,7 +246,12 @@ def parse_scenario(text: str, path: Path | None = None) -> Scenario:
     vc = root.section("velocity_controller")
     omega = vc.number("omega", positive=True)
     omega_joints = vc.number("omega_joints", positive=True)
+    model_rate = vc.number("model_rate", default=control_rate, positive=True)
     vc.finish()
+    ratio = control_rate / model_rate
+    if model_rate > control_rate or abs(ratio - round(ratio)) > 1e-9:
+        raise ParameterError(f"{where}.velocity_controller.model_rate: {model_rate} Hz must divide the control "
+                             f"rate {control_rate} Hz")
 
     factors: tuple[float, ...] = ()
     study = root.section("study", required=False)
@@ -265,6 +271,6 @@ def parse_scenario(text: str, path: Path | None = None) -> Scenario:
         insert_task=insert_task, insert_index=insert_index, insert_trigger_a_n=trigger,
         transition_duration=transition, activation=activation, solver_damping=solver_damping,
         velocity_cost=velocity_cost,
-        velocity_omega=omega, velocity_omega_joints=omega_joints, gain_factors=factors,
+        velocity_omega=omega, velocity_omega_joints=omega_joints, velocity_model_rate=model_rate, gain_factors=factors,
         source_text=text, source=path,
     )

@@ -111,7 +111,8 @@ class Simulation:
                                        transition_duration=sc.transition_duration, activation=sc.activation,
                                        velocity_cost=sc.velocity_cost,
                                        **({"damping": sc.solver_damping} if self.controller != "owbc" else {}))
-        self.velocity = VelocityController(self.model, omega=sc.velocity_omega, omega_joints=sc.velocity_omega_joints)
+        self.velocity = VelocityController(self.model, omega=sc.velocity_omega, omega_joints=sc.velocity_omega_joints,
+                                           model_every=round(sc.control_rate / sc.velocity_model_rate))
         q0 = self.scene.initial_configuration()
         self.plant = Plant(self.robot, q0, np.zeros(self.robot.nv), sc.integrator,
                            thruster_lag=self.robot.thrusters.layout.time_constant if sc.thruster_lag is None
