@@ -1,0 +1,93 @@
+"""Smoke test of the benchmark report on its smallest path (no timing is asserted)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uvms_wbc.bench import BenchOptions, format_markdown, peer_availability, run_report
+from uvms_wbc.bench.multi_arm import multi_arm_urdf, write_multi_arm_urdf
+from uvms_wbc.bench.peers import DaqpHierarchy, QpsolversCascade
+from uvms_wbc.bench.scaling import random_bounds, random_stack
+from uvms_wbc.bench.timing import fit_power_law, interleaved
+from uvms_wbc.model import load_uvms
+from uvms_wbc.solvers import HierarchicalSolver
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    opts = BenchOptions(paper_states=3, paper_duration=0.3, paper_rounds=2, level_counts=[2], levels_n=12,
+                        arm_counts=[1], scaling_inputs=2, scaling_rounds=2, closed_loop=False, memory=False)
+    return run_report(opts, out_dir=tmp_path_factory.mktemp("bench"))
+
+
+def test_report_structure(report):
+    for key in ("machine", "peers", "paper_stack", "scaling_levels", "scaling_variables", "goals", "plots"):
+        assert key in report
+    assert report["machine"]["cores"] >= 1 and report["machine"]["cpu"]
+    cas = report["paper_stack"]["cascade"]
+    assert {"hwbc", "hwbc_all_qp", "cwbc_insert"} <= set(cas["timing"])
+    assert cas["timing"]["hwbc"]["median_us"] > 0.0
+    assert "owbc_step" in report["paper_stack"]["ik"]["timing"]
+    for g in report["goals"]:
+        assert g["met"] in (True, False, None)
+        assert g["met"] is not False or g["shortfall"]
+    md = format_markdown(report)
+    assert "## Goals" in md and "## Peers" in md
+
+
+def test_every_peer_measured_or_skipped_with_a_reason(report):
+    measured = set(report["paper_stack"]["cascade"]["timing"]) | set(report["paper_stack"]["ik"]["timing"])
+    expected = {"qpsolvers/": "qpsolvers/", "casadi/": "casadi/"}
+    for name, a in report["peers"].items():
+        if not a["available"]:
+            assert a["reason"], f"{name} skipped without a reason"
+            continue
+        if any(name.startswith(p) for p in expected):
+            assert name in measured, f"{name} is available but was not measured"
+    if report["peers"]["daqp"]["available"]:
+        assert "daqp_hierarchy" in measured
+    if report["peers"]["pink"]["available"]:
+        assert any(m.startswith("pink/") for m in measured)
+    assert not report["peers"]["tsid"]["available"] and report["peers"]["tsid"]["reason"]
+    assert not report["peers"]["placo"]["available"] and report["peers"]["placo"]["reason"]
+
+
+def test_peer_availability_names_a_reason_for_each_missing_one():
+    for name, a in peer_availability().items():
+        assert isinstance(a["available"], bool)
+        assert a["available"] or a["reason"], name
+
+
+def test_textbook_cascades_agree_with_hwbc():
+    rng = np.random.default_rng(3)
+    n = 12
+    bounds = random_bounds(n)
+    stack = random_stack(n, 4, rng)
+    ref = HierarchicalSolver(n, bounds).solve(stack).zeta
+    z = QpsolversCascade(n, bounds, "daqp").solve(stack)
+    for lv in stack:
+        assert lv.residual_norm(z) <= lv.residual_norm(ref) + 1e-5
+    zd = DaqpHierarchy(n, bounds).solve(stack)
+    for lv in stack:
+        assert lv.residual_norm(zd) <= lv.residual_norm(ref) + 1e-4
+
+
+def test_multi_arm_vehicle_loads(tmp_path):
+    robot = load_uvms(write_multi_arm_urdf(2, tmp_path / "two_arms.urdf"))
+    assert robot.nv == 18
+    assert robot.model.existFrame("arm2_E") and robot.model.existFrame("E")
+    assert multi_arm_urdf(1).count("<joint ") == load_uvms().urdf_text.count("<joint ")
+
+
+def test_interleaved_timing_and_fit():
+    calls: list[str] = []
+
+    def bad(x):
+        raise RuntimeError("boom")
+
+    t = interleaved({"a": lambda x: calls.append("a"), "b": lambda x: calls.append("b"), "bad": bad}, [1, 2], 3)
+    assert len(t.samples["a"]) == len(t.samples["b"]) == 3
+    assert "bad" in t.failures and "boom" in t.failures["bad"]
+    fit = fit_power_law([1, 2, 4, 8], [3.0, 6.0, 12.0, 24.0])
+    assert fit["exponent"] == pytest.approx(1.0)

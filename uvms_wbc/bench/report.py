@@ -1,0 +1,461 @@
+"""The benchmark report: every part run in one process (the closed loop in children), goals, JSON and Markdown.
+
+:func:`run_report` measures (paper stack head to head, scaling in levels and variables, closed loop,
+memory), :func:`evaluate_goals` turns the measurements into the issue's goals (met, or missed by how much,
+with why), :func:`format_markdown` writes the table that ``benchmarks/RESULTS.md`` holds.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import os
+import platform
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+QUICK_SCENARIO_S = 3.0
+"""Simulated seconds of each scenario in a quick run."""
+LINEAR_EXPONENT_MAX = 1.2
+"""Largest fitted exponent of cost against levels that still counts as linear."""
+
+
+@dataclass
+class BenchOptions:
+    """What to measure and how much; :meth:`quick` and :meth:`full` are the two presets of the CLI."""
+
+    quick: bool = False
+    paper_states: int = 24
+    paper_duration: float = 6.0
+    paper_rounds: int = 60
+    level_counts: list[int] = field(default_factory=lambda: [1, 2, 3, 4, 5, 6, 8, 10, 12, 14, 16, 18, 20])
+    levels_n: int = 24
+    arm_counts: list[int] = field(default_factory=lambda: [1, 2, 3, 4, 5, 6, 7])
+    scaling_inputs: int = 10
+    scaling_rounds: int = 30
+    closed_loop: bool = True
+    memory: bool = True
+    plots: bool = True
+    budget_s: float | None = None
+
+    @classmethod
+    def full(cls) -> BenchOptions:
+        return cls()
+
+    @classmethod
+    def quick_preset(cls) -> BenchOptions:
+        return cls(quick=True, paper_states=12, paper_rounds=12, level_counts=[1, 2, 5, 10, 20],
+                   arm_counts=[1, 2, 3, 5, 7], scaling_inputs=4, scaling_rounds=6)
+
+
+_PACKAGES = ("uvms_wbc", "numpy", "scipy", "pin", "proxsuite", "qpsolvers", "daqp", "quadprog", "clarabel",
+             "casadi", "pin-pink", "matplotlib")
+
+
+def machine_info() -> dict[str, Any]:
+    """CPU model, cores, OS, Python and package versions, the repository's commit."""
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    versions = {}
+    for p in _PACKAGES:
+        try:
+            versions[p] = importlib.metadata.version(p)
+        except importlib.metadata.PackageNotFoundError:
+            versions[p] = None
+    commit = None
+    try:
+        here = Path(__file__).resolve().parent
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=here, capture_output=True, text=True,
+                                timeout=5).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "platform": platform.platform(),
+            "python": platform.python_version(), "packages": versions, "commit": commit,
+            "load_average_start": list(os.getloadavg()) if hasattr(os, "getloadavg") else None}
+
+
+def run_report(options: BenchOptions, out_dir: str | Path | None = None, log: Any = None) -> dict[str, Any]:
+    """Measure everything ``options`` asks for; write the scaling PNGs to ``out_dir``; return the report."""
+    from uvms_wbc.bench.inputs import paper_inputs
+    from uvms_wbc.bench.paper_stack import run_paper_stack
+    from uvms_wbc.bench.peers import peer_availability
+    from uvms_wbc.bench.scaling import cascade_methods, levels_scaling, variables_scaling
+
+    def say(msg: str) -> None:
+        if log is not None:
+            print(msg, file=log, flush=True)
+
+    t_start = time.perf_counter()
+    report: dict[str, Any] = {"options": asdict(options), "machine": machine_info(),
+                              "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "parts_s": {}}
+    avail = peer_availability()
+    report["peers"] = avail
+
+    t0 = time.perf_counter()
+    say(f"paper stack: {options.paper_states} states of a {options.paper_duration:g} s closed loop ...")
+    pi = paper_inputs(options.paper_states, options.paper_duration)
+    report["paper_stack"] = run_paper_stack(pi, avail, options.paper_rounds, options.budget_s)
+    report["parts_s"]["paper_stack"] = time.perf_counter() - t0
+
+    factories = cascade_methods(avail)
+    t0 = time.perf_counter()
+    say(f"scaling in levels {options.level_counts} ...")
+    report["scaling_levels"] = levels_scaling(options.level_counts, n=options.levels_n,
+                                              inputs=options.scaling_inputs, rounds=options.scaling_rounds,
+                                              factories=factories)
+    report["parts_s"]["scaling_levels"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    say(f"scaling in variables, arms {options.arm_counts} ...")
+    report["scaling_variables"] = variables_scaling(options.arm_counts, inputs=options.scaling_inputs,
+                                                    rounds=options.scaling_rounds, factories=factories)
+    report["parts_s"]["scaling_variables"] = time.perf_counter() - t0
+
+    if options.closed_loop or options.memory:
+        from uvms_wbc.bench.closed_loop import run_closed_loop
+
+        t0 = time.perf_counter()
+        say("closed loop: each paper scenario once, in a child process ...")
+        report["closed_loop"] = run_closed_loop(options.quick, QUICK_SCENARIO_S)
+        report["parts_s"]["closed_loop"] = time.perf_counter() - t0
+    if options.plots and out_dir is not None:
+        from uvms_wbc.bench.plots import plot_scaling
+
+        out = Path(out_dir)
+        report["plots"] = [str(plot_scaling(report["scaling_levels"], out / "scaling_levels.png")),
+                           str(plot_scaling(report["scaling_variables"], out / "scaling_variables.png"))]
+    report["machine"]["load_average_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
+    report["goals"] = evaluate_goals(report)
+    report["total_s"] = time.perf_counter() - t_start
+    return report
+
+
+# ---------------------------------------------------------------------- goals
+def _best(cascade: dict[str, Any], prefix: str) -> tuple[str | None, dict[str, float] | None]:
+    """The fastest agreeing peer of a family (by its paired ratio to HWBC)."""
+    best = None
+    for name, r in cascade["ratios_to_hwbc"].items():
+        if not name.startswith(prefix) or not cascade["agreement"].get(name, {}).get("agrees"):
+            continue
+        if r["samples"] and (best is None or r["median"] < best[1]["median"]):
+            best = (name, r)
+    return best if best is not None else (None, None)
+
+
+def _goal(name: str, target: str, measured: float | None, met: bool | None, shortfall: str, detail: str,
+          why: str = "") -> dict[str, Any]:
+    return {"goal": name, "target": target, "measured": measured, "met": met,
+            "shortfall": "" if met else shortfall, "detail": detail, "why": "" if met else why}
+
+
+def evaluate_goals(report: dict[str, Any]) -> list[dict[str, Any]]:
+    """The issue's goals as ratios, each met or missed by how much (and why, where missed)."""
+    goals = []
+    cas = report["paper_stack"]["cascade"]
+    paths = cas["hwbc_paths"]
+    t = cas["timing"]
+    hw = t["hwbc"]["median_us"]
+    cf_share = 1.0 - paths["steps_with_a_qp"] / max(1, paths["steps"])
+    lv = report.get("scaling_levels", {})
+    per_level = {}
+    for name, fit in lv.get("fits", {}).items():
+        per_level[name] = fit.get("slope_us")
+
+    for family, factor, label in (("casadi/", 10.0, "CasADi"), ("qpsolvers/", 3.0, "the qpsolvers path")):
+        peer, r = _best(cas, family)
+        if r is None:
+            goals.append(_goal(f"HWBC >= {factor:g}x faster than {label}", f">= {factor:g}x", None, None,
+                               "not measured", f"no agreeing {family[:-1]} peer ran here (see peers)"))
+            continue
+        ratio = r["median"]
+        met = ratio >= factor
+        nq = len(report["paper_stack"]["inputs"]["stack_s2"]) + 1
+        why = (f"{peer} solves {nq} QPs per step ({t[peer]['median_us'] / nq:.0f} us each, in compiled code), "
+               f"while HWBC certified {100 * cf_share:.0f} % of the steps in closed form (no QP) and still "
+               f"spends {hw:.0f} us: its per-level work is Python (an SVD through LAPACK of a few us per level, "
+               "the rest numpy calls on 12-column arrays and interpreter overhead), about as much as a small "
+               "compiled QP costs.")
+        goals.append(_goal(f"HWBC >= {factor:g}x faster than {label}", f">= {factor:g}x", ratio, met,
+                           f"{ratio:.2f}x instead of {factor:g}x ({factor / ratio:.1f}x short)",
+                           f"vs {peer} (fastest agreeing {label}): {t[peer]['median_us']:.0f} us vs HWBC {hw:.0f} us, "
+                           f"paired ratio IQR {r['q25']:.2f}-{r['q75']:.2f}", why))
+    if "daqp_hierarchy" in cas["ratios_to_hwbc"] and cas["agreement"].get("daqp_hierarchy", {}).get("agrees"):
+        r = cas["ratios_to_hwbc"]["daqp_hierarchy"]
+        slow = 1.0 / r["median"] if r["median"] > 0 else float("inf")  # HWBC / DAQP
+        met = slow <= 2.0
+        d_lvl = per_level.get("daqp_hierarchy")
+        h_lvl = per_level.get("hwbc")
+        why = ("DAQP runs the whole hierarchy in one C call (one active-set factorisation updated level to level); "
+               "HWBC runs one Python-level step per level (numpy SVDs and checks, and a ProxSuite QP where the "
+               "closed form fails)")
+        if d_lvl is not None and h_lvl is not None:
+            why += f": per added level {h_lvl:.0f} us for HWBC vs {d_lvl:.1f} us for DAQP on the random stacks."
+        goals.append(_goal("HWBC within 2x of DAQP's hierarchical solver", "HWBC / DAQP <= 2", slow, met,
+                           f"{slow:.2f}x DAQP's time instead of <= 2x ({slow / 2.0:.1f}x over)",
+                           f"DAQP {t['daqp_hierarchy']['median_us']:.0f} us vs HWBC {hw:.0f} us", why))
+    else:
+        goals.append(_goal("HWBC within 2x of DAQP's hierarchical solver", "HWBC / DAQP <= 2", None, None,
+                           "not measured", "DAQP did not run or did not agree (see peers and agreement)"))
+    r = cas["ratios_to_hwbc"].get("cwbc_insert")
+    if r and r["samples"]:
+        met = r["median"] <= 2.5
+        goals.append(_goal("CWBC transition step <= 2.5x an HWBC step", "<= 2.5x", r["median"], met,
+                           f"{r['median']:.2f}x instead of <= 2.5x ({r['median'] / 2.5:.2f}x over)",
+                           f"insertion of {report['paper_stack']['inputs']['stack_s2'][1]} into S1: "
+                           f"{t['cwbc_insert']['median_us']:.0f} us vs HWBC on S2 {hw:.0f} us",
+                           "an insertion step solves the old stack and the new one (sharing the prefix above "
+                           "the inserted level), so about two cascades."))
+    cl = report.get("closed_loop")
+    if cl:
+        run = cl["runs"].get("moving-contact", {})
+        rtf = run.get("real_time_factor")
+        if rtf is not None:
+            split = run.get("stage_split", {})
+            top = sorted(split.items(), key=lambda kv: -kv[1])
+            why = ("the plant (1 kHz, hydrodynamics on every body) and the velocity controller (1 kHz) run "
+                   "step by step in Python with Pinocchio calls: " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top)
+                   + " of the loop's wall time; the whole-body solver runs at 100 Hz. 20x real time leaves 50 us "
+                   "per 1 ms plant step for everything.")
+            note = " (quick run: " + cl["duration_note"] + ")" if cl.get("quick") else ""
+            goals.append(_goal("Sec. 5.2 run >= 20x faster than real time", ">= 20x", rtf, rtf >= 20.0,
+                               f"{rtf:.1f}x instead of 20x ({20.0 / rtf:.1f}x short)",
+                               f"moving-contact, {run.get('controller')}, {run.get('duration', 0):.0f} s simulated "
+                               f"in {run.get('wall_time', 0):.1f} s{note}", why))
+    fit = lv.get("fits", {}).get("hwbc")
+    if fit:
+        b = fit["exponent"]
+        goals.append(_goal("HWBC cost linear in levels", f"fitted exponent <= {LINEAR_EXPONENT_MAX}", b,
+                           b <= LINEAR_EXPONENT_MAX, f"exponent {b:.2f} (> {LINEAR_EXPONENT_MAX})",
+                           f"t = a L^b over L = {lv['points'][0]['levels']}..{lv['points'][-1]['levels']}, "
+                           f"R^2 {fit['r2']:.3f}; affine fit {fit['intercept_us']:.0f} us + {fit['slope_us']:.0f} us "
+                           "per level",
+                           "each level's QP carries every inequality row of the levels above, so a level deep in "
+                           "the stack costs more than one near the top."))
+    return goals
+
+
+# ---------------------------------------------------------------------- Markdown
+def _us(x: float | None) -> str:
+    if x is None or x != x:
+        return "-"
+    return f"{x:.0f}" if x >= 10 else f"{x:.1f}"
+
+
+def _x(x: float | None) -> str:
+    return "-" if x is None or x != x else f"{x:.2f}"
+
+
+def format_markdown(report: dict[str, Any]) -> str:
+    """The report as Markdown: goals, head to head, scaling, closed loop, memory, peers skipped, notes."""
+    m = report["machine"]
+    pk = m["packages"]
+    L: list[str] = []
+    mode = "quick" if report["options"]["quick"] else "full"
+    L.append(f"# uvms-wbc bench ({mode} run)\n")
+    L.append(f"Machine: {m['cpu']}, {m['cores']} cores, {m['platform']}; Python {m['python']}. "
+             f"Load average {', '.join(f'{x:.1f}' for x in (m.get('load_average_start') or []))} at the start, "
+             f"{', '.join(f'{x:.1f}' for x in (m.get('load_average_end') or []))} at the end "
+             "(other work shared the machine; every comparison is interleaved round by round).  ")
+    L.append("Packages: " + ", ".join(f"{k} {v}" for k, v in pk.items() if v) + ".  ")
+    L.append(f"Commit {m.get('commit') or '?'}, {report['date']}; the run took {report['total_s']:.0f} s "
+             f"(`uvms-wbc bench{' --quick' if mode == 'quick' else ''}`).\n")
+
+    L.append("## Goals\n")
+    L.append("| goal | target | measured | status |")
+    L.append("|---|---|---|---|")
+    for g in report["goals"]:
+        status = "not measured" if g["met"] is None else ("met" if g["met"] else f"**missed**: {g['shortfall']}")
+        L.append(f"| {g['goal']} | {g['target']} | {_x(g['measured'])} | {status} |")
+    L.append("")
+    for g in report["goals"]:
+        L.append(f"- {g['goal']}: {g['detail']}." + (f" Why: {g['why']}" if g["why"] else ""))
+    L.append("")
+
+    ps = report["paper_stack"]
+    inp = ps["inputs"]
+    cas = ps["cascade"]
+    L.append("## The paper's stack: HWBC and CWBC against the peers\n")
+    L.append(f"Inputs: {inp['states']} states of the `{inp['scenario']}` closed loop (CWBC) between t = "
+             f"{inp['t_first']:.2f} and {inp['t_last']:.2f} s (L_f inserted at {inp['insert_time']:.2f} s); stack "
+             f"S2 = {', '.join(inp['stack_s2'])} ({inp['rows_s2']} rows, n = {inp['n']}) under the velocity bounds. "
+             f"{ps['rounds']} interleaved rounds; per call, median and IQR of the per-round means; ratio = median "
+             "(IQR) of the per-round ratios to HWBC. HWBC needed a QP on "
+             f"{cas['hwbc_paths']['steps_with_a_qp']} of {cas['hwbc_paths']['steps']} steps "
+             f"(mean {cas['hwbc_paths']['qps_per_step_mean']:.2f} QPs per step).\n")
+    L.append("| method | median [us] | IQR [us] | x HWBC's time | same answer (worst level residual excess; "
+             "max abs zeta diff) | failures |")
+    L.append("|---|---|---|---|---|---|")
+    for name, st in cas["timing"].items():
+        r = cas["ratios_to_hwbc"].get(name)
+        ratio = "1" if name == "hwbc" else (f"{_x(r['median'])} ({_x(r['q25'])}-{_x(r['q75'])})" if r else "-")
+        ag = cas["agreement"].get(name)
+        agree = "reference" if name == "hwbc" else ("-" if ag is None else
+                                                   f"{'yes' if ag['agrees'] else '**no**'} "
+                                                   f"({ag['worst_level_residual_excess']:.1e}; "
+                                                   f"{ag['max_abs_zeta_diff']:.1e})")
+        fails = cas["failures"].get(name, 0)
+        L.append(f"| {_name(name)} | {_us(st['median_us'])} | {_us(st['iqr_us'])} | {ratio} | {agree} | {fails} |")
+    L.append("")
+    ik = ps["ik"]
+    L.append("## Weighted IK: OWBC against Pink\n")
+    L.append("From the state: observation, task levels and one weighted QP (ours) vs `pink.solve_ik` with "
+             "equivalent frame tasks (E's orientation, the tool tip's position for the three image moments, the "
+             "vehicle's roll and pitch) and the same velocity bounds. Pink has no inequality task, so its QP has "
+             "no counterpart of L_c's 8 rows.\n")
+    oq = ik.get("owbc_qp")
+    if oq:
+        L.append(f"OWBC's weighted QP (ProxSuite) on these inputs: statuses {oq['statuses']}, "
+                 f"{oq['iterations_mean']:.0f} iterations and {oq['qps_per_step_mean']:.1f} QP runs per step "
+                 "(a run stopped by max_iter is retried).\n")
+    L.append("| method | median [us] | IQR [us] | x OWBC step's time | failures |")
+    L.append("|---|---|---|---|---|")
+    for name, st in ik["timing"].items():
+        r = ik["ratios_to_owbc_step"].get(name)
+        ratio = "1" if name == "owbc_step" else (f"{_x(r['median'])} ({_x(r['q25'])}-{_x(r['q75'])})" if r else "-")
+        L.append(f"| {_name(name)} | {_us(st['median_us'])} | {_us(st['iqr_us'])} | {ratio} | "
+                 f"{ik['failures'].get(name, 0)} |")
+    L.append("")
+
+    for key, title in (("scaling_levels", "levels"), ("scaling_variables", "variables")):
+        sc = report.get(key)
+        if not sc:
+            continue
+        names = list(sc["fits"])
+        L.append(f"## Scaling in {title}\n")
+        if title == "levels":
+            L.append(f"Random feasible stacks, n = {sc['n']}, {sc['rows_per_level']} rows per level (inequality and "
+                     f"equality levels alternating), bounds |zeta_i| <= 1; {sc['inputs']} stacks, {sc['rounds']} "
+                     "rounds. Median per step [us] (x HWBC's time).\n")
+            head = "| levels |"
+        else:
+            L.append(f"The paper's vehicle with 1 to 7 arms, five levels shaped like the paper's (tool speed limit, "
+                     f"E orientation, E position, roll/pitch, vehicle hold); {sc['inputs']} postures, "
+                     f"{sc['rounds']} rounds. Median per step [us] (x HWBC's time).\n")
+            head = "| arms | n | rows |"
+        L.append(head + "".join(f" {_name(nm)} |" for nm in names))
+        L.append("|---" * (head.count("|") - 1 + len(names)) + "|")
+        for p in sc["points"]:
+            hwm = p["timing"].get("hwbc", {}).get("median_us")
+            cells = []
+            for nm in names:
+                med = p["timing"].get(nm, {}).get("median_us")
+                rel = "" if nm == "hwbc" or not hwm or med is None else f" ({med / hwm:.2f})"
+                cells.append(f" {_us(med)}{rel} |")
+            lead = f"| {p['levels']} |" if title == "levels" else f"| {p['arms']} | {p['variables']} | {p['rows']} |"
+            L.append(lead + "".join(cells))
+        L.append("")
+        L.append("| method | fitted exponent | R^2 | affine fit: fixed [us] + per unit [us] |")
+        L.append("|---|---|---|---|")
+        for nm, f in sc["fits"].items():
+            L.append(f"| {_name(nm)} | {_x(f['exponent'])} | {f['r2']:.3f} | {_us(f['intercept_us'])} + "
+                     f"{_x(f['slope_us'])} |")
+        fails = {nm: why for p in sc["points"] for nm, why in p["failures"].items()}
+        if fails:
+            L.append("\nFailures: " + "; ".join(f"{_name(k)}: {v}" for k, v in fails.items()))
+        L.append(f"\n![cost against {title}](scaling_{title}.png)\n")
+
+    cl = report.get("closed_loop")
+    if cl:
+        L.append("## Closed loop\n")
+        L.append(f"Each paper scenario once ({cl['duration_note']}), its default controller, writing its run file, "
+                 "in a child process. Stage shares of the loop's wall time (`solver` includes building the task "
+                 "levels).\n")
+        L.append("| scenario | controller | simulated [s] | wall [s] | x real time | model | solver | controller | "
+                 "integration | other | complete | peak RSS [MiB] |")
+        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+        for name, r in cl["runs"].items():
+            if "wall_time" not in r:
+                L.append(f"| {name} | - | - | - | - | | | | | | error: {r.get('error', '?')} | "
+                         f"{_x(r.get('peak_rss_mib'))} |")
+                continue
+            s = r.get("stage_split", {})
+            pct = [f"{100 * s.get(k, 0.0):.0f} %" for k in ("model", "solver", "controller", "integration", "other")]
+            L.append(f"| {name} | {r.get('controller')} | {r.get('duration', 0):.1f} | {r['wall_time']:.1f} | "
+                     f"{r.get('real_time_factor', 0):.1f} | " + " | ".join(pct) +
+                     f" | {'yes' if r.get('complete') else 'no: ' + str(r.get('stop_reason'))} | "
+                     f"{r.get('peak_rss_mib', 0):.0f} |")
+        mem = cl["memory"]
+        L.append("")
+        L.append("## Memory\n")
+        L.append(f"Peak resident memory of the Sec. 5.2 run ({mem['scenario']}, {mem.get('simulated_s') or 0:.0f} s "
+                 f"simulated, read by the parent with `os.wait4`): **{_x(mem.get('peak_rss_mib'))} MiB**; the same "
+                 f"child stopped after building the simulation (imports, models, scene): "
+                 f"{_x(mem.get('setup_only_peak_rss_mib'))} MiB.\n")
+
+    L.append("## Peers\n")
+    L.append("| peer | version | status |")
+    L.append("|---|---|---|")
+    for name, a in report["peers"].items():
+        status = "measured" if a["available"] else "skipped: " + a["reason"]
+        L.append(f"| {name} | {a.get('version') or '-'} | {status} |")
+    disagree = [nm for nm, ag in cas["agreement"].items() if not ag["agrees"]]
+    if disagree:
+        L.append("\nMeasured but left out of the goals because their answer differs from HWBC's on some level by "
+                 f"more than 1e-4: {', '.join(_name(d) for d in disagree)}.")
+    L.append("")
+    return "\n".join(L) + "\n"
+
+
+_NAMES = {
+    "hwbc": "HWBC (ours)",
+    "hwbc_all_qp": "HWBC, every level a QP (ours)",
+    "cwbc_insert": "CWBC insertion step (ours)",
+    "daqp_hierarchy": "DAQP hierarchical",
+    "owbc_step": "OWBC step from q (ours)",
+    "owbc_solve": "OWBC solve only (ours)",
+}
+
+
+def _name(key: str) -> str:
+    if key in _NAMES:
+        return _NAMES[key]
+    if key.startswith("qpsolvers/"):
+        return f"cascade via qpsolvers + {key.split('/', 1)[1]}"
+    if key.startswith("casadi/"):
+        return f"cascade as CasADi fn + {key.split('/', 1)[1]}"
+    if key.startswith("pink/"):
+        return f"Pink solve_ik + {key.split('/', 1)[1]}"
+    return key
+
+
+def write_outputs(report: dict[str, Any], json_path: str | Path | None, md_path: str | Path | None) -> None:
+    """Write the JSON and the Markdown (parents created)."""
+    import json
+
+    if json_path is not None:
+        p = Path(json_path)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(json.dumps(report, indent=1, default=_json_default))
+    if md_path is not None:
+        p = Path(md_path)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(format_markdown(report))
+
+
+def _json_default(x: Any) -> Any:
+    try:
+        import numpy as np
+
+        if isinstance(x, np.ndarray):
+            return x.tolist()
+        if isinstance(x, np.generic):
+            return x.item()
+    except ImportError:  # pragma: no cover
+        pass
+    return str(x)
+
+
+def print_summary(report: dict[str, Any], file: Any = sys.stdout) -> None:
+    """The goals, one line each."""
+    for g in report["goals"]:
+        status = "not measured" if g["met"] is None else ("met" if g["met"] else "MISSED: " + g["shortfall"])
+        print(f"{g['goal']}: {_x(g['measured'])} ({status})", file=file)
+    print(f"total {report['total_s']:.0f} s", file=file)
