@@ -184,7 +184,7 @@ def evaluate_goals(report: dict[str, Any]) -> list[dict[str, Any]]:
                "the rest numpy calls on 12-column arrays and interpreter overhead), about as much as a small "
                "compiled QP costs.")
         goals.append(_goal(f"HWBC >= {factor:g}x faster than {label}", f">= {factor:g}x", ratio, met,
-                           f"{ratio:.2f}x instead of {factor:g}x ({factor / ratio:.1f}x short)",
+                           f"{ratio:.2f}x instead of {factor:g}x ({factor / ratio:.2f}x short)",
                            f"vs {peer} (fastest agreeing {label}): {t[peer]['median_us']:.0f} us vs HWBC {hw:.0f} us, "
                            f"paired ratio IQR {r['q25']:.2f}-{r['q75']:.2f}", why))
     if "daqp_hierarchy" in cas["ratios_to_hwbc"] and cas["agreement"].get("daqp_hierarchy", {}).get("agrees"):
@@ -199,7 +199,7 @@ def evaluate_goals(report: dict[str, Any]) -> list[dict[str, Any]]:
         if d_lvl is not None and h_lvl is not None:
             why += f": per added level {h_lvl:.0f} us for HWBC vs {d_lvl:.1f} us for DAQP on the random stacks."
         goals.append(_goal("HWBC within 2x of DAQP's hierarchical solver", "HWBC / DAQP <= 2", slow, met,
-                           f"{slow:.2f}x DAQP's time instead of <= 2x ({slow / 2.0:.1f}x over)",
+                           f"{slow:.2f}x DAQP's time instead of <= 2x ({slow / 2.0:.2f}x over)",
                            f"DAQP {t['daqp_hierarchy']['median_us']:.0f} us vs HWBC {hw:.0f} us", why))
     else:
         goals.append(_goal("HWBC within 2x of DAQP's hierarchical solver", "HWBC / DAQP <= 2", None, None,
@@ -226,7 +226,7 @@ def evaluate_goals(report: dict[str, Any]) -> list[dict[str, Any]]:
                    "per 1 ms plant step for everything.")
             note = " (quick run: " + cl["duration_note"] + ")" if cl.get("quick") else ""
             goals.append(_goal("Sec. 5.2 run >= 20x faster than real time", ">= 20x", rtf, rtf >= 20.0,
-                               f"{rtf:.1f}x instead of 20x ({20.0 / rtf:.1f}x short)",
+                               f"{rtf:.1f}x instead of 20x ({20.0 / rtf:.2f}x short)",
                                f"moving-contact, {run.get('controller')}, {run.get('duration', 0):.0f} s simulated "
                                f"in {run.get('wall_time', 0):.1f} s{note}", why))
     fit = lv.get("fits", {}).get("hwbc")
