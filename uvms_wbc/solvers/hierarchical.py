@@ -26,8 +26,9 @@ Formulation (our choice; exact up to the tolerances below):
   relaxation's minimiser that is feasible is a minimiser), and no QP is solved. Otherwise the
   levels are taken one by one: a level whose closed-form point is feasible (or an inequality-only
   level whose rows the current point satisfies, ``w* = 0``) is certified; the others go to
-  ProxSuite. With ``closed_form=False`` every level and the final minimum-norm level are QPs.
-  Both modes give the same answer (the tests check it).
+  ProxSuite. (While rows keep binding, the whole-chain attempt is skipped for that stack until a
+  level-by-level pass needs no QP again.) With ``closed_form=False`` every level and the final
+  minimum-norm level are QPs. Both modes give the same answer (the tests check it).
 - The level QP is posed in the free coordinates, ``zeta = zeta_cur + N y``, over ``x = (y, w_I)``::
 
       min  ||J_E N y - e||^2 + ||w_I||^2 + damping ||zeta_cur + N y||^2      (e = b - J_E zeta_cur)
@@ -314,7 +315,9 @@ class HierarchicalSolver:
             self._lbt = lb - self.feasibility_tol
             self._ubt = ub + self.feasibility_tol
             self._bounded = np.flatnonzero(np.isfinite(lb) | np.isfinite(ub))
+            self._bound_rows = np.eye(self.n)[self._bounded]
         self._ws: dict[tuple[str, int | str], _Workspace] = {}
+        self._chain_failed: dict[tuple[str, int], bool] = {}
         self.workspaces_built = 0
         """ProxSuite QP objects built so far (``init`` calls): constant while the stack's sizes are."""
 
@@ -348,6 +351,7 @@ class HierarchicalSolver:
     def reset(self) -> None:
         """Drop every ProxSuite workspace (the next solve starts cold)."""
         self._ws.clear()
+        self._chain_failed.clear()
 
     @property
     def workspace_count(self) -> int:
@@ -380,15 +384,20 @@ class HierarchicalSolver:
         solved one by one, each certified or handed to ProxSuite.
         """
         cache: list[Any] | None = None
-        if self.closed_form:
+        skip = self._chain_failed.get((branch, st.depth), False)
+        if self.closed_form and not skip:
             out, cache = self._chain(st, levels, minimum_norm)
             if out is not None:
                 return out
         new = st.copy()
+        qps = new.qp_count
         for k, lev in enumerate(levels):
             self._push(new, lev, branch, None if cache is None else cache[k])
         if minimum_norm:
             self._finish(new, branch)
+        # While inequality rows bind, the whole-chain attempt fails every step: skip it until a
+        # level-by-level pass gets through without a QP again (each level is still certified).
+        self._chain_failed[(branch, st.depth)] = new.qp_count > qps
         return new
 
     # ------------------------------------------------------------------ internals
@@ -607,7 +616,7 @@ class HierarchicalSolver:
             scales.append(st.csq)
         if self.bounds is not None:
             idx = self._bounded
-            Gs.append(np.eye(self.n)[idx] if N is None else N[idx])
+            Gs.append(self._bound_rows if N is None else N[idx])
             los.append(self.bounds[0][idx] - z[idx])
             his.append(self.bounds[1][idx] - z[idx])
             scales.append(np.ones(idx.shape[0]))
@@ -793,17 +802,19 @@ class HierarchicalSolver:
         if ws.C is None:
             return True
         zm = ws.qp.results.z
-        v = ws.C @ x
-        su = ws.u - v  # type: ignore[operator]
-        sl = v - ws.l  # type: ignore[operator]
+        zt = 1e-6 * (1.0 + max(float(zm.max()), -float(zm.min())))  # below: rounding noise
+        up = (zm > zt).nonzero()[0]
+        lo = (zm < -zt).nonzero()[0]
+        if up.size == 0 and lo.size == 0:
+            return True
         # ProxSuite leaves an active row up to ~mu_in * z inside its bound (seen: 1e-6 with
         # eps_abs = 1e-9): a row is only "wrongly released" if it is clearly inside and its share
         # of the duality gap is clearly too big. (The stale case seen: z = 0.08 at 2e-3 inside.)
-        far = 1e-4 * (1.0 + np.abs(v))
-        zt = 1e-6 * (1.0 + float(np.abs(zm).max()))  # below: rounding noise, no effect on x
-        with np.errstate(invalid="ignore"):
-            bad_up = (zm > zt) & (su > far) & (zm * su > 1e-6)
-            bad_lo = (zm < -zt) & (sl > far) & (-zm * sl > 1e-6)
+        v = ws.C @ x  # type: ignore[operator]
+        su = ws.u[up] - v[up]  # type: ignore[index]
+        sl = v[lo] - ws.l[lo]  # type: ignore[index]
+        bad_up = (su > 1e-4 * (1.0 + np.abs(v[up]))) & (zm[up] * su > 1e-6)
+        bad_lo = (sl > 1e-4 * (1.0 + np.abs(v[lo]))) & (-zm[lo] * sl > 1e-6)
         return not bool(bad_up.any() or bad_lo.any())
 
     def _verdict(self, ws: _Workspace, x: np.ndarray, status: Any) -> str | None:
@@ -811,7 +822,8 @@ class HierarchicalSolver:
         if not math.isfinite(float(x @ x)):  # any NaN/Inf (or absurd magnitude) in x
             return None
         if status == _STATUS_SOLVED:
-            return SOLVED if self._complementary(ws, x) else None
+            # the stale-multiplier exit happens without an iteration; an iterating run updates them
+            return SOLVED if ws.qp.results.info.iter > 0 or self._complementary(ws, x) else None
         if status == _STATUS_MAX_ITER and self.accept_tol > 0.0:
             # On degenerate QPs (more active rows than free directions, seen after a few levels
             # with active bounds) the multipliers grow like 1/tol and ProxSuite's duality gap stops
