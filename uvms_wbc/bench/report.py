@@ -238,7 +238,8 @@ def evaluate_goals(report: dict[str, Any]) -> list[dict[str, Any]]:
                            f"R^2 {fit['r2']:.3f}; affine fit {fit['intercept_us']:.0f} us + {fit['slope_us']:.0f} us "
                            "per level",
                            "each level's QP carries every inequality row of the levels above, so a level deep in "
-                           "the stack costs more than one near the top."))
+                           "the stack costs more than one near the top (see HWBC's QP and iteration counts per point "
+                           "under the levels table)."))
     return goals
 
 
@@ -360,6 +361,13 @@ def format_markdown(report: dict[str, Any]) -> str:
         fails = {nm: why for p in sc["points"] for nm, why in p["failures"].items()}
         if fails:
             L.append("\nFailures: " + "; ".join(f"{_name(k)}: {v}" for k, v in fails.items()))
+        hp = [p.get("hwbc_paths") for p in sc["points"]]
+        if all(hp):
+            L.append("\nHWBC's path per point (mean QPs per step, mean ProxSuite iterations per step, stacks on which "
+                     "it raised): " + "; ".join(
+                         f"{p.get('levels', p.get('variables'))}: {h['qps_per_step_mean']:.1f}, "
+                         f"{h['iterations_per_step_mean']:.0f}, {h['errors']}" for p, h in zip(sc["points"], hp,
+                                                                                             strict=True)) + ".")
         L.append(f"\n![cost against {title}](scaling_{title}.png)\n")
 
     cl = report.get("closed_loop")
@@ -386,7 +394,8 @@ def format_markdown(report: dict[str, Any]) -> str:
         L.append("")
         L.append("## Memory\n")
         L.append(f"Peak resident memory of the Sec. 5.2 run ({mem['scenario']}, {mem.get('simulated_s') or 0:.0f} s "
-                 f"simulated, read by the parent with `os.wait4`): **{_x(mem.get('peak_rss_mib'))} MiB**; the same "
+                 "simulated; VmHWM of the child, polled by the parent from /proc and reported by the child at exit): "
+                 f"**{_x(mem.get('peak_rss_mib'))} MiB**; the same "
                  f"child stopped after building the simulation (imports, models, scene): "
                  f"{_x(mem.get('setup_only_peak_rss_mib'))} MiB.\n")
 

@@ -128,8 +128,23 @@ def _measure_point(factories: dict[str, MethodFactory], n: int, bounds: Bounds, 
                    rounds: int, seed: int) -> dict[str, Any]:
     methods = {name: f(n, bounds) for name, f in factories.items()}
     timing = interleaved(methods, stacks, rounds, seed=seed)
-    return {"timing": {name: timing.stats(name).as_dict() for name in methods},
-            "failures": dict(timing.failures)}
+    out: dict[str, Any] = {"timing": {name: timing.stats(name).as_dict() for name in methods},
+                           "failures": dict(timing.failures)}
+    if "hwbc" in factories:  # how HWBC solved them: QPs and ProxSuite iterations per step (not timed)
+        hw = HierarchicalSolver(n, bounds)
+        qps, its, errors = [], [], 0
+        for st in stacks:
+            try:
+                d = hw.solve(st).diagnostics
+            except Exception:  # a solver error is a result here
+                errors += 1
+                continue
+            qps.append(d.qp_count)
+            its.append(d.total_iterations)
+        out["hwbc_paths"] = {"qps_per_step_mean": float(np.mean(qps)) if qps else float("nan"),
+                             "iterations_per_step_mean": float(np.mean(its)) if its else float("nan"),
+                             "errors": errors}
+    return out
 
 
 def _fits(xs: list[int], points: list[dict[str, Any]], names: Sequence[str]) -> dict[str, Any]:
