@@ -41,6 +41,16 @@ def test_scalar_bounds_are_broadcast_and_inputs_are_copied():
         lev.J[0, 0] = 5.0  # read-only
 
 
+def test_fast_and_general_construction_agree():
+    fast = Level(J, np.array([0.0, -np.inf]), np.array([1.0, 2.0]), "x")  # float64 arrays
+    general = Level(J.astype(np.float32).tolist(), [0, -np.inf], [1, 2], "x")  # lists: the helpers' path
+    for a, b in ((fast.J, general.J), (fast.lower, general.lower), (fast.upper, general.upper)):
+        np.testing.assert_array_equal(a, b)
+    assert fast.equality_rows.tolist() == general.equality_rows.tolist() == [False, False]
+    with pytest.raises(NonFiniteError):
+        Level(J, np.array([0.0, np.nan]), np.array([1.0, 1.0]))  # float64 arrays, but a NaN
+
+
 def test_slack_is_signed_distance_to_the_bounds():
     lev = Level(np.eye(2), [0.0, -np.inf], [1.0, 0.5])
     w = lev.slack([2.0, -3.0])

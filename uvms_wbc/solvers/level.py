@@ -10,6 +10,7 @@ zero inside the bounds, signed outside them.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,6 +25,18 @@ def _bound_vector(x: ArrayLike, m: int, what: str) -> np.ndarray:
     if np.ndim(x) == 0:
         x = np.full(m, float(x))  # type: ignore[arg-type]
     return np.array(as_vector(x, m, what, allow_inf=True), dtype=float)
+
+
+def _plain(J: object, lower: object, upper: object) -> bool:
+    """float64 arrays of matching shapes with a finite J and NaN-free bounds (the common case)."""
+    if not (type(J) is np.ndarray and type(lower) is np.ndarray and type(upper) is np.ndarray):
+        return False
+    if J.dtype != np.float64 or lower.dtype != np.float64 or upper.dtype != np.float64 or J.ndim != 2:
+        return False
+    m = J.shape[0]
+    if lower.shape != (m,) or upper.shape != (m,):
+        return False
+    return math.isfinite(float(J.sum())) and not math.isnan(float(lower.sum())) and not math.isnan(float(upper.sum()))
 
 
 @dataclass(frozen=True, slots=True, eq=False, repr=False)
@@ -53,23 +66,34 @@ class Level:
     _uI: np.ndarray | None = field(init=False)
 
     def __post_init__(self) -> None:
-        label = f"level {self.name!r}" if self.name else "level"
-        J = np.array(as_matrix(self.J, (None, None), f"{label} J"), dtype=float)
-        m = J.shape[0]
-        lower = _bound_vector(self.lower, m, f"{label} lower")
-        upper = _bound_vector(self.upper, m, f"{label} upper")
-        bad = (lower > upper) | (lower == np.inf) | (upper == -np.inf)
-        if np.any(bad):
+        J, lower, upper = self.J, self.lower, self.upper
+        if _plain(J, lower, upper):
+            # Fast path for the per-step case (float64 arrays of the right shapes): the finiteness
+            # test through sums accepts exactly what the helpers accept (a NaN or +-Inf in J makes
+            # its sum non-finite; a NaN in a bound makes its sum NaN), so only the cost changes.
+            J, lower, upper = J.copy(), lower.copy(), upper.copy()
+        else:
+            label = f"level {self.name!r}" if self.name else "level"
+            J = np.array(as_matrix(J, (None, None), f"{label} J"), dtype=float)
+            m = J.shape[0]
+            lower = _bound_vector(lower, m, f"{label} lower")
+            upper = _bound_vector(upper, m, f"{label} upper")
+        if J.shape[0] and not ((lower <= upper).all() and float(lower.max()) < np.inf and float(upper.min()) > -np.inf):
+            bad = (lower > upper) | (lower == np.inf) | (upper == -np.inf)
             i = int(np.argmax(bad))
+            label = f"level {self.name!r}" if self.name else "level"
             raise BoundsOrderError(
                 f"{label} row {i}: lower={lower[i]} > upper={upper[i]} (or an unsatisfiable infinite bound)"
             )
-        for arr in (J, lower, upper):
-            arr.setflags(write=False)
-        object.__setattr__(self, "J", J)
-        object.__setattr__(self, "lower", lower)
-        object.__setattr__(self, "upper", upper)
-        object.__setattr__(self, "name", str(self.name))
+        J.setflags(write=False)
+        lower.setflags(write=False)
+        upper.setflags(write=False)
+        put = object.__setattr__
+        put(self, "J", J)
+        put(self, "lower", lower)
+        put(self, "upper", upper)
+        if type(self.name) is not str:
+            put(self, "name", str(self.name))
         self._split()
 
     def _split(self) -> None:
