@@ -130,10 +130,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_options(cmp)
     cmp.set_defaults(func=_cmd_compare)
 
+    from uvms_wbc.bench.cli import add_bench_parser
     from uvms_wbc.viz.replay_cli import add_plot_parser, add_replay_parser
 
     add_replay_parser(sub)
     add_plot_parser(sub)
+    add_bench_parser(sub)
     return parser
 
 
