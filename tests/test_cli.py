@@ -64,3 +64,13 @@ def test_a_run_that_stops_early_exits_non_zero(capsys, tmp_path):
                  "--no-plots", "--quiet"]) == 1
     assert "stopped early" in capsys.readouterr().err
     assert (tmp_path / "o" / "run.h5").is_file()
+
+
+def test_the_public_api_names_exist():
+    import uvms_wbc
+
+    for name in ("load_uvms", "Scene", "Level", "solve_weighted", "solve_hierarchy", "HierarchicalSolver",
+                 "solve_insert", "solve_remove", "solve_swap", "TransitionStack"):
+        assert callable(getattr(uvms_wbc, name)), name
+    robot = uvms_wbc.load_uvms()
+    assert (robot.nq, robot.nv) == (13, 12)
