@@ -106,3 +106,19 @@ def test_bad_weights_are_refused():
         solve_weighted([a], [np.nan])
     per_row = solve_weighted([a], [np.array([1.0, 4.0])])
     np.testing.assert_allclose(per_row, [1.0, 0.0], atol=1e-6)
+
+
+def test_the_least_squares_point_is_taken_without_a_qp_when_no_inequality_binds():
+    rng = np.random.default_rng(3)
+    n = 8
+    eq = [Level.equality(rng.normal(size=(3, n)), rng.normal(size=3), "a"),
+          Level.equality(rng.normal(size=(4, n)), rng.normal(size=4), "b")]
+    loose = Level(rng.normal(size=(2, n)), -1e3, 1e3, "loose")
+    solver = WeightedSolver(n)
+    res = solver.solve([*eq, loose], [100.0, 1.0, 10.0])
+    assert res.diagnostics.qp_count == 0
+    tight = Level(loose.J, -1e-3, 1e-3, "tight")
+    res_tight = solver.solve([*eq, tight], [100.0, 1.0, 10.0])
+    assert res_tight.diagnostics.qp_count == 1
+    # the loose row does not bind, so it cannot change the answer: equal to the equality-only solve
+    np.testing.assert_allclose(res.zeta, solver.solve(eq, [100.0, 1.0]).zeta, atol=1e-12)

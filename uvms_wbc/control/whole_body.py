@@ -14,13 +14,7 @@ import numpy as np
 
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.scene import Observation
-from uvms_wbc.solvers import Level
-from uvms_wbc.solvers.transitions import TransitionStack
-
-try:
-    from uvms_wbc.solvers import solve_weighted
-except ImportError:  # TEMP
-    solve_weighted = None
+from uvms_wbc.solvers import Level, TransitionStack, WeightedSolver
 from uvms_wbc.tasks import Task
 
 MODES = ("owbc", "hwbc", "cwbc")
@@ -81,6 +75,7 @@ class WholeBodyController:
             self.weights = weights
             self._active = list(stack)
             self._stack = None
+            self._weighted = WeightedSolver(n, bounds, **solver_options)   # warm-started from step to step
         else:
             self.weights = None
             self._stack = TransitionStack(list(stack), n=n, bounds=bounds, activation=activation,
@@ -112,8 +107,9 @@ class WholeBodyController:
             name: Level(lv.J * self._scale, lv.lower, lv.upper, name) for name, lv in levels.items()}
         if self._stack is None:
             active = [solved[name] for name in self._active]
-            z = solve_weighted(active, [self.weights[name] for name in self._active], n=self.n, bounds=self.bounds)
-            return WholeBodyOutput(self._unscale(z), None, tuple(self._active), float("nan"), "steady", levels)
+            result = self._weighted.solve(active, [self.weights[name] for name in self._active])
+            return WholeBodyOutput(self._unscale(result.zeta), result.diagnostics, tuple(self._active), float("nan"),
+                                   "steady", levels)
         result = self._stack.step(t, solved)
         d = result.diagnostics
         alpha = d.alpha if d.alpha is not None else float("nan")

@@ -110,7 +110,7 @@ class Simulation:
                                        bounds=(b.velocity_lower, b.velocity_upper), weights=sc.weights,
                                        transition_duration=sc.transition_duration, activation=sc.activation,
                                        velocity_cost=sc.velocity_cost,
-                                       **({"damping": sc.solver_damping} if self.controller != "owbc" else {}))
+                                       damping=sc.solver_damping)
         self.velocity = VelocityController(self.model, omega=sc.velocity_omega, omega_joints=sc.velocity_omega_joints,
                                            model_every=round(sc.control_rate / sc.velocity_model_rate))
         q0 = self.scene.initial_configuration()

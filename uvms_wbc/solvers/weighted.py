@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from uvms_wbc.exceptions import NonFiniteError, ShapeError
-from uvms_wbc.solvers.diagnostics import QP, Diagnostics, SolveResult
+from uvms_wbc.solvers.diagnostics import CLOSED_FORM, QP, SOLVED, Diagnostics, SolveResult
 from uvms_wbc.solvers.hierarchical import Bounds, CascadeState, HierarchicalSolver, _Workspace, infer_n
 from uvms_wbc.solvers.level import Level
 
@@ -108,6 +108,11 @@ class WeightedSolver:
                 ws.u[mb + r : mb + r + m] = hi  # type: ignore[index]
                 r += m
 
+        z = self._closed_form(JE, JI)
+        if z is not None:
+            diag = Diagnostics(levels, z, [CLOSED_FORM] * len(levels), [SOLVED] * len(levels), [0] * len(levels),
+                               solve_time=time.perf_counter() - t0, total_iterations=0, qp_count=0)
+            return SolveResult(z, diag)
         st = CascadeState(eng._z0)
         x, status, iters = eng._run(("weighted", 0), n, s, mb + s, fill, st, "<weighted>", 0)
         z = eng._clip(x[:n])
@@ -122,6 +127,33 @@ class WeightedSolver:
             qp_count=st.qp_count,
         )
         return SolveResult(z, diag)
+
+    def _closed_form(self, JE: list, JI: list) -> np.ndarray | None:
+        """The unconstrained weighted least-squares point, if it satisfies every inequality row and bound.
+
+        There the slacks are zero and the bounds inactive, so it is the QP's optimum too (the QP's objective
+        is the least-squares one plus terms that vanish there): no QP needed. ``None`` when it does not.
+        """
+        n = self.n
+        H = self.regularization * np.eye(n)
+        g = np.zeros(n)
+        for J, b, w in JE:
+            if J is not None:
+                WJ = J * w[:, None]
+                H += J.T @ WJ
+                g += WJ.T @ b
+        try:
+            z = np.linalg.solve(H, g)
+        except np.linalg.LinAlgError:
+            return None
+        tol = self._engine.feasibility_tol
+        for J, lo, hi, _ in JI:
+            r = J @ z
+            if np.any(r < lo - tol) or np.any(r > hi + tol):
+                return None
+        if self.bounds is not None and (np.any(z < self.bounds[0] - tol) or np.any(z > self.bounds[1] + tol)):
+            return None
+        return z
 
 
 def solve_weighted(
