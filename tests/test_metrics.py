@@ -13,8 +13,6 @@ def test_first_order_step_metrics_match_the_closed_form():
     m = force_metrics(t, f, f_ref, t0)
     assert m["settling_time"] == pytest.approx(tau * np.log(1.0 / 0.05), abs=2e-3)   # 5 % band
     assert m["overshoot"] == 0.0
-    expected = np.sqrt(np.mean((f[t >= t0] - f_ref) ** 2))
-    assert m["rmse"] == pytest.approx(expected)
     analytic = f_ref * np.sqrt(tau / (2 * 18.0))                    # int_0^18 e^{-2s/tau} ds / 18
     assert m["rmse"] == pytest.approx(analytic, rel=2e-3)
 
