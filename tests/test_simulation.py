@@ -124,3 +124,15 @@ def test_extends_merges_tables(tmp_path):
     sc = load_scenario(mine)
     assert (sc.name, sc.duration, sc.force_ref) == ("mine", 3.0, 7.0)
     assert sc.circle_radius == 0.0 and sc.gains["L_f"] == 0.0036       # inherited
+
+
+def test_every_shipped_scenario_parses():
+    from uvms_wbc.sim.scenario import builtin_scenarios
+
+    names = set(builtin_scenarios())
+    assert {"fixed-contact", "moving-contact", "gain-study", "transition", "transition-slow-thrusters"} <= names
+    for name in names:
+        sc = load_scenario(name)
+        assert sc.name == name and sc.duration > 0 and sc.insert_task == "L_f"
+    assert load_scenario("transition-slow-thrusters").thruster_lag == 0.15
+    assert load_scenario("gain-study").gain_factors == (1.0, 0.2, 5.0)
