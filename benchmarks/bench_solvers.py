@@ -11,11 +11,10 @@ starts matter as in a control loop):
   number of levels (a fitted exponent is printed).
 
 Methods: this package's cascade (closed-form certificate on, the default; and every level through
-ProxSuite); the textbook cascade (42) (every row slacked, fixed rows relaxed by 1e-7, a final
-minimum-norm level) solved level by level through ``qpsolvers`` (each installed back-end) and
-through CasADi's ``conic`` (qpoases, osqp; the paper's tool, called with pre-built ``casadi.DM``
-arguments and one conic object per level); DAQP's hierarchical mode (one C call with
-``break_points``). Every stack's rows are normalised to unit norm, because DAQP's hierarchy
+ProxSuite); the textbook cascade (42) solved level by level through ``qpsolvers`` (each installed
+back-end) and as one CasADi function chaining ``conic`` solvers (qpoases, osqp; the paper's tool); DAQP's
+hierarchical mode (one C call with ``break_points``) — the peers of ``uvms_wbc.bench.peers``, shared with
+``uvms-wbc bench``. Every stack's rows are normalised to unit norm, because DAQP's hierarchy
 minimises distances to the constraint hyperplanes (normalised slacks), the others raw slacks:
 with unit rows they agree. Each method's answer is checked against ours (largest difference of
 per-level residual norms, relative), so a fast wrong answer shows.
@@ -28,22 +27,17 @@ ratios more than at the absolute values.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
 import os
 import platform
-import sys
 import time
-import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from uvms_wbc.bench.peers import CasadiCascade, DaqpHierarchy, QpsolversCascade
 from uvms_wbc.solvers import ContinuousSolver, HierarchicalSolver, Level
-
-RELAX = 1e-7  # widening of the fixed rows in the textbook cascades
-EPS_REG = 1e-9  # regularisation of zeta that makes the textbook level QPs positive definite
 
 
 # ---------------------------------------------------------------------- stacks
@@ -102,118 +96,9 @@ def scaling_sequence(steps: int, n_levels: int, seed: int = 2) -> list[list[Leve
     return [[lv.at(k) for lv in levels] for k in range(steps)]
 
 
-# ---------------------------------------------------------------------- peers: the textbook cascade
-class TextbookCascade:
-    """Algorithm 1 as written: at level k solve over (zeta, w_k) ``min ||w_k||^2 + eps ||zeta||^2``
-    s.t. ``l_k <= J_k zeta - w_k <= u_k`` and the rows above within their slacks, then a
-    minimum-norm level. ``qp(P, q, C, lo, hi) -> x`` is the back-end."""
-
-    def __init__(self, n: int, qp: Callable[..., np.ndarray | None]) -> None:
-        self.n, self.qp = n, qp
-
-    def solve(self, levels: Sequence[Level]) -> np.ndarray:
-        n = self.n
-        fixed_C: list[np.ndarray] = []
-        fixed_lo: list[np.ndarray] = []
-        fixed_hi: list[np.ndarray] = []
-        for k, lev in enumerate(levels):
-            m = lev.rows
-            P = np.zeros((n + m, n + m))
-            P[:n, :n] = EPS_REG * np.eye(n)
-            P[n:, n:] = np.eye(m)
-            rows = [np.hstack((lev.J, -np.eye(m)))]
-            rows += [np.hstack((C, np.zeros((C.shape[0], m)))) for C in fixed_C]
-            C = np.vstack(rows)
-            lo = np.concatenate([lev.lower, *fixed_lo])
-            hi = np.concatenate([lev.upper, *fixed_hi])
-            x = self.qp(k, P, np.zeros(n + m), C, lo, hi)
-            if x is None:
-                raise RuntimeError(f"back-end failed on level {k}")
-            z = x[:n]
-            v = lev.J @ z
-            w = v - np.clip(v, lev.lower, lev.upper)
-            fixed_C.append(lev.J)
-            fixed_lo.append(lev.lower + w - RELAX)
-            fixed_hi.append(lev.upper + w + RELAX)
-        C = np.vstack(fixed_C)
-        x = self.qp(len(levels), np.eye(n), np.zeros(n), C, np.concatenate(fixed_lo), np.concatenate(fixed_hi))
-        if x is None:
-            raise RuntimeError("back-end failed on the minimum-norm level")
-        return x[:n]
-
-
-def qpsolvers_backend(name: str) -> Callable[..., np.ndarray | None]:
-    import qpsolvers
-
-    def qp(_k: int, P: np.ndarray, q: np.ndarray, C: np.ndarray, lo: np.ndarray, hi: np.ndarray):
-        up, dn = np.isfinite(hi), np.isfinite(lo)
-        G = np.vstack((C[up], -C[dn]))
-        h = np.concatenate((hi[up], -lo[dn]))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            return qpsolvers.solve_qp(P, q, G, h, solver=name)
-
-    return qp
-
-
-@contextlib.contextmanager
-def _quiet_stdout():
-    """qpOASES prints a banner from C when a solver is created; keep the table readable."""
-    sys.stdout.flush()
-    fd = os.dup(1)
-    with open(os.devnull, "w") as null:
-        os.dup2(null.fileno(), 1)
-        try:
-            yield
-        finally:
-            sys.stdout.flush()
-            os.dup2(fd, 1)
-            os.close(fd)
-
-
-def casadi_backend(plugin: str) -> Callable[..., np.ndarray | None]:
-    import casadi as ca
-
-    solvers: dict[tuple[int, int, int], object] = {}
-    opts = {"qpoases": {"printLevel": "none"}, "osqp": {"osqp": {"verbose": False}}}[plugin]
-
-    def qp(k: int, P: np.ndarray, q: np.ndarray, C: np.ndarray, lo: np.ndarray, hi: np.ndarray):
-        key = (k, P.shape[0], C.shape[0])
-        S = solvers.get(key)
-        if S is None:
-            sp = {"h": ca.Sparsity.dense(*P.shape), "a": ca.Sparsity.dense(*C.shape)}
-            with _quiet_stdout():
-                S = ca.conic(f"level{k}", plugin, sp, opts)
-            solvers[key] = S
-        args = {"h": ca.DM(P), "g": ca.DM(q), "a": ca.DM(C), "lba": ca.DM(lo), "uba": ca.DM(hi)}
-        res = S(**args)  # type: ignore[operator]
-        if not S.stats()["success"]:  # type: ignore[attr-defined]
-            return None
-        return np.asarray(res["x"].full()).ravel()
-
-    return qp
-
-
-class DaqpHierarchical:
-    """DAQP's lexicographic mode: all levels in one C call, ``break_points`` at the level ends."""
-
-    def __init__(self) -> None:
-        import daqp
-
-        self.daqp = daqp
-
-    def solve(self, levels: Sequence[Level]) -> np.ndarray:
-        A = np.vstack([lev.J for lev in levels])
-        bu = np.concatenate([lev.upper for lev in levels])
-        bl = np.concatenate([lev.lower for lev in levels])
-        big = 1e30
-        bu, bl = np.minimum(bu, big), np.maximum(bl, -big)
-        sense = np.where(bu == bl, 5, 0).astype(np.intc)
-        bp = np.cumsum([lev.rows for lev in levels]).astype(np.intc)
-        x, _, flag, _ = self.daqp.solve(None, None, A, bu, bl, sense, break_points=bp)
-        if flag < 0:
-            raise RuntimeError(f"DAQP exit flag {flag}")
-        return np.asarray(x)
+# ---------------------------------------------------------------------- peers
+# The peer cascades (textbook Algorithm 1 through qpsolvers, as one CasADi function, DAQP's hierarchical
+# mode) live in uvms_wbc.bench.peers, shared with `uvms-wbc bench`.
 
 
 # ---------------------------------------------------------------------- timing
@@ -252,7 +137,7 @@ def peers(n: int) -> tuple[dict[str, Callable[[Sequence[Level]], np.ndarray]], l
         avail = set(qpsolvers.available_solvers)
         for name in ("proxqp", "daqp", "quadprog", "clarabel", "osqp", "piqp", "highs"):
             if name in avail:
-                out[f"qpsolvers/{name}"] = TextbookCascade(n, qpsolvers_backend(name)).solve
+                out[f"qpsolvers/{name}"] = QpsolversCascade(n, None, name).solve
             else:
                 skipped.append(f"qpsolvers/{name}: back-end not installed")
     except ImportError as err:
@@ -262,7 +147,7 @@ def peers(n: int) -> tuple[dict[str, Callable[[Sequence[Level]], np.ndarray]], l
 
         for plugin in ("qpoases", "osqp"):
             if ca.has_conic(plugin):
-                out[f"casadi/{plugin}"] = TextbookCascade(n, casadi_backend(plugin)).solve
+                out[f"casadi/{plugin}"] = CasadiCascade(n, None, plugin).solve
             else:
                 skipped.append(f"casadi/{plugin}: conic plugin not available")
     except ImportError:
@@ -270,7 +155,7 @@ def peers(n: int) -> tuple[dict[str, Callable[[Sequence[Level]], np.ndarray]], l
     try:
         import daqp  # noqa: F401
 
-        out["daqp-hierarchical"] = DaqpHierarchical().solve
+        out["daqp-hierarchical"] = DaqpHierarchy(n, None).solve
     except ImportError:
         skipped.append("daqp-hierarchical: daqp not installed")
     return out, skipped
