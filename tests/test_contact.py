@@ -120,3 +120,13 @@ def test_bad_arrays() -> None:
         wall.normal_force([1.2, 0], [0, 0, 0])
     with pytest.raises(ShapeError):
         wall.wrench_on_robot_about([1.2, 0, 0], [0, 0, 0], [0, 0, 0, 0])
+
+
+def test_a_scheduled_contact_change_applies_at_once() -> None:
+    from uvms_wbc.contact import ContactChange
+
+    wall = ContactPlane([1.14, 0.0, 0.0], [1.0, 0.0, 0.0], 1000.0, 300.0)
+    p = [1.13, 0.0, 0.0]  # 1 cm beyond the changed wall, outside the first one
+    assert wall.normal_force(p, np.zeros(3)) == 0.0
+    ContactChange(12.0, 1.12, 600.0, 300.0).apply(wall)
+    assert wall.normal_force(p, np.zeros(3)) == pytest.approx(600.0 * 0.01)

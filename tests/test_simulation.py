@@ -136,3 +136,13 @@ def test_every_shipped_scenario_parses():
         assert sc.name == name and sc.duration > 0 and sc.insert_task == "L_f"
     assert load_scenario("transition-slow-thrusters").thruster_lag == 0.15
     assert load_scenario("gain-study").gain_factors == (1.0, 0.2, 5.0)
+
+
+def test_the_contact_change_of_sec_5_2_acts_during_the_run(tmp_path):
+    sim = Simulation(load_scenario("moving-contact"), "cwbc", duration=12.6)
+    sim.run(tmp_path)
+    run = load_run(tmp_path)
+    assert any(e["what"].startswith("contact change") and abs(e["t"] - 12.0) < 1e-9 for e in run.attrs["events"])
+    t, f = run["t"], run["force_true"]
+    assert f[(t > 11.0) & (t < 12.0)].max() < 12.0 < f[t > 12.0].max()       # the wall moved 2 cm nearer
+    assert "contact_change" in sim.metrics and sim.metrics["force"]["t_end"] < 12.0

@@ -34,20 +34,10 @@ def test_default_setup_numbers() -> None:
     np.testing.assert_allclose(s.mount.R_E_C, np.eye(3))
     np.testing.assert_allclose(s.tool_tip_E, [0.0, 0.0, 0.3616])
     assert (s.wall_x_e, s.contact_stiffness, s.contact_damping) == (1.14, 1000.0, 300.0)
-    assert (s.contact_change.time, s.contact_change.x_e, s.contact_change.stiffness) == (12.0, 1.12, 600.0)
     assert s.z_star == 0.3516
     np.testing.assert_allclose(s.tangential_offset, [0.86, 0.74])
     assert s.sensor_cutoff_hz is None
     assert s.make_force_sensor(1e-3, seed=0).noise_std == pytest.approx(10.0 / math.sqrt(10.0))
-
-
-def test_contact_change_applies() -> None:
-    s = load_vision_config()
-    wall = s.make_contact()
-    p = [1.13, 0.0, 0.0]  # 1 cm beyond the changed wall, outside the first one
-    assert wall.normal_force(p, np.zeros(3)) == 0.0
-    s.contact_change.apply(wall)
-    assert wall.normal_force(p, np.zeros(3)) == pytest.approx(600.0 * 0.01)
 
 
 def test_default_setup_sees_the_paper_start_and_the_reference_circle() -> None:

@@ -26,6 +26,7 @@ next call: the model keeps no state).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -37,6 +38,21 @@ from uvms_wbc.validation import as_vector
 PAPER_X_E = 1.14  # [m]
 PAPER_STIFFNESS = 1000.0  # [N/m]
 PAPER_DAMPING = 300.0  # [N s/m]
+
+
+@dataclass(frozen=True)
+class ContactChange:
+    """A scheduled change of the contact (paper Sec. 5.2): at ``time`` [s], the new plane offset ``x_e`` [m]
+    along its normal, ``stiffness`` [N/m] and ``damping`` [N s/m]."""
+
+    time: float
+    x_e: float
+    stiffness: float
+    damping: float
+
+    def apply(self, contact: ContactPlane) -> None:
+        """Apply the change to ``contact`` (effective at its next evaluation)."""
+        contact.set_parameters(x_e=self.x_e, stiffness=self.stiffness, damping=self.damping)
 
 
 class ContactPlane:

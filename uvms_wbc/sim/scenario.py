@@ -15,17 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from uvms_wbc.config_reader import Section
+from uvms_wbc.contact import ContactChange
 from uvms_wbc.exceptions import ModelFileError, ParameterError
 
 TASK_NAMES = ("L_c", "L_f", "L_q", "L_pn", "L_ps", "L_pr", "L_jl")
-
-
-@dataclass(frozen=True)
-class ContactChangeSpec:
-    time: float            # [s]
-    x_e: float             # [m]
-    stiffness: float       # [N/m]
-    damping: float         # [N s/m]
 
 
 @dataclass(frozen=True)
@@ -51,7 +44,7 @@ class Scenario:
     snr_db: float
     force_filter_hz: float               # 0 = none
     thruster_lag: float | None           # [s] overrides the model's thruster time constant
-    contact_change: ContactChangeSpec | None
+    contact_change: ContactChange | None
     # initial state
     initial_features: np.ndarray         # (3,)
     initial_joints: np.ndarray           # (n,) [rad]
@@ -188,7 +181,7 @@ def parse_scenario(text: str, path: Path | None = None) -> Scenario:
     change = None
     cc = root.section("contact_change", required=False)
     if cc is not None:
-        change = ContactChangeSpec(cc.number("time", nonnegative=True), cc.number("x_e"),
+        change = ContactChange(cc.number("time", nonnegative=True), cc.number("x_e"),
                                    cc.number("stiffness", positive=True), cc.number("damping", nonnegative=True))
         cc.finish()
 

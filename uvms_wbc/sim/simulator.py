@@ -187,7 +187,7 @@ class Simulation:
                 q, v = plant.q, plant.v
                 if not changed and t >= sc.contact_change.time:
                     c = sc.contact_change
-                    scene.contact.set_parameters(x_e=c.x_e, stiffness=c.stiffness, damping=c.damping)
+                    c.apply(scene.contact)
                     events.append({"t": t, "what": f"contact change: x_e = {c.x_e} m, k_e = {c.stiffness} N/m"})
                     changed = True
                 if k % self.every_control == 0:

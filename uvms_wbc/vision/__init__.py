@@ -6,7 +6,7 @@ Works on camera poses and twists only; the robot model composes it with the arm'
 
 from uvms_wbc.vision.camera import PinholeCamera
 from uvms_wbc.vision.camera_mount import CameraMount
-from uvms_wbc.vision.config import ContactChange, VisionSetup, default_config_path, load_vision_config
+from uvms_wbc.vision.config import VisionSetup, default_config_path, load_vision_config
 from uvms_wbc.vision.exceptions import (
     DegenerateTargetError,
     TargetNotVisibleError,
@@ -35,7 +35,6 @@ from uvms_wbc.vision.target import Target, plane_axes
 __all__ = [
     "L_A",
     "CameraMount",
-    "ContactChange",
     "DegenerateTargetError",
     "PinholeCamera",
     "Target",

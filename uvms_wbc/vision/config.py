@@ -42,24 +42,8 @@ _SCHEMA: dict[str, dict[str, str | int]] = {
     "target": {"side": "float", "extra_point": "bool", "x_axis_hint": 3},
     "features": {"z_star": "float", "tangential_offset": 2},
     "contact": {"stiffness": "float", "damping": "float"},
-    "contact_change": {"time": "float", "x_e": "float", "stiffness": "float", "damping": "float"},
     "force_sensor": {"snr_db": "float", "reference_force": "float", "cutoff_hz": "float"},
 }
-
-
-@dataclass(frozen=True)
-class ContactChange:
-    """A scheduled change of the contact (paper Sec. 5.2): at ``time`` [s], the new plane offset
-    ``x_e`` [m], ``stiffness`` [N/m] and ``damping`` [N s/m]."""
-
-    time: float
-    x_e: float
-    stiffness: float
-    damping: float
-
-    def apply(self, contact: ContactPlane) -> None:
-        """Apply the change to ``contact`` (effective at its next evaluation)."""
-        contact.set_parameters(x_e=self.x_e, stiffness=self.stiffness, damping=self.damping)
 
 
 @dataclass(frozen=True)
@@ -73,7 +57,8 @@ class VisionSetup:
         wall_x_e: wall offset along its normal [m]; wall_normal_I: unit normal into the wall, in I.
         target_side [m], target_extra_point, target_x_axis_hint_I: the target pattern.
         z_star: ``Z*`` [m]; tangential_offset: ``(o_x, o_y)`` [m] added to ``(x_n, y_n)``.
-        contact_stiffness [N/m], contact_damping [N s/m], contact_change: the contact law.
+        contact_stiffness [N/m], contact_damping [N s/m]: the contact law (a change during a run is the
+        scenario's: ``[contact_change]`` in its file).
         sensor_snr_db [dB], sensor_reference_force [N], sensor_cutoff_hz [Hz] or None.
         source: the file read.
     """
@@ -90,7 +75,6 @@ class VisionSetup:
     tangential_offset: np.ndarray
     contact_stiffness: float
     contact_damping: float
-    contact_change: ContactChange
     sensor_snr_db: float
     sensor_reference_force: float
     sensor_cutoff_hz: float | None
@@ -171,7 +155,6 @@ def load_vision_config(path: str | Path | None = None) -> VisionSetup:
     if n_norm < 1e-12:
         raise VisionConfigError(f"{file}: [wall] normal must be non-zero")
     normal = normal / n_norm
-    cc = v["contact_change"]
     cutoff = v["force_sensor"]["cutoff_hz"]
     setup = VisionSetup(
         camera=camera,
@@ -186,7 +169,6 @@ def load_vision_config(path: str | Path | None = None) -> VisionSetup:
         tangential_offset=v["features"]["tangential_offset"],
         contact_stiffness=v["contact"]["stiffness"],
         contact_damping=v["contact"]["damping"],
-        contact_change=ContactChange(cc["time"], cc["x_e"], cc["stiffness"], cc["damping"]),
         sensor_snr_db=v["force_sensor"]["snr_db"],
         sensor_reference_force=v["force_sensor"]["reference_force"],
         sensor_cutoff_hz=None if cutoff == 0.0 else cutoff,
@@ -245,9 +227,6 @@ def _check_ranges(s: VisionSetup, file: Path) -> None:
         (s.z_star > 0.0, "[features] z_star must be > 0"),
         (s.contact_stiffness >= 0.0, "[contact] stiffness must be >= 0"),
         (s.contact_damping >= 0.0, "[contact] damping must be >= 0"),
-        (s.contact_change.stiffness >= 0.0, "[contact_change] stiffness must be >= 0"),
-        (s.contact_change.damping >= 0.0, "[contact_change] damping must be >= 0"),
-        (s.contact_change.time >= 0.0, "[contact_change] time must be >= 0"),
         (s.sensor_cutoff_hz is None or s.sensor_cutoff_hz > 0.0, "[force_sensor] cutoff_hz must be >= 0"),
     ]
     for ok, message in checks:
