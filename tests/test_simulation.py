@@ -146,3 +146,22 @@ def test_the_contact_change_of_sec_5_2_acts_during_the_run(tmp_path):
     t, f = run["t"], run["force_true"]
     assert f[(t > 11.0) & (t < 12.0)].max() < 12.0 < f[t > 12.0].max()       # the wall moved 2 cm nearer
     assert "contact_change" in sim.metrics and sim.metrics["force"]["t_end"] < 12.0
+
+
+def test_an_unexpected_error_still_leaves_a_run_file_marked_incomplete(tmp_path, monkeypatch):
+    sim = Simulation(load_scenario("transition"), "hwbc", duration=2.0)
+    calls = {"n": 0}
+    original = sim.velocity.step
+
+    def failing(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] > 500:
+            raise KeyboardInterrupt
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(sim.velocity, "step", failing)
+    with pytest.raises(KeyboardInterrupt):
+        sim.run(tmp_path)
+    run = load_run(tmp_path)
+    assert not run.complete and run.attrs["stop_reason"].startswith("KeyboardInterrupt")
+    assert 40 <= len(run) <= 51

@@ -226,9 +226,14 @@ class Simulation:
                 self._check(t + self.dt, full=(k + 1) % self.every_stack == 0)
                 if bar is not None and k % 100 == 0:
                     bar.update(min(100, steps - k))
-        except (SimulationError, UvmsWbcError) as exc:
+        except UvmsWbcError as exc:     # a named failure: stop, keep the rows, say why
             complete, reason = False, str(exc)
-            raise SimulationError(reason) from exc
+            if isinstance(exc, SimulationError):
+                raise
+            raise SimulationError(f"t = {k * self.dt:.3f} s: {reason}") from exc
+        except BaseException as exc:    # a bug or Ctrl-C: the file still says the run did not finish
+            complete, reason = False, f"{type(exc).__name__}: {exc}"
+            raise
         finally:
             if bar is not None:
                 bar.close()
