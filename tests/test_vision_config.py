@@ -73,43 +73,45 @@ def test_missing_file(tmp_path: Path) -> None:
 
 
 def test_bad_toml(tmp_path: Path) -> None:
-    with pytest.raises(VisionConfigError, match="not valid TOML"):
+    with pytest.raises(VisionConfigError, match="malformed TOML"):
         load_vision_config(_write(tmp_path, "[camera\n"))
 
 
 def test_missing_key_is_named(tmp_path: Path) -> None:
     path = _write(tmp_path, TEXT.replace("damping = 300.0                        # [N s/m] b_e", "# gone"))
-    with pytest.raises(VisionConfigError, match=r"missing key 'damping' in \[contact\]") as info:
+    with pytest.raises(VisionConfigError, match=r"contact: missing key 'damping'") as info:
         load_vision_config(path)
     assert str(path) in str(info.value)
 
 
 def test_missing_section_is_named(tmp_path: Path) -> None:
     text = TEXT.replace("[tool]", "[tool_gone]")
-    with pytest.raises(VisionConfigError, match=r"unknown section \[tool_gone\]"):
+    with pytest.raises(VisionConfigError, match=r"missing key 'tool' \(is 'tool_gone' a misspelling"):
         load_vision_config(_write(tmp_path, text))
+    with pytest.raises(VisionConfigError, match=r"unknown key\(s\) 'lights'"):
+        load_vision_config(_write(tmp_path, TEXT + "\n[lights]\npower = 1.0\n"))
     text = TEXT.replace("[tool]\n", "").replace("tip = [0.0, 0.0, 0.3616]", "")
-    with pytest.raises(VisionConfigError, match=r"missing section \[tool\]"):
+    with pytest.raises(VisionConfigError, match=r"missing key 'tool'"):
         load_vision_config(_write(tmp_path, text))
 
 
 def test_unknown_key_is_named(tmp_path: Path) -> None:
     text = TEXT.replace("[camera]\n", "[camera]\nfocal = 3.0\n")
-    with pytest.raises(VisionConfigError, match=r"unknown key 'focal' in \[camera\]"):
+    with pytest.raises(VisionConfigError, match=r"camera: unknown key\(s\) 'focal'"):
         load_vision_config(_write(tmp_path, text))
 
 
 @pytest.mark.parametrize(
     ("old", "new", "match"),
     [
-        ("l_c = [0.08, 0.0, 0.0]", "l_c = [0.08, 0.0]", r"\[mount\] l_c must be a list of 3"),
-        ("side = 0.10", 'side = "big"', r"\[target\] side must be a finite number"),
-        ("extra_point = false", "extra_point = 0", r"\[target\] extra_point must be true or false"),
-        ("stiffness = 1000.0", "stiffness = -1.0", r"\[contact\] stiffness must be >= 0"),
+        ("l_c = [0.08, 0.0, 0.0]", "l_c = [0.08, 0.0]", r"mount\.l_c: expected 3 numbers"),
+        ("side = 0.10", 'side = "big"', r"target\.side: expected a number"),
+        ("extra_point = false", "extra_point = 0", r"target\.extra_point: expected true or false"),
+        ("stiffness = 1000.0", "stiffness = -1.0", r"contact\.stiffness: must be >= 0"),
         ("h_fov_deg = 100.0", "h_fov_deg = 200.0", r"\[camera\]"),
         ("quaternion_E_C = [1.0, 0.0, 0.0, 0.0]", "quaternion_E_C = [2.0, 0.0, 0.0, 0.0]", r"\[mount\]"),
         ("x_axis_hint = [0.0, 0.0, 1.0]", "x_axis_hint = [1.0, 0.0, 0.0]", r"\[target\].*parallel"),
-        ("z_star = 0.3516", "z_star = nan", r"\[features\] z_star must be a finite number"),
+        ("z_star = 0.3516", "z_star = nan", r"features\.z_star: must be finite"),
     ],
 )
 def test_bad_values_are_named(tmp_path: Path, old: str, new: str, match: str) -> None:

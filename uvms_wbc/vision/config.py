@@ -1,24 +1,24 @@
 """Loader of the vision / contact / force-sensor set-up file ``models/vision.toml``.
 
-Every section and key of the schema below is required and no other is accepted; a missing,
-unknown or ill-typed key raises :class:`VisionConfigError` naming the key and the file. The
-numbers and their sources are in the TOML file itself.
+Every section and key of the shipped file is required and no other is accepted; a missing, unknown
+or ill-typed key raises :class:`VisionConfigError` naming the file and the key (read with
+:class:`uvms_wbc.config_reader.Section`, like every data file of the package). The numbers and their
+sources are in the TOML file itself.
 """
 
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 import uvms_wbc
+from uvms_wbc.config_reader import Section, read_toml
 from uvms_wbc.contact import ContactPlane
-from uvms_wbc.exceptions import UvmsWbcError
+from uvms_wbc.exceptions import ModelFileError, ParameterError, UvmsWbcError
 from uvms_wbc.force_sensor import ForceSensor
 from uvms_wbc.validation import as_vector
 from uvms_wbc.vision.camera import PinholeCamera
@@ -26,24 +26,6 @@ from uvms_wbc.vision.camera_mount import CameraMount
 from uvms_wbc.vision.exceptions import VisionConfigError
 from uvms_wbc.vision.moments import desired_area
 from uvms_wbc.vision.target import Target
-
-# section -> key -> kind: "float", "bool", or an int n for a list of n floats
-_SCHEMA: dict[str, dict[str, str | int]] = {
-    "camera": {
-        "h_fov_deg": "float",
-        "v_fov_deg": "float",
-        "width": "float",
-        "height": "float",
-        "z_min": "float",
-    },
-    "mount": {"l_c": 3, "quaternion_E_C": 4},
-    "tool": {"tip": 3},
-    "wall": {"x_e": "float", "normal": 3},
-    "target": {"side": "float", "extra_point": "bool", "x_axis_hint": 3},
-    "features": {"z_star": "float", "tangential_offset": 2},
-    "contact": {"stiffness": "float", "damping": "float"},
-    "force_sensor": {"snr_db": "float", "reference_force": "float", "cutoff_hz": "float"},
-}
 
 
 @dataclass(frozen=True)
@@ -124,115 +106,66 @@ def default_config_path() -> Path:
 
 
 def load_vision_config(path: str | Path | None = None) -> VisionSetup:
-    """Read and check a vision set-up file (default: :func:`default_config_path`)."""
+    """Read and check a vision set-up file (default: :func:`default_config_path`); every key of the shipped
+    file is required and no other is accepted. Errors name the file and the key."""
     file = default_config_path() if path is None else Path(path)
     try:
-        with file.open("rb") as fh:
-            raw = tomllib.load(fh)
-    except FileNotFoundError:
-        raise VisionConfigError(f"{file}: file not found") from None
-    except OSError as exc:
-        raise VisionConfigError(f"{file}: cannot be read: {exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise VisionConfigError(f"{file}: not valid TOML: {exc}") from exc
-    v = _read(raw, file)
-    try:
-        camera = PinholeCamera.from_fov(
-            math.radians(v["camera"]["h_fov_deg"]),
-            math.radians(v["camera"]["v_fov_deg"]),
-            v["camera"]["width"],
-            v["camera"]["height"],
-            v["camera"]["z_min"],
-        )
-    except UvmsWbcError as exc:
-        raise VisionConfigError(f"{file}: [camera]: {exc}") from exc
-    try:
-        mount = CameraMount.from_quaternion(v["mount"]["l_c"], v["mount"]["quaternion_E_C"])
-    except UvmsWbcError as exc:
-        raise VisionConfigError(f"{file}: [mount]: {exc}") from exc
-    normal = v["wall"]["normal"]
-    n_norm = float(np.linalg.norm(normal))
-    if n_norm < 1e-12:
-        raise VisionConfigError(f"{file}: [wall] normal must be non-zero")
-    normal = normal / n_norm
-    cutoff = v["force_sensor"]["cutoff_hz"]
-    setup = VisionSetup(
-        camera=camera,
-        mount=mount,
-        tool_tip_E=v["tool"]["tip"],
-        wall_x_e=v["wall"]["x_e"],
-        wall_normal_I=normal,
-        target_side=v["target"]["side"],
-        target_extra_point=v["target"]["extra_point"],
-        target_x_axis_hint_I=v["target"]["x_axis_hint"],
-        z_star=v["features"]["z_star"],
-        tangential_offset=v["features"]["tangential_offset"],
-        contact_stiffness=v["contact"]["stiffness"],
-        contact_damping=v["contact"]["damping"],
-        sensor_snr_db=v["force_sensor"]["snr_db"],
-        sensor_reference_force=v["force_sensor"]["reference_force"],
-        sensor_cutoff_hz=None if cutoff == 0.0 else cutoff,
-        source=file,
-    )
-    _check_ranges(setup, file)
+        root = Section(read_toml(file), str(file))
+        setup = _parse(root, file)
+    except VisionConfigError:
+        raise
+    except (ModelFileError, ParameterError) as exc:
+        raise VisionConfigError(str(exc)) from exc
     return setup
 
 
-def _read(raw: dict[str, Any], file: Path) -> dict[str, dict[str, Any]]:
-    unknown = sorted(set(raw) - set(_SCHEMA))
-    if unknown:
-        raise VisionConfigError(f"{file}: unknown section [{unknown[0]}] (expected one of {sorted(_SCHEMA)})")
-    out: dict[str, dict[str, Any]] = {}
-    for section, keys in _SCHEMA.items():
-        if section not in raw:
-            raise VisionConfigError(f"{file}: missing section [{section}]")
-        table = raw[section]
-        if not isinstance(table, dict):
-            raise VisionConfigError(f"{file}: [{section}] must be a table")
-        extra = sorted(set(table) - set(keys))
-        if extra:
-            raise VisionConfigError(
-                f"{file}: unknown key '{extra[0]}' in [{section}] (expected {sorted(keys)})"
-            )
-        out[section] = {}
-        for key, kind in keys.items():
-            if key not in table:
-                raise VisionConfigError(f"{file}: missing key '{key}' in [{section}]")
-            out[section][key] = _convert(table[key], kind, f"{file}: [{section}] {key}")
-    return out
-
-
-def _convert(value: Any, kind: str | int, where: str) -> Any:
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise VisionConfigError(f"{where} must be true or false, got {value!r}")
-        return value
-    if kind == "float":
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-            raise VisionConfigError(f"{where} must be a finite number, got {value!r}")
-        return float(value)
-    assert isinstance(kind, int)
-    if (
-        not isinstance(value, list)
-        or len(value) != kind
-        or not all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in value)
-    ):
-        raise VisionConfigError(f"{where} must be a list of {kind} finite numbers, got {value!r}")
-    return np.array(value, dtype=float)
-
-
-def _check_ranges(s: VisionSetup, file: Path) -> None:
-    checks = [
-        (s.target_side > 0.0, "[target] side must be > 0"),
-        (s.z_star > 0.0, "[features] z_star must be > 0"),
-        (s.contact_stiffness >= 0.0, "[contact] stiffness must be >= 0"),
-        (s.contact_damping >= 0.0, "[contact] damping must be >= 0"),
-        (s.sensor_cutoff_hz is None or s.sensor_cutoff_hz > 0.0, "[force_sensor] cutoff_hz must be >= 0"),
-    ]
-    for ok, message in checks:
-        if not ok:
-            raise VisionConfigError(f"{file}: {message}")
+def _parse(root: Section, file: Path) -> VisionSetup:
+    cam = root.section("camera")
     try:
-        s.make_target(s.wall_x_e * s.wall_normal_I)  # the pattern and hint are valid
+        camera = PinholeCamera.from_fov(math.radians(cam.number("h_fov_deg")), math.radians(cam.number("v_fov_deg")),
+                                        cam.number("width"), cam.number("height"), cam.number("z_min"))
+    except UvmsWbcError as exc:
+        if isinstance(exc, ParameterError) and str(exc).startswith(str(file)):
+            raise
+        raise VisionConfigError(f"{file}: [camera]: {exc}") from exc
+    cam.finish()
+    mnt = root.section("mount")
+    l_c, quat = mnt.vector("l_c", 3), mnt.vector("quaternion_E_C", 4)
+    mnt.finish()
+    try:
+        mount = CameraMount.from_quaternion(l_c, quat)
+    except UvmsWbcError as exc:
+        raise VisionConfigError(f"{file}: [mount]: {exc}") from exc
+    tool = root.section("tool")
+    tip = tool.vector("tip", 3)
+    tool.finish()
+    wall = root.section("wall")
+    x_e, normal = wall.number("x_e"), wall.vector("normal", 3)
+    wall.finish()
+    n_norm = float(np.linalg.norm(normal))
+    if n_norm < 1e-12:
+        raise VisionConfigError(f"{file}: [wall] normal must be non-zero")
+    tgt = root.section("target")
+    side, extra, hint = tgt.number("side", positive=True), tgt.flag("extra_point"), tgt.vector("x_axis_hint", 3)
+    tgt.finish()
+    feat = root.section("features")
+    z_star, offset = feat.number("z_star", positive=True), feat.vector("tangential_offset", 2)
+    feat.finish()
+    con = root.section("contact")
+    stiffness, damping = con.number("stiffness", nonnegative=True), con.number("damping", nonnegative=True)
+    con.finish()
+    fs = root.section("force_sensor")
+    snr, f_ref, cutoff = fs.number("snr_db"), fs.number("reference_force"), fs.number("cutoff_hz", nonnegative=True)
+    fs.finish()
+    root.finish()
+    setup = VisionSetup(
+        camera=camera, mount=mount, tool_tip_E=tip, wall_x_e=x_e, wall_normal_I=normal / n_norm,
+        target_side=side, target_extra_point=extra, target_x_axis_hint_I=hint, z_star=z_star,
+        tangential_offset=offset, contact_stiffness=stiffness, contact_damping=damping, sensor_snr_db=snr,
+        sensor_reference_force=f_ref, sensor_cutoff_hz=None if cutoff == 0.0 else cutoff, source=file,
+    )
+    try:
+        setup.make_target(setup.wall_x_e * setup.wall_normal_I)  # the pattern and hint are valid
     except UvmsWbcError as exc:
         raise VisionConfigError(f"{file}: [target]: {exc}") from exc
+    return setup
