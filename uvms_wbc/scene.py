@@ -79,6 +79,7 @@ class Scene:
             raise ParameterError(f"tool tip in E differs: robot {tip_E.tolist()} vs {setup.source.name} "
                                  f"{setup.tool_tip_E.tolist()}")
         self.robot = robot
+        self.tool_tip_E = tip_E       # [m] tool tip in E
         self.setup = setup
         self.camera = setup.camera
         self.mount = setup.mount

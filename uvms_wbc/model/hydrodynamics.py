@@ -129,11 +129,6 @@ def cross_force_matrix(nu: np.ndarray) -> np.ndarray:
     return out
 
 
-def cross_force(nu: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """``nu x* f`` row by row: ``[w x f_lin; w x f_ang + v x f_lin]`` for stacks (ne, 6)."""
-    return np.matmul(cross_force_matrix(nu), f[..., None])[..., 0]
-
-
 def added_mass_bias(added_mass: np.ndarray, nu: np.ndarray, a0: np.ndarray) -> np.ndarray:
     """``M_A a0 + nu x* (M_A nu)`` for each element: (ne, 6) wrenches the body must supply [N, N m]."""
     momentum = np.matmul(added_mass, nu[..., None])

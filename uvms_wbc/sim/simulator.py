@@ -158,9 +158,7 @@ class Simulation:
         p_C = scene.target.centroid_I - scene.target.R_I_A @ (s_ref - offset)
         w, x, y, z = self.scenario.ee_quaternion_ref
         R_I_E = pin.Quaternion(w, x, y, z).toRotationMatrix()
-        tip_E = (self.robot.model.frames[self.robot.ee_frame_id].placement.inverse()
-                 * self.robot.model.frames[self.robot.tool_frame_id].placement).translation
-        return p_C + R_I_E @ (tip_E - scene.mount.l_c_E)
+        return p_C + R_I_E @ (scene.tool_tip_E - scene.mount.l_c_E)
 
     # ------------------------------------------------------------------ the loop
     def run(self, out_dir: str | Path | None = None, progress: bool = False) -> RunResult:
@@ -193,6 +191,7 @@ class Simulation:
                 if k % self.every_control == 0:
                     f_true = scene.contact_force(q, v)
                     f_meas = float(self.sensor.measure(f_true))
+                fresh = None                      # this step's observation, if the stack ran
                 if k % self.every_stack == 0:
                     t0 = time.perf_counter()
                     try:
@@ -204,6 +203,7 @@ class Simulation:
                         self.wbc.add(sc.insert_task, sc.insert_index, t)
                         t_insert, inserted = t, True
                         events.append({"t": t, "what": f"insert {sc.insert_task} (a_n = {obs.s[2]:.4f} m)"})
+                    fresh = obs
                     wbc_out = self.wbc.step(t, obs)
                     # quantized to 1e-10 (far below the solver's tolerance): vectorised kernels leave
                     # last-bit differences that depend on memory alignment, and a chaotic closed loop
@@ -217,7 +217,7 @@ class Simulation:
                     ctrl = self.velocity.step(q, v, zeta_ref, self.every_control * self.dt)
                     self.timing["controller"] += time.perf_counter() - t0
                 if k % self.every_record == 0:
-                    self._record(recorder, t, q, v, zeta_ref, ctrl, f_true, f_meas, wbc_out)
+                    self._record(recorder, t, q, v, zeta_ref, ctrl, f_true, f_meas, wbc_out, fresh)
                 t0 = time.perf_counter()
                 f_d = paper_disturbance(t, sc.disturbance_amplitude, sc.disturbance_frequency)
                 plant.step(ctrl.tau, lambda robot, vv, f_d=f_d: scene.contact_wrench_from_data(robot, vv) + f_d,
@@ -260,11 +260,13 @@ class Simulation:
         if bad:
             raise SimulationError(f"t = {t:.3f} s: bounds exceeded: {', '.join(bad)}")
 
-    def _record(self, recorder, t, q, v, zeta_ref, ctrl, f_true, f_meas, wbc_out) -> None:
+    def _record(self, recorder, t, q, v, zeta_ref, ctrl, f_true, f_meas, wbc_out, obs=None) -> None:
+        """One row; ``obs`` is this step's observation when the stack ran (its kinematics are reused)."""
         robot, sc = self.robot, self.scenario
-        ee = robot.ee_placement(q)
+        ee = obs.T_I_E if obs is not None else robot.ee_placement(q)
         quat = pin.Quaternion(ee.rotation)
-        s = self.scene.features(q)
+        s = obs.s if obs is not None else self.scene.features(q)
+        eta = obs.eta if obs is not None else robot.pose_vector(q)
         s_ref = sc.features_reference(t)
         residual = np.full(len(self.level_names), np.nan)
         status = np.full(len(self.level_names), -1, dtype=np.int8)
@@ -289,7 +291,7 @@ class Simulation:
         self._memory["s"].append(s)
         self._memory["s_ref"].append(s_ref)
         self._memory["quat"].append(quaternion_error(sc.ee_quaternion_ref, ee.rotation))
-        self._memory["eta"].append(robot.pose_vector(q)[3:5])
+        self._memory["eta"].append(eta[3:5])
         self._memory["residual"].append(residual)
         if recorder is None:
             return
