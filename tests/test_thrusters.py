@@ -63,3 +63,26 @@ def test_an_underactuated_layout_reports_its_rank():
     alloc = t.allocate(np.array([0.5, 0.5, 1.0, 0.0, 0.0, 0.0]))
     np.testing.assert_allclose(alloc.thrust, [0.5, 0.5], atol=1e-6)
     assert alloc.error == pytest.approx(1.0, abs=1e-6)
+
+
+def test_unactuated_directions_span_the_left_null_space():
+    from uvms_wbc.model.thrusters import unactuated_directions
+
+    rng = np.random.default_rng(3)
+    # four thrusters: surge, sway, heave and yaw only (roll and pitch cannot be produced)
+    B = np.zeros((6, 4))
+    B[[0, 1, 2, 5], [0, 1, 2, 3]] = [1.0, 2.0, 3.0, 0.5]
+    B = B @ rng.normal(size=(4, 4))            # mix the columns: same range
+    U = unactuated_directions(B)
+    assert U.shape == (6, 2)
+    np.testing.assert_allclose(U.T @ U, np.eye(2), atol=1e-12)
+    np.testing.assert_allclose(U.T @ B, 0.0, atol=1e-12)
+    # the basis spans exactly roll and pitch
+    P = U @ U.T
+    np.testing.assert_allclose(P[3:5, 3:5], np.eye(2), atol=1e-12)
+    assert np.abs(P[[0, 1, 2, 5]]).max() < 1e-12
+    assert unactuated_directions(rng.normal(size=(6, 8))).shape == (6, 0)
+
+
+def test_paper_vehicle_is_fully_actuated(robot):
+    assert robot.thrusters.unactuated_basis.shape == (6, 0)

@@ -38,6 +38,20 @@ class Allocation:
         return bool(self.saturated.any())
 
 
+def unactuated_directions(matrix: np.ndarray, rank_tol: float = 1e-9) -> np.ndarray:
+    """(6, 6 - r) orthonormal basis of the body wrenches in B that the thrust map ``matrix`` (6, k) of rank ``r``
+    cannot produce: the left null space of ``B`` (``U.T @ B = 0``). Empty (6, 0) for a fully actuated vehicle.
+
+    A singular value counts when it exceeds ``rank_tol * max(1, s_max)``.
+    """
+    B = np.asarray(matrix, float)
+    if B.ndim != 2 or B.shape[0] != 6:
+        raise ThrusterAllocationError(f"the thrust map must be (6, k), got shape {B.shape}")
+    U, s, _ = np.linalg.svd(B, full_matrices=True)
+    rank = int(np.sum(s > rank_tol * max(1.0, float(s[0]) if s.size else 0.0)))
+    return U[:, rank:].copy()
+
+
 class ThrusterSet:
     """Thrusters fixed on the vehicle; ``B`` maps commands [N] to the body wrench in B."""
 
@@ -50,6 +64,7 @@ class ThrusterSet:
         self.max_thrust = layout.max_thrust.copy()
         self.count = len(layout.names)
         self.rank = int(np.linalg.matrix_rank(self.matrix))
+        self.unactuated_basis = unactuated_directions(self.matrix)
         self._inverse = np.linalg.inv(self.matrix) if self.count == 6 and self.rank == 6 else None
         self._qp = None
 
