@@ -57,9 +57,9 @@ def test_run_without_a_scenario_is_the_sec_5_4_comparison(monkeypatch):
 
 def test_a_run_that_stops_early_exits_non_zero(capsys, tmp_path):
     scenario = tmp_path / "away.toml"
-    scenario.write_text('extends = "transition"\nname = "away"\n[references]\n'
-                        'ee_quaternion = [0.7071, 0.0, -0.7071, 0.0]\n[stack]\n'
-                        'initial = ["L_q", "L_c", "L_pn", "L_ps", "L_pr"]\n[tasks.max_rates]\nL_q = 5.0\n')
+    scenario.write_text('extends = "transition"\nname = "away"\n[[tasks]]\nname = "L_q"\n'
+                        'quaternion = [0.7071, 0.0, -0.7071, 0.0]\nmax_rate = 5.0\n[stack]\n'
+                        'initial = ["L_q", "L_c", "L_pn", "L_ps", "L_pr"]\n')
     assert main(["run", str(scenario), "--duration", "5", "--out", str(tmp_path / "o"), "--no-replay",
                  "--no-plots", "--quiet"]) == 1
     assert "stopped early" in capsys.readouterr().err

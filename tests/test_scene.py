@@ -68,11 +68,15 @@ def test_losing_the_target_is_reported_by_name(scene):
         scene.features(q_away)
 
 
-def test_a_tool_that_disagrees_with_the_vision_file_is_refused(robot, tmp_path):
+def test_the_tool_tip_has_one_source_the_urdf(robot, tmp_path):
+    """The scene's tool tip is the URDF's tool frame; a vision file that still carries one is refused."""
     from uvms_wbc.vision.config import default_config_path
 
-    text = default_config_path().read_text().replace("tip = [0.0, 0.0, 0.3616]", "tip = [0.0, 0.0, 0.30]")
+    scene = Scene.default(robot)
+    tip_I = robot.tool_placement(scene.initial_configuration()).translation
+    ee = robot.ee_placement(scene.initial_configuration())
+    np.testing.assert_allclose(ee.act(scene.tool_tip_E), tip_I, atol=1e-12)
     path = tmp_path / "vision.toml"
-    path.write_text(text)
-    with pytest.raises(ParameterError, match="tool tip"):
+    path.write_text(default_config_path().read_text() + "\n[tool]\ntip = [0.0, 0.0, 0.30]\n")
+    with pytest.raises(ParameterError, match=r"unknown key.*tool"):
         Scene.default(robot, vision=path)

@@ -1,13 +1,11 @@
 """The closed loop on short versions of the paper's scenarios: recording, determinism, failure handling."""
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
 from uvms_wbc.exceptions import ModelFileError, ParameterError
 from uvms_wbc.sim.recorder import load_run
-from uvms_wbc.sim.scenario import load_scenario, parse_scenario
+from uvms_wbc.sim.scenario import load_scenario, parse_scenario, with_overrides
 from uvms_wbc.sim.simulator import Simulation, SimulationError
 
 ISSUE_CHANNELS = ("t", "q", "v", "zeta_ref", "tau", "thrust", "s", "s_ref", "force_true", "force_measured",
@@ -28,7 +26,7 @@ def test_the_run_file_holds_every_channel_and_the_metadata(short_cwbc):
     assert result.complete and run.complete
     for name in ISSUE_CHANNELS:
         assert run[name].shape[0] == len(run)
-    assert len(run) == round(6.5 * sim.scenario.record_rate)
+    assert len(run) == round(6.5 * sim.scenario.rates.record)
     assert run.attrs["controller"] == "cwbc" and run.attrs["seed"] == sim.seed
     assert "name = \"transition\"" in run.attrs["scenario"] and run.attrs["version"]
     assert run.attrs["level_names"] == ["L_c", "L_f", "L_q", "L_pn", "L_ps", "L_pr"]
@@ -83,8 +81,9 @@ def test_the_same_seed_gives_the_same_run_file(tmp_path):
 
 def test_a_run_that_loses_the_target_stops_and_keeps_its_rows(tmp_path):
     """E asked to point its camera along -x, away from the wall, with the orientation task above the field of view."""
-    sc = replace(load_scenario("transition"), ee_quaternion_ref=np.array([np.sqrt(0.5), 0.0, -np.sqrt(0.5), 0.0]),
-                 initial_stack=("L_q", "L_c", "L_pn", "L_ps", "L_pr"), max_rates={"L_q": 1.0})
+    sc = with_overrides(load_scenario("transition"), {
+        "tasks.L_q.quaternion": [np.sqrt(0.5), 0.0, -np.sqrt(0.5), 0.0], "tasks.L_q.max_rate": 1.0,
+        "stack.initial": ["L_q", "L_c", "L_pn", "L_ps", "L_pr"]})
     # turning at up to 1 rad/s: fast enough to lose the target, slow enough not to hit a velocity bound first
     sim = Simulation(sc, "hwbc", duration=5.0)
     with pytest.raises(SimulationError, match="target lost from view"):
@@ -110,9 +109,9 @@ def test_bad_scenarios_are_named(tmp_path):
     with pytest.raises(ParameterError, match="must divide the plant rate"):
         parse_scenario(text.replace("stack = 100.0", "stack = 300.0"))
     with pytest.raises(ParameterError, match="unknown task 'L_x'"):
-        parse_scenario(text.replace('insert = "L_f"', 'insert = "L_x"'))
-    with pytest.raises(ParameterError, match="force_row: must be one of a_n, tool, got 'tip'"):
-        parse_scenario(text.replace('force_row = "tool"', 'force_row = "tip"'))
+        parse_scenario(text.replace('task = "L_f"', 'task = "L_x"'))
+    with pytest.raises(ParameterError, match="row: must be one of a_n, tool, got 'tip'"):
+        parse_scenario(text.replace('row = "tool"', 'row = "tip"'))
     with pytest.raises(ModelFileError, match="malformed TOML"):
         parse_scenario("name = ")
     loop = tmp_path / "loop.toml"
@@ -123,10 +122,11 @@ def test_bad_scenarios_are_named(tmp_path):
 
 def test_extends_merges_tables(tmp_path):
     mine = tmp_path / "mine.toml"
-    mine.write_text('extends = "fixed-contact"\nname = "mine"\nduration = 3.0\n[references]\nforce = 7.0\n')
+    mine.write_text('extends = "fixed-contact"\nname = "mine"\nduration = 3.0\n[[tasks]]\nname = "L_f"\n'
+                    'force = 7.0\n')
     sc = load_scenario(mine)
-    assert (sc.name, sc.duration, sc.force_ref) == ("mine", 3.0, 7.0)
-    assert sc.circle_radius == 0.0 and sc.gains["L_f"] == 0.0036       # inherited
+    assert (sc.name, sc.duration, sc.task("L_f").values["force"]) == ("mine", 3.0, 7.0)
+    assert sc.task("L_ps").values["radius"] == 0.0 and sc.gains["L_f"] == 0.0036       # inherited
 
 
 def test_every_shipped_scenario_parses():
@@ -136,9 +136,9 @@ def test_every_shipped_scenario_parses():
     assert {"fixed-contact", "moving-contact", "gain-study", "transition", "transition-slow-thrusters"} <= names
     for name in names:
         sc = load_scenario(name)
-        assert sc.name == name and sc.duration > 0 and sc.insert_task == "L_f"
-    assert load_scenario("transition-slow-thrusters").thruster_lag == 0.15
-    assert load_scenario("gain-study").gain_factors == (1.0, 0.2, 5.0)
+        assert sc.name == name and sc.duration > 0 and sc.stack.events[0].tasks == ("L_f",)
+    assert load_scenario("transition-slow-thrusters").plant.thruster_lag == 0.15
+    assert load_scenario("gain-study").study.gain_factors == (1.0, 0.2, 5.0)
 
 
 def test_the_contact_change_of_sec_5_2_acts_during_the_run(tmp_path):

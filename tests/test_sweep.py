@@ -1,7 +1,6 @@
 """Scenario overrides (`--set`) and parameter sweeps (`uvms-wbc sweep`)."""
 
 import json
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -29,14 +28,14 @@ def test_assignments_read_values_as_toml_does():
 
 def test_overrides_go_through_the_scenario_checks():
     base = load_scenario("transition")
-    sc = with_overrides(base, {"plant.force_filter_hz": 2.0, "tasks.gains.L_f": 0.001})
-    assert (sc.force_filter_hz, sc.gains["L_f"], sc.gains["L_q"]) == (2.0, 0.001, base.gains["L_q"])
-    assert sc.overrides == (("plant.force_filter_hz", 2.0), ("tasks.gains.L_f", 0.001))
+    sc = with_overrides(base, {"plant.force_filter_hz": 2.0, "tasks.L_f.gain": 0.001})
+    assert (sc.plant.force_filter_hz, sc.gains["L_f"], sc.gains["L_q"]) == (2.0, 0.001, base.gains["L_q"])
+    assert sc.overrides == (("plant.force_filter_hz", 2.0), ("tasks.L_f.gain", 0.001))
     assert with_overrides(base, {}) is base
     with pytest.raises(ParameterError, match=r"unknown key.*force_filter"):
         with_overrides(base, {"plant.force_filter": 2.0})
-    with pytest.raises(ParameterError, match="force_row: must be one of"):
-        with_overrides(base, {"tasks.force_row": "tip"})
+    with pytest.raises(ParameterError, match="row: must be one of"):
+        with_overrides(base, {"tasks.L_f.row": "tip"})
     with pytest.raises(ParameterError, match="'duration' is a value"):
         with_overrides(base, {"duration.x": 1.0})
 
@@ -47,7 +46,8 @@ def test_a_sweep_runs_the_product_and_matches_direct_runs():
     rows = table["rows"]
     assert [(r["plant.force_filter_hz"], r["seed"], r["controller"]) for r in rows] == [(0.4, 1, "hwbc"),
                                                                                          (5.0, 1, "hwbc")]
-    direct = Simulation(replace(sc, force_filter_hz=5.0), controller="hwbc", seed=1, duration=SHORT).run().metrics
+    direct = Simulation(with_overrides(sc, {"plant.force_filter_hz": 5.0}), controller="hwbc", seed=1,
+                        duration=SHORT).run().metrics
     assert rows[1]["rmse"] == direct["force"]["rmse"] and rows[1]["overshoot"] == direct["force"]["overshoot"]
     assert rows[0]["overshoot"] > rows[1]["overshoot"] + 1.0      # the slow filter makes the direct switch overshoot
     assert all(r["complete"] for r in rows)
@@ -66,11 +66,11 @@ def test_the_sweep_command_in_parallel_writes_its_table(tmp_path, capsys):
 
 
 def test_run_with_set_records_the_overrides(tmp_path):
-    code = main(["run", "transition", "--set", "plant.force_filter_hz=2", "--set", "tasks.force_row=a_n",
+    code = main(["run", "transition", "--set", "plant.force_filter_hz=2", "--set", "tasks.L_f.row=a_n",
                  "--duration", "0.2", "--out", str(tmp_path), "--no-plots", "--no-replay", "--quiet"])
     assert code == 0
     run = load_run(tmp_path)
-    assert run.attrs["overrides"] == {"plant.force_filter_hz": 2, "tasks.force_row": "a_n"}
-    assert json.loads((tmp_path / "metrics.json").read_text())["overrides"]["tasks.force_row"] == "a_n"
+    assert run.attrs["overrides"] == {"plant.force_filter_hz": 2, "tasks.L_f.row": "a_n"}
+    assert json.loads((tmp_path / "metrics.json").read_text())["overrides"]["tasks.L_f.row"] == "a_n"
     assert np.all(np.isfinite(run["force_measured"]))
     assert main(["run", "transition", "--set", "plant.force_filter_hz=1,2", "--out", str(tmp_path)]) == 2

@@ -1,5 +1,6 @@
 """Each task's Jacobian against finite differences of its task variable, and its reference law."""
 
+import copy
 from types import SimpleNamespace
 
 import numpy as np
@@ -163,7 +164,8 @@ def test_fov_bounds_hold_points_inside_the_buffer(scene):
     lower, upper = task.bounds(obs, 0.0)
     assert np.all(lower < 0.0) and np.all(upper > 0.0)          # inside: the rows do not bind at zeta = 0
     x_lo = scene.camera.normalized_bounds[0]
-    fake = obs.__class__(**{**obs.__dict__, "image_xy": np.array([[x_lo + 0.05, 0.0]] * 4)})
+    fake = copy.copy(obs)
+    fake.image_xy = np.array([[x_lo + 0.05, 0.0]] * 4)
     lower, _ = task.bounds(fake, 0.0)
     assert lower[0] == pytest.approx(0.05)                       # in the buffer: pushed back inwards
 
@@ -173,7 +175,7 @@ def test_joint_limit_bounds_tighten_near_a_limit(scene):
     task = JointLimitsTask(robot.bounds)
     joints = robot.joint_angles(scene.initial_configuration())
     joints[1] = robot.bounds.pose_upper[7] - 0.02
-    obs = SimpleNamespace(eta=np.concatenate([np.zeros(6), joints]), v=np.zeros(12))   # only what it reads
+    obs = SimpleNamespace(joint_angles=joints, v=np.zeros(12))   # only what it reads
     lower, upper = task.bounds(obs, 0.0)
     np.testing.assert_array_equal(task.compute_jacobian(obs)[:, 6:], np.eye(6))
     assert upper[1] < 0.0 and lower[1] <= upper[1]                # past the buffer: must move back

@@ -32,12 +32,9 @@ def test_default_setup_numbers() -> None:
     assert math.degrees(s.camera.h_fov) == pytest.approx(100.0)
     np.testing.assert_allclose(s.mount.l_c_E, [0.08, 0.0, 0.0])
     np.testing.assert_allclose(s.mount.R_E_C, np.eye(3))
-    np.testing.assert_allclose(s.tool_tip_E, [0.0, 0.0, 0.3616])
     assert (s.wall_x_e, s.contact_stiffness, s.contact_damping) == (1.14, 1000.0, 300.0)
     assert s.z_star == 0.3516
     np.testing.assert_allclose(s.tangential_offset, [0.86, 0.74])
-    assert s.sensor_cutoff_hz is None
-    assert s.make_force_sensor(1e-3, seed=0).noise_std == pytest.approx(10.0 / math.sqrt(10.0))
 
 
 def test_default_setup_sees_the_paper_start_and_the_reference_circle() -> None:
@@ -85,13 +82,13 @@ def test_missing_key_is_named(tmp_path: Path) -> None:
 
 
 def test_missing_section_is_named(tmp_path: Path) -> None:
-    text = TEXT.replace("[tool]", "[tool_gone]")
-    with pytest.raises(VisionConfigError, match=r"missing key 'tool' \(is 'tool_gone' a misspelling"):
+    text = TEXT.replace("[wall]", "[wall_gone]")
+    with pytest.raises(VisionConfigError, match=r"missing key 'wall' \(is 'wall_gone' a misspelling"):
         load_vision_config(_write(tmp_path, text))
     with pytest.raises(VisionConfigError, match=r"unknown key\(s\) 'lights'"):
         load_vision_config(_write(tmp_path, TEXT + "\n[lights]\npower = 1.0\n"))
-    text = TEXT.replace("[tool]\n", "").replace("tip = [0.0, 0.0, 0.3616]", "")
-    with pytest.raises(VisionConfigError, match=r"missing key 'tool'"):
+    text = TEXT[: TEXT.index("[contact]")]                     # the last section, gone
+    with pytest.raises(VisionConfigError, match=r"missing key 'contact'"):
         load_vision_config(_write(tmp_path, text))
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from uvms_wbc import __version__
+from uvms_wbc.control.modes import MODES
 from uvms_wbc.exceptions import ParameterError, UvmsWbcError
 
 
@@ -62,8 +63,9 @@ def _print_metrics(label: str, m: dict) -> None:
 
 
 def _scenario(args: argparse.Namespace):
-    """The scenario named on the command line with its ``--set KEY=VALUE`` overrides (one value each)."""
-    from uvms_wbc.sim.scenario import load_scenario, parse_assignment, with_overrides
+    """The scenario named on the command line with its ``--set KEY=VALUE`` overrides (one value each) and its
+    ``--urdf/--params`` in place of its ``[model]``."""
+    from uvms_wbc.sim.scenario import load_scenario, parse_assignment, with_model, with_overrides
 
     overrides = {}
     for text in getattr(args, "set", None) or []:
@@ -71,7 +73,16 @@ def _scenario(args: argparse.Namespace):
         if len(values) != 1:
             raise ParameterError(f"--set {text!r}: one value per key here; `uvms-wbc sweep` runs several")
         overrides[key] = values[0]
-    return with_overrides(load_scenario(args.scenario), overrides)
+    scenario = load_scenario(args.scenario)
+    scenario = with_model(scenario, getattr(args, "urdf", None), getattr(args, "params", None))
+    return with_overrides(scenario, overrides)
+
+
+def _outputs(args: argparse.Namespace):
+    """The figure writers for run and compare (the command line wires viz into sim's runs)."""
+    from uvms_wbc.viz.outputs import comparison_output, run_outputs
+
+    return run_outputs(not args.no_plots, not args.no_replay), comparison_output(not args.no_plots)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -86,7 +97,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{controller}"
     try:
         result = run_one(scenario, controller, out, seed=args.seed, duration=args.duration,
-                         progress=not args.quiet, plots=not args.no_plots, replay=not args.no_replay)
+                         progress=not args.quiet, figures=_outputs(args)[0])
     except SimulationError as exc:
         print(f"uvms-wbc: the run stopped early: {exc}\n  what was recorded is in {out}", file=sys.stderr)
         return 1
@@ -101,8 +112,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     out = Path(args.out) if args.out else Path("runs") / scenario.name
     controllers = tuple(args.controllers.split(",")) if getattr(args, "controllers", None) else None
+    figures, comparison = _outputs(args)
     table = compare(scenario, out, controllers=controllers, seed=args.seed, duration=args.duration,
-                    progress=not args.quiet, plots=not args.no_plots, replay=not args.no_replay)
+                    progress=not args.quiet, figures=figures, comparison_figure=comparison)
     print(format_table(table))
     print(f"run folders and table.json / table.md in {out}")
     return 1 if table["failures"] else 0
@@ -135,6 +147,8 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
     p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--urdf", default=None, help="URDF of another UVMS, in place of the scenario's [model] urdf")
+    p.add_argument("--params", default=None, help="its parameter file, in place of [model] params")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -149,8 +163,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run a scenario (no argument: the paper's Sec. 5.4 CWBC vs HWBC comparison)")
     run.add_argument("scenario", nargs="?", default=None,
-                     help="fixed-contact | moving-contact | gain-study | transition, or a scenario TOML file")
-    run.add_argument("--controller", choices=("owbc", "hwbc", "cwbc"), default=None,
+                     help="a shipped scenario (fixed-contact, moving-contact, gain-study, transition, ...) or a "
+                     "scenario TOML file")
+    run.add_argument("--controller", choices=MODES, default=None,
                      help="whole-body controller (default: the scenario's)")
     _add_run_options(run)
     run.set_defaults(func=_cmd_run)

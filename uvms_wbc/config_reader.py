@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import difflib
 import tomllib
+from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,12 +33,19 @@ def read_toml(path: str | Path) -> dict[str, Any]:
 class Section:
     """One TOML table, read key by key with checks; ``where`` is ``"file.toml [table]"`` for messages."""
 
-    def __init__(self, data: dict[str, Any], where: str):
+    def __init__(self, data: dict[str, Any], where: str, *, path: str = "", overridden: Iterable[str] = ()):
         if not isinstance(data, dict):
             raise ParameterError(f"{where}: expected a table, got {type(data).__name__}")
         self._data = data
         self._used: set[str] = set()
         self.where = where
+        self.path = path                          # dotted key of this table in its file ("" = the root)
+        self.overridden = frozenset(overridden)   # dotted keys set on the command line (--set), not in the file
+
+    def at(self, key: str) -> str:
+        """Where ``key`` came from, for a message: ``--set KEY`` if it was overridden, else ``file.table.key``."""
+        dotted = f"{self.path}.{key}" if self.path else key
+        return f"--set {dotted}" if dotted in self.overridden else f"{self.where}.{key}"
 
     def has(self, key: str) -> bool:
         return key in self._data
@@ -53,20 +62,63 @@ class Section:
 
     def section(self, key: str, required: bool = True) -> Section | None:
         value = self._get(key, _REQUIRED if required else None)
-        return None if value is None else Section(value, f"{self.where}.{key}")
+        return None if value is None else self.child(value, key)
+
+    def child(self, data: Any, key: str, label: str | None = None) -> Section:
+        """The sub-table ``data`` found under ``key`` (``label``: how messages name it, default ``key``)."""
+        if not isinstance(data, dict):
+            raise ParameterError(f"{self.at(key)}: expected a table, got {data!r}")
+        return Section(data, f"{self.where}.{label or key}", path=f"{self.path}.{key}" if self.path else key,
+                       overridden=self.overridden)
+
+    def tables(self, key: str) -> list[Section]:
+        """An array of tables (``[[key]]``), each as a Section named ``key[i]`` (empty if absent)."""
+        value = self._get(key, [])
+        if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+            raise ParameterError(f"{self.at(key)}: expected an array of tables ([[{key}]]), got {value!r}")
+        return [Section(v, f"{self.where}.{key}[{i}]", path=f"{self.path}.{key}" if self.path else key,
+                        overridden=self.overridden) for i, v in enumerate(value)]
+
+    def read(self, key: Key) -> Any:
+        """The value of one :class:`Key` of a parser table (its default when absent and optional)."""
+        if key.default is None and not self.has(key.name):
+            self._used.add(key.name)
+            return None
+        default = None if key.default is REQUIRED else key.default
+        kind = key.kind
+        if kind == "number":
+            return self.number(key.name, default, positive=key.positive, nonnegative=key.nonnegative)
+        if kind == "integer":
+            x = self.number(key.name, default, nonnegative=key.nonnegative, positive=key.positive)
+            if x != int(x):
+                raise ParameterError(f"{self.at(key.name)}: expected a whole number, got {x}")
+            return int(x)
+        if kind == "vector":
+            return self.vector(key.name, key.size, default, nonnegative=key.nonnegative)
+        if kind in ("string", "path"):
+            return self.string(key.name, default, key.choices)
+        if kind == "strings":
+            return self.strings(key.name) if self.has(key.name) or default is None else list(default)
+        if kind == "flag":
+            return self.flag(key.name, default)
+        raise ValueError(f"unknown key kind {kind!r}")
+
+    def read_all(self, keys: Iterable[Key]) -> dict[str, Any]:
+        """Every key of a parser table, by name."""
+        return {k.name: self.read(k) for k in keys}
 
     def number(self, key: str, default: Any = None, *, positive: bool = False,
                nonnegative: bool = False) -> float:
         value = self._get(key, _REQUIRED if default is None else default)
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ParameterError(f"{self.where}.{key}: expected a number, got {value!r}")
+            raise ParameterError(f"{self.at(key)}: expected a number, got {value!r}")
         value = float(value)
         if not np.isfinite(value):
-            raise ParameterError(f"{self.where}.{key}: must be finite, got {value}")
+            raise ParameterError(f"{self.at(key)}: must be finite, got {value}")
         if positive and value <= 0.0:
-            raise ParameterError(f"{self.where}.{key}: must be > 0, got {value}")
+            raise ParameterError(f"{self.at(key)}: must be > 0, got {value}")
         if nonnegative and value < 0.0:
-            raise ParameterError(f"{self.where}.{key}: must be >= 0, got {value}")
+            raise ParameterError(f"{self.at(key)}: must be >= 0, got {value}")
         return value
 
     def vector(self, key: str, size: int | None = None, default: Any = None, *,
@@ -75,14 +127,14 @@ class Section:
         try:
             arr = np.asarray(value, dtype=float)
         except (TypeError, ValueError) as exc:
-            raise ParameterError(f"{self.where}.{key}: expected a list of numbers, got {value!r}") from exc
+            raise ParameterError(f"{self.at(key)}: expected a list of numbers, got {value!r}") from exc
         if arr.ndim != 1 or (size is not None and arr.size != size):
             want = f"{size} numbers" if size is not None else "a list of numbers"
-            raise ParameterError(f"{self.where}.{key}: expected {want}, got shape {arr.shape}")
+            raise ParameterError(f"{self.at(key)}: expected {want}, got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):
-            raise ParameterError(f"{self.where}.{key}: must be finite, got {value!r}")
+            raise ParameterError(f"{self.at(key)}: must be finite, got {value!r}")
         if nonnegative and np.any(arr < 0.0):
-            raise ParameterError(f"{self.where}.{key}: entries must be >= 0, got {value!r}")
+            raise ParameterError(f"{self.at(key)}: entries must be >= 0, got {value!r}")
         return arr
 
     def matrix(self, key: str, shape: tuple[int | None, int]) -> np.ndarray:
@@ -90,38 +142,71 @@ class Section:
         try:
             arr = np.asarray(value, dtype=float)
         except (TypeError, ValueError) as exc:
-            raise ParameterError(f"{self.where}.{key}: expected a table of numbers, got {value!r}") from exc
+            raise ParameterError(f"{self.at(key)}: expected a table of numbers, got {value!r}") from exc
         if arr.ndim != 2 or (shape[0] is not None and arr.shape[0] != shape[0]) or arr.shape[1] != shape[1]:
-            raise ParameterError(f"{self.where}.{key}: expected shape {shape}, got {arr.shape}")
+            raise ParameterError(f"{self.at(key)}: expected shape {shape}, got {arr.shape}")
         if not np.all(np.isfinite(arr)):
-            raise ParameterError(f"{self.where}.{key}: must be finite")
+            raise ParameterError(f"{self.at(key)}: must be finite")
         return arr
 
     def string(self, key: str, default: Any = None, choices: tuple[str, ...] | None = None) -> str:
         value = self._get(key, _REQUIRED if default is None else default)
         if not isinstance(value, str):
-            raise ParameterError(f"{self.where}.{key}: expected a string, got {value!r}")
+            raise ParameterError(f"{self.at(key)}: expected a string, got {value!r}")
         if choices is not None and value not in choices:
-            raise ParameterError(f"{self.where}.{key}: must be one of {', '.join(choices)}, got '{value}'")
+            raise ParameterError(f"{self.at(key)}: must be one of {', '.join(choices)}, got '{value}'")
         return value
 
     def flag(self, key: str, default: bool | None = None) -> bool:
         value = self._get(key, _REQUIRED if default is None else default)
         if not isinstance(value, bool):
-            raise ParameterError(f"{self.where}.{key}: expected true or false, got {value!r}")
+            raise ParameterError(f"{self.at(key)}: expected true or false, got {value!r}")
         return value
 
     def strings(self, key: str) -> list[str]:
         value = self._get(key, _REQUIRED)
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-            raise ParameterError(f"{self.where}.{key}: expected a list of strings, got {value!r}")
+            raise ParameterError(f"{self.at(key)}: expected a list of strings, got {value!r}")
         return list(value)
 
     def finish(self) -> None:
-        """Raise :class:`ParameterError` if the table holds keys that were never read."""
+        """Raise :class:`ParameterError` if the table holds keys that were never read (with the closest known
+        key as a suggestion)."""
         unknown = sorted(set(self._data) - self._used)
         if unknown:
-            raise ParameterError(f"{self.where}: unknown key(s) {', '.join(repr(k) for k in unknown)}")
+            hints = []
+            for k in unknown:
+                close = difflib.get_close_matches(k, sorted(self._used), n=1)
+                hints.append(f"'{k}'" + (f" (did you mean '{close[0]}'?)" if close else ""))
+            dotted = f"{self.path}.{unknown[0]}" if self.path else unknown[0]
+            where = f"--set {dotted}" if dotted in self.overridden else self.where
+            raise ParameterError(f"{where}: unknown key(s) {', '.join(hints)}; known: {', '.join(sorted(self._used))}")
 
 
-_REQUIRED = object()
+class _Required:
+    def __repr__(self) -> str:
+        return "required"
+
+
+_REQUIRED = REQUIRED = _Required()
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a parser table: its name, kind (``number``, ``integer``, ``vector``, ``string``, ``path``,
+    ``strings``, ``flag``), default (:data:`REQUIRED`, ``None`` = optional with no value, or a value), a
+    one-line description with its unit, and its checks. The scenario's and the tasks' tables are tuples of
+    these: one source for the parser and for the documentation of the schema."""
+
+    name: str
+    kind: str
+    default: Any = REQUIRED
+    doc: str = ""
+    size: int | None = None
+    choices: tuple[str, ...] | None = None
+    positive: bool = False
+    nonnegative: bool = False
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED

@@ -1,5 +1,6 @@
-"""The paper's set-up in one object: the UVMS, the camera on its end-effector, the target on the wall,
-the contact and the force sensor; and the :class:`Observation` that tasks read once per control step.
+"""The paper's set-up in one object: the UVMS, the camera on its end-effector, the target on the wall and
+the contact; and the :class:`~uvms_wbc.observation.VisionForceObservation` that its tasks read once per
+control step (the force sensor is the simulator's: :mod:`uvms_wbc.force_sensor`).
 
     scene = uvms_wbc.Scene.default()
     q = scene.initial_configuration()
@@ -10,7 +11,6 @@ the contact and the force sensor; and the :class:`Observation` that tasks read o
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -18,8 +18,8 @@ import pinocchio as pin
 
 from uvms_wbc.contact import ContactPlane
 from uvms_wbc.exceptions import ParameterError
-from uvms_wbc.force_sensor import ForceSensor
 from uvms_wbc.model import UVMS, load_uvms
+from uvms_wbc.observation import KinematicObserver, VisionForceObservation
 from uvms_wbc.vision import (
     Target,
     VisionSetup,
@@ -40,55 +40,30 @@ PAPER_S0 = np.array([0.263, 0.530, 0.502])
 DEFAULT_DEPTH = 2.0
 
 
-@dataclass(frozen=True)
-class Observation:
-    """Everything the tasks need at one control step, computed once (frames and units in the names).
-
-    ``eta``: pose ``[x, y, z, roll, pitch, yaw, q]``; ``T_I_E``/``T_I_C``: E and camera in I;
-    ``J_m_I``: (6, nv) E's velocity in I; ``J_m_E``: (6, nv) in E; ``s``: features (3,);
-    ``J_sa``: (3, nv); ``image_xy``: (N, 2) normalized image points in C; ``J_image``: (2N, nv);
-    ``force``: the (measured) normal contact force [N] the controller sees; ``J_tool_n``: (1, nv) the rate at
-    which the tool tip moves into the wall, ``n_I . p_dot_tip = J_tool_n zeta`` [m/s].
-    """
-
-    q: np.ndarray
-    v: np.ndarray
-    eta: np.ndarray
-    T_I_E: pin.SE3
-    T_I_C: pin.SE3
-    J_m_I: np.ndarray
-    J_m_E: np.ndarray
-    s: np.ndarray
-    J_sa: np.ndarray
-    image_xy: np.ndarray
-    J_image: np.ndarray
-    force: float
-    J_tool_n: np.ndarray
+#: the paper's observation under its former name
+Observation = VisionForceObservation
 
 
 class Scene:
-    """Robot, camera, target, wall and sensor of one experiment. The wall and sensor are stateful (a run
-    may change the contact; the sensor draws noise), so each run builds its own scene. ``start`` (nq,): the
-    configuration :meth:`initial_configuration` returns (default: the paper's start)."""
+    """Robot, camera, target and wall of one experiment. The wall is stateful (a run may change the
+    contact), so each run builds its own scene. ``start`` (nq,): the configuration
+    :meth:`initial_configuration` returns (default: the paper's start). The tool tip is the robot's tool
+    frame (its one source: the URDF)."""
 
-    def __init__(self, robot: UVMS, setup: VisionSetup, target: Target, *, sensor_seed: int | None = 0,
-                 sensor_dt: float = 1e-3, start: np.ndarray | None = None):
+    def __init__(self, robot: UVMS, setup: VisionSetup, target: Target, *, start: np.ndarray | None = None):
         if robot.tool_frame_id is None:
             raise ParameterError("the scene needs a robot with a tool frame (the contact point)")
         tip = robot.model.frames[robot.tool_frame_id].placement
         ee = robot.model.frames[robot.ee_frame_id].placement
-        tip_E = (ee.inverse() * tip).translation
-        if not np.allclose(tip_E, setup.tool_tip_E, atol=1e-9):
-            raise ParameterError(f"tool tip in E differs: robot {tip_E.tolist()} vs {setup.source.name} "
-                                 f"{setup.tool_tip_E.tolist()}")
         self.robot = robot
-        self.tool_tip_E = tip_E       # [m] tool tip in E
+        self.tool_tip_E = (ee.inverse() * tip).translation       # [m] tool tip in E
         self.setup = setup
         self.camera = setup.camera
         self.mount = setup.mount
         self.target = target
-        self.contact: ContactPlane = setup.make_contact()
-        self.sensor: ForceSensor = setup.make_force_sensor(sensor_dt, seed=sensor_seed)
+        self.contact = ContactPlane(setup.wall_x_e * setup.wall_normal_I, setup.wall_normal_I,
+                                    setup.contact_stiffness, setup.contact_damping)
+        self._observer = KinematicObserver(robot)
         self.z_star = setup.z_star
         self.a_star = setup.a_star(target)
         self.offset = setup.tangential_offset
@@ -158,31 +133,26 @@ class Scene:
         return self.contact.wrench_on_robot_about(p, pd, self.robot.data.oMf[self.robot.ee_frame_id].translation)
 
     # ---------------------------------------------------------------- everything at once
-    def observe(self, q, v, force: float | None = None) -> Observation:
+    def observe(self, q, v, force: float | None = None) -> VisionForceObservation:
         """One pass of kinematics and vision for the tasks. ``force``: the measured normal force [N]
         (default: the true one)."""
+        return self.extend(self._observer.observe(q, v), force)
+
+    def extend(self, base, force: float | None = None) -> VisionForceObservation:
+        """The vision/force observation on top of a kinematic one (its frames are reused)."""
         r = self.robot
-        q = r.check_configuration(q)
-        v = r.check_velocity(v)
-        model, data = r.model, r.data
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        T_I_E = data.oMf[r.ee_frame_id].copy()
-        J_m_E = pin.getFrameJacobian(model, data, r.ee_frame_id, pin.LOCAL)
-        J_m_I = pin.getFrameJacobian(model, data, r.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        T_I_E = base.T_I_E
         T_I_C = self.mount.camera_pose(T_I_E)
-        J_c = self._Jc @ J_m_E
+        J_c = self._Jc @ base.J_m_E
         s = features(T_I_C, self.target, self.camera, self.a_star, self.z_star, self.offset)
         J_sa = feature_jacobian_camera(T_I_C, self.target) @ J_c
         xy = image_points(T_I_C, self.target, self.camera)
         J_image = image_point_jacobian(T_I_C, self.target, self.camera) @ J_c
-        J_tip = pin.getFrameJacobian(model, data, r.tool_frame_id, pin.LOCAL_WORLD_ALIGNED)
-        J_tool_n = (self.contact.normal_I @ J_tip[:3])[None, :]
+        J_tool_n = (self.contact.normal_I @ base.jacobian(r.tool_frame_id)[:3])[None, :]
         if force is None:
-            force = self.contact_force(q, v)
-        return Observation(q=q, v=v, eta=r.pose_vector(q), T_I_E=T_I_E, T_I_C=T_I_C, J_m_I=J_m_I,
-                           J_m_E=J_m_E, s=s, J_sa=J_sa, image_xy=xy, J_image=J_image, force=float(force),
-                           J_tool_n=J_tool_n)
+            force = self.contact_force(base.q, base.v)
+        return VisionForceObservation(base, T_I_C=T_I_C, s=s, J_sa=J_sa, image_xy=xy, J_image=J_image,
+                                      force=force, J_tool_n=J_tool_n)
 
 
 def _start_configuration(robot: UVMS, setup: VisionSetup, a_n0: float, joints=PAPER_Q0) -> np.ndarray:

@@ -81,9 +81,10 @@ def paper_inputs(count: int = 24, duration: float = 6.0, scenario: str = "transi
     idx = np.unique(np.linspace(0, len(seen) - 1, min(count, len(seen))).round().astype(int))
     robot = sim.robot
     b = robot.bounds
-    s1 = tuple(sc.initial_stack)
-    task = sc.insert_task or "L_f"
-    s2 = (*s1[: sc.insert_index], task, *s1[sc.insert_index :])
+    s1 = tuple(sc.stack.initial)
+    add = next((e for e in sc.stack.events if e.action == "add"), None)
+    task, index = (add.tasks[0], add.index) if add is not None else ("L_f", 1)
+    s2 = (*s1[:index], task, *s1[index:])
     events = [e["t"] for e in sim.metrics.get("events", []) if str(e.get("what", "")).startswith("insert")]
     qs = [np.array(seen[i][1].q) for i in idx]
     targets = [robot.tool_placement(qs[min(k + 1, len(qs) - 1)]).translation.copy() for k in range(len(qs))]
@@ -93,7 +94,7 @@ def paper_inputs(count: int = 24, duration: float = 6.0, scenario: str = "transi
         bounds=(np.asarray(b.velocity_lower, float), np.asarray(b.velocity_upper, float)),
         t=[float(seen[i][0]) for i in idx], q=qs, v=[np.array(seen[i][1].v) for i in idx],
         force=[float(seen[i][1].force) for i in idx], levels=[seen[i][2] for i in idx],
-        stack_s1=s1, stack_s2=s2, insert_task=task, insert_index=int(sc.insert_index),
+        stack_s1=s1, stack_s2=s2, insert_task=task, insert_index=int(index),
         alphas=[(k + 0.5) / m for k in range(m)], tool_targets=targets,
         insert_time=float(events[0]) if events else float("nan"), sim=sim,
     )

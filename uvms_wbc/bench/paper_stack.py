@@ -105,7 +105,7 @@ def _ik_methods(pi: PaperInputs, availability: dict[str, dict[str, Any]]) -> tup
             if not availability.get(f"qpsolvers/{solver}", {}).get("available"):
                 continue
             ik = peers.PinkIK(sim.robot, weights=dict(sc.weights), gains=dict(sc.gains),
-                              ee_quaternion=sc.ee_quaternion_ref, dt=1.0 / sc.stack_rate, solver=solver)
+                              ee_quaternion=sc.task("L_q").values["quaternion"], dt=1.0 / sc.rates.stack, solver=solver)
             methods[f"pink/{solver}"] = (lambda p: lambda i: p.step(pi.q[i], pi.tool_targets[i]))(ik)
             failing[f"pink/{solver}"] = ik
     return methods, failing

@@ -12,12 +12,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uvms_wbc.control.modes import MODES, Mode
+from uvms_wbc.control.modes import mode as as_mode
 from uvms_wbc.exceptions import ParameterError
-from uvms_wbc.scene import Observation
+from uvms_wbc.observation import KinematicObservation
 from uvms_wbc.solvers import Level, TransitionStack, WeightedSolver
 from uvms_wbc.tasks import Task
 
-MODES = ("owbc", "hwbc", "cwbc")
+__all__ = ["ACTUATION", "MODES", "Mode", "WholeBodyController", "WholeBodyOutput"]
+
+#: name of the top-priority level that keeps the vehicle's velocity off the directions its thrusters cannot push
+ACTUATION = "actuation"
+#: OWBC has no strict levels: the actuation rows enter with this many times the largest task weight (our choice:
+#: three decades above the top task, as the paper's weights space their levels by one or more)
+ACTUATION_WEIGHT_FACTOR = 1e3
 
 
 @dataclass(frozen=True)
@@ -39,23 +47,39 @@ class WholeBodyController:
     changes take effect at once) or ``"cwbc"`` (strict cascade, changes blended over ``transition_duration``
     seconds with the ``activation`` profile). ``bounds``: hard limits ``(lower, upper)`` on zeta.
 
+    ``actuation`` (6, 6 - r), optional: an orthonormal basis ``U`` of the body wrenches the thrusters cannot
+    produce (:attr:`uvms_wbc.model.ThrusterSet.unactuated_basis`). When it has columns, the stack gets a
+    permanent top level ``U^T zeta[:6] = 0`` named ``"actuation"``: no level may ask the vehicle for motion
+    along an axis its thrusters cannot drive (that motion is left to the restoring forces). Task indices in
+    :meth:`add` count below it. A fully actuated vehicle (``U`` of shape (6, 0)) gets no such level.
+
     ``velocity_cost`` (n,), optional: what a unit of each component of zeta costs in the solution's final
     minimum-norm choice, ``min sum_i c_i zeta_i^2`` over what the levels leave free. The levels are solved in
     the scaled variables ``zeta = S z``, ``S = diag(c^-1/2)``: a change of variables, so every level's optimum
     (the hierarchy) is unchanged; only the use of the redundancy is.
     """
 
-    def __init__(self, tasks: Mapping[str, Task] | Sequence[Task], stack: Sequence[str], mode: str, n: int,
+    def __init__(self, tasks: Mapping[str, Task] | Sequence[Task], stack: Sequence[str], mode: str | Mode, n: int,
                  bounds: tuple[np.ndarray, np.ndarray] | None = None, weights: Mapping[str, float] | None = None,
                  transition_duration: float = 1.0, activation: str = "cosine",
-                 velocity_cost: np.ndarray | None = None, **solver_options):
-        if mode not in MODES:
-            raise ParameterError(f"unknown controller '{mode}' (choose from {', '.join(MODES)})")
+                 velocity_cost: np.ndarray | None = None, actuation: np.ndarray | None = None, **solver_options):
+        mode = as_mode(mode)
         self.tasks: dict[str, Task] = dict(tasks) if isinstance(tasks, Mapping) else {t.name: t for t in tasks}
+        if ACTUATION in self.tasks:
+            raise ParameterError(f"'{ACTUATION}' is the name of the controller's own top level; rename the task")
         unknown = [name for name in stack if name not in self.tasks]
         if unknown:
             raise ParameterError(f"stack names unknown task(s) {unknown} (tasks: {sorted(self.tasks)})")
         self.mode, self.n = mode, n
+        self._actuation = None
+        if actuation is not None and np.asarray(actuation).shape[1] > 0:
+            U = np.asarray(actuation, float)
+            if U.shape[0] != 6:
+                raise ParameterError(f"actuation basis must be (6, k), got {U.shape}")
+            J = np.zeros((U.shape[1], n))
+            J[:, :6] = U.T
+            self._actuation = Level.equality(J, np.zeros(U.shape[1]), ACTUATION)
+        top = [ACTUATION] if self._actuation is not None else []
         if velocity_cost is not None:
             cost = np.asarray(velocity_cost, float)
             if cost.shape != (n,) or np.any(~(cost > 0)):
@@ -67,42 +91,72 @@ class WholeBodyController:
             bounds = (np.asarray(bounds[0]) / self._scale, np.asarray(bounds[1]) / self._scale)
         self.bounds = bounds
         self.transition_duration = float(transition_duration)
-        if mode == "owbc":
+        self._top = len(top)
+        if mode is Mode.OWBC:
             weights = dict(weights or {})
             missing = [name for name in self.tasks if name not in weights]
             if missing:
                 raise ParameterError(f"OWBC needs a weight for every task; missing {missing}")
+            if self._actuation is not None:
+                weights[ACTUATION] = ACTUATION_WEIGHT_FACTOR * max(weights.values(), default=1.0)
             self.weights = weights
-            self._active = list(stack)
+            self._active = [*top, *stack]
             self._stack = None
             self._weighted = WeightedSolver(n, bounds, **solver_options)   # warm-started from step to step
         else:
             self.weights = None
-            self._stack = TransitionStack(list(stack), n=n, bounds=bounds, activation=activation,
-                                          direct=(mode == "hwbc"), **solver_options)
+            self._stack = TransitionStack([*top, *stack], n=n, bounds=bounds, activation=activation,
+                                          direct=(mode is Mode.HWBC), **solver_options)
 
     @property
     def active(self) -> tuple[str, ...]:
+        """The stack, highest first (with the actuation level on top when there is one)."""
         return tuple(self._active) if self._stack is None else tuple(self._stack.active_names)
 
-    def add(self, name: str, index: int, t: float) -> None:
-        """Insert task ``name`` at priority ``index`` (0 = top) at time ``t`` [s]."""
-        if name not in self.tasks:
-            raise ParameterError(f"unknown task '{name}'")
-        if self._stack is None:
-            self._active.insert(index, name)
-        else:
-            self._stack.add(name, index, self.transition_duration, t=t)
+    @property
+    def has_actuation_level(self) -> bool:
+        return self._actuation is not None
 
-    def remove(self, name: str, t: float) -> None:
+    def _duration(self, duration: float | None) -> float:
+        return self.transition_duration if duration is None else float(duration)
+
+    def _known(self, name: str) -> None:
+        if name not in self.tasks:
+            raise ParameterError(f"unknown task '{name}' (tasks: {', '.join(sorted(self.tasks))})")
+
+    def add(self, name: str, index: int, t: float, duration: float | None = None) -> None:
+        """Insert task ``name`` at priority ``index`` (0 = top, below the actuation level) at time ``t`` [s],
+        over ``duration`` [s] (default: ``transition_duration``; HWBC switches at once)."""
+        self._known(name)
+        if self._stack is None:
+            self._active.insert(self._top + index, name)
+        else:
+            self._stack.add(name, self._top + index, self._duration(duration), t=t)
+
+    def remove(self, name: str, t: float, duration: float | None = None) -> None:
+        """Remove task ``name`` at time ``t`` [s] over ``duration`` [s]."""
+        self._known(name)
         if self._stack is None:
             self._active.remove(name)
         else:
-            self._stack.remove(name, self.transition_duration, t=t)
+            self._stack.remove(name, self._duration(duration), t=t)
 
-    def step(self, t: float, obs: Observation) -> WholeBodyOutput:
+    def swap(self, name_a: str, name_b: str, t: float, duration: float | None = None) -> None:
+        """Exchange the priorities of tasks ``name_a`` and ``name_b`` at time ``t`` [s] over ``duration`` [s]
+        (OWBC: the order is only a list, weights decide)."""
+        self._known(name_a)
+        self._known(name_b)
+        if self._stack is None:
+            i, j = self._active.index(name_a), self._active.index(name_b)
+            self._active[i], self._active[j] = name_b, name_a
+        else:
+            self._stack.swap(name_a, name_b, self._duration(duration), t=t)
+
+    def step(self, t: float, obs: KinematicObservation) -> WholeBodyOutput:
         """zeta* at time ``t`` [s] for the observation ``obs``."""
         levels = {name: task.level(obs, t) for name, task in self.tasks.items()}
+        if self._actuation is not None:
+            levels[ACTUATION] = self._actuation
         solved = levels if self._scale is None else {
             name: Level(lv.J * self._scale, lv.lower, lv.upper, name) for name, lv in levels.items()}
         if self._stack is None:

@@ -1,10 +1,15 @@
 """The paper's experiments as runs and comparisons: one run folder per controller (or gain case) and a
-Table-3-like table of the contact-force metrics."""
+Table-3-like table of the contact-force metrics.
+
+Figures are not this module's: a caller passes ``figures(run_dir)`` (drawn after each run, also one that
+stopped early) and ``comparison_figure({label: run_dir}, path)`` (after a comparison); the command line passes
+:mod:`uvms_wbc.viz`'s. So ``sim`` never imports ``viz``, which reads the run files ``sim`` writes.
+"""
 
 from __future__ import annotations
 
 import json
-from dataclasses import replace
+from collections.abc import Callable
 from pathlib import Path
 
 from uvms_wbc.sim.scenario import Scenario
@@ -13,45 +18,38 @@ from uvms_wbc.sim.simulator import RunResult, Simulation, SimulationError
 TABLE_COLUMNS = ("RMSE (N)", "ST (s)", "OS (N)")
 
 
+RunFigures = Callable[[Path], object]
+ComparisonFigure = Callable[[dict[str, Path], Path], object]
+
+
 def run_one(scenario: Scenario, controller: str, out_dir: Path | None, *, seed: int | None = None,
-            duration: float | None = None, progress: bool = False, plots: bool = True,
-            replay: bool = True) -> RunResult:
-    """Run, then write plots and the replay next to the run file (when their modules are available)."""
+            duration: float | None = None, progress: bool = False,
+            figures: RunFigures | None = None) -> RunResult:
+    """Run, then ``figures(out_dir)`` (plots, replay) next to the run file, also when the run stops early."""
     sim = Simulation(scenario, controller=controller, seed=seed, duration=duration)
     try:
         result = sim.run(out_dir, progress=progress)
     except SimulationError:
-        if out_dir is not None:
-            _extras(out_dir, plots, replay)
+        if out_dir is not None and figures is not None:
+            figures(out_dir)
         raise
-    if out_dir is not None:
-        _extras(out_dir, plots, replay)
+    if out_dir is not None and figures is not None:
+        figures(out_dir)
     return result
-
-
-def _extras(out_dir: Path, plots: bool, replay: bool) -> None:
-    if plots:
-        from uvms_wbc.viz.plots import plot_run
-
-        plot_run(out_dir)
-    if replay:
-        from uvms_wbc.viz.replay import write_replay_html
-
-        write_replay_html(out_dir)
 
 
 def cases(scenario: Scenario, controllers: tuple[str, ...] | None = None) -> dict[str, tuple[Scenario, str]]:
     """The runs a comparison makes, by label: one per controller, or one per force-gain factor for a gain
     study (``case1`` = lambda_f, ``case2`` = lambda_f / 5, ...)."""
-    if scenario.gain_factors:
-        return {f"case{i + 1}": (scenario.with_gain("L_f", f), scenario.controller)
-                for i, f in enumerate(scenario.gain_factors)}
+    if scenario.study is not None:
+        return {f"case{i + 1}": (scenario.with_gain(scenario.study.task, f), scenario.controller)
+                for i, f in enumerate(scenario.study.gain_factors)}
     return {c: (scenario, c) for c in (controllers or scenario.compare)}
 
 
 def compare(scenario: Scenario, out_dir: Path, *, controllers: tuple[str, ...] | None = None,
             seed: int | None = None, duration: float | None = None, progress: bool = False,
-            plots: bool = True, replay: bool = True) -> dict:
+            figures: RunFigures | None = None, comparison_figure: ComparisonFigure | None = None) -> dict:
     """Run every case into ``out_dir/<label>/`` and write ``table.json`` and ``table.md``."""
     out_dir = Path(out_dir)
     rows: dict[str, dict] = {}
@@ -59,7 +57,7 @@ def compare(scenario: Scenario, out_dir: Path, *, controllers: tuple[str, ...] |
     for label, (sc, controller) in cases(scenario, controllers).items():
         try:
             result = run_one(sc, controller, out_dir / label, seed=seed, duration=duration, progress=progress,
-                             plots=plots, replay=replay)
+                             figures=figures)
             rows[label] = _row(label, controller, sc, result.metrics)
         except SimulationError as exc:
             failures[label] = str(exc)
@@ -69,10 +67,8 @@ def compare(scenario: Scenario, out_dir: Path, *, controllers: tuple[str, ...] |
     table = {"scenario": scenario.name, "rows": rows, "failures": failures}
     (out_dir / "table.json").write_text(json.dumps(table, indent=2))
     (out_dir / "table.md").write_text(format_table(table))
-    if plots and rows:
-        from uvms_wbc.viz.plots import plot_comparison
-
-        plot_comparison({label: out_dir / label for label in rows}, out_dir / "force_comparison.png")
+    if comparison_figure is not None and rows:
+        comparison_figure({label: out_dir / label for label in rows}, out_dir / "force_comparison.png")
     return table
 
 
@@ -121,4 +117,4 @@ def format_table(table: dict) -> str:
 
 def shorter(scenario: Scenario, duration: float) -> Scenario:
     """A copy that runs ``duration`` seconds (tests and quick looks)."""
-    return replace(scenario, duration=duration)
+    return scenario.with_duration(duration)

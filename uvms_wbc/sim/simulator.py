@@ -1,13 +1,21 @@
-"""The closed loop: plant (true model) + force sensor + task stack + whole-body solver + velocity controller.
+"""The closed loop: plant (true model) + task stack + whole-body solver + velocity controller, on any UVMS,
+and, when a task needs it, the paper's set-up (camera, target, wall, force sensor).
 
 Time is owned here. Per plant step ``k`` (``t = k dt``, 1 kHz by default), in this order:
 
-1. at the control rate: the force sensor samples the true contact force (noise, optional low-pass);
-2. at the stack rate: observation (kinematics, vision), scheduled events (the force task enters when
-   ``a_n`` falls below the trigger; the contact changes at its time), whole-body solve -> ``zeta*``;
+1. at the control rate (vision/force set-up): the force sensor samples the true contact force (noise, optional
+   low-pass);
+2. at the stack rate: observation (kinematics; vision and force only when a task needs them), the stack's
+   scheduled events (``[[stack.events]]``: at their time or when their signal crosses its threshold, in the
+   order listed; the contact change at its time), whole-body solve -> ``zeta*``;
 3. at the control rate: the velocity controller turns ``zeta*`` into ``tau`` (thrusters, saturation);
-4. at the record rate: one row of the run file;
+4. at the record rate: one row of the run file (and of :attr:`RunResult.arrays`);
 5. the plant steps under ``tau``, the contact wrench and the disturbance ``f_d(t)``.
+
+A vehicle whose thrusters do not span all six axes gets a top-priority level ``U^T zeta[:6] = 0`` (``U``:
+:attr:`~uvms_wbc.model.ThrusterSet.unactuated_basis`, see
+:class:`~uvms_wbc.control.whole_body.WholeBodyController`): the stack never asks for motion the thrusters cannot
+produce, and those axes are left to the restoring forces. A fully actuated vehicle gets no such level.
 
 A run stops early, with a :class:`SimulationError` naming why, on a non-finite state, a pose bound
 exceeded (vehicle position box, roll/pitch, joint limits), a velocity beyond twice its bound, the target
@@ -18,7 +26,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -26,26 +34,18 @@ import pinocchio as pin
 
 from uvms_wbc import __version__
 from uvms_wbc.control import VelocityController, perturbed_model
-from uvms_wbc.control.whole_body import WholeBodyController
-from uvms_wbc.exceptions import UvmsWbcError
+from uvms_wbc.control.modes import mode as as_mode
+from uvms_wbc.control.whole_body import ACTUATION, WholeBodyController
+from uvms_wbc.exceptions import ParameterError, UvmsWbcError
 from uvms_wbc.force_sensor import ForceSensor
-from uvms_wbc.model import load_uvms
-from uvms_wbc.scene import Scene
+from uvms_wbc.model import UVMS, load_uvms
+from uvms_wbc.observation import KinematicObservation, KinematicObserver
 from uvms_wbc.sim.disturbance import paper_disturbance
 from uvms_wbc.sim.metrics import force_metrics, rmse
 from uvms_wbc.sim.plant import Plant
 from uvms_wbc.sim.recorder import RunRecorder
-from uvms_wbc.sim.scenario import TASK_NAMES, Scenario
-from uvms_wbc.tasks import (
-    FieldOfViewTask,
-    JointLimitsTask,
-    NormalForceTask,
-    NormalMomentTask,
-    OrientationTask,
-    TangentialMomentsTask,
-    VehicleAttitudeTask,
-    quaternion_error,
-)
+from uvms_wbc.sim.scenario import Event, Scenario
+from uvms_wbc.tasks import Task, TaskContext
 from uvms_wbc.vision import TargetNotVisibleError
 
 ZETA_DECIMALS = 10
@@ -59,125 +59,236 @@ class SimulationError(UvmsWbcError):
 
 @dataclass
 class RunResult:
+    """A run's outcome: its folder (``None`` without one), metrics, whether it finished, and every recorded
+    channel as a numpy array (``arrays["t"]``, ``arrays["q"]``, ``arrays["zeta_ref"]``, ...; one row per record
+    step, as in ``run.h5``)."""
+
     run_dir: Path | None
     metrics: dict
     complete: bool
     stop_reason: str
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def data(self) -> dict[str, np.ndarray]:
+        return self.arrays
 
 
-def build_tasks(scenario: Scenario, scene: Scene) -> dict:
-    """The paper's tasks (Table 2) with the scenario's references and gains."""
-    g, cap = scenario.gains, scenario.max_rates
-    rate = scenario.features_reference_rate if scenario.feedforward else None
-    makers = {
-        "L_c": lambda: FieldOfViewTask(scene.camera, buffer=scenario.fov_buffer, gain=g.get("L_c", 1.0)),
-        "L_f": lambda: NormalForceTask(scenario.force_ref, gain=g["L_f"], max_rate=cap.get("L_f"),
-                                      row=scenario.force_row),
-        "L_q": lambda: OrientationTask(scenario.ee_quaternion_ref, gain=g["L_q"], max_rate=cap.get("L_q")),
-        "L_pn": lambda: NormalMomentTask(float(scenario.features_ref[2]), gain=g["L_pn"], max_rate=cap.get("L_pn")),
-        "L_ps": lambda: TangentialMomentsTask(lambda t: scenario.features_reference(t)[:2], gain=g["L_ps"],
-                                              rate=(lambda t: rate(t)[:2]) if rate else None,
-                                              max_rate=cap.get("L_ps")),
-        "L_pr": lambda: VehicleAttitudeTask(scenario.attitude_ref, gain=g["L_pr"], max_rate=cap.get("L_pr")),
-        "L_jl": lambda: JointLimitsTask(scene.robot.bounds, gain=g.get("L_jl", 1.0)),
-    }
-    names = list(scenario.initial_stack) + ([scenario.insert_task] if scenario.insert_task else [])
-    return {name: makers[name]() for name in names}
+def load_robot(scenario: Scenario) -> UVMS:
+    """The scenario's robot: ``[model]`` urdf and params (the paper's UVMS when none is given)."""
+    return load_uvms(scenario.model.urdf, scenario.model.params)
+
+
+def build_tasks(scenario: Scenario, robot: UVMS, scene=None) -> dict[str, Task]:
+    """The tasks the scenario's stack uses, by name, made by their registered classes from their keys. ``scene``
+    (the paper's set-up) is a function that returns it, called only if a task needs it."""
+    context = TaskContext(robot, scene if scene is not None else (lambda: None))
+    where = scenario.source.name if scenario.source else scenario.name
+    out = {}
+    for spec in scenario.used_tasks:
+        try:
+            out[spec.name] = spec.cls.build(context, name=spec.name, gain=spec.gain, max_rate=spec.max_rate,
+                                            **spec.values)
+        except UvmsWbcError as exc:
+            raise ParameterError(f"{where}.tasks '{spec.name}' ({spec.type}): {exc}") from exc
+    return out
 
 
 class Simulation:
-    """One run of a scenario with one controller (``owbc``, ``hwbc`` or ``cwbc``)."""
+    """One run of a scenario with one controller (``owbc``, ``hwbc`` or ``cwbc``).
+
+    ``robot``: the UVMS to simulate (default: the scenario's ``[model]``). ``seed`` and ``duration`` override
+    the scenario's.
+    """
 
     def __init__(self, scenario: Scenario, controller: str | None = None, seed: int | None = None,
-                 duration: float | None = None):
+                 duration: float | None = None, *, robot: UVMS | None = None):
         self.scenario = sc = scenario
-        self.controller = controller or sc.controller
+        self.controller = as_mode(controller or sc.controller).value
         self.seed = sc.seed if seed is None else int(seed)
         self.duration = sc.duration if duration is None else float(duration)
-        self.robot = load_uvms()
-        self.model = perturbed_model(self.robot, sc.model_error, seed=self.seed)
-        self.scene = Scene.default(self.robot, initial_features=sc.initial_features,
-                                   initial_joints=sc.initial_joints)
-        self.dt = 1.0 / sc.plant_rate
-        self.every_control = round(sc.plant_rate / sc.control_rate)
-        self.every_stack = round(sc.plant_rate / sc.stack_rate)
-        self.every_record = round(sc.plant_rate / sc.record_rate)
-        self.sensor = ForceSensor(snr_db=sc.snr_db, reference_force=sc.force_ref, seed=self.seed + 1,
-                                  cutoff_hz=sc.force_filter_hz or None, dt=self.every_control * self.dt)
-        self.tasks = build_tasks(sc, self.scene)
-        self.level_names = [n for n in TASK_NAMES if n in self.tasks]
+        self.robot = robot if robot is not None else load_robot(sc)
+        self.model = perturbed_model(self.robot, sc.plant.model_error, seed=self.seed)
+        self.scene = self._make_scene() if sc.needs_vision else None
+        rates = sc.rates
+        self.dt = 1.0 / rates.plant
+        self.every_control = round(rates.plant / rates.control)
+        self.every_stack = round(rates.plant / rates.stack)
+        self.every_record = round(rates.plant / rates.record)
+        self.tasks = build_tasks(sc, self.robot, lambda: self.scene)
+        self._force_task = next((t.name for t in sc.used_tasks if t.type == "normal_force"), None)
+        self.force_ref = float(sc.task(self._force_task).values["force"]) if self._force_task else float("nan")
+        self.sensor = None
+        if self.scene is not None:
+            # the SNR refers to f* (the paper's): 10 N when no force task sets one
+            reference = self.force_ref if self._force_task else 10.0
+            self.sensor = ForceSensor(snr_db=sc.plant.snr_db, reference_force=reference, seed=self.seed + 1,
+                                      cutoff_hz=sc.plant.force_filter_hz or None, dt=self.every_control * self.dt)
         b = self.robot.bounds
-        self.wbc = WholeBodyController(self.tasks, sc.initial_stack, self.controller, n=self.robot.nv,
+        thrusters = self.robot.thrusters
+        self.wbc = WholeBodyController(self.tasks, sc.stack.initial, self.controller, n=self.robot.nv,
                                        bounds=(b.velocity_lower, b.velocity_upper), weights=sc.weights,
-                                       transition_duration=sc.transition_duration, activation=sc.activation,
-                                       velocity_cost=sc.velocity_cost,
-                                       damping=sc.solver_damping)
-        self.velocity = VelocityController(self.model, omega=sc.velocity_omega, omega_joints=sc.velocity_omega_joints,
-                                           model_every=round(sc.control_rate / sc.velocity_model_rate))
-        q0 = self.scene.initial_configuration()
-        self.plant = Plant(self.robot, q0, np.zeros(self.robot.nv), sc.integrator,
-                           thruster_lag=self.robot.thrusters.layout.time_constant if sc.thruster_lag is None
-                           else sc.thruster_lag)
+                                       transition_duration=sc.stack.transition_duration,
+                                       activation=sc.stack.activation, velocity_cost=sc.stack.velocity_cost,
+                                       actuation=thrusters.unactuated_basis if thrusters is not None else None,
+                                       damping=sc.stack.solver_damping)
+        self.level_names = ([ACTUATION] if self.wbc.has_actuation_level else []) + list(self.tasks)
+        vc = sc.velocity_controller
+        model_rate = vc.model_rate if vc.model_rate is not None else rates.control
+        self.velocity = VelocityController(self.model, omega=vc.omega, omega_joints=vc.omega_joints,
+                                           model_every=round(rates.control / model_rate))
+        self._observer = KinematicObserver(self.robot)
+        q0 = self._initial_configuration()
+        lag = sc.plant.thruster_lag
+        if lag is None:
+            lag = thrusters.layout.time_constant if thrusters is not None else 0.0
+        self.plant = Plant(self.robot, q0, np.zeros(self.robot.nv), rates.integrator, thruster_lag=lag)
         # wall time by stage [s]: observation (kinematics, vision), solver (task levels + whole-body solve),
         # controller (velocity controller + allocation), integration (plant dynamics, contact, step)
         self.timing = {"model": 0.0, "solver": 0.0, "controller": 0.0, "integration": 0.0}
+
+    # ------------------------------------------------------------------ set-up
+    def _make_scene(self):
+        from uvms_wbc.scene import Scene
+
+        ini = self.scenario.initial
+        joints = ini.joints if ini.joints is not None else np.zeros(self.robot.n_joints)
+        return Scene.default(self.robot, vision=self.scenario.model.vision, initial_features=ini.features,
+                             initial_joints=joints)
+
+    def _initial_configuration(self) -> np.ndarray:
+        if self.scene is not None:
+            return self.scene.initial_configuration()
+        ini, r = self.scenario.initial, self.robot
+        joints = ini.joints if ini.joints is not None else np.zeros(r.n_joints)
+        if joints.size != r.n_joints:
+            raise ParameterError(f"{self._where}.initial.joints: {joints.size} angles for a robot with "
+                                 f"{r.n_joints} joints")
+        return r.configuration(position=ini.position, rpy=ini.rpy, joints=joints)
+
+    @property
+    def _where(self) -> str:
+        return self.scenario.source.name if self.scenario.source else self.scenario.name
+
+    def observe(self, q, v, force: float | None = None) -> KinematicObservation:
+        """The observation the tasks read: kinematic, or the paper's vision/force one when the set-up exists."""
+        base = self._observer.observe(q, v)
+        return base if self.scene is None else self.scene.extend(base, force)
 
     # ------------------------------------------------------------------ run file layout
     def _channels(self) -> dict:
         r, L = self.robot, len(self.level_names)
         f8 = "f8"
-        return {
+        count = r.thrusters.count if r.thrusters is not None else 0
+        out = {
             "t": ((), f8), "q": ((r.nq,), f8), "v": ((r.nv,), f8), "zeta_ref": ((r.nv,), f8),
-            "tau": ((r.nv,), f8), "thrust": ((r.thrusters.count,), f8), "s": ((3,), f8), "s_ref": ((3,), f8),
-            "force_true": ((), f8), "force_measured": ((), f8), "force_ref": ((), f8), "alpha": ((), f8),
-            "quat_ee": ((4,), f8), "quat_ee_ref": ((4,), f8), "p_tool": ((3,), f8), "p_tool_ref": ((3,), f8),
-            "p_ee": ((3,), f8), "level_residual": ((L,), f8), "level_status": ((L,), "i1"),
+            "tau": ((r.nv,), f8), "thrust": ((count,), f8), "alpha": ((), f8),
+            "quat_ee": ((4,), f8), "p_ee": ((3,), f8), "level_residual": ((L,), f8), "level_status": ((L,), "i1"),
             "level_position": ((L,), "i1"), "phase": ((), "i1"),
         }
+        if self.scene is not None:
+            out.update({"s": ((3,), f8), "s_ref": ((3,), f8), "force_true": ((), f8), "force_measured": ((), f8),
+                        "force_ref": ((), f8), "quat_ee_ref": ((4,), f8), "p_tool": ((3,), f8),
+                        "p_tool_ref": ((3,), f8)})
+        return out
 
     def _attrs(self) -> dict:
-        sc, scene = self.scenario, self.scene
-        cam = scene.camera
-        R = pin.Quaternion(scene.mount.R_E_C)
-        return {
+        sc, scene, robot = self.scenario, self.scene, self.robot
+        out = {
             "scenario": sc.source_text, "scenario_name": sc.name, "controller": self.controller, "seed": self.seed,
             "overrides": dict(sc.overrides),
             "version": __version__, "dt_plant": self.dt, "dt_record": self.every_record * self.dt,
             "duration": self.duration, "level_names": self.level_names, "phase_names": list(PHASES),
-            "urdf": self.robot.urdf_text, "target_points_I": scene.target.points_I,
-            "wall_point_I": scene.contact.point_I, "wall_normal_I": scene.contact.normal_I,
-            "camera": {"fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy, "width": cam.width,
-                       "height": cam.height},
-            "camera_l_c_E": scene.mount.l_c_E, "camera_quaternion_E_C": [R.w, R.x, R.y, R.z],
-            "ee_frame": self.robot.ee_frame, "tool_frame": self.robot.tool_frame,
-            "world_frame": self.robot.params.world_frame,
+            "urdf": robot.urdf_text, "ee_frame": robot.ee_frame, "world_frame": robot.params.world_frame,
         }
+        if robot.tool_frame is not None:
+            out["tool_frame"] = robot.tool_frame
+        if scene is not None:
+            cam = scene.camera
+            R = pin.Quaternion(scene.mount.R_E_C)
+            out.update({
+                "target_points_I": scene.target.points_I, "wall_point_I": scene.contact.point_I,
+                "wall_normal_I": scene.contact.normal_I,
+                "camera": {"fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy, "width": cam.width,
+                           "height": cam.height},
+                "camera_l_c_E": scene.mount.l_c_E, "camera_quaternion_E_C": [R.w, R.x, R.y, R.z],
+            })
+        return out
 
-    def _tool_reference(self, s_ref: np.ndarray) -> np.ndarray:
+    def _features_reference(self, t: float) -> np.ndarray:
+        """``s*(t)``: the tangential task's reference and the normal-moment task's a_n* (NaN where absent)."""
+        out = np.full(3, np.nan)
+        for name, task in self.tasks.items():
+            kind = type(task).type_name
+            if kind == "tangential_moments" and np.isnan(out[0]):
+                out[:2] = task.reference(t)
+            elif kind == "normal_moment" and np.isnan(out[2]):
+                out[2] = task.reference(t)[0]
+            del name
+        return out
+
+    def _ee_quaternion_reference(self, t: float) -> np.ndarray:
+        for task in self.tasks.values():
+            if type(task).type_name == "ee_orientation":
+                return task.reference(t) / np.linalg.norm(task.reference(t))
+        return np.full(4, np.nan)
+
+    def _tool_reference(self, s_ref: np.ndarray, quat_ref: np.ndarray) -> np.ndarray:
         """Tool-tip position in I at which the camera would see ``s_ref`` with E at its reference attitude."""
         scene = self.scene
         offset = np.array([*scene.offset, 0.0])
         p_C = scene.target.centroid_I - scene.target.R_I_A @ (s_ref - offset)
-        w, x, y, z = self.scenario.ee_quaternion_ref
+        if not np.all(np.isfinite(quat_ref)):
+            return np.full(3, np.nan)
+        w, x, y, z = quat_ref
         R_I_E = pin.Quaternion(w, x, y, z).toRotationMatrix()
         return p_C + R_I_E @ (scene.tool_tip_E - scene.mount.l_c_E)
 
+    # ------------------------------------------------------------------ events
+    def _signal(self, event: Event, obs: KinematicObservation, t: float) -> float:
+        name = event.when.signal
+        if name.endswith(".error"):
+            return float(np.linalg.norm(self.tasks[name[: -len(".error")]].compute_error(obs, t)))
+        if name == "force":
+            return float(obs.force)
+        return float(obs.s[("x_n", "y_n", "a_n").index(name)])
+
+    def _due(self, event: Event, obs: KinematicObservation, t: float) -> tuple[bool, str]:
+        if event.at is not None and t < event.at - 1e-9:
+            return False, ""
+        if event.when is None:
+            return True, ""
+        value = self._signal(event, obs, t)
+        unit = {"a_n": " m", "x_n": " m", "y_n": " m", "force": " N"}.get(event.when.signal, "")
+        return event.when.holds(value), f" ({event.when.signal} = {value:.4f}{unit})"
+
+    def _apply(self, event: Event, t: float) -> None:
+        if event.action == "add":
+            self.wbc.add(event.tasks[0], event.index, t, event.duration)
+        elif event.action == "remove":
+            self.wbc.remove(event.tasks[0], t, event.duration)
+        else:
+            self.wbc.swap(event.tasks[0], event.tasks[1], t, event.duration)
+
     # ------------------------------------------------------------------ the loop
     def run(self, out_dir: str | Path | None = None, progress: bool = False) -> RunResult:
-        """Run; with ``out_dir``, write ``run.h5`` and ``metrics.json`` there (incrementally)."""
+        """Run; with ``out_dir``, write ``run.h5`` and ``metrics.json`` there (incrementally). The result holds
+        every recorded channel as arrays either way."""
         sc, scene, plant, robot = self.scenario, self.scene, self.plant, self.robot
         steps = round(self.duration / self.dt)
         out = Path(out_dir) if out_dir is not None else None
         recorder = RunRecorder(out / "run.h5", self._channels(), self._attrs()) if out else None
-        self._memory: dict[str, list] = {k: [] for k in ("t", "force", "s", "s_ref", "quat", "eta", "residual")}
+        self._rows: dict[str, list] = {name: [] for name in self._channels()}
+        self._memory: dict[str, list] = {k: [] for k in ("t", "force", "errors", "residual")}
         events: list[dict] = []
-        inserted = sc.insert_task is None
-        changed = sc.contact_change is None
-        t_insert = float("nan")
+        pending = list(sc.stack.events)
+        changed = sc.contact_change is None or scene is None
+        t_insert = 0.0 if self._force_task in sc.stack.initial else float("nan")
         zeta_ref = np.zeros(robot.nv)
-        f_meas = 0.0
+        f_meas = f_true = 0.0
         wbc_out = None
         ctrl = None
+        A, w = sc.plant.disturbance
         bar = _progress(steps, f"{sc.name}/{self.controller}") if progress else None
         wall_start = time.perf_counter()
         reason, complete = "finished", True
@@ -190,21 +301,26 @@ class Simulation:
                     c.apply(scene.contact)
                     events.append({"t": t, "what": f"contact change: x_e = {c.x_e} m, k_e = {c.stiffness} N/m"})
                     changed = True
-                if k % self.every_control == 0:
+                if scene is not None and k % self.every_control == 0:
                     f_true = scene.contact_force(q, v)
                     f_meas = float(self.sensor.measure(f_true))
                 fresh = None                      # this step's observation, if the stack ran
                 if k % self.every_stack == 0:
                     t0 = time.perf_counter()
                     try:
-                        obs = scene.observe(q, v, f_meas)
+                        obs = self.observe(q, v, f_meas)
                     except TargetNotVisibleError as exc:
                         raise SimulationError(f"t = {t:.3f} s: target lost from view: {exc}") from exc
                     t1 = time.perf_counter()
-                    if not inserted and obs.s[2] < sc.insert_trigger_a_n:
-                        self.wbc.add(sc.insert_task, sc.insert_index, t)
-                        t_insert, inserted = t, True
-                        events.append({"t": t, "what": f"insert {sc.insert_task} (a_n = {obs.s[2]:.4f} m)"})
+                    while pending:
+                        due, detail = self._due(pending[0], obs, t)
+                        if not due:
+                            break
+                        event = pending.pop(0)
+                        self._apply(event, t)
+                        if event.action == "add" and event.tasks[0] == self._force_task and np.isnan(t_insert):
+                            t_insert = t
+                        events.append({"t": t, "what": event.label + detail})
                     fresh = obs
                     wbc_out = self.wbc.step(t, obs)
                     # quantized to 1e-10 (far below the solver's tolerance): vectorised kernels leave
@@ -221,9 +337,12 @@ class Simulation:
                 if k % self.every_record == 0:
                     self._record(recorder, t, q, v, zeta_ref, ctrl, f_true, f_meas, wbc_out, fresh)
                 t0 = time.perf_counter()
-                f_d = paper_disturbance(t, sc.disturbance_amplitude, sc.disturbance_frequency)
-                plant.step(ctrl.tau, lambda robot, vv, f_d=f_d: scene.contact_wrench_from_data(robot, vv) + f_d,
-                           self.dt)
+                f_d = paper_disturbance(t, A, w)
+                if scene is not None:
+                    plant.step(ctrl.tau, lambda robot, vv, f_d=f_d: scene.contact_wrench_from_data(robot, vv) + f_d,
+                               self.dt)
+                else:
+                    plant.step(ctrl.tau, lambda robot, vv, f_d=f_d: f_d, self.dt)
                 self.timing["integration"] += time.perf_counter() - t0
                 self._check(t + self.dt, full=(k + 1) % self.every_stack == 0)
                 if bar is not None and k % 100 == 0:
@@ -246,7 +365,8 @@ class Simulation:
                 recorder.close(complete, reason)
                 (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
             self.metrics = metrics
-        return RunResult(out, metrics, complete, reason)
+            self.arrays = {name: np.asarray(rows) for name, rows in self._rows.items()}
+        return RunResult(out, metrics, complete, reason, self.arrays)
 
     def _check(self, t: float, full: bool = True) -> None:
         """Divergence every step; the bounds (which need Euler angles) when ``full`` (at the stack rate)."""
@@ -264,12 +384,11 @@ class Simulation:
 
     def _record(self, recorder, t, q, v, zeta_ref, ctrl, f_true, f_meas, wbc_out, obs=None) -> None:
         """One row; ``obs`` is this step's observation when the stack ran (its kinematics are reused)."""
-        robot, sc = self.robot, self.scenario
-        ee = obs.T_I_E if obs is not None else robot.ee_placement(q)
+        robot = self.robot
+        if obs is None:
+            obs = self.observe(q, v, f_meas)
+        ee = obs.T_I_E
         quat = pin.Quaternion(ee.rotation)
-        s = obs.s if obs is not None else self.scene.features(q)
-        eta = obs.eta if obs is not None else robot.pose_vector(q)
-        s_ref = sc.features_reference(t)
         residual = np.full(len(self.level_names), np.nan)
         status = np.full(len(self.level_names), -1, dtype=np.int8)
         position = np.full(len(self.level_names), -1, dtype=np.int8)
@@ -287,24 +406,26 @@ class Simulation:
                 position[i] = wbc_out.active.index(name)
                 rep = reports.get(name)
                 status[i] = STATUS["fallback"] if fallback else STATUS.get(rep.status if rep else "solved", 0)
-        tip = robot.tool_placement(q).translation
+        errors = {name: float(np.linalg.norm(task.compute_error(obs, t))) for name, task in self.tasks.items()
+                  if type(task).compute_error is not Task.compute_error and name != self._force_task}
         self._memory["t"].append(t)
         self._memory["force"].append(f_true)
-        self._memory["s"].append(s)
-        self._memory["s_ref"].append(s_ref)
-        self._memory["quat"].append(quaternion_error(sc.ee_quaternion_ref, ee.rotation))
-        self._memory["eta"].append(eta[3:5])
+        self._memory["errors"].append(errors)
         self._memory["residual"].append(residual)
-        if recorder is None:
-            return
-        recorder.append(
-            t=t, q=q, v=v, zeta_ref=zeta_ref, tau=ctrl.tau, thrust=ctrl.thrust, s=s, s_ref=s_ref,
-            force_true=f_true, force_measured=f_meas, force_ref=sc.force_ref,
-            alpha=wbc_out.alpha if wbc_out is not None else np.nan, quat_ee=[quat.w, quat.x, quat.y, quat.z],
-            quat_ee_ref=sc.ee_quaternion_ref, p_tool=tip, p_tool_ref=self._tool_reference(s_ref),
-            p_ee=ee.translation, level_residual=residual, level_status=status, level_position=position,
-            phase=PHASES.index(wbc_out.phase) if wbc_out is not None and wbc_out.phase in PHASES else 0,
-        )
+        row = dict(t=t, q=q, v=v, zeta_ref=zeta_ref, tau=ctrl.tau, thrust=ctrl.thrust,
+                   alpha=wbc_out.alpha if wbc_out is not None else np.nan, quat_ee=[quat.w, quat.x, quat.y, quat.z],
+                   p_ee=ee.translation, level_residual=residual, level_status=status, level_position=position,
+                   phase=PHASES.index(wbc_out.phase) if wbc_out is not None and wbc_out.phase in PHASES else 0)
+        if self.scene is not None:
+            s_ref = self._features_reference(t)
+            quat_ref = self._ee_quaternion_reference(t)
+            row.update(s=obs.s, s_ref=s_ref, force_true=f_true, force_measured=f_meas, force_ref=self.force_ref,
+                       quat_ee_ref=quat_ref, p_tool=obs.position(robot.tool_frame_id),
+                       p_tool_ref=self._tool_reference(s_ref, quat_ref))
+        for name, value in row.items():
+            self._rows[name].append(np.array(value, copy=True))
+        if recorder is not None:
+            recorder.append(**row)
 
     def _metrics(self, t_insert: float, wall: float, events: list, complete: bool, reason: str) -> dict:
         sc, m = self.scenario, self._memory
@@ -316,30 +437,26 @@ class Simulation:
                      "events": events, "timing": dict(self.timing)}
         if t.size == 0:
             return out
-        force = np.array(m["force"])
-        if np.isfinite(t_insert):
-            t_end = sc.contact_change.time if sc.contact_change is not None else None
-            out["force"] = force_metrics(t, force, sc.force_ref, t_insert, t_end=t_end)
-        last = t >= t[-1] - 2.0
-        out["force_mean_last_2s"] = float(force[last].mean())
-        s, s_ref = np.array(m["s"]), np.array(m["s_ref"])
-        out["task_rmse"] = {
-            "L_ps": rmse(np.linalg.norm(s[:, :2] - s_ref[:, :2], axis=1)),
-            "L_q": rmse(np.linalg.norm(np.array(m["quat"]), axis=1)),
-            "L_pr": rmse(np.linalg.norm(np.array(m["eta"]), axis=1)),
-            "L_pn_before_insert": rmse((s[:, 2] - s_ref[:, 2])[t < t_insert]) if np.isfinite(t_insert) else
-            rmse(s[:, 2] - s_ref[:, 2]),
-        }
-        if sc.contact_change is not None and np.isfinite(t_insert):
-            tc = sc.contact_change.time
-            after = force_metrics(t, force, sc.force_ref, tc)
-            out["contact_change"] = {
-                "time": tc,
-                "recovery_time": after["settling_time"],
-                "recovery_time_smoothed": after["settling_time_smoothed"],
-                "peak_force": float(force[t >= tc].max()) if np.any(t >= tc) else float("nan"),
-                "rmse_after": after["rmse"],
-            }
+        if self.scene is not None:
+            force = np.array(m["force"])
+            if self._force_task is not None and np.isfinite(t_insert):
+                t_end = sc.contact_change.time if sc.contact_change is not None else None
+                out["force"] = force_metrics(t, force, self.force_ref, t_insert, t_end=t_end)
+            last = t >= t[-1] - 2.0
+            out["force_mean_last_2s"] = float(force[last].mean())
+            if sc.contact_change is not None and self._force_task is not None and np.isfinite(t_insert):
+                tc = sc.contact_change.time
+                after = force_metrics(t, force, self.force_ref, tc)
+                out["contact_change"] = {
+                    "time": tc,
+                    "recovery_time": after["settling_time"],
+                    "recovery_time_smoothed": after["settling_time_smoothed"],
+                    "peak_force": float(force[t >= tc].max()) if np.any(t >= tc) else float("nan"),
+                    "rmse_after": after["rmse"],
+                }
+        names = list(m["errors"][0]) if m["errors"] else []
+        out["task_rmse"] = {name: rmse(np.array([e[name] for e in m["errors"]])) for name in names}
+        out["task_error_final"] = {name: m["errors"][-1][name] for name in names}
         res = np.array(m["residual"])
         out["max_residual"] = {name: float(np.nanmax(res[:, i])) if np.any(np.isfinite(res[:, i])) else None
                                for i, name in enumerate(self.level_names)}
@@ -358,4 +475,3 @@ def _progress(total: int, label: str):
     from tqdm import tqdm
 
     return tqdm(total=total, desc=label, unit="step", unit_scale=True, leave=False)
-

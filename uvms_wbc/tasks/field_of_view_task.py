@@ -2,14 +2,21 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
+from uvms_wbc.config_reader import Key
 from uvms_wbc.exceptions import ParameterError
-from uvms_wbc.scene import Observation
-from uvms_wbc.tasks.task import Task
-from uvms_wbc.vision import PinholeCamera
+from uvms_wbc.observation import VisionForceObservation
+from uvms_wbc.tasks.registry import register_task
+from uvms_wbc.tasks.task import Task, TaskContext
+
+if TYPE_CHECKING:
+    from uvms_wbc.vision import PinholeCamera
 
 
+@register_task("field_of_view")
 class FieldOfViewTask(Task):
     """Inequality rows on the normalized image coordinates ``(x_i, y_i)`` of every target point:
 
@@ -21,8 +28,13 @@ class FieldOfViewTask(Task):
     100 deg lens) and ``lambda = 1 /s``.
     """
 
-    def __init__(self, camera: PinholeCamera, buffer: float = 0.1, gain: float = 1.0, name: str = "L_c"):
-        super().__init__(name, gain)
+    observation = VisionForceObservation
+    keys = (Key("buffer", "number", default=0.1, nonnegative=True,
+                doc="d*: width of the zone inside the image edge where points are pushed back [normalized]"),)
+
+    def __init__(self, camera: PinholeCamera, buffer: float = 0.1, gain: float = 1.0, name: str = "L_c",
+                 max_rate: float | None = None):
+        super().__init__(name, gain, max_rate)
         x_lo, x_hi, y_lo, y_hi = camera.normalized_bounds
         if buffer < 0.0 or 2.0 * buffer >= min(x_hi - x_lo, y_hi - y_lo):
             raise ParameterError(f"{name}: buffer {buffer} leaves no room inside the field of view")
@@ -30,10 +42,14 @@ class FieldOfViewTask(Task):
         self._lo = np.array([x_lo, y_lo]) + buffer
         self._hi = np.array([x_hi, y_hi]) - buffer
 
-    def compute_jacobian(self, obs: Observation) -> np.ndarray:
+    @classmethod
+    def build(cls, context: TaskContext, *, buffer: float, **values: Any) -> Task:
+        return cls(context.scene().camera, buffer=buffer, **values)
+
+    def compute_jacobian(self, obs: VisionForceObservation) -> np.ndarray:
         return obs.J_image
 
-    def bounds(self, obs: Observation, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, obs: VisionForceObservation, t: float) -> tuple[np.ndarray, np.ndarray]:
         xy = obs.image_xy
         lower = self.gain * (self._lo[None, :] - xy)
         upper = self.gain * (self._hi[None, :] - xy)

@@ -1,33 +1,72 @@
-"""Joint limits as an inequality task: position limits with a buffer, and rate limits."""
+"""joint_limits (L_jl): joint position limits with a buffer, and rate limits, as an inequality task."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from uvms_wbc.model import Bounds
-from uvms_wbc.scene import Observation
-from uvms_wbc.tasks.task import Task
+from uvms_wbc.config_reader import Key
+from uvms_wbc.exceptions import ParameterError
+from uvms_wbc.model import UVMS, Bounds
+from uvms_wbc.observation import KinematicObservation
+from uvms_wbc.tasks.registry import register_task
+from uvms_wbc.tasks.task import Task, TaskContext
 
 
+def joint_indices(robot: UVMS, names: Sequence[str]) -> list[int]:
+    """Indices into the joint angles (0..n-1) of the named one-DOF joints of ``robot``."""
+    m = robot.model
+    base = robot.nv - robot.n_joints
+    known = [m.names[j] for j in range(1, m.njoints) if m.joints[j].nv == 1]
+    out = []
+    for name in names:
+        if name not in known:
+            raise ParameterError(f"no one-DOF joint '{name}' in the model (joints: {', '.join(known)})")
+        out.append(m.joints[m.getJointId(name)].idx_v - base)
+    return out
+
+
+@register_task("joint_limits")
 class JointLimitsTask(Task):
-    """Rows ``qdot`` with ``max(lambda (q_min + d - q), -qdot_max) <= qdot <= min(lambda (q_max - d - q),
-    qdot_max)`` (a velocity damper). Bounds from :class:`~uvms_wbc.model.Bounds` (paper (6)-(7)).
-    Our choice: buffer ``d = 0.05 rad``, ``lambda = 1 /s``."""
+    """Rows ``qdot_i`` with ``max(lambda (q_min + d - q), -qdot_max) <= qdot <= min(lambda (q_max - d - q),
+    qdot_max)`` (a velocity damper) for the joints ``joints`` (indices into the joint angles; default all).
+    Bounds from :class:`~uvms_wbc.model.Bounds` (paper (6)-(7)); the floating base's part (the first
+    ``6 + n`` minus ``n`` entries) is skipped, whatever the robot. Our choice: buffer ``d = 0.05 rad``,
+    ``lambda = 1 /s``."""
 
-    def __init__(self, bounds: Bounds, buffer: float = 0.05, gain: float = 1.0, name: str = "L_jl"):
-        super().__init__(name, gain)
+    keys = (Key("joints", "strings", default=None, doc="names of the joints to keep in their limits (default: all)"),
+            Key("buffer", "number", default=0.05, nonnegative=True,
+                doc="distance from each limit at which the damper starts [rad]"))
+
+    def __init__(self, bounds: Bounds, buffer: float = 0.05, gain: float = 1.0, name: str = "L_jl",
+                 joints: Sequence[int] | None = None, max_rate: float | None = None):
+        super().__init__(name, gain, max_rate)
         self.buffer = float(buffer)
-        self._q_lo, self._q_hi = bounds.pose_lower[6:], bounds.pose_upper[6:]
-        self._v_lo, self._v_hi = bounds.velocity_lower[6:], bounds.velocity_upper[6:]
+        n = bounds.velocity_lower.size - 6          # the bounds hold 6 vehicle entries, then the joints
+        self.joints = np.arange(n) if joints is None else np.asarray(joints, dtype=int)
+        if self.joints.size == 0 or self.joints.min() < 0 or self.joints.max() >= n:
+            raise ParameterError(f"{name}: joint indices {self.joints.tolist()} out of range for {n} joints")
+        sel = 6 + self.joints
+        self._q_lo, self._q_hi = bounds.pose_lower[sel], bounds.pose_upper[sel]
+        self._v_lo, self._v_hi = bounds.velocity_lower[sel], bounds.velocity_upper[sel]
+        self._n = n
 
-    def compute_jacobian(self, obs: Observation) -> np.ndarray:
-        n = self._q_lo.size
-        J = np.zeros((n, obs.v.size))
-        J[:, obs.v.size - n:] = np.eye(n)
+    @classmethod
+    def build(cls, context: TaskContext, *, joints, buffer, name: str, gain: float,
+              max_rate: float | None) -> Task:
+        robot = context.robot
+        idx = None if joints is None else joint_indices(robot, joints)
+        return cls(robot.bounds, buffer=buffer, gain=gain, name=name, joints=idx, max_rate=max_rate)
+
+    def compute_jacobian(self, obs: KinematicObservation) -> np.ndarray:
+        nv = obs.v.size
+        J = np.zeros((self.joints.size, nv))
+        J[np.arange(self.joints.size), nv - self._n + self.joints] = 1.0
         return J
 
-    def bounds(self, obs: Observation, t: float) -> tuple[np.ndarray, np.ndarray]:
-        q = obs.eta[6:]
+    def bounds(self, obs: KinematicObservation, t: float) -> tuple[np.ndarray, np.ndarray]:
+        q = obs.joint_angles[self.joints]
         lower = np.maximum(self.gain * (self._q_lo + self.buffer - q), self._v_lo)
         upper = np.minimum(self.gain * (self._q_hi - self.buffer - q), self._v_hi)
         return np.minimum(lower, upper), np.maximum(lower, upper)

@@ -3,15 +3,20 @@ paper's) or the tool tip's own normal rate."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
+from uvms_wbc.config_reader import Key
 from uvms_wbc.exceptions import ParameterError
-from uvms_wbc.scene import Observation
-from uvms_wbc.tasks.task import Reference, ReferenceLike, Task
+from uvms_wbc.observation import VisionForceObservation
+from uvms_wbc.tasks.registry import register_task
+from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
 
 ROWS = ("a_n", "tool")
 
 
+@register_task("normal_force")
 class NormalForceTask(Task):
     """One row ``J zeta = -lambda (f* - f)`` [m/s], ``lambda`` in m/s per N; ``f`` is the *measured* force.
 
@@ -27,6 +32,15 @@ class NormalForceTask(Task):
     (the paper's row leaves a bias of 0.2-0.4 N in our runs; see the README).
     """
 
+    observation = VisionForceObservation
+    keys = (Key("force", "number", default=10.0, doc="f*: the normal force to press with [N]"),
+            Key("row", "string", default="a_n", choices=ROWS,
+                doc="the row the law acts on: a_n (the paper's J_sa row) or tool (the tool tip's normal rate)"))
+
+    @classmethod
+    def build(cls, context: TaskContext, *, force: float, **values: Any) -> Task:
+        return cls(force, **values)
+
     def __init__(self, reference: ReferenceLike = 10.0, gain: float = 0.0036,
                  max_rate: float | None = None, row: str = "a_n", name: str = "L_f"):
         super().__init__(name, gain, max_rate)
@@ -35,13 +49,13 @@ class NormalForceTask(Task):
         self.row = row
         self.reference = Reference(reference, 1, f"{name} reference")
 
-    def compute_error(self, obs: Observation, t: float) -> np.ndarray:
+    def compute_error(self, obs: VisionForceObservation, t: float) -> np.ndarray:
         """``f* - f`` [N]."""
         return self.reference(t) - np.array([obs.force])
 
-    def bounds(self, obs: Observation, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, obs: VisionForceObservation, t: float) -> tuple[np.ndarray, np.ndarray]:
         target = self.saturate(-self.gain * self.compute_error(obs, t))
         return target, target
 
-    def compute_jacobian(self, obs: Observation) -> np.ndarray:
+    def compute_jacobian(self, obs: VisionForceObservation) -> np.ndarray:
         return obs.J_sa[2:3] if self.row == "a_n" else -obs.J_tool_n

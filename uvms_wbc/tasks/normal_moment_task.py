@@ -2,22 +2,34 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-from uvms_wbc.scene import Observation
-from uvms_wbc.tasks.task import Reference, ReferenceLike, Task
+from uvms_wbc.config_reader import Key
+from uvms_wbc.observation import VisionForceObservation
+from uvms_wbc.tasks.registry import register_task
+from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
 
 
+@register_task("normal_moment")
 class NormalMomentTask(Task):
     """Row ``J_sa[2] zeta = lambda (a_n* - a_n)``; ``reference``: ``a_n*`` [m]."""
+
+    observation = VisionForceObservation
+    keys = (Key("a_n", "number", doc="a_n*: the normal image moment to reach, the camera's distance to the wall [m]"),)
+
+    @classmethod
+    def build(cls, context: TaskContext, *, a_n: float, **values: Any) -> Task:
+        return cls(a_n, **values)
 
     def __init__(self, reference: ReferenceLike, gain: float = 0.7,
                  max_rate: float | None = None, name: str = "L_pn"):
         super().__init__(name, gain, max_rate)
         self.reference = Reference(reference, 1, f"{name} reference")
 
-    def compute_error(self, obs: Observation, t: float) -> np.ndarray:
+    def compute_error(self, obs: VisionForceObservation, t: float) -> np.ndarray:
         return self.reference(t) - obs.s[2:3]
 
-    def compute_jacobian(self, obs: Observation) -> np.ndarray:
+    def compute_jacobian(self, obs: VisionForceObservation) -> np.ndarray:
         return obs.J_sa[2:3]

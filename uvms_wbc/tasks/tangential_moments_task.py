@@ -3,14 +3,32 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from uvms_wbc.scene import Observation
-from uvms_wbc.tasks.task import Reference, ReferenceLike, Task
+from uvms_wbc.config_reader import Key
+from uvms_wbc.observation import VisionForceObservation
+from uvms_wbc.tasks.registry import register_task
+from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
 
 
+def circle(center, radius: float, rate: float, phase: float) -> tuple[Callable, Callable]:
+    """The paper's circle ``x_n* = c_x + r sin(w t + phi)``, ``y_n* = c_y + r cos(w t + phi)`` (Sec. 5.2) and
+    its time derivative, as functions of t [s]."""
+    c, r, w, phi = np.asarray(center, float), float(radius), float(rate), float(phase)
+
+    def value(t: float) -> np.ndarray:
+        return np.array([c[0] + r * np.sin(w * t + phi), c[1] + r * np.cos(w * t + phi)])
+
+    def derivative(t: float) -> np.ndarray:
+        return np.array([r * w * np.cos(w * t + phi), -r * w * np.sin(w * t + phi)])
+
+    return value, derivative
+
+
+@register_task("tangential_moments")
 class TangentialMomentsTask(Task):
     """Rows ``J_sa[0:2] zeta = lambda (s* - s) + ds*/dt``: the motion along the wall's plane.
 
@@ -18,16 +36,29 @@ class TangentialMomentsTask(Task):
     (feed-forward, optional: the paper's law has none).
     """
 
+    observation = VisionForceObservation
+    keys = (Key("center", "vector", size=2, doc="(x_n*, y_n*) or, with a radius, the circle's centre [m]"),
+            Key("radius", "number", default=0.0, nonnegative=True, doc="r of the reference circle [m]; 0: fixed"),
+            Key("rate", "number", default=0.0, doc="w: the circle's angular rate [rad/s]"),
+            Key("phase", "number", default=0.0, doc="phi: its phase at t = 0 [rad]"),
+            Key("feedforward", "flag", default=False, doc="add ds*/dt to the law (the paper's has none)"))
+
+    @classmethod
+    def build(cls, context: TaskContext, *, center, radius: float, rate: float, phase: float,
+              feedforward: bool, **values: Any) -> Task:
+        value, derivative = circle(center, radius, rate, phase)
+        return cls(value, rate=derivative if feedforward else None, **values)
+
     def __init__(self, reference: ReferenceLike, gain: float = 1.5, max_rate: float | None = None, name: str = "L_ps",
                  rate: Callable[[float], ArrayLike] | None = None):
         super().__init__(name, gain, max_rate)
         self.reference = Reference(reference, 2, f"{name} reference", rate)
 
-    def compute_error(self, obs: Observation, t: float) -> np.ndarray:
+    def compute_error(self, obs: VisionForceObservation, t: float) -> np.ndarray:
         return self.reference(t) - obs.s[0:2]
 
     def feedforward(self, t: float) -> np.ndarray:
         return self.reference.rate(t)
 
-    def compute_jacobian(self, obs: Observation) -> np.ndarray:
+    def compute_jacobian(self, obs: VisionForceObservation) -> np.ndarray:
         return obs.J_sa[0:2]

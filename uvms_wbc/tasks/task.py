@@ -1,24 +1,36 @@
-"""The task abstraction: from an :class:`~uvms_wbc.scene.Observation` and the time to a solver
-:class:`~uvms_wbc.solvers.Level` ``lower <= J zeta <= upper``.
+"""The task abstraction: from an observation and the time to a solver :class:`~uvms_wbc.solvers.Level`
+``lower <= J zeta <= upper``.
 
 An equality task fills two methods, :meth:`Task.compute_error` (``e = x* - x``) and
 :meth:`Task.compute_jacobian` (``J`` with ``x_dot = J zeta``), and gets the paper's reference law
 ``x_dot* = lambda e`` (+ the reference's rate as feed-forward when one is given) as the level
 ``J zeta = x_dot*``. An inequality task overrides :meth:`Task.bounds`.
+
+A task reads the smallest observation it needs, named by its class attribute ``observation``
+(:class:`~uvms_wbc.observation.KinematicObservation` unless it needs the camera or the force:
+:class:`~uvms_wbc.observation.VisionForceObservation`). A task that a scenario file may name is registered
+under a type name (:func:`uvms_wbc.tasks.register_task`); its keys in the file are its class attribute
+``keys`` (a parser table of :class:`~uvms_wbc.config_reader.Key`) and :meth:`Task.build` makes it from them.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from uvms_wbc.config_reader import Key
 from uvms_wbc.exceptions import ParameterError
-from uvms_wbc.scene import Observation
+from uvms_wbc.observation import KinematicObservation
 from uvms_wbc.solvers import Level
 from uvms_wbc.validation import as_vector
+
+if TYPE_CHECKING:
+    from uvms_wbc.model import UVMS
 
 ReferenceLike = ArrayLike | Callable[[float], ArrayLike]
 
@@ -48,6 +60,15 @@ class Reference:
         return as_vector(np.atleast_1d(self._rate(t)), self.size, f"d/dt {self.name}({t:g})")
 
 
+@dataclass
+class TaskContext:
+    """What :meth:`Task.build` may use besides a task's own keys: the robot, and the paper's scene (camera,
+    target, wall), made on first use only (``scene`` is a function returning it)."""
+
+    robot: UVMS
+    scene: Callable[[], Any] = field(default=lambda: None)
+
+
 class Task(ABC):
     """A task of the stack. ``name`` labels its level; ``gain`` is the paper's lambda [1/s].
 
@@ -55,6 +76,20 @@ class Task(ABC):
     reference a proportional law asks for more speed than the vehicle has, and a stack whose every level is
     cut by the hard velocity bounds is no longer the stack that was designed.
     """
+
+    #: the observation the task reads (the simulator builds the paper's vision/force one only when asked)
+    observation: ClassVar[type[KinematicObservation]] = KinematicObservation
+    #: the task's own keys in a scenario's ``[[tasks]]`` table (beside name, type, gain, max_rate, weight)
+    keys: ClassVar[tuple[Key, ...]] = ()
+    #: the name the registry knows it by ("" for an unregistered task)
+    type_name: ClassVar[str] = ""
+
+    @classmethod
+    def build(cls, context: TaskContext, *, name: str, gain: float, max_rate: float | None,
+              **values: Any) -> Task:
+        """The task from its scenario keys (``values``: one entry per :attr:`keys`). The default passes every
+        key to the constructor; a task that needs the robot or the scene overrides it."""
+        return cls(name=name, gain=gain, max_rate=max_rate, **values)
 
     def __init__(self, name: str, gain: float, max_rate: float | None = None):
         if not np.isfinite(gain) or gain < 0.0:
@@ -66,10 +101,10 @@ class Task(ABC):
         self.max_rate = None if max_rate is None else float(max_rate)
 
     @abstractmethod
-    def compute_jacobian(self, obs: Observation) -> np.ndarray:
+    def compute_jacobian(self, obs: KinematicObservation) -> np.ndarray:
         """(m, nv) Jacobian of the task variable: ``x_dot = J zeta``."""
 
-    def compute_error(self, obs: Observation, t: float) -> np.ndarray:
+    def compute_error(self, obs: KinematicObservation, t: float) -> np.ndarray:
         """(m,) ``e = x* - x`` (equality tasks)."""
         raise NotImplementedError
 
@@ -77,7 +112,7 @@ class Task(ABC):
         """The reference's rate, added to ``lambda e`` (zero unless the task's reference has one)."""
         return 0.0
 
-    def bounds(self, obs: Observation, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, obs: KinematicObservation, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) of ``J zeta``; equality tasks: both ``lambda e + feedforward``."""
         target = self.saturate(self.gain * self.compute_error(obs, t)) + self.feedforward(t)
         return target, target
@@ -89,7 +124,7 @@ class Task(ABC):
         norm = float(np.linalg.norm(rate))
         return rate if norm <= self.max_rate else rate * (self.max_rate / norm)
 
-    def level(self, obs: Observation, t: float) -> Level:
+    def level(self, obs: KinematicObservation, t: float) -> Level:
         """The task as a solver level at time ``t`` [s]."""
         lower, upper = self.bounds(obs, t)
         return Level(self.compute_jacobian(obs), lower, upper, self.name)

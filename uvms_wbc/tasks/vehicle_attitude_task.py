@@ -1,11 +1,16 @@
-"""L_pr: keep the vehicle level, roll and pitch to zero (paper Sec. 3.1.4, Table 2 gain 1)."""
+"""vehicle_attitude (L_pr): roll and pitch of the floating base to a reference (paper Sec. 3.1.4, Table 2
+gain 1)."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-from uvms_wbc.scene import Observation
-from uvms_wbc.tasks.task import Reference, ReferenceLike, Task
+from uvms_wbc.config_reader import Key
+from uvms_wbc.observation import KinematicObservation
+from uvms_wbc.tasks.registry import register_task
+from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
 
 
 def euler_rate_rows(roll: float, pitch: float) -> np.ndarray:
@@ -14,18 +19,29 @@ def euler_rate_rows(roll: float, pitch: float) -> np.ndarray:
     return np.array([[1.0, sr * tp, cr * tp], [0.0, cr, -sr]])
 
 
+@register_task("vehicle_attitude")
 class VehicleAttitudeTask(Task):
-    """Rows ``[roll_dot, pitch_dot] = lambda ([roll*, pitch*] - [roll, pitch])``; reference [rad], default 0."""
+    """Rows ``[roll_dot, pitch_dot] = lambda ([roll*, pitch*] - [roll, pitch])``; reference [rad], default 0.
+
+    The base is the model's root joint, a free flyer whatever the vehicle: its angular velocity in B is
+    ``zeta[3:6]`` and its Euler angles ``eta[3:6]``."""
+
+    keys = (Key("roll", "number", default=0.0, doc="roll reference [rad]"),
+            Key("pitch", "number", default=0.0, doc="pitch reference [rad]"))
 
     def __init__(self, reference: ReferenceLike = (0.0, 0.0), gain: float = 1.0,
                  max_rate: float | None = None, name: str = "L_pr"):
         super().__init__(name, gain, max_rate)
         self.reference = Reference(reference, 2, f"{name} reference")
 
-    def compute_error(self, obs: Observation, t: float) -> np.ndarray:
+    @classmethod
+    def build(cls, context: TaskContext, *, roll: float, pitch: float, **values: Any) -> Task:
+        return cls(np.array([roll, pitch]), **values)
+
+    def compute_error(self, obs: KinematicObservation, t: float) -> np.ndarray:
         return self.reference(t) - obs.eta[3:5]
 
-    def compute_jacobian(self, obs: Observation) -> np.ndarray:
+    def compute_jacobian(self, obs: KinematicObservation) -> np.ndarray:
         J = np.zeros((2, obs.v.size))
         J[:, 3:6] = euler_rate_rows(obs.eta[3], obs.eta[4])
         return J

@@ -1,4 +1,5 @@
-"""Loader of the vision / contact / force-sensor set-up file ``models/vision.toml``.
+"""Loader of the vision and contact set-up file ``models/vision.toml`` (the numbers; the scene builds the
+wall from them, and the force sensor is the scenario's ``[plant]``).
 
 Every section and key of the shipped file is required and no other is accepted; a missing, unknown
 or ill-typed key raises :class:`VisionConfigError` naming the file and the key (read with
@@ -15,11 +16,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-import uvms_wbc
 from uvms_wbc.config_reader import Section, read_toml
-from uvms_wbc.contact import ContactPlane
 from uvms_wbc.exceptions import ModelFileError, ParameterError, UvmsWbcError
-from uvms_wbc.force_sensor import ForceSensor
+from uvms_wbc.package_data import model_file
 from uvms_wbc.validation import as_vector
 from uvms_wbc.vision.camera import PinholeCamera
 from uvms_wbc.vision.camera_mount import CameraMount
@@ -35,19 +34,16 @@ class VisionSetup:
     Attributes:
         camera: the pinhole camera.
         mount: the fixed transform E -> C (``l_c`` in E, ``R_E_C``).
-        tool_tip_E: tool tip in E [m], (3,).
         wall_x_e: wall offset along its normal [m]; wall_normal_I: unit normal into the wall, in I.
         target_side [m], target_extra_point, target_x_axis_hint_I: the target pattern.
         z_star: ``Z*`` [m]; tangential_offset: ``(o_x, o_y)`` [m] added to ``(x_n, y_n)``.
         contact_stiffness [N/m], contact_damping [N s/m]: the contact law (a change during a run is the
         scenario's: ``[contact_change]`` in its file).
-        sensor_snr_db [dB], sensor_reference_force [N], sensor_cutoff_hz [Hz] or None.
         source: the file read.
     """
 
     camera: PinholeCamera
     mount: CameraMount
-    tool_tip_E: np.ndarray
     wall_x_e: float
     wall_normal_I: np.ndarray
     target_side: float
@@ -57,9 +53,6 @@ class VisionSetup:
     tangential_offset: np.ndarray
     contact_stiffness: float
     contact_damping: float
-    sensor_snr_db: float
-    sensor_reference_force: float
-    sensor_cutoff_hz: float | None
     source: Path
 
     def make_target(self, center_I: ArrayLike) -> Target:
@@ -76,33 +69,13 @@ class VisionSetup:
         """``a*`` of ``target`` at ``z_star`` (:func:`~uvms_wbc.vision.moments.desired_area`)."""
         return desired_area(target, self.z_star)
 
-    def make_contact(self) -> ContactPlane:
-        """A fresh contact plane with the initial (Sec. 5.1) parameters."""
-        return ContactPlane(
-            self.wall_x_e * self.wall_normal_I,
-            self.wall_normal_I,
-            self.contact_stiffness,
-            self.contact_damping,
-        )
-
-    def make_force_sensor(self, dt: float, seed: int | None = None) -> ForceSensor:
-        """A force sensor with the file's noise and filter settings, sampled every ``dt`` [s]."""
-        return ForceSensor(
-            snr_db=self.sensor_snr_db,
-            reference_force=self.sensor_reference_force,
-            seed=seed,
-            cutoff_hz=self.sensor_cutoff_hz,
-            dt=dt,
-        )
-
 
 def default_config_path() -> Path:
-    """``vision.toml`` shipped with the package (wheel: ``uvms_wbc/_models``; source tree: ``models/``)."""
-    pkg = Path(uvms_wbc.__file__).resolve().parent
-    for candidate in (pkg / "_models" / "vision.toml", pkg.parent / "models" / "vision.toml"):
-        if candidate.is_file():
-            return candidate
-    raise VisionConfigError(f"vision.toml not found in {pkg / '_models'} or {pkg.parent / 'models'}")
+    """``vision.toml`` shipped with the package (:func:`uvms_wbc.package_data.model_file`)."""
+    try:
+        return model_file("vision.toml")
+    except ModelFileError as exc:
+        raise VisionConfigError(str(exc)) from exc
 
 
 def load_vision_config(path: str | Path | None = None) -> VisionSetup:
@@ -136,9 +109,6 @@ def _parse(root: Section, file: Path) -> VisionSetup:
         mount = CameraMount.from_quaternion(l_c, quat)
     except UvmsWbcError as exc:
         raise VisionConfigError(f"{file}: [mount]: {exc}") from exc
-    tool = root.section("tool")
-    tip = tool.vector("tip", 3)
-    tool.finish()
     wall = root.section("wall")
     x_e, normal = wall.number("x_e"), wall.vector("normal", 3)
     wall.finish()
@@ -154,15 +124,11 @@ def _parse(root: Section, file: Path) -> VisionSetup:
     con = root.section("contact")
     stiffness, damping = con.number("stiffness", nonnegative=True), con.number("damping", nonnegative=True)
     con.finish()
-    fs = root.section("force_sensor")
-    snr, f_ref, cutoff = fs.number("snr_db"), fs.number("reference_force"), fs.number("cutoff_hz", nonnegative=True)
-    fs.finish()
     root.finish()
     setup = VisionSetup(
-        camera=camera, mount=mount, tool_tip_E=tip, wall_x_e=x_e, wall_normal_I=normal / n_norm,
+        camera=camera, mount=mount, wall_x_e=x_e, wall_normal_I=normal / n_norm,
         target_side=side, target_extra_point=extra, target_x_axis_hint_I=hint, z_star=z_star,
-        tangential_offset=offset, contact_stiffness=stiffness, contact_damping=damping, sensor_snr_db=snr,
-        sensor_reference_force=f_ref, sensor_cutoff_hz=None if cutoff == 0.0 else cutoff, source=file,
+        tangential_offset=offset, contact_stiffness=stiffness, contact_damping=damping, source=file,
     )
     try:
         setup.make_target(setup.wall_x_e * setup.wall_normal_I)  # the pattern and hint are valid

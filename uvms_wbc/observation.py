@@ -1,0 +1,150 @@
+"""What tasks read at one control step.
+
+:class:`KinematicObservation` is what any robot gives: ``q``, ``v`` (= zeta), the pose ``eta`` and, by frame
+name, frame placements in I and their Jacobians, world-aligned (LOCAL_WORLD_ALIGNED: the frame origin's linear
+velocity and the frame's angular velocity, both in I) or local. The joint kinematics are computed once, when the
+observation is made (``pin.computeJointJacobians``, as Pinocchio does for a control step); each frame is then
+read lazily, on first use, and cached.
+
+:class:`VisionForceObservation` extends it with the paper's camera, image and contact-force quantities; the
+scene (:meth:`uvms_wbc.scene.Scene.observe`) builds it, and only when a task of the stack needs it. A task says
+which one it needs with its class attribute ``observation`` (:class:`~uvms_wbc.tasks.Task`).
+
+This module knows nothing of vision, contact or sensors: it holds arrays and placements.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+if TYPE_CHECKING:
+    from uvms_wbc.model import UVMS
+
+
+class KinematicObserver:
+    """Makes :class:`KinematicObservation` objects for one robot, on a Pinocchio ``Data`` of its own (the
+    plant's ``robot.data`` is left alone)."""
+
+    def __init__(self, robot: UVMS):
+        self.robot = robot
+        self.data = robot.model.createData()
+        self._stamp = 0          # which observation's kinematics self.data holds
+
+    def observe(self, q, v) -> KinematicObservation:
+        """The observation at ``(q, v)``: joint kinematics and Jacobians computed now."""
+        return KinematicObservation(self, q, v)
+
+    def _compute(self, q: np.ndarray) -> int:
+        pin.computeJointJacobians(self.robot.model, self.data, q)
+        self._stamp += 1
+        return self._stamp
+
+
+class KinematicObservation:
+    """``q`` (nq,), ``v`` (nv,), ``eta`` (pose ``[x, y, z, roll, pitch, yaw, q_1..q_n]``), ``joint_angles``
+    (n,) [rad], and per frame (name or id): :meth:`placement` in I, :meth:`jacobian` (6, nv) world-aligned,
+    :meth:`local_jacobian` (6, nv) in the frame, :meth:`position` (3,) in I [m]. ``robot`` is the model."""
+
+    def __init__(self, observer: KinematicObserver, q, v):
+        robot = observer.robot
+        self.robot = robot
+        self.q = robot.check_configuration(q)
+        self.v = robot.check_velocity(v)
+        self._observer = observer
+        self._stamp = observer._compute(self.q)
+        self._placements: dict[int, pin.SE3] = {}
+        self._jacobians: dict[tuple[int, bool], np.ndarray] = {}
+        self._eta: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ frames
+    def frame_id(self, frame: str | int) -> int:
+        return frame if isinstance(frame, int) else self.robot._frame_id(frame)
+
+    def _data(self) -> pin.Data:
+        obs = self._observer
+        if obs._stamp != self._stamp:            # a newer observation has used the data since: recompute
+            self._stamp = obs._compute(self.q)
+        return obs.data
+
+    def placement(self, frame: str | int) -> pin.SE3:
+        """Placement of ``frame`` in I."""
+        fid = self.frame_id(frame)
+        if fid not in self._placements:
+            data = self._data()
+            pin.updateFramePlacement(self.robot.model, data, fid)
+            self._placements[fid] = data.oMf[fid].copy()
+        return self._placements[fid]
+
+    def position(self, frame: str | int) -> np.ndarray:
+        """(3,) origin of ``frame`` in I [m]."""
+        return self.placement(frame).translation
+
+    def jacobian(self, frame: str | int) -> np.ndarray:
+        """(6, nv) ``[p_dot; omega] = J zeta`` of ``frame``'s origin, both in I (LOCAL_WORLD_ALIGNED)."""
+        return self._jacobian(self.frame_id(frame), True)
+
+    def local_jacobian(self, frame: str | int) -> np.ndarray:
+        """(6, nv) the same twist expressed in the frame itself (LOCAL)."""
+        return self._jacobian(self.frame_id(frame), False)
+
+    def _jacobian(self, fid: int, world: bool) -> np.ndarray:
+        key = (fid, world)
+        if key not in self._jacobians:
+            data = self._data()
+            self.placement(fid)
+            ref = pin.LOCAL_WORLD_ALIGNED if world else pin.LOCAL
+            self._jacobians[key] = pin.getFrameJacobian(self.robot.model, data, fid, ref)
+        return self._jacobians[key]
+
+    # ------------------------------------------------------------------ pose
+    @property
+    def eta(self) -> np.ndarray:
+        """The paper's pose ``[x, y, z, roll, pitch, yaw, q_1..q_n]`` (Euler ZYX) [m, rad]."""
+        if self._eta is None:
+            self._eta = self.robot.pose_vector(self.q)
+        return self._eta
+
+    @property
+    def joint_angles(self) -> np.ndarray:
+        """(n,) joint angles [rad]."""
+        return self.eta[6:]
+
+    # the end-effector, under the paper's names
+    @property
+    def T_I_E(self) -> pin.SE3:
+        """E in I."""
+        return self.placement(self.robot.ee_frame_id)
+
+    @property
+    def J_m_I(self) -> np.ndarray:
+        """(6, nv) E's velocity in I (paper's ``J_m^I``)."""
+        return self.jacobian(self.robot.ee_frame_id)
+
+    @property
+    def J_m_E(self) -> np.ndarray:
+        """(6, nv) E's velocity in E (paper (4), ``J_m^E``)."""
+        return self.local_jacobian(self.robot.ee_frame_id)
+
+
+class VisionForceObservation(KinematicObservation):
+    """The kinematic observation plus the paper's vision and force quantities (built by the scene):
+
+    ``T_I_C``: the camera in I; ``s``: features ``(x_n, y_n, a_n)`` [m]; ``J_sa``: (3, nv) paper (14);
+    ``image_xy``: (N, 2) normalized image points in C; ``J_image``: (2N, nv); ``force``: the normal contact
+    force [N] the controller sees (measured); ``J_tool_n``: (1, nv), ``n_I . p_dot_tip = J_tool_n zeta``
+    [m/s], the rate at which the tool tip moves into the wall.
+    """
+
+    def __init__(self, base: KinematicObservation, *, T_I_C: pin.SE3, s: np.ndarray, J_sa: np.ndarray,
+                 image_xy: np.ndarray, J_image: np.ndarray, force: float, J_tool_n: np.ndarray):
+        self.__dict__.update(base.__dict__)
+        self.T_I_C = T_I_C
+        self.s = s
+        self.J_sa = J_sa
+        self.image_xy = image_xy
+        self.J_image = J_image
+        self.force = float(force)
+        self.J_tool_n = J_tool_n

@@ -1,0 +1,66 @@
+"""frame_orientation: a frame's attitude to a quaternion in I; the quaternion error of paper Sec. 3.1.1."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from uvms_wbc.config_reader import Key
+from uvms_wbc.exceptions import ParameterError
+from uvms_wbc.observation import KinematicObservation
+from uvms_wbc.tasks.registry import register_task
+from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
+
+QUATERNION_KEY = Key("quaternion", "vector", size=4, doc="the frame's attitude in I (w, x, y, z), unit norm")
+
+
+def quaternion_error(q_ref_wxyz: np.ndarray, R_I_F: np.ndarray) -> np.ndarray:
+    """``qerr(eta*, eta)``: twice the vector part of ``q* (x) q^-1`` (in I), sign chosen so the scalar part
+    is >= 0 (``q`` and ``-q`` are the same attitude). Near the reference it is the rotation vector that
+    takes the frame to the reference; its norm is ``2 sin(angle / 2)``."""
+    w, x, y, z = q_ref_wxyz / np.linalg.norm(q_ref_wxyz)
+    q = pin.Quaternion(R_I_F)
+    ref = pin.Quaternion(w, x, y, z)
+    err = ref * q.conjugate()
+    vec = np.array([err.x, err.y, err.z])
+    return 2.0 * vec if err.w >= 0.0 else -2.0 * vec
+
+
+def unit_quaternion(value, where: str) -> np.ndarray:
+    """A quaternion given in a file, normalised; one whose norm is off by more than 1e-3 is refused."""
+    quat = np.asarray(value, float)
+    norm = float(np.linalg.norm(quat))
+    if abs(norm - 1.0) > 1e-3:
+        raise ParameterError(f"{where}: not a unit quaternion (norm {norm})")
+    return quat / norm
+
+
+@register_task("frame_orientation")
+class FrameOrientationTask(Task):
+    """Rows ``omega = J[3:] zeta = lambda qerr(q*, q)``: the angular velocity in I of ``frame`` drives its
+    attitude to ``quaternion`` (w, x, y, z) in I (constant or a function of time); ``max_rate`` [rad/s]."""
+
+    keys = (Key("frame", "string", doc="the frame (a URDF link or joint name)"), QUATERNION_KEY)
+
+    def __init__(self, frame: str | None, quaternion: ReferenceLike, gain: float = 1.0,
+                 max_rate: float | None = None, name: str = "frame_orientation"):
+        super().__init__(name, gain, max_rate)
+        self.frame = frame
+        self.reference = Reference(quaternion, 4, f"{name} quaternion")
+
+    @classmethod
+    def build(cls, context: TaskContext, **values: Any) -> Task:
+        context.robot._frame_id(values["frame"])
+        values["quaternion"] = unit_quaternion(values["quaternion"], f"{values['name']}.quaternion")
+        return cls(**values)
+
+    def _frame(self, obs: KinematicObservation):
+        return self.frame if self.frame is not None else obs.robot.ee_frame_id
+
+    def compute_error(self, obs: KinematicObservation, t: float) -> np.ndarray:
+        return quaternion_error(self.reference(t), obs.placement(self._frame(obs)).rotation)
+
+    def compute_jacobian(self, obs: KinematicObservation) -> np.ndarray:
+        return obs.jacobian(self._frame(obs))[3:6]

@@ -1,0 +1,39 @@
+"""frame_position: a frame's origin to a point in I."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from uvms_wbc.config_reader import Key
+from uvms_wbc.observation import KinematicObservation
+from uvms_wbc.tasks.registry import register_task
+from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
+
+
+@register_task("frame_position")
+class FramePositionTask(Task):
+    """Rows ``p_dot = J[:3] zeta = lambda (p* - p)``: the origin ``p`` of ``frame`` in I [m] to ``target``
+    (constant or a function of time); ``max_rate`` caps the speed [m/s]."""
+
+    keys = (Key("frame", "string", doc="the frame (a URDF link or joint name)"),
+            Key("target", "vector", size=3, doc="the point in I [m]"))
+
+    def __init__(self, frame: str, target: ReferenceLike, gain: float = 1.0, max_rate: float | None = None,
+                 name: str = "frame_position"):
+        super().__init__(name, gain, max_rate)
+        self.frame = frame
+        self.reference = Reference(target, 3, f"{name} target")
+
+    @classmethod
+    def build(cls, context: TaskContext, **values: Any) -> Task:
+        context.robot._frame_id(values["frame"])          # a frame the model has (the message lists them)
+        return cls(**values)
+
+    def compute_error(self, obs: KinematicObservation, t: float) -> np.ndarray:
+        """``p* - p`` [m] in I."""
+        return self.reference(t) - obs.position(self.frame)
+
+    def compute_jacobian(self, obs: KinematicObservation) -> np.ndarray:
+        return obs.jacobian(self.frame)[:3]

@@ -1,0 +1,51 @@
+"""posture: the joint angles to a reference."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from uvms_wbc.config_reader import Key
+from uvms_wbc.exceptions import ParameterError
+from uvms_wbc.observation import KinematicObservation
+from uvms_wbc.tasks.registry import register_task
+from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
+
+
+def joint_rows(nv: int, n_joints: int) -> np.ndarray:
+    """(n, nv) the rows of zeta that are joint rates (the floating base takes the first ``nv - n``)."""
+    J = np.zeros((n_joints, nv))
+    J[:, nv - n_joints:] = np.eye(n_joints)
+    return J
+
+
+@register_task("posture")
+class PostureTask(Task):
+    """Rows ``q_dot = lambda (q* - q)`` on every joint: ``joints`` (n,) [rad], constant or a function of time;
+    ``max_rate`` caps the norm of the joint-rate vector [rad/s]."""
+
+    keys = (Key("joints", "vector", default=None, doc="reference joint angles [rad], one per joint"),
+            Key("joints_deg", "vector", default=None, doc="the same in degrees (give one of the two)"))
+
+    def __init__(self, joints: ReferenceLike, gain: float = 1.0, max_rate: float | None = None,
+                 name: str = "posture", n_joints: int | None = None):
+        super().__init__(name, gain, max_rate)
+        size = n_joints if n_joints is not None else np.atleast_1d(joints).size
+        self.reference = Reference(joints, size, f"{name} joints")
+
+    @classmethod
+    def build(cls, context: TaskContext, *, joints, joints_deg, **values: Any) -> Task:
+        if (joints is None) == (joints_deg is None):
+            raise ParameterError(f"{values['name']}: give the reference as joints [rad] or joints_deg, one of them")
+        ref = joints if joints is not None else np.deg2rad(joints_deg)
+        n = context.robot.n_joints
+        if ref.size != n:
+            raise ParameterError(f"{values['name']}.joints: {ref.size} angles for a robot with {n} joints")
+        return cls(ref, n_joints=n, **values)
+
+    def compute_error(self, obs: KinematicObservation, t: float) -> np.ndarray:
+        return self.reference(t) - obs.joint_angles
+
+    def compute_jacobian(self, obs: KinematicObservation) -> np.ndarray:
+        return joint_rows(obs.v.size, obs.joint_angles.size)
