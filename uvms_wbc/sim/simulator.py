@@ -40,6 +40,7 @@ from uvms_wbc.exceptions import ParameterError, UvmsWbcError
 from uvms_wbc.force_sensor import ForceSensor
 from uvms_wbc.model import UVMS, load_uvms
 from uvms_wbc.observation import KinematicObservation, KinematicObserver
+from uvms_wbc.scene import Scene
 from uvms_wbc.sim.disturbance import paper_disturbance
 from uvms_wbc.sim.metrics import force_metrics, rmse
 from uvms_wbc.sim.plant import Plant
@@ -148,9 +149,7 @@ class Simulation:
         self.timing = {"model": 0.0, "solver": 0.0, "controller": 0.0, "integration": 0.0}
 
     # ------------------------------------------------------------------ set-up
-    def _make_scene(self):
-        from uvms_wbc.scene import Scene
-
+    def _make_scene(self) -> Scene:
         ini = self.scenario.initial
         joints = ini.joints if ini.joints is not None else np.zeros(self.robot.n_joints)
         return Scene.default(self.robot, vision=self.scenario.model.vision, initial_features=ini.features,
