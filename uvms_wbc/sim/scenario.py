@@ -124,8 +124,8 @@ TASK_KEYS = (
 ACTIONS = ("add", "remove", "swap")
 EVENT_KEYS = (
     Key("at", "number", default=None, nonnegative=True, doc="[s] the event's time (with `when`: not before)"),
-    Key("when", "string", default=None, doc="a condition '<signal> <op> <number>', op one of < <= > >= (SIGNALS)"),
-    Key("action", "string", choices=ACTIONS, doc="add | remove | swap"),
+    Key("when", "string", default=None, doc="a condition `signal op number`, op one of <, <=, >, >= (signals below)"),
+    Key("action", "string", choices=ACTIONS, doc="what happens to the stack"),
     Key("task", "string", default=None, doc="add, remove: the task"),
     Key("tasks", "strings", default=None, doc="swap: the two tasks"),
     Key("index", "integer", default=None, nonnegative=True, doc="add: its priority after the insertion (0 = top; "

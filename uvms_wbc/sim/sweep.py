@@ -1,7 +1,7 @@
 """Parameter sweeps: one scenario run over the product of overridden keys, seeds and controllers (or gain
 cases), in parallel processes, with one table of the contact-force metrics.
 
-    uvms-wbc sweep transition --set plant.force_filter_hz=0.4,5 --set tasks.force_row=a_n,tool --seeds 1,2
+    uvms-wbc sweep transition --set plant.force_filter_hz=0.4,5 --set tasks.L_f.row=a_n,tool --seeds 1,2
 
 Each combination of values is applied to the scenario's TOML text with
 :func:`~uvms_wbc.sim.scenario.with_overrides`, so a misspelled key or a bad value is refused before anything

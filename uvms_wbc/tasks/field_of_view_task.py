@@ -28,6 +28,9 @@ class FieldOfViewTask(Task):
     100 deg lens) and ``lambda = 1 /s``.
     """
 
+    summary = ("L_c: every target point inside the camera's image, with a buffer (paper Sec. 3.1.5; inequality, 2 "
+               "rows per point)")
+
     observation = VisionForceObservation
     keys = (Key("buffer", "number", default=0.1, nonnegative=True,
                 doc="d*: width of the zone inside the image edge where points are pushed back [normalized]"),)

@@ -42,6 +42,8 @@ class FrameOrientationTask(Task):
     """Rows ``omega = J[3:] zeta = lambda qerr(q*, q)``: the angular velocity in I of ``frame`` drives its
     attitude to ``quaternion`` (w, x, y, z) in I (constant or a function of time); ``max_rate`` [rad/s]."""
 
+    summary = "a frame's attitude to a quaternion in I (3 rows)"
+
     keys = (Key("frame", "string", doc="the frame (a URDF link or joint name)"), QUATERNION_KEY)
 
     def __init__(self, frame: str | None, quaternion: ReferenceLike, gain: float = 1.0,

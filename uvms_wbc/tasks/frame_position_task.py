@@ -17,6 +17,8 @@ class FramePositionTask(Task):
     """Rows ``p_dot = J[:3] zeta = lambda (p* - p)``: the origin ``p`` of ``frame`` in I [m] to ``target``
     (constant or a function of time); ``max_rate`` caps the speed [m/s]."""
 
+    summary = "a frame's origin to a point in I (3 rows)"
+
     keys = (Key("frame", "string", doc="the frame (a URDF link or joint name)"),
             Key("target", "vector", size=3, doc="the point in I [m]"))
 

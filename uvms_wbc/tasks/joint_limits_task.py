@@ -35,6 +35,8 @@ class JointLimitsTask(Task):
     ``6 + n`` minus ``n`` entries) is skipped, whatever the robot. Our choice: buffer ``d = 0.05 rad``,
     ``lambda = 1 /s``."""
 
+    summary = "L_jl: joint position and rate limits, a velocity damper (inequality, one row per joint)"
+
     keys = (Key("joints", "strings", default=None, doc="names of the joints to keep in their limits (default: all)"),
             Key("buffer", "number", default=0.05, nonnegative=True,
                 doc="distance from each limit at which the damper starts [rad]"))

@@ -32,6 +32,8 @@ class NormalForceTask(Task):
     (the paper's row leaves a bias of 0.2-0.4 N in our runs; see the README).
     """
 
+    summary = "L_f: the normal contact force to f* (paper Sec. 3.1.3; 1 row)"
+
     observation = VisionForceObservation
     keys = (Key("force", "number", default=10.0, doc="f*: the normal force to press with [N]"),
             Key("row", "string", default="a_n", choices=ROWS,

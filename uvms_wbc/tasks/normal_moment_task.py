@@ -16,6 +16,8 @@ from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
 class NormalMomentTask(Task):
     """Row ``J_sa[2] zeta = lambda (a_n* - a_n)``; ``reference``: ``a_n*`` [m]."""
 
+    summary = "L_pn: the normal image moment a_n to a_n* (paper Sec. 3.1.2; 1 row)"
+
     observation = VisionForceObservation
     keys = (Key("a_n", "number", doc="a_n*: the normal image moment to reach, the camera's distance to the wall [m]"),)
 

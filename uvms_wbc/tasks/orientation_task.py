@@ -23,6 +23,8 @@ class OrientationTask(FrameOrientationTask):
     ``reference``: quaternion (w, x, y, z) of E in I, constant or a function of time.
     """
 
+    summary = "L_q: the end-effector E's attitude to a quaternion in I (paper Sec. 3.1.1; 3 rows)"
+
     keys = (QUATERNION_KEY,)
 
     def __init__(self, reference: ReferenceLike, gain: float = 1.5,

@@ -25,6 +25,8 @@ class PostureTask(Task):
     """Rows ``q_dot = lambda (q* - q)`` on every joint: ``joints`` (n,) [rad], constant or a function of time;
     ``max_rate`` caps the norm of the joint-rate vector [rad/s]."""
 
+    summary = "the joint angles to a reference (n rows)"
+
     keys = (Key("joints", "vector", default=None, doc="reference joint angles [rad], one per joint"),
             Key("joints_deg", "vector", default=None, doc="the same in degrees (give one of the two)"))
 

@@ -36,6 +36,8 @@ class TangentialMomentsTask(Task):
     (feed-forward, optional: the paper's law has none).
     """
 
+    summary = "L_ps: the tangential image moments (x_n, y_n) to a point or the paper's circle (Sec. 3.1.2; 2 rows)"
+
     observation = VisionForceObservation
     keys = (Key("center", "vector", size=2, doc="(x_n*, y_n*) or, with a radius, the circle's centre [m]"),
             Key("radius", "number", default=0.0, nonnegative=True, doc="r of the reference circle [m]; 0: fixed"),

@@ -81,6 +81,8 @@ class Task(ABC):
     observation: ClassVar[type[KinematicObservation]] = KinematicObservation
     #: the task's own keys in a scenario's ``[[tasks]]`` table (beside name, type, gain, max_rate, weight)
     keys: ClassVar[tuple[Key, ...]] = ()
+    #: one line for the schema's documentation
+    summary: ClassVar[str] = ""
     #: the name the registry knows it by ("" for an unregistered task)
     type_name: ClassVar[str] = ""
 

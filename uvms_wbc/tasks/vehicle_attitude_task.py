@@ -26,6 +26,8 @@ class VehicleAttitudeTask(Task):
     The base is the model's root joint, a free flyer whatever the vehicle: its angular velocity in B is
     ``zeta[3:6]`` and its Euler angles ``eta[3:6]``."""
 
+    summary = "L_pr: roll and pitch of the floating base (paper Sec. 3.1.4; 2 rows)"
+
     keys = (Key("roll", "number", default=0.0, doc="roll reference [rad]"),
             Key("pitch", "number", default=0.0, doc="pitch reference [rad]"))
 

@@ -1,0 +1,58 @@
+"""The scenario schema as Markdown, generated from the parser tables (:mod:`uvms_wbc.sim.scenario`) and the
+task registry: the README's schema tables are this text, and a test keeps them equal."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+from uvms_wbc.config_reader import Key
+from uvms_wbc.sim.scenario import EVENT_KEYS, OPTIONAL_SECTIONS, ROOT_KEYS, SECTIONS, SIGNALS, TASK_KEYS
+from uvms_wbc.tasks import TASK_TYPES
+
+
+def _default(key: Key) -> str:
+    if key.required:
+        return "required"
+    if key.default is None:
+        return "-"
+    value = key.default
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, tuple | list):
+        return "[" + ", ".join(f'"{v}"' if isinstance(v, str) else f"{v:g}" for v in value) + "]"
+    return f"{value:g}"
+
+
+def _kind(key: Key) -> str:
+    kind = key.kind if key.size is None else f"{key.kind} ({key.size})"
+    return kind + (f": {' / '.join(key.choices)}" if key.choices else "")
+
+
+def _table(keys: Iterable[Key]) -> list[str]:
+    lines = ["| key | kind | default | meaning |", "|---|---|---|---|"]
+    lines += [f"| `{k.name}` | {_kind(k)} | {_default(k)} | {k.doc} |" for k in keys]
+    return lines
+
+
+def schema_markdown() -> str:
+    """Every key of a scenario file: the top level, each section, ``[[tasks]]`` with each type's own keys,
+    ``[[stack.events]]`` and the ``when`` signals."""
+    out = ["**Top level**", "", *_table(ROOT_KEYS), "",
+           "`extends = \"<shipped scenario or file>\"`: start from another scenario (tables merged key by key, "
+           "`[[tasks]]` by task name, `[[stack.events]]` replaced)."]
+    for name, keys in SECTIONS.items():
+        note = " (absent unless given)" if name in OPTIONAL_SECTIONS else ""
+        out += ["", f"**`[{name}]`**{note}", "", *_table(keys)]
+    out += ["", "**`[[tasks]]`**: these keys, then the type's own", "", *_table(TASK_KEYS), ""]
+    for type_name in sorted(TASK_TYPES):
+        cls = TASK_TYPES[type_name]
+        doc = cls.summary or (cls.__doc__ or "").strip().splitlines()[0]
+        keys = ", ".join(f"`{k.name}` ({_default(k)}): {k.doc}" for k in cls.keys) or "none"
+        out.append(f"- `{type_name}` ({cls.observation.__name__}): {doc}. Keys: {keys}.")
+    out += ["", "**`[[stack.events]]`** (applied in the order listed, each once the one before it has happened)",
+            "", *_table(EVENT_KEYS), "", "Signals of `when`:", ""]
+    out += [f"- `{name}`: {doc}" + (" (vision/force set-up)" if vision else "") for name, (doc, vision)
+            in SIGNALS.items()]
+    return "\n".join(out) + "\n"
