@@ -13,6 +13,8 @@ from uvms_wbc.sim.simulator import Simulation
 
 F_REF = 10.0
 
+pytestmark = pytest.mark.slow        # four experiments at full length: minutes
+
 
 def _run(scenario, controller):
     return Simulation(scenario, controller=controller).run().metrics

@@ -165,3 +165,15 @@ def test_parse_scenario_without_a_file_needs_a_name():
     with pytest.raises(ParameterError, match="missing key 'name'"):
         parse_scenario('duration = 1.0\n[[tasks]]\nname = "p"\ntype = "posture"\njoints = [0, 0, 0]\n'
                        '[stack]\ninitial = ["p"]\n')
+
+
+def test_the_force_task_can_enter_on_the_measured_force():
+    """The paper's insertion of L_f on `force > 2.0` instead of `a_n < 0.361`: it happens at the first stack step
+    whose measured (filtered) force exceeds 2 N (about 18 standard deviations of the filtered noise), after the
+    tool has touched the wall (contact starts at a_n = 0.3616 m)."""
+    sc = with_overrides(load_scenario("transition"), {"stack.events.0.when": "force > 2.0"})
+    result = uvms_wbc.Simulation(sc, controller="hwbc", duration=4.6).run()
+    (event,) = [e for e in result.metrics["events"] if e["what"].startswith("insert L_f")]
+    assert float(event["what"].split("force = ")[1].split(" N")[0]) > 2.0
+    t, a_n = result.arrays["t"], result.arrays["s"][:, 2]
+    assert a_n[np.searchsorted(t, event["t"])] < 0.3616 and 3.0 < event["t"] < 4.6

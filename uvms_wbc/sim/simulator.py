@@ -217,13 +217,12 @@ class Simulation:
     def _features_reference(self, t: float) -> np.ndarray:
         """``s*(t)``: the tangential task's reference and the normal-moment task's a_n* (NaN where absent)."""
         out = np.full(3, np.nan)
-        for name, task in self.tasks.items():
+        for task in self.tasks.values():
             kind = type(task).type_name
             if kind == "tangential_moments" and np.isnan(out[0]):
                 out[:2] = task.reference(t)
             elif kind == "normal_moment" and np.isnan(out[2]):
                 out[2] = task.reference(t)[0]
-            del name
         return out
 
     def _ee_quaternion_reference(self, t: float) -> np.ndarray:
