@@ -69,7 +69,7 @@ def test_the_swap_reorders_the_two_tasks_and_the_removed_task_leaves(run):
 def test_the_target_frame_converges_and_strict_levels_keep_zero_residual(run):
     _, r, _ = run
     err = np.linalg.norm(r["p_ee"] - TARGET, axis=1)
-    assert err[0] > 0.2 and err[-1] < 5e-3                       # from 0.32 m away to within 5 mm
+    assert err[0] > 0.4 and err[-1] < 5e-3                       # from 0.42 m away to within 5 mm
     res = r["level_residual"]
     for name in ("limits", "attitude"):
         assert np.nanmax(res[:, _column(r, name)]) < 1e-6, name
@@ -82,3 +82,15 @@ def test_the_scenario_file_needs_no_paper_sections():
     assert not sc.needs_vision and sc.rates.plant == 1000.0 and sc.plant.model_error == 0.0   # defaults
     assert sc.model.urdf == (DATA / "box_arm.urdf").resolve()
     assert [e.action for e in sc.stack.events] == ["add", "swap", "remove"]
+
+
+def test_compare_on_a_robot_without_a_wall_tabulates_the_task_errors(tmp_path):
+    from uvms_wbc.sim.experiments import compare
+
+    table = compare(load_scenario(SCENARIO), tmp_path, controllers=("hwbc",), duration=1.5)
+    text = (tmp_path / "table.md").read_text()
+    assert "| run | controller | attitude: error at the end |" in text and "RMSE (N)" not in text
+    row = table["rows"]["hwbc"]
+    reach = row["task_error_final"]["reach"]
+    assert 0.3 < reach < 0.41                           # 0.42 m at the start, at most 0.2 m/s for 0.5 s
+    assert f"| hwbc | hwbc | {row['task_error_final']['attitude']:.4f} |" in text

@@ -30,7 +30,7 @@ def test_the_own_robot_example_is_under_30_lines_and_reaches_its_target():
     finally:
         os.chdir(cwd)
     mm = float(re.search(r"end-effector (\d+\.\d) mm from its target", out.getvalue()).group(1))
-    assert mm < 10.0                                      # from 0.32 m away, in 5 s
+    assert mm < 10.0                                      # from 0.42 m away, in 5 s
 
 
 def test_the_readme_schema_is_the_parsers():

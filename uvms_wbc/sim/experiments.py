@@ -81,7 +81,9 @@ def _row(label: str, controller: str, sc: Scenario, m: dict) -> dict:
            "settling_time_smoothed": f.get("settling_time_smoothed"),
            "rise_time": f.get("rise_time"), "settled_at": f.get("settled_at"),
            "t_insert": f.get("t_insert"), "force_mean_last_2s": m.get("force_mean_last_2s"),
-           "complete": m.get("complete", False), "real_time_factor": m.get("real_time_factor")}
+           "complete": m.get("complete", False), "real_time_factor": m.get("real_time_factor"),
+           "task_error_final": m.get("task_error_final", {}), "task_rmse": m.get("task_rmse", {}),
+           "roll_pitch_range_deg": m.get("roll_pitch_range_deg")}
     if "contact_change" in m:
         row["contact_recovery_time"] = m["contact_change"].get("recovery_time")
         row["contact_recovery_time_smoothed"] = m["contact_change"].get("recovery_time_smoothed")
@@ -94,7 +96,10 @@ def format_number(x, digits=2) -> str:
 
 
 def format_table(table: dict) -> str:
-    """The comparison as a Markdown table (the paper's Table 3 columns, plus a few)."""
+    """The comparison as a Markdown table: the paper's Table 3 columns (plus a few) when the runs press on a
+    wall, else each task's error and the vehicle's roll and pitch (:func:`format_task_table`)."""
+    if not any(r.get("rmse") is not None for r in table["rows"].values()):
+        return format_task_table(table)
     lines = [f"Contact force from the insertion of L_f, scenario `{table['scenario']}` (metrics on the true force, "
              "up to a contact change if there is one)", "",
              "| run | controller | lambda_f | RMSE (N) | ST (s) | ST, 1 s mean (s) | OS (N) | OS, first 5 s (N) "
@@ -109,6 +114,28 @@ def format_table(table: dict) -> str:
                  num(r.get("settled_at")), num(r["force_mean_last_2s"]),
                  f"{num(r.get('contact_recovery_time'))} / {num(r.get('contact_recovery_time_smoothed'))}",
                  "yes" if r["complete"] else "no"]
+        lines.append("| " + " | ".join(cells) + " |")
+    for label, why in table.get("failures", {}).items():
+        lines.append(f"\n{label} stopped early: {why}")
+    return "\n".join(lines) + "\n"
+
+
+def format_task_table(table: dict) -> str:
+    """Per run: every equality task's error at the end and its RMSE over the run (in the task's unit: m, rad,
+    ...), and the range of the vehicle's roll and pitch [deg]."""
+    rows = table["rows"]
+    names = list(dict.fromkeys(n for r in rows.values() for n in r.get("task_error_final", {})))
+    head = ["run", "controller", *[f"{n}: error at the end" for n in names], *[f"{n}: RMSE" for n in names],
+            "roll range (deg)", "pitch range (deg)", "complete"]
+    lines = [f"Task errors, scenario `{table['scenario']}` (norm of e = x* - x; RMSE over the recorded rows)", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for label, r in rows.items():
+        final, err = r.get("task_error_final", {}), r.get("task_rmse", {})
+        rp = r.get("roll_pitch_range_deg") or {}
+        span = [f"{format_number(rp[a][0])} to {format_number(rp[a][1])}" if a in rp else "-"
+                for a in ("roll", "pitch")]
+        cells = [label, r["controller"], *[format_number(final.get(n), 4) for n in names],
+                 *[format_number(err.get(n), 4) for n in names], *span, "yes" if r["complete"] else "no"]
         lines.append("| " + " | ".join(cells) + " |")
     for label, why in table.get("failures", {}).items():
         lines.append(f"\n{label} stopped early: {why}")

@@ -455,6 +455,9 @@ class Simulation:
         names = list(m["errors"][0]) if m["errors"] else []
         out["task_rmse"] = {name: rmse(np.array([e[name] for e in m["errors"]])) for name in names}
         out["task_error_final"] = {name: m["errors"][-1][name] for name in names}
+        rp = np.degrees(np.array([self.robot.pose_vector(q)[3:5] for q in self._rows["q"]]))
+        out["roll_pitch_range_deg"] = {"roll": [float(rp[:, 0].min()), float(rp[:, 0].max())],
+                                       "pitch": [float(rp[:, 1].min()), float(rp[:, 1].max())]}
         res = np.array(m["residual"])
         out["max_residual"] = {name: float(np.nanmax(res[:, i])) if np.any(np.isfinite(res[:, i])) else None
                                for i, name in enumerate(self.level_names)}
