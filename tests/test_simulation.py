@@ -166,5 +166,5 @@ def test_an_unexpected_error_still_leaves_a_run_file_marked_incomplete(tmp_path,
     with pytest.raises(KeyboardInterrupt):
         sim.run(tmp_path)
     run = load_run(tmp_path)
-    assert not run.complete and run.attrs["stop_reason"].startswith("KeyboardInterrupt")
+    assert not run.complete and run.attrs["stop_reason"] == "interrupted"
     assert 40 <= len(run) <= 51

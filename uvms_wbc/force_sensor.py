@@ -6,7 +6,7 @@ signal itself: with SNR in dB defined on power, ``SNR = 10 log10(f_ref^2 / sigma
 
     sigma = |f_ref| / 10^(snr_db / 20)   [N],
 
-i.e. 3.16 N at 10 dB and f_ref = 10 N (PAPER-EQUATIONS §7). ``snr_db = inf`` gives no noise.
+i.e. 3.16 N at 10 dB and f_ref = 10 N (docs/equations.md §5). ``snr_db = inf`` gives no noise.
 
 Each sample is ``y_k = f_k + sigma w_k`` with ``w_k`` independent standard normal draws from
 a seeded ``numpy.random.Generator`` (PCG64): the same seed gives the same samples, and
@@ -73,6 +73,7 @@ class ForceSensor:
         self._cutoff_hz = None if cutoff_hz is None else float(cutoff_hz)
         self._dt = None if dt is None else float(dt)
         self._rng = np.random.default_rng(seed)
+        self._raw: float | np.ndarray = float("nan")
         self._state: np.ndarray | None = None
 
     @property
@@ -100,6 +101,11 @@ class ForceSensor:
         """Filter gain per sample, ``1 - exp(-2 pi f_c dt)``, or ``None`` without filter."""
         return self._alpha
 
+    @property
+    def raw(self) -> float | np.ndarray:
+        """The last sample as the sensor reads it, noise included, before the low-pass [N] (NaN before the first)."""
+        return self._raw
+
     def measure(self, true_force: float | ArrayLike) -> float | np.ndarray:
         """One sample of the measured force [N] for the true force [N] (a scalar, or an array of
         channels, e.g. a 6-D wrench, each with independent noise). Returns the same shape."""
@@ -107,6 +113,7 @@ class ForceSensor:
         if not np.all(np.isfinite(f)):
             raise NonFiniteError("true_force holds NaN or Inf")
         y = f + self._sigma * self._rng.standard_normal(f.shape) if self._sigma > 0.0 else f.copy()
+        self._raw = float(y) if y.ndim == 0 else y.copy()
         if self._alpha is not None:
             if self._state is None:
                 self._state = np.array(y, dtype=float)
@@ -123,6 +130,7 @@ class ForceSensor:
         """Forget the filter state and restart the noise sequence from the seed."""
         self._rng = np.random.default_rng(self._seed)
         self._state = None
+        self._raw = float("nan")
 
     def __repr__(self) -> str:
         return (

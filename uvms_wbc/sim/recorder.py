@@ -4,17 +4,25 @@ Layout of ``run.h5`` (every dataset has one row per recorded step; ``K`` rows):
 
 - datasets named by the channels the simulator declares (``t``, ``q``, ``v``, ``zeta_ref``, ``tau``,
   ``thrust``, ``s``, ``s_ref``, ``force_true``, ``force_measured``, ``alpha``, ...), each ``(K, *shape)``,
-  chunked and resizable, flushed to disk every ``flush_every`` rows, so a run that stops early (or dies)
-  keeps what it had recorded up to the last flush;
+  chunked and resizable, each chunk with a Fletcher-32 checksum (HDF5's ``fletcher32`` filter: a damaged
+  file is refused by :func:`load_run`, naming the dataset, instead of being read as numbers), flushed to disk
+  every ``flush_every`` rows, so a run that stops early (or dies) keeps what it had recorded up to the last
+  flush;
 - file attributes: ``schema`` (this format's version), ``complete`` (False until the run ends normally),
   ``stop_reason`` (why it ended), and whatever metadata the simulator passes (scenario text, seed,
   package version, ...), JSON-encoded when not a plain string or number.
 
 No pickle anywhere: every value is an array or a string.
+
+A write that fails (disk full, quota, I/O error) raises :class:`RunFileWriteError` naming the cause; the
+datasets are cut back to the rows of the last good flush and the file is closed with ``complete = False``
+and that cause as ``stop_reason``. So that this last write has room on a full disk, the recorder keeps a
+small reserve file beside the run file (``RESERVE_BYTES``), removed when it closes or when a write fails.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,10 +34,15 @@ import numpy as np
 from uvms_wbc.exceptions import UvmsWbcError
 
 SCHEMA = "uvms_wbc.run/1"
+RESERVE_BYTES = 1 << 20     # room for the closing metadata of a run file on a disk that filled up
 
 
 class RunFileError(UvmsWbcError):
-    """A run file (or folder) is missing, unreadable, or lacks what the reader needs."""
+    """A run file (or folder) is missing, unreadable, damaged, or lacks what the reader needs."""
+
+
+class RunFileWriteError(RunFileError):
+    """A run file could not be written (disk full, I/O error): what was flushed before is kept."""
 
 
 def _encode(value: Any) -> Any:
@@ -47,7 +60,19 @@ class RunRecorder:
                  attrs: dict[str, Any] | None = None, flush_every: int = 250):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = h5py.File(self.path, "w")
+        self.failure: str | None = None
+        try:
+            self._file = h5py.File(self.path, "w")
+        except BlockingIOError:
+            raise RunFileError(f"{self.path} is open in another process (a run writing into the same folder?)") \
+                from None
+        self._reserve = self.path.with_name(f".{self.path.name}.reserve")
+        try:
+            self._reserve.write_bytes(bytes(RESERVE_BYTES))
+        except OSError as exc:
+            self._release_reserve()
+            self._file.close()
+            raise RunFileWriteError(f"cannot write in {self.path.parent}: {exc.strerror or exc}") from None
         self._file.attrs["schema"] = SCHEMA
         self._file.attrs["complete"] = False
         self._file.attrs["stop_reason"] = "running"
@@ -58,7 +83,7 @@ class RunRecorder:
         for name, (shape, dtype) in channels.items():
             chunk = (max(1, min(flush_every, 4096)), *shape)
             self._dsets[name] = self._file.create_dataset(
-                name, shape=(0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=chunk)
+                name, shape=(0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=chunk, fletcher32=True)
         self._buffer: dict[str, list] = {name: [] for name in channels}
         self._flush_every = flush_every
         self._pending = 0
@@ -81,27 +106,70 @@ class RunRecorder:
             self.flush()
 
     def flush(self) -> None:
-        """Write the buffered rows and flush the file to disk."""
-        for name, rows in self._buffer.items():
-            if not rows:
-                continue
-            block = np.asarray(rows, dtype=self._dsets[name].dtype).reshape(len(rows), *self._shapes[name])
-            ds = self._dsets[name]
-            start = ds.shape[0]
-            ds.resize(start + block.shape[0], axis=0)
-            ds[start:] = block
+        """Write the buffered rows and flush the file to disk; on a failed write, cut every dataset back to
+        the last good flush and raise :class:`RunFileWriteError` (the file stays open for :meth:`close`)."""
+        if self.failure is not None:
+            raise RunFileWriteError(self.failure)
+        kept = {name: ds.shape[0] for name, ds in self._dsets.items()}
+        try:
+            for name, rows in self._buffer.items():
+                if not rows:
+                    continue
+                block = np.asarray(rows, dtype=self._dsets[name].dtype).reshape(len(rows), *self._shapes[name])
+                ds = self._dsets[name]
+                start = ds.shape[0]
+                ds.resize(start + block.shape[0], axis=0)
+                ds[start:] = block
+            self._file.flush()
+        except (OSError, RuntimeError) as exc:      # h5py: OSError from a write, RuntimeError from a flush
+            self._fail(exc, kept)
+        for rows in self._buffer.values():
             rows.clear()
         self._pending = 0
-        self._file.flush()
+
+    def _fail(self, exc: Exception, kept: dict[str, int]) -> None:
+        """After a failed write: free the reserve, drop the rows that did not make it, raise the cause."""
+        self._release_reserve()
+        cause = _write_cause(exc)
+        rows = min(kept.values()) if kept else 0
+        kept_t = ""
+        if rows and "t" in self._dsets:
+            with contextlib.suppress(OSError, RuntimeError, ValueError):
+                kept_t = f", up to t = {float(self._dsets['t'][rows - 1]):.2f} s"
+        self.failure = f"cannot write {self.path}: {cause}; the {rows} rows flushed before are kept{kept_t}"
+        for ds in self._dsets.values():
+            with contextlib.suppress(OSError, RuntimeError, ValueError):
+                ds.resize(rows, axis=0)
+        for rows_ in self._buffer.values():
+            rows_.clear()
+        raise RunFileWriteError(self.failure) from None
+
+    def _release_reserve(self) -> None:
+        with contextlib.suppress(OSError):
+            self._reserve.unlink()
 
     def close(self, complete: bool, reason: str) -> None:
-        """Flush, mark the run complete (or not) with the reason it stopped, and close the file."""
+        """Flush, mark the run complete (or not) with the reason it stopped, and close the file. After a failed
+        write the run is marked incomplete with that failure as the reason, whatever ``reason`` says."""
         if not self._file.id.valid:
             return
-        self.flush()
-        self._file.attrs["complete"] = bool(complete)
-        self._file.attrs["stop_reason"] = reason
-        self._file.close()
+        try:
+            if self.failure is None:
+                try:
+                    self.flush()
+                except RunFileWriteError:
+                    pass
+            if self.failure is not None:
+                complete, reason = False, self.failure
+            self._release_reserve()
+            self._file.attrs["complete"] = bool(complete)
+            self._file.attrs["stop_reason"] = reason
+        finally:
+            self._release_reserve()
+            try:
+                self._file.close()
+            except (OSError, RuntimeError) as exc:
+                raise RunFileWriteError(f"cannot close {self.path}: {_write_cause(exc)}") from None
 
     def __enter__(self) -> RunRecorder:
         return self
@@ -111,6 +179,16 @@ class RunRecorder:
             self.close(False, f"{type(exc).__name__}: {exc}")
         else:
             self.close(True, "finished")
+
+
+def _write_cause(exc: Exception) -> str:
+    """The operating system's reason inside an h5py write error ("No space left on device" ...)."""
+    text = str(exc)
+    for errno_, name in ((28, "No space left on device (the disk is full)"), (122, "Disk quota exceeded"),
+                         (5, "Input/output error")):
+        if getattr(exc, "errno", None) == errno_ or f"errno = {errno_}," in text:
+            return name
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 @dataclass
@@ -147,7 +225,17 @@ def load_run(path: str | Path, require: tuple[str, ...] = ("t",)) -> Run:
         with h5py.File(path, "r") as f:
             if f.attrs.get("schema") != SCHEMA:
                 raise RunFileError(f"{path}: not a uvms_wbc run file (schema {f.attrs.get('schema')!r})")
-            arrays = {name: f[name][()] for name in f if isinstance(f[name], h5py.Dataset)}
+            arrays = {}
+            for name in f:
+                if isinstance(f[name], h5py.Dataset):
+                    try:
+                        arrays[name] = f[name][()]
+                    except OSError as exc:
+                        text = str(exc).lower()         # HDF5: "filter returned failure during read"
+                        damaged = "fletcher32" in text or "filter returned failure" in text
+                        what = "checksum mismatch" if damaged else str(exc).splitlines()[0]
+                        raise RunFileError(f"{path}: dataset '{name}' is damaged ({what}): the file cannot be "
+                                           "trusted; run it again") from None
             attrs = {key: _decode(value) for key, value in f.attrs.items()}
     except (OSError, KeyError) as exc:
         raise RunFileError(f"{path}: unreadable run file: {exc}") from exc

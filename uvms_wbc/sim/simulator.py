@@ -129,7 +129,8 @@ class Simulation:
         return {
             "t": ((), f8), "q": ((r.nq,), f8), "v": ((r.nv,), f8), "zeta_ref": ((r.nv,), f8),
             "tau": ((r.nv,), f8), "thrust": ((r.thrusters.count,), f8), "s": ((3,), f8), "s_ref": ((3,), f8),
-            "force_true": ((), f8), "force_measured": ((), f8), "force_ref": ((), f8), "alpha": ((), f8),
+            "force_true": ((), f8), "force_measured": ((), f8), "force_raw": ((), f8), "force_ref": ((), f8),
+            "alpha": ((), f8),
             "quat_ee": ((4,), f8), "quat_ee_ref": ((4,), f8), "p_tool": ((3,), f8), "p_tool_ref": ((3,), f8),
             "p_ee": ((3,), f8), "level_residual": ((L,), f8), "level_status": ((L,), "i1"),
             "level_position": ((L,), "i1"), "phase": ((), "i1"),
@@ -234,7 +235,8 @@ class Simulation:
                 raise
             raise SimulationError(f"t = {k * self.dt:.3f} s: {reason}") from exc
         except BaseException as exc:    # a bug or Ctrl-C: the file still says the run did not finish
-            complete, reason = False, f"{type(exc).__name__}: {exc}"
+            complete = False
+            reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
             raise
         finally:
             if bar is not None:
@@ -299,7 +301,7 @@ class Simulation:
             return
         recorder.append(
             t=t, q=q, v=v, zeta_ref=zeta_ref, tau=ctrl.tau, thrust=ctrl.thrust, s=s, s_ref=s_ref,
-            force_true=f_true, force_measured=f_meas, force_ref=sc.force_ref,
+            force_true=f_true, force_measured=f_meas, force_raw=self.sensor.raw, force_ref=sc.force_ref,
             alpha=wbc_out.alpha if wbc_out is not None else np.nan, quat_ee=[quat.w, quat.x, quat.y, quat.z],
             quat_ee_ref=sc.ee_quaternion_ref, p_tool=tip, p_tool_ref=self._tool_reference(s_ref),
             p_ee=ee.translation, level_residual=residual, level_status=status, level_position=position,
