@@ -27,7 +27,7 @@ def test_run_writes_a_run_folder_and_prints_its_metrics(capsys, tmp_path):
     assert main(["run", "transition", "--controller", "hwbc", "--duration", "4.5", "--out", str(out),
                  "--no-replay", "--quiet"]) == 0
     text = capsys.readouterr().out
-    assert "transition/hwbc: complete" in text and "overshoot" in text
+    assert "transition/hwbc: complete" in text and ", OS " in text
     for name in ("run.h5", "metrics.json", "normal_moment_force.png", "tangential_moments.png"):
         assert (out / name).is_file(), name
 

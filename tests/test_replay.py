@@ -5,6 +5,8 @@ named errors of missing, partial and corrupt run folders."""
 from __future__ import annotations
 
 import argparse
+import contextlib
+import ipaddress
 import json
 import os
 import re
@@ -17,6 +19,7 @@ import numpy as np
 import pytest
 from _synthetic_run import LEVEL_NAMES, make_synthetic_run
 
+from uvms_wbc.exceptions import UvmsWbcError
 from uvms_wbc.sim.recorder import RunFileError, RunRecorder
 from uvms_wbc.viz import build_replay, frame_rows, load_replay_run, serve_replay, stack_state, write_replay_html
 from uvms_wbc.viz.overlay import DATA_ID
@@ -177,6 +180,42 @@ def test_the_html_file_is_self_contained(html):
     assert data["levels"] == LEVEL_NAMES and len(data["t"]) == 181 and data["complete"] is True
 
 
+def test_the_legend_names_the_colours_the_paths_are_drawn_in(html, run_dir):
+    legend = {entry["text"]: entry["color"] for entry in _payload(html.read_text())["legend"]}
+    vis = meshcat.Visualizer(window=_NoServer())
+    build_replay(run_dir, vis, fps=5)
+    drawn = {path: obj["object"]["materials"][0]["color"] for path, obj in vis.window.objects.items()
+             if path.endswith(("tool_path", "tool_ref_path"))}
+    as_hex = {path: f"#{color:06x}" for path, color in drawn.items()}
+    assert as_hex["/meshcat/replay/tool_path"] == legend["tool tip path (p_tool)"]
+    assert as_hex["/meshcat/replay/tool_ref_path"] == legend["tool tip reference, path and marker (p_tool_ref)"]
+
+
+def test_the_frame_rate_and_the_file_size_are_bounded(run_dir, monkeypatch):
+    import uvms_wbc.viz.replay as replay_module
+    from uvms_wbc.viz import replay_cli
+
+    assert replay_cli.MAX_FPS == replay_module.MAX_FPS
+    with pytest.raises(UvmsWbcError, match="fps must be in"):
+        build_replay(run_dir, meshcat.Visualizer(window=_NoServer()), fps=replay_module.MAX_FPS * 10)
+    monkeypatch.setattr(replay_module, "MAX_FRAMES", 50)           # a 6 s run at 30 fps would have 181
+    replay = build_replay(run_dir, meshcat.Visualizer(window=_NoServer()), fps=30)
+    assert len(replay.rows) <= 50 and replay.fps < 30
+    assert any("50 frames at most" in note for note in replay.run.notes)
+
+
+class _NoServer:
+    """A meshcat window that keeps the objects it is sent (no server: what a replay would draw)."""
+
+    def __init__(self) -> None:
+        self.objects: dict[str, dict] = {}
+
+    def send(self, command) -> None:
+        data = command.lower()
+        if data.get("type") == "set_object":
+            self.objects[data["path"]] = data
+
+
 # ---------------------------------------------------------------------- errors
 def _write_run(path, channels, rows, attrs=None):
     rec = RunRecorder(path / "run.h5", {n: (shape, dt) for n, (shape, dt, _) in channels.items()}, attrs or {})
@@ -241,7 +280,34 @@ def test_a_diverged_tail_is_cut_and_optional_parts_are_noted(tmp_path, run_dir):
 
 
 # ---------------------------------------------------------------------- live server, CLI
+def _listening_sockets(pid: int) -> list[tuple[str, int]]:
+    """(address, port) of every TCP socket in state LISTEN that process ``pid`` holds, from
+    /proc/PID/fd (socket inodes) and /proc/net/tcp, tcp6 (IPv4 and IPv6 addresses in kernel hex)."""
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        with contextlib.suppress(OSError):
+            link = os.readlink(f"/proc/{pid}/fd/{fd}")
+            if link.startswith("socket:["):
+                inodes.add(link[8:-1])
+    found = []
+    for table, width in (("/proc/net/tcp", 4), ("/proc/net/tcp6", 16)):
+        with open(table) as fh:
+            for line in fh.readlines()[1:]:
+                fields = line.split()
+                local, state, inode = fields[1], fields[3], fields[9]
+                if state != "0A" or inode not in inodes:          # 0A = LISTEN
+                    continue
+                hex_addr, hex_port = local.split(":")
+                raw = bytes.fromhex(hex_addr)
+                words = b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4))   # host-order words
+                found.append((str(ipaddress.ip_address(words)) if width == 4 else
+                              str(ipaddress.IPv6Address(words)), int(hex_port, 16)))
+    return found
+
+
 def test_serve_replay_listens_on_loopback_only(run_dir, capsys):
+    """Every listening socket of the server process (the web page and the ZeroMQ command port) is bound to
+    127.0.0.1, read from the kernel's socket table, not from the URL we print."""
     server = serve_replay(run_dir, block=False)
     try:
         assert server.url.startswith("http://127.0.0.1:")
@@ -249,9 +315,15 @@ def test_serve_replay_listens_on_loopback_only(run_dir, capsys):
             assert response.status == 200 and b"meshcat" in response.read().lower()
         out = capsys.readouterr().out
         assert server.url in out and "complete run" in out
+        proc = server.replay.vis.window.server_proc
+        sockets = _listening_sockets(proc.pid)
+        web_port = int(server.url.split(":")[2].split("/")[0])
+        zmq_port = int(server.replay.vis.window.zmq_url.rsplit(":", 1)[1])
+        assert {port for _, port in sockets} == {web_port, zmq_port}
+        assert all(address == "127.0.0.1" for address, _ in sockets), sockets
+        assert "orange = tool tip path" in out                 # the live viewer's legend of colours
     finally:
         server.close()
-    proc = server.replay.vis.window.server_proc
     assert proc.poll() is not None
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uvms_wbc import __version__
+from uvms_wbc import __version__, cli_args
 from uvms_wbc.exceptions import ParameterError, UvmsWbcError
 
 
@@ -48,11 +48,14 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _print_metrics(label: str, m: dict) -> None:
+    from uvms_wbc.sim.experiments import format_time
+
     f = m.get("force")
     line = f"{label}: {'complete' if m.get('complete') else 'STOPPED: ' + m.get('stop_reason', '?')}"
-    if f:
-        line += (f"; force from t = {f['t_insert']:.2f} s: RMSE {f['rmse']:.2f} N, settling {f['settling_time']:.2f} s,"
-                 f" overshoot {f['overshoot']:.2f} N")
+    if f:          # the table's names: RMSE, ST (settling time), OS (overshoot); "never" if it never settled
+        st = format_time(f["settling_time"])
+        st += " s" if st[0].isdigit() else ""
+        line += f"; force from t = {f['t_insert']:.2f} s: RMSE {f['rmse']:.2f} N, ST {st}, OS {f['overshoot']:.2f} N"
     if "force_mean_last_2s" in m:
         line += f"; mean force over the last 2 s {m['force_mean_last_2s']:.2f} N"
     if "contact_change" in m:
@@ -75,34 +78,47 @@ def _scenario(args: argparse.Namespace):
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from uvms_wbc.sim import run_folder
     from uvms_wbc.sim.experiments import run_one
     from uvms_wbc.sim.simulator import SimulationError
 
-    if args.scenario is None:           # the headline: the paper's Sec. 5.4 comparison
+    if args.scenario is None:           # the headline: the paper's Sec. 5.4 comparison (or one of its runs)
         args.scenario = "transition"
-        return _cmd_compare(args)
+        if args.controller is None:
+            return _cmd_compare(args)
     scenario = _scenario(args)
     controller = args.controller or scenario.controller
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{controller}"
-    try:
-        result = run_one(scenario, controller, out, seed=args.seed, duration=args.duration,
-                         progress=not args.quiet, plots=not args.no_plots, replay=not args.no_replay)
-    except SimulationError as exc:
-        print(f"uvms-wbc: the run stopped early: {exc}\n  what was recorded is in {out}", file=sys.stderr)
-        return 1
+    with run_folder.claim(out) as replaced:
+        if replaced:
+            print(f"uvms-wbc: note: {run_folder.describe(replaced, out)}", file=sys.stderr)
+        try:
+            result = run_one(scenario, controller, out, seed=args.seed, duration=args.duration,
+                             progress=not args.quiet, plots=not args.no_plots, replay=not args.no_replay)
+        except SimulationError as exc:
+            print(f"uvms-wbc: the run stopped early: {exc}; what was recorded is in {out}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            print(f"uvms-wbc: interrupted at t = {run_folder.last_time(out):.2f} s; the partial run is in {out}",
+                  file=sys.stderr)
+            return 130
     _print_metrics(f"{scenario.name}/{controller}", result.metrics)
     print(f"run folder: {out}")
     return 0
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from uvms_wbc.sim.experiments import compare, format_table
+    from uvms_wbc.sim import run_folder
+    from uvms_wbc.sim.experiments import cases, compare, format_table
 
     scenario = _scenario(args)
     out = Path(args.out) if args.out else Path("runs") / scenario.name
     controllers = tuple(args.controllers.split(",")) if getattr(args, "controllers", None) else None
-    table = compare(scenario, out, controllers=controllers, seed=args.seed, duration=args.duration,
-                    progress=not args.quiet, plots=not args.no_plots, replay=not args.no_replay)
+    with run_folder.claim(out, runs=cases(scenario, controllers)) as replaced:
+        if replaced:
+            print(f"uvms-wbc: note: {run_folder.describe(replaced, out)}", file=sys.stderr)
+        table = compare(scenario, out, controllers=controllers, seed=args.seed, duration=args.duration,
+                        progress=not args.quiet, plots=not args.no_plots, replay=not args.no_replay)
     print(format_table(table))
     print(f"run folders and table.json / table.md in {out}")
     return 1 if table["failures"] else 0
@@ -129,34 +145,40 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key, e.g. plant.force_filter_hz=5 (repeatable)")
-    p.add_argument("--out", default=None, help="output folder (default: runs/...)")
-    p.add_argument("--duration", type=float, default=None, help="simulated time [s] (default: the scenario's)")
-    p.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
+    p.add_argument("--out", type=cli_args.out_folder, default=None,
+                   help="output folder (default: runs/...); outputs of a previous run there are replaced")
+    p.add_argument("--duration", type=cli_args.duration, default=None,
+                   help="simulated time [s] (default: the scenario's)")
+    p.add_argument("--seed", type=cli_args.seed, default=None, help="random seed (default: the scenario's)")
     p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
     p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="uvms-wbc", description=__doc__)
+    parser = cli_args.Parser(prog="uvms-wbc", description=__doc__, epilog=cli_args.MAIN_EPILOG)
     parser.add_argument("--version", action="version", version=f"uvms_wbc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     info = sub.add_parser("info", help="summary of the model and a one-second free decay with its energy")
     info.add_argument("--urdf", default=None, help="URDF of another UVMS (default: the paper's)")
     info.add_argument("--params", default=None, help="its parameter file (TOML)")
-    info.add_argument("--duration", type=float, default=1.0, help="free-decay duration [s]")
+    info.add_argument("--duration", type=cli_args.duration, default=1.0, help="free-decay duration [s]")
     info.set_defaults(func=_cmd_info)
 
-    run = sub.add_parser("run", help="run a scenario (no argument: the paper's Sec. 5.4 CWBC vs HWBC comparison)")
+    run = sub.add_parser("run", help="run a scenario (no argument: the paper's Sec. 5.4 CWBC vs HWBC comparison)",
+                         epilog=cli_args.scenario_epilog("run"))
     run.add_argument("scenario", nargs="?", default=None,
-                     help="fixed-contact | moving-contact | gain-study | transition, or a scenario TOML file")
+                     help="a shipped scenario (listed below) or a scenario TOML file; none: the Sec. 5.4 "
+                          "comparison, or with --controller its one run")
     run.add_argument("--controller", choices=("owbc", "hwbc", "cwbc"), default=None,
                      help="whole-body controller (default: the scenario's)")
     _add_run_options(run)
     run.set_defaults(func=_cmd_run)
 
-    cmp = sub.add_parser("compare", help="run a scenario with several controllers (or gain cases) side by side")
-    cmp.add_argument("scenario", nargs="?", default="transition")
+    cmp = sub.add_parser("compare", help="run a scenario with several controllers (or gain cases) side by side",
+                         epilog=cli_args.scenario_epilog("compare"))
+    cmp.add_argument("scenario", nargs="?", default="transition",
+                     help="a shipped scenario (listed below) or a scenario TOML file (default: transition)")
     cmp.add_argument("--controllers", default=None, help="comma-separated (default: the scenario's list)")
     _add_run_options(cmp)
     cmp.set_defaults(func=_cmd_compare)
@@ -188,8 +210,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except UvmsWbcError as exc:
-        print(f"uvms-wbc: error: {exc}", file=sys.stderr)
-        return 2
+        return cli_args.fail(str(exc))
+    except KeyboardInterrupt:
+        print("uvms-wbc: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -69,6 +69,15 @@ class Section:
             raise ParameterError(f"{self.where}.{key}: must be >= 0, got {value}")
         return value
 
+    def integer(self, key: str, default: Any = None, *, nonnegative: bool = False) -> int:
+        """An integer (a number with a fractional part is refused, not truncated)."""
+        value = self._get(key, _REQUIRED if default is None else default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(f"{self.where}.{key}: expected an integer, got {value!r}")
+        if nonnegative and value < 0:
+            raise ParameterError(f"{self.where}.{key}: must be >= 0, got {value}")
+        return value
+
     def vector(self, key: str, size: int | None = None, default: Any = None, *,
                nonnegative: bool = False) -> np.ndarray:
         value = self._get(key, _REQUIRED if default is None else default)
@@ -121,7 +130,11 @@ class Section:
         """Raise :class:`ParameterError` if the table holds keys that were never read."""
         unknown = sorted(set(self._data) - self._used)
         if unknown:
-            raise ParameterError(f"{self.where}: unknown key(s) {', '.join(repr(k) for k in unknown)}")
+            named = []
+            for key in unknown:
+                close = difflib.get_close_matches(key, sorted(self._used - set(self._data)) or sorted(self._used), n=1)
+                named.append(f"'{key}'" + (f" (did you mean '{close[0]}'?)" if close else ""))
+            raise ParameterError(f"{self.where}: unknown key(s) {', '.join(named)}")
 
 
 _REQUIRED = object()

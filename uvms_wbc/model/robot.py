@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 
-from uvms_wbc.exceptions import ParameterError, QuaternionNormError
+from uvms_wbc.exceptions import NonFiniteError, ParameterError, QuaternionNormError
 from uvms_wbc.model import hydrodynamics as hydro
 from uvms_wbc.model.bounds import Bounds
 from uvms_wbc.model.parameters import UVMSParameters
@@ -163,7 +163,12 @@ class UVMS:
         (nv,) ``C v + D v + g + friction`` with every hydrodynamic term."""
         q = self.check_configuration(q)
         v = self.check_velocity(v)
-        return self._dynamics(q, v)
+        with np.errstate(over="ignore", invalid="ignore"):
+            M, n = self._dynamics(q, v)
+        if not (np.isfinite(M).all() and np.isfinite(n).all()):
+            raise NonFiniteError(f"dynamics: M or n overflows at this state (|v| up to {np.abs(v).max():.3g}): "
+                                 "the velocity is far beyond anything physical")
+        return M, n
 
     def _dynamics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Unchecked ``(M, n)``. Leaves ``self.data`` with the joint placements and Jacobians at ``q``, so

@@ -20,9 +20,12 @@ def run_one(scenario: Scenario, controller: str, out_dir: Path | None, *, seed: 
     sim = Simulation(scenario, controller=controller, seed=seed, duration=duration)
     try:
         result = sim.run(out_dir, progress=progress)
-    except SimulationError:
-        if out_dir is not None:
-            _extras(out_dir, plots, replay)
+    except SimulationError as exc:
+        if out_dir is not None:         # the figures of what was recorded, if they can be made: the run's own
+            try:                        # failure is what is reported
+                _extras(out_dir, plots, replay)
+            except Exception as extra:
+                exc.add_note(f"(no figures or replay either: {extra})")
         raise
     if out_dir is not None:
         _extras(out_dir, plots, replay)
@@ -92,9 +95,18 @@ def _row(label: str, controller: str, sc: Scenario, m: dict) -> dict:
     return row
 
 
+NEVER = "never"
+"""The mark of a time that never came in the run (never settled, never rose to 90 %): tables, summary line, README."""
+
+
 def format_number(x, digits=2) -> str:
     """A table cell: ``-`` for a missing or NaN value, else ``digits`` decimals."""
     return "-" if x is None or x != x else f"{x:.{digits}f}"
+
+
+def format_time(x, digits=2) -> str:
+    """A settling or rise time: :data:`NEVER` for NaN (it never happened in the run), ``-`` if missing."""
+    return "-" if x is None else NEVER if x != x else f"{x:.{digits}f}"
 
 
 def format_table(table: dict) -> str:
@@ -106,12 +118,12 @@ def format_table(table: dict) -> str:
              "| mean f, last 2 s (N) | back in 5 % after contact change: strict / 1 s mean (s) | complete |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, r in table["rows"].items():
-        num = format_number
-        cells = [label, r["controller"], num(r["lambda_f"], 4), num(r["rmse"]), num(r["settling_time"]),
-                 num(r.get("settling_time_smoothed")), num(r["overshoot"]), num(r.get("transition_overshoot")),
-                 num(r.get("transition_peak_rate"), 1), num(r.get("t_insert")), num(r.get("rise_time")),
-                 num(r.get("settled_at")), num(r["force_mean_last_2s"]),
-                 f"{num(r.get('contact_recovery_time'))} / {num(r.get('contact_recovery_time_smoothed'))}",
+        num, when = format_number, format_time
+        cells = [label, r["controller"], num(r["lambda_f"], 4), num(r["rmse"]), when(r["settling_time"]),
+                 when(r.get("settling_time_smoothed")), num(r["overshoot"]), num(r.get("transition_overshoot")),
+                 num(r.get("transition_peak_rate"), 1), num(r.get("t_insert")), when(r.get("rise_time")),
+                 when(r.get("settled_at")), num(r["force_mean_last_2s"]),
+                 f"{when(r.get('contact_recovery_time'))} / {when(r.get('contact_recovery_time_smoothed'))}",
                  "yes" if r["complete"] else "no"]
         lines.append("| " + " | ".join(cells) + " |")
     for label, why in table.get("failures", {}).items():

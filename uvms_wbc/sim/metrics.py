@@ -1,4 +1,4 @@
-"""Metrics of a run (our definitions: the paper gives none; PAPER-EQUATIONS §7).
+"""Metrics of a run (our definitions: the paper gives none; see docs/equations.md, "Metrics").
 
 On the true (noise-free) normal force from the moment the force task enters the stack, ``t_f``:
 - RMSE of ``f - f*``;
@@ -69,7 +69,8 @@ def force_metrics(t: np.ndarray, force: np.ndarray, f_ref: float, t_insert: floa
     early = force[(t >= t_insert) & (t < min(end, t_insert + transient))]
     window = max(1, round(smooth / float(np.median(np.diff(t))))) if t.size > 1 else 1
     trailing = np.convolve(force, np.ones(window) / window)[: force.size]
-    trailing[: window - 1] = np.cumsum(force[: window - 1]) / np.arange(1, window)
+    head = min(window - 1, force.size)          # the first samples average what there is so far
+    trailing[:head] = np.cumsum(force[:head]) / np.arange(1, head + 1)
     settle = settling_time(t[t < end], force[t < end], f_ref, band * abs(f_ref), t_insert)
     return {
         "rmse": rmse(f - f_ref),

@@ -17,10 +17,13 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
+from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.model.integrators import rk4_step
 from uvms_wbc.model.robot import UVMS
 
 ExternalWrench = Callable[[UVMS, np.ndarray], np.ndarray]
+
+INTEGRATORS = ("semi-implicit-euler", "rk4")
 
 
 class Plant:
@@ -39,8 +42,8 @@ class Plant:
         self._diag = np.diag_indices(robot.nv)
         self.q = robot.check_configuration(q).copy()
         self.v = robot.check_velocity(v).copy()
-        if method not in ("semi-implicit-euler", "rk4"):
-            raise ValueError(f"unknown integrator '{method}'")
+        if method not in INTEGRATORS:
+            raise ParameterError(f"unknown integrator '{method}' (choose from {', '.join(INTEGRATORS)})")
         self.method = method
         self.thruster_lag = float(thruster_lag)
         self.tau_v = np.zeros(6)      # wrench the thrusters deliver now, in B (first-order lag on the command)

@@ -159,7 +159,7 @@ def _parse_raw(raw: dict, text: str, path: Path | None) -> Scenario:
     name = root.string("name")
     description = root.string("description", default="")
     duration = root.number("duration", positive=True)
-    seed = int(root.number("seed", default=0, nonnegative=True))
+    seed = root.integer("seed", default=0, nonnegative=True)
     controller = root.string("controller", default="cwbc", choices=("owbc", "hwbc", "cwbc"))
     compare = tuple(root.strings("compare")) if root.has("compare") else ("cwbc", "hwbc", "owbc")
     for c in compare:

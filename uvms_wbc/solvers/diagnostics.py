@@ -55,6 +55,9 @@ class Diagnostics:
         transition: a short text naming the running transition, ``""`` if none.
         fallback: True when the solve failed and the previous zeta was held instead.
         message: the error text when ``fallback`` is True.
+        infeasible: names of the levels that no zeta within the hard bounds meets, relaxed in the
+            least-squares sense (a strict solver checks its top level: a lower level left with a residual
+            is the priority order at work, not an infeasible stack); ``()`` when the stack is feasible.
         levels: per-level :class:`LevelReport` (computed on first access).
     """
 
@@ -67,6 +70,7 @@ class Diagnostics:
         "_zeta",
         "alpha",
         "fallback",
+        "infeasible",
         "message",
         "phase",
         "qp_count",
@@ -106,6 +110,7 @@ class Diagnostics:
         self.transition = transition
         self.fallback = fallback
         self.message = message
+        self.infeasible: tuple[str, ...] = ()
 
     @property
     def levels(self) -> tuple[LevelReport, ...]:
@@ -144,6 +149,7 @@ class Diagnostics:
             "phase": self.phase,
             "transition": self.transition,
             "fallback": self.fallback,
+            "infeasible": list(self.infeasible),
             "message": self.message,
             "levels": [
                 {
@@ -163,7 +169,7 @@ class Diagnostics:
         return (
             f"Diagnostics(phase={self.phase!r}, alpha={a}, qp_count={self.qp_count}, "
             f"iterations={self.total_iterations}, time={self.solve_time * 1e6:.1f} us, "
-            f"fallback={self.fallback})"
+            f"fallback={self.fallback}, infeasible={self.infeasible})"
         )
 
 

@@ -29,6 +29,16 @@ class ActivationError(UvmsWbcError, ValueError):
     """An activation profile is unknown or does not map 0 to 0 and 1 to 1."""
 
 
+class SolverOptionError(UvmsWbcError, ValueError):
+    """A solver option or a transition argument is out of its range (a tolerance, ``max_iter``, a weight,
+    ``alpha``, a duration, ``on_failure``)."""
+
+
+class InfeasibleStackWarning(UserWarning):
+    """The top level of a strict stack cannot be met within the hard bounds: it was relaxed in the
+    least-squares sense (see :attr:`~uvms_wbc.solvers.diagnostics.Diagnostics.infeasible`)."""
+
+
 class SolverError(UvmsWbcError):
     """A QP of the cascade could not be solved; nothing usable was returned.
 

@@ -58,6 +58,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -75,7 +76,14 @@ from uvms_wbc.solvers.diagnostics import (
     Diagnostics,
     SolveResult,
 )
-from uvms_wbc.solvers.exceptions import BoundsOrderError, IterationLimitError, SolverError, StackError
+from uvms_wbc.solvers.exceptions import (
+    BoundsOrderError,
+    InfeasibleStackWarning,
+    IterationLimitError,
+    SolverError,
+    SolverOptionError,
+    StackError,
+)
 from uvms_wbc.solvers.level import Level
 from uvms_wbc.validation import as_vector
 
@@ -293,9 +301,9 @@ class HierarchicalSolver:
             ("violation_tol", violation_tol),
         ):
             if not np.isfinite(val) or val < 0.0:
-                raise ValueError(f"{label} must be a finite number >= 0, got {val!r}")
+                raise SolverOptionError(f"{label} must be a finite number >= 0, got {val!r}")
         if int(max_iter) < 1:
-            raise ValueError(f"max_iter must be >= 1, got {max_iter!r}")
+            raise SolverOptionError(f"max_iter must be >= 1, got {max_iter!r}")
         self.n = int(n)
         self.bounds = check_bounds(bounds, self.n)
         self.damping = float(damping)
@@ -319,6 +327,7 @@ class HierarchicalSolver:
         self._ws: dict[tuple[str, int | str], _Workspace] = {}
         self._chain_failed: dict[tuple[str, int], bool] = {}
         self.workspaces_built = 0
+        self._warned_infeasible = False
         """ProxSuite QP objects built so far (``init`` calls): constant while the stack's sizes are."""
 
     # ------------------------------------------------------------------ public API
@@ -337,7 +346,25 @@ class HierarchicalSolver:
             total_iterations=st.total_iterations,
             qp_count=st.qp_count,
         )
+        self.flag_infeasible(diag, levels[0] if levels else None)
         return SolveResult(st.z, diag)
+
+    def flag_infeasible(self, diag: Diagnostics, top: Level | None) -> None:
+        """Flag ``top`` in ``diag.infeasible`` if the answer leaves it with a residual above ``accept_tol``:
+        only the hard bounds are above the top level, so no zeta meets it (e.g. ``zeta_0 = 5`` against
+        ``|zeta_0| <= 1``: the answer is 1, residual 4). Warns once per solver (:class:`InfeasibleStackWarning`).
+        Off with ``damping > 0``: a damped solve leaves a residual on purpose."""
+        if top is None or top.rows == 0 or self.damping > 0.0:
+            return
+        residual = top.residual_norm(diag._zeta)
+        if not residual > self.accept_tol:
+            return
+        diag.infeasible = (top.name,)
+        if not self._warned_infeasible:
+            self._warned_infeasible = True
+            warnings.warn(f"the top level {top.name!r} cannot be met within the bounds: relaxed in the "
+                          f"least-squares sense, residual {residual:.3g} (warned once per solver)",
+                          InfeasibleStackWarning, stacklevel=3)
 
     def check(self, levels: Sequence[Level]) -> None:
         """Cheap per-step check: every entry is a Level with n columns."""

@@ -43,9 +43,10 @@ from typing import Any
 
 import numpy as np
 
+from uvms_wbc.exceptions import NonFiniteError
 from uvms_wbc.solvers.activation import Activation, get_activation, transition_alpha
 from uvms_wbc.solvers.diagnostics import Diagnostics, SolveResult
-from uvms_wbc.solvers.exceptions import SolverError, StackError, UnknownLevelError
+from uvms_wbc.solvers.exceptions import SolverError, SolverOptionError, StackError, UnknownLevelError
 from uvms_wbc.solvers.hierarchical import Bounds, CascadeState, HierarchicalSolver, infer_n
 from uvms_wbc.solvers.level import Level
 
@@ -85,7 +86,7 @@ def _blended(level: Level, anchor: np.ndarray, beta: float, open_scale: float) -
 def _check_alpha(alpha: float) -> float:
     a = float(alpha)
     if not math.isfinite(a) or a < 0.0 or a > 1.0:
-        raise ValueError(f"alpha must be in [0, 1], got {alpha!r}")
+        raise SolverOptionError(f"alpha must be in [0, 1], got {alpha!r}")
     return a
 
 
@@ -100,7 +101,7 @@ class ContinuousSolver(HierarchicalSolver):
     def __init__(self, n: int, bounds: Bounds = None, *, open_scale: float = 1.0, **options: Any) -> None:
         super().__init__(n, bounds, **options)
         if not math.isfinite(open_scale) or open_scale <= 0.0:
-            raise ValueError(f"open_scale must be a finite number > 0, got {open_scale!r}")
+            raise SolverOptionError(f"open_scale must be a finite number > 0, got {open_scale!r}")
         self.open_scale = float(open_scale)
 
     # ------------------------------------------------------------------ Algorithm 2 and its reverse
@@ -114,7 +115,7 @@ class ContinuousSolver(HierarchicalSolver):
         self.check([*levels, new_level])
         res = self._insert(levels, index, new_level, alpha, "main", "cwbc")
         shown = [*levels[:index], new_level, *levels[index:]]
-        return self._result(res, shown, t0, alpha, "insert", f"insert {new_level.name!r} at {index}")
+        return self._result(res, shown, t0, alpha, "insert", f"insert {new_level.name!r} at {index}", index > 0)
 
     def remove(self, levels: Sequence[Level], index: int, alpha: float) -> SolveResult:
         """Remove the level at position ``index`` of ``levels``, at ``alpha``."""
@@ -126,7 +127,8 @@ class ContinuousSolver(HierarchicalSolver):
         self.check(levels)
         rest = levels[:index] + levels[index + 1 :]
         res = self._insert(rest, index, levels[index], 1.0 - alpha, "cwbc-base", "main")
-        return self._result(res, levels, t0, alpha, "remove", f"remove {levels[index].name!r} from {index}")
+        return self._result(res, levels, t0, alpha, "remove", f"remove {levels[index].name!r} from {index}",
+                            index > 0)
 
     def _insert(
         self, levels: list[Level], index: int, new_level: Level, beta: float, base: str, branch: str
@@ -164,17 +166,19 @@ class ContinuousSolver(HierarchicalSolver):
             others.append(st)
             lcj = _blended(lj, lj.J @ st.z, alpha, self.open_scale)
         final = self.advance(prefix, [lci, lcj, *rest], "main", minimum_norm=True)
-        return self._result((final, others, prefix), levels, t0, alpha, "swap", f"swap {li.name!r} below {lj.name!r}")
+        return self._result((final, others, prefix), levels, t0, alpha, "swap", f"swap {li.name!r} below {lj.name!r}",
+                            i > 0)
 
     # ------------------------------------------------------------------ diagnostics
-    @staticmethod
     def _result(
+        self,
         res: tuple[CascadeState, list[CascadeState], CascadeState],
         shown: Sequence[Level],
         t0: float,
         alpha: float,
         phase: str,
         text: str,
+        top_is_steady: bool,
     ) -> SolveResult:
         final, others, prefix = res
         iters = final.total_iterations + sum(o.total_iterations - prefix.total_iterations for o in others)
@@ -192,6 +196,8 @@ class ContinuousSolver(HierarchicalSolver):
             phase=phase,
             transition=text,
         )
+        if top_is_steady:   # the top level is not the one in transition (whose blended bounds it follows)
+            self.flag_infeasible(diag, shown[0])
         return SolveResult(final.z, diag)
 
 
@@ -303,7 +309,7 @@ class TransitionStack:
         if len(set(names)) != len(names):
             raise StackError(f"duplicate level names in {names}")
         if on_failure not in ("raise", "hold"):
-            raise ValueError(f"on_failure must be 'raise' or 'hold', got {on_failure!r}")
+            raise SolverOptionError(f"on_failure must be 'raise' or 'hold', got {on_failure!r}")
         self._names = names
         self._projected = list(names)
         self._queue: deque[_Request] = deque()
@@ -386,7 +392,7 @@ class TransitionStack:
     def _duration(duration: float) -> float:
         d = float(duration)
         if not math.isfinite(d) or d < 0.0:
-            raise ValueError(f"duration must be a finite number >= 0 [s], got {duration!r}")
+            raise SolverOptionError(f"duration must be a finite number >= 0 [s], got {duration!r}")
         return d
 
     @staticmethod
@@ -395,7 +401,7 @@ class TransitionStack:
             return -math.inf
         tt = float(t)
         if math.isnan(tt):
-            raise ValueError("t must not be NaN")
+            raise NonFiniteError("t must not be NaN")
         return tt
 
     def _enqueue(self, req: _Request) -> None:
@@ -406,7 +412,7 @@ class TransitionStack:
         """Solve the stack at time ``t`` [s] with the current levels; advance any transition."""
         t = float(t)
         if math.isnan(t):
-            raise ValueError("t must not be NaN")
+            raise NonFiniteError("t must not be NaN")
         if self.direct:
             return self._step_direct(t, levels_by_name)
         if self._running is None:

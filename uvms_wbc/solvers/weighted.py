@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike
 
 from uvms_wbc.exceptions import NonFiniteError, ShapeError
 from uvms_wbc.solvers.diagnostics import CLOSED_FORM, QP, SOLVED, Diagnostics, SolveResult
+from uvms_wbc.solvers.exceptions import SolverOptionError
 from uvms_wbc.solvers.hierarchical import Bounds, CascadeState, HierarchicalSolver, _Workspace, infer_n
 from uvms_wbc.solvers.level import Level
 
@@ -42,7 +43,7 @@ def _row_weights(levels: Sequence[Level], weights: Sequence[float | ArrayLike]) 
         if not np.all(np.isfinite(arr)):
             raise NonFiniteError(f"weight of level {k} ({lev.name!r}) is not finite")
         if np.any(arr <= 0.0):
-            raise ValueError(f"weight of level {k} ({lev.name!r}) must be > 0")
+            raise SolverOptionError(f"weight of level {k} ({lev.name!r}) must be > 0")
         out.append(arr)
     return out
 
@@ -57,7 +58,7 @@ class WeightedSolver:
 
     def __init__(self, n: int, bounds: Bounds = None, *, regularization: float = 1e-6, **options: Any) -> None:
         if not np.isfinite(regularization) or regularization < 0.0:
-            raise ValueError(f"regularization must be a finite number >= 0, got {regularization!r}")
+            raise SolverOptionError(f"regularization must be a finite number >= 0, got {regularization!r}")
         self._engine = HierarchicalSolver(n, bounds, **options)
         self.n = self._engine.n
         self.bounds = self._engine.bounds

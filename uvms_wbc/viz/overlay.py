@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from uvms_wbc.viz.run_data import ReplayRun
+from uvms_wbc.viz.scene_geometry import LEGEND, color_name
 from uvms_wbc.viz.stack_state import STATUS_NAMES, StackState
 
 OVERLAY_ID = "uvms-overlay"
@@ -59,6 +60,7 @@ def overlay_payload(run: ReplayRun, state: StackState | None, rows: np.ndarray, 
         "notes": list(run.notes), "t": _clean(t[rows], 3),
         "events": _events(run),
         "status_names": {str(k): v for k, v in STATUS_NAMES.items()},
+        "legend": [{"color": color_name(c), "text": text} for c, _, text in LEGEND],
     }
     for name in ("force_true", "force_measured", "force_ref"):
         a = run.get(name)
@@ -89,6 +91,7 @@ _STYLE = """
 #uvms-overlay .stopped { color: #ff6060; font-weight: bold; }
 #uvms-overlay .note { color: #c0c0c0; }
 #uvms-overlay .moving { color: #ffd040; }
+#uvms-overlay .swatch { display: inline-block; width: 18px; height: 4px; vertical-align: middle; }
 #uvms-overlay .bar { display: inline-block; height: 9px; background: #f0c000; vertical-align: middle; }
 """
 
@@ -142,6 +145,9 @@ _SCRIPT = """
     var ev = null;
     for (var e = 0; e < D.events.length; e++) { if (D.events[e].t <= D.t[k] + 1e-9) { ev = D.events[e]; } }
     if (ev) { out.push("last event (t = " + num(ev.t, 2) + " s): " + esc(ev.what)); }
+    var keys = (D.legend || []).map(function (l) {
+      return '<span class="swatch" style="background:' + l.color + '"></span> ' + esc(l.text); });
+    if (keys.length) { out.push("colours: " + keys.join("  ")); }
     for (var n = 0; n < D.notes.length; n++) { out.push('<span class="note">note: ' + esc(D.notes[n]) + '</span>'); }
     box.innerHTML = out.join("\\n");
     box.setAttribute("data-frame", String(k));

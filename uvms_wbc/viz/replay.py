@@ -26,7 +26,7 @@ where ``c_I`` is the centre of the scene, so the viewer's orbit target (V's orig
 from __future__ import annotations
 
 import contextlib
-import io
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,12 +37,16 @@ import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
+from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.viz import scene_geometry as geo
+from uvms_wbc.viz.meshcat_server import start_visualizer
 from uvms_wbc.viz.overlay import inject_overlay, overlay_payload
 from uvms_wbc.viz.run_data import ReplayRun, RobotModels, frame_rows, load_replay_run
 from uvms_wbc.viz.stack_state import StackState, stack_state
 
 DEFAULT_FPS = 30.0
+MAX_FPS = 100.0             # the default record rate: more frames would only repeat rows
+MAX_FRAMES = 6000           # about 2 MB of HTML (a 30 s run at 30 fps has 901 frames): longer runs get a lower fps
 FORCE_SCALE = 0.02          # [m / N] arrow length per newton
 FORCE_MIN = 1e-6            # [N] below this the arrow is hidden
 ROOT = "replay"
@@ -126,9 +130,14 @@ def build_replay(run: str | Path | ReplayRun, vis: meshcat.Visualizer, fps: floa
     """Draw ``run`` (a run folder, its ``run.h5`` or a loaded :class:`ReplayRun`) into ``vis`` and load its
     animation. Raises :class:`RunFileError` for a missing, partial or corrupt run (see
     :func:`~uvms_wbc.viz.run_data.load_replay_run`)."""
-    if not fps > 0:
-        raise ValueError(f"fps must be > 0, got {fps}")
+    if not 0 < fps <= MAX_FPS:
+        raise ParameterError(f"fps must be in (0, {MAX_FPS:g}], got {fps}")
     run = run if isinstance(run, ReplayRun) else load_replay_run(run)
+    span_t = float(run.t[-1] - run.t[0])
+    if span_t * fps + 1 > MAX_FRAMES:
+        fps = (MAX_FRAMES - 1) / span_t
+        run.notes.append(f"{span_t:.0f} s of run: replayed at {fps:.2f} frames per second "
+                         f"({MAX_FRAMES} frames at most)")
     robot = run.robot_models()
     state = stack_state(run)
     q = run["q"]
@@ -324,12 +333,9 @@ def _draw_labels(node: meshcat.Visualizer, run: ReplayRun, state: StackState | N
 
 
 # ---------------------------------------------------------------------- servers and files
-def _start_visualizer(quiet: bool) -> meshcat.Visualizer:
-    """A meshcat server of our own (a subprocess listening on 127.0.0.1 only: meshcat's default host)."""
-    if quiet:
-        with contextlib.redirect_stdout(io.StringIO()):
-            return meshcat.Visualizer()
-    return meshcat.Visualizer()
+def _start_visualizer() -> meshcat.Visualizer:
+    """A meshcat server of our own: a subprocess whose web and ZeroMQ sockets listen on 127.0.0.1 only."""
+    return start_visualizer()
 
 
 def _stop_visualizer(vis: meshcat.Visualizer) -> None:
@@ -345,7 +351,7 @@ def _stop_visualizer(vis: meshcat.Visualizer) -> None:
 def replay_html(run: str | Path | ReplayRun, fps: float = DEFAULT_FPS, force_scale: float = FORCE_SCALE) -> str:
     """The replay of ``run`` as one self-contained HTML page (meshcat's ``static_html`` plus the overlay)."""
     run = run if isinstance(run, ReplayRun) else load_replay_run(run)
-    vis = _start_visualizer(quiet=True)
+    vis = _start_visualizer()
     try:
         replay = build_replay(run, vis, fps=fps, force_scale=force_scale)
         page = vis.static_html()
@@ -365,7 +371,13 @@ def write_replay_html(run_dir: str | Path, html_path: str | Path | None = None, 
     out = Path(html_path) if html_path is not None else run.path.parent / "replay.html"
     page = replay_html(run, fps=fps)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(page, encoding="utf-8")
+    partial = out.with_name(f".{out.name}.partial")
+    try:                                     # written whole or not at all (a full disk leaves no torn file)
+        partial.write_text(page, encoding="utf-8")
+        os.replace(partial, out)
+    except OSError:
+        partial.unlink(missing_ok=True)
+        raise
     return out
 
 
@@ -390,7 +402,7 @@ def serve_replay(run_dir: str | Path, open_browser: bool = False, fps: float = D
     text sprites in the scene; the HTML overlay panel exists only in :func:`write_replay_html`'s file.
     """
     run = load_replay_run(run_dir)
-    vis = _start_visualizer(quiet=True)
+    vis = _start_visualizer()
     try:
         replay = build_replay(run, vis, fps=fps)
     except BaseException:
@@ -399,6 +411,7 @@ def serve_replay(run_dir: str | Path, open_browser: bool = False, fps: float = D
     server = ReplayServer(vis.url(), replay)
     print(f"replay of {run.path}: {run.title()}, {len(replay.rows)} frames, {replay.duration:.2f} s")
     print(run.status_line())
+    print("colours: " + "; ".join(f"{name} = {text}" for _, name, text in geo.LEGEND))
     for note in run.notes:
         print(f"note: {note}")
     print(f"meshcat viewer (press play in the Animations panel): {server.url}")

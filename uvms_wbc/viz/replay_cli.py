@@ -15,7 +15,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from uvms_wbc import cli_args
 from uvms_wbc.sim.recorder import RunFileError
+
+MAX_FPS = 100.0     # = uvms_wbc.viz.replay.MAX_FPS (not imported: meshcat loads only when a command runs)
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
@@ -46,24 +49,22 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive(text: str) -> float:
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-    return value
-
-
 def add_replay_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``replay RUN_DIR [--html FILE] [--fps N] [--no-serve] [--open]`` to ``subparsers``; its
     ``func(args)`` returns the exit code (0, or 2 for a missing, partial or corrupt run folder)."""
     p = subparsers.add_parser("replay", help="replay a recorded run in meshcat (live, or as one HTML file)",
                               description="Replay a recorded run in meshcat: a live viewer on 127.0.0.1 "
-                                          "(until Ctrl-C) and/or a self-contained HTML file.")
+                                          "(until Ctrl-C) and/or a self-contained HTML file.",
+                              epilog="examples:\n  uvms-wbc replay runs/transition/cwbc            # live, on "
+                                     "127.0.0.1 only\n  uvms-wbc replay runs/transition/cwbc --no-serve # "
+                                     "writes runs/transition/cwbc/replay.html\n  uvms-wbc replay RUN_DIR --html "
+                                     "run.html --fps 60 --no-serve")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="run folder (holding run.h5)")
-    p.add_argument("--html", type=Path, default=None, metavar="FILE",
+    p.add_argument("--html", type=cli_args.out_file, default=None, metavar="FILE",
                    help="write the offline replay to FILE (with --no-serve and no --html: RUN_DIR/replay.html)")
-    p.add_argument("--fps", type=_positive, default=30.0, metavar="N",
-                   help="animation frames per second of sim time (default 30)")
+    p.add_argument("--fps", type=cli_args.bounded(0.0, MAX_FPS, "frames per second"), default=30.0, metavar="N",
+                   help=f"animation frames per second of sim time, at most {MAX_FPS:g} (the record rate; "
+                        "default 30)")
     p.add_argument("--no-serve", action="store_true", help="write the HTML file only, start no server")
     p.add_argument("--open", action="store_true", help="open the live viewer in the default browser")
     p.set_defaults(func=_cmd_replay)
@@ -72,8 +73,10 @@ def add_replay_parser(subparsers: argparse._SubParsersAction) -> argparse.Argume
 
 def add_plot_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``plot RUN_DIR [--out DIR]`` (the paper-style PNGs of one run) to ``subparsers``."""
-    p = subparsers.add_parser("plot", help="PNG plots of a recorded run (features, quaternion, force, velocities)")
+    p = subparsers.add_parser("plot", help="PNG plots of a recorded run (features, quaternion, force, velocities)",
+                              epilog="example:\n  uvms-wbc plot runs/transition/cwbc --out figures/")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="run folder (holding run.h5)")
-    p.add_argument("--out", type=Path, default=None, metavar="DIR", help="where to write (default: RUN_DIR)")
+    p.add_argument("--out", type=cli_args.out_folder, default=None, metavar="DIR",
+                   help="where to write (default: RUN_DIR)")
     p.set_defaults(func=_cmd_plot)
     return p

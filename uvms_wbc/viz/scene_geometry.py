@@ -26,6 +26,21 @@ TOOL_PATH_COLOR = 0xFF8C00
 TOOL_REF_PATH_COLOR = 0x18A018
 ALPHA_BAR_COLOR = 0xF0C000
 
+#: What each colour of the replay means (colour, its name, what it draws): the legend of the HTML panel and
+#: of the live viewer's console.
+LEGEND = (
+    (TOOL_PATH_COLOR, "orange", "tool tip path (p_tool)"),
+    (TOOL_REF_PATH_COLOR, "green", "tool tip reference, path and marker (p_tool_ref)"),
+    (FORCE_COLOR, "magenta", "contact force on the tool (force_true)"),
+    (FRUSTUM_COLOR, "cyan", "camera field of view"),
+    (TARGET_COLOR, "black", "target points on the wall"),
+)
+
+
+def color_name(color: int) -> str:
+    """``0xFF8C00`` -> ``"#ff8c00"``."""
+    return f"#{color:06x}"
+
 #: Arrow glyph: shaft and head as fractions of the arrow length, radii [m].
 ARROW_SHAFT, ARROW_SHAFT_RADIUS, ARROW_HEAD_RADIUS = 0.75, 0.006, 0.016
 
