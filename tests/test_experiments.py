@@ -1,4 +1,4 @@
-"""The paper's four experiments at full length, asserting the results issue 5 asks for (Sec. 5 of the paper).
+"""The paper's four experiments at full length, asserting the results the README reports (Sec. 5 of the paper).
 
 Each run is the shipped scenario with its own seed; the numbers are those `uvms-wbc compare` prints. A
 change that breaks the physics, the solvers or the controllers shows here as a missed result.

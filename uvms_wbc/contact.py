@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike
 from uvms_wbc.exceptions import NonFiniteError, ParameterError
 from uvms_wbc.validation import as_vector
 
-#: Paper Sec. 5.1 wall (PAPER-EQUATIONS §2).
+#: Paper Sec. 5.1 wall (docs/equations.md §2).
 PAPER_X_E = 1.14  # [m]
 PAPER_STIFFNESS = 1000.0  # [N/m]
 PAPER_DAMPING = 300.0  # [N s/m]

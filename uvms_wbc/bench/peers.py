@@ -45,10 +45,8 @@ CASADI_PLUGINS = ("qpoases", "proxqp", "daqp")
 """CasADi ``conic`` plugins tried: qpOASES (CasADi's classic active-set QP) first."""
 
 _NOT_BESIDE_PIN4 = {
-    "tsid": "TSID: no wheel works beside pin 4.1 (and it has only two strict levels); "
-            "see shared/design/DEPENDENCY-NOTES.md",
-    "placo": "PlaCo 0.10 pins pin==3.8.0, so it cannot share this environment with pin 4.1; "
-             "see shared/design/DEPENDENCY-NOTES.md",
+    "tsid": "TSID: no wheel works beside pin 4.1 (and it has only two strict levels)",
+    "placo": "PlaCo 0.10 pins pin==3.8.0, so it cannot share this environment with pin 4.1",
 }
 
 

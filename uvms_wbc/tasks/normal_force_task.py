@@ -18,7 +18,7 @@ class NormalForceTask(Task):
     ``row = "a_n"`` (the paper): ``J = J_sa[2]``, the rate of the normal image moment, i.e. of the camera's
     distance to the wall. Pressing harder means ``a_n`` falling, hence the minus sign: the paper prints
     ``x_dot = lambda e``, which with ``e = f* - f > 0`` (too little force) would back away from the wall; the
-    extraction lost the sign (PAPER-EQUATIONS §7 notes that it drops them).
+    extraction lost the sign (docs/equations.md §3: it drops them).
 
     ``row = "tool"``: ``J = -n_I^T J_tip`` (minus the tool tip's rate into the wall), the same law on the
     point where the force acts. The two rows agree while E does not rotate; when it does, a camera beside the

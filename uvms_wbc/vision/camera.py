@@ -8,7 +8,7 @@ coordinates ``(x, y) = (X / Z, Y / Z)`` [-] and pixel coordinates
 
 Default camera (:meth:`PinholeCamera.default`): 100 deg horizontal and 100 deg vertical
 field of view on a square 1024 x 1024 sensor, centred principal point, ``z_min`` = 0.02 m.
-Why: PAPER-EQUATIONS §7 needs a wide-angle underwater camera of about 100 deg. The moving
+Why: the paper (docs/equations.md §5) needs a wide-angle underwater camera of about 100 deg. The moving
 contact case (Sec. 5.2) sweeps the target centroid on a 0.3 m circle at 0.35 m depth, i.e.
 up to 40.6 deg off axis along both image axes, and the corners of the 0.10 m default target
 reach 45 deg (normalized coordinate 1.0): a square sensor with 50 deg half-angles keeps them

@@ -28,7 +28,7 @@ target's coordinates relative to the camera: moving the camera along ``+x_A`` de
 finite differences. The chain (14): ``J_sa = L_a J_c^a J_e^c J_E`` for an end-effector LOCAL
 Jacobian ``J_E`` (6, nv).
 
-Offset (PAPER-EQUATIONS §7): with ``offset = (0.86, 0.74)`` the features read in the paper's
+Offset (docs/equations.md §5): with ``offset = (0.86, 0.74)`` the features read in the paper's
 numbers (target on the optical axis at ``(x_n, y_n) = (0.86, 0.74)``), so the paper's
 references apply unchanged. With ``offset = None`` the features are the geometric ones and the
 scene subtracts ``(0.86, 0.74)`` from the paper's tangential references instead.
