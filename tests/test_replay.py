@@ -334,6 +334,8 @@ def test_replay_cli_writes_the_file_and_names_errors(run_dir, tmp_path, capsys):
     args = parser.parse_args(["replay", str(run_dir), "--html", str(out), "--fps", "10", "--no-serve"])
     assert args.func(args) == 0 and out.is_file()
     assert len(_payload(out.read_text())["t"]) == 61                 # 6 s at 10 fps
+    assert f"wrote {out}" in capsys.readouterr().out
+    assert args.func(args) == 0 and f"replaced {out}" in capsys.readouterr().out      # never silently
     copy = tmp_path / "copy"
     shutil.copytree(run_dir, copy)
     args = parser.parse_args(["replay", str(copy), "--no-serve"])

@@ -26,8 +26,11 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
     try:
         if args.html is not None or args.no_serve:
+            folder = args.run_dir if args.run_dir.is_dir() else args.run_dir.parent
+            target = args.html if args.html is not None else folder / "replay.html"
+            existed = target.is_file()
             out = write_replay_html(args.run_dir, args.html, fps=args.fps)
-            print(f"wrote {out} (open it in a browser; it needs no server)")
+            print(f"{'replaced' if existed else 'wrote'} {out} (open it in a browser; it needs no server)")
         if not args.no_serve:
             serve_replay(args.run_dir, open_browser=args.open, fps=args.fps, block=True)
     except RunFileError as exc:
