@@ -17,7 +17,7 @@ from importlib import resources
 from pathlib import Path
 from typing import NoReturn
 
-MAX_SEED = 2**32 - 2        # the force sensor's generator takes seed + 1, numpy's legacy range is < 2**32
+MAX_SEED = 2**32 - 2        # our choice: seed and seed + 1 (the force sensor's) stay 32-bit integers
 
 
 class Parser(argparse.ArgumentParser):
