@@ -89,10 +89,7 @@ class Section:
         if kind == "number":
             return self.number(key.name, default, positive=key.positive, nonnegative=key.nonnegative)
         if kind == "integer":
-            x = self.number(key.name, default, nonnegative=key.nonnegative, positive=key.positive)
-            if x != int(x):
-                raise ParameterError(f"{self.at(key.name)}: expected a whole number, got {x}")
-            return int(x)
+            return self.integer(key.name, default, nonnegative=key.nonnegative, positive=key.positive)
         if kind == "vector":
             return self.vector(key.name, key.size, default, nonnegative=key.nonnegative)
         if kind in ("string", "path"):
@@ -119,6 +116,17 @@ class Section:
             raise ParameterError(f"{self.at(key)}: must be > 0, got {value}")
         if nonnegative and value < 0.0:
             raise ParameterError(f"{self.at(key)}: must be >= 0, got {value}")
+        return value
+
+    def integer(self, key: str, default: Any = None, *, nonnegative: bool = False, positive: bool = False) -> int:
+        """An integer (a number with a fractional part is refused, not truncated)."""
+        value = self._get(key, _REQUIRED if default is None else default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(f"{self.at(key)}: expected an integer, got {value!r}")
+        if nonnegative and value < 0:
+            raise ParameterError(f"{self.at(key)}: must be >= 0, got {value}")
+        if positive and value <= 0:
+            raise ParameterError(f"{self.at(key)}: must be > 0, got {value}")
         return value
 
     def vector(self, key: str, size: int | None = None, default: Any = None, *,

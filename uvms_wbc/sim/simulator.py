@@ -187,7 +187,7 @@ class Simulation:
         }
         if self.scene is not None:
             out.update({"s": ((3,), f8), "s_ref": ((3,), f8), "force_true": ((), f8), "force_measured": ((), f8),
-                        "force_ref": ((), f8), "quat_ee_ref": ((4,), f8), "p_tool": ((3,), f8),
+                        "force_raw": ((), f8), "force_ref": ((), f8), "quat_ee_ref": ((4,), f8), "p_tool": ((3,), f8),
                         "p_tool_ref": ((3,), f8)})
         return out
 
@@ -351,7 +351,8 @@ class Simulation:
                 raise
             raise SimulationError(f"t = {k * self.dt:.3f} s: {reason}") from exc
         except BaseException as exc:    # a bug or Ctrl-C: the file still says the run did not finish
-            complete, reason = False, f"{type(exc).__name__}: {exc}"
+            complete = False
+            reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
             raise
         finally:
             if bar is not None:
@@ -417,7 +418,8 @@ class Simulation:
         if self.scene is not None:
             s_ref = self._features_reference(t)
             quat_ref = self._ee_quaternion_reference(t)
-            row.update(s=obs.s, s_ref=s_ref, force_true=f_true, force_measured=f_meas, force_ref=self.force_ref,
+            row.update(s=obs.s, s_ref=s_ref, force_true=f_true, force_measured=f_meas, force_raw=self.sensor.raw,
+                       force_ref=self.force_ref,
                        quat_ee_ref=quat_ref, p_tool=obs.position(robot.tool_frame_id),
                        p_tool_ref=self._tool_reference(s_ref, quat_ref))
         for name, value in row.items():
