@@ -37,11 +37,11 @@ def test_malformed_toml_is_refused(tmp_path):
 
 
 def test_unknown_and_missing_keys_are_named(tmp_path):
-    with pytest.raises(ex.ParameterError, match=r"missing key 'mass' \(is 'mas' a misspelling"):
+    with pytest.raises(ex.ParameterError, match=r"unknown key\(s\) 'mas' \(is 'mas' a misspelling of 'mass'"):
         load_parameters(_params_with(tmp_path, "mass = 450.0", "mas = 450.0"))
     with pytest.raises(ex.ParameterError, match=r"unknown key.*'colour'"):
         load_parameters(_params_with(tmp_path, "mass = 450.0", "mass = 450.0\ncolour = 1"))
-    with pytest.raises(ex.ParameterError, match=r"vehicle: missing key 'mass'"):
+    with pytest.raises(ex.ParameterError, match=r"vehicle: give mass and inertia together"):
         load_parameters(_params_with(tmp_path, "mass = 450.0", "# no mass"))
 
 

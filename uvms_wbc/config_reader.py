@@ -36,9 +36,11 @@ class Section:
             raise ParameterError(f"{where}: expected a table, got {type(data).__name__}")
         self._data = data
         self._used: set[str] = set()
+        self._asked: set[str] = set()      # optional keys looked for with has(): suggestions for typos
         self.where = where
 
     def has(self, key: str) -> bool:
+        self._asked.add(key)
         return key in self._data
 
     def _get(self, key: str, default: Any) -> Any:
@@ -85,6 +87,13 @@ class Section:
             raise ParameterError(f"{self.where}.{key}: entries must be >= 0, got {value!r}")
         return arr
 
+    def numbers(self, key: str, size: int, *, nonnegative: bool = False) -> np.ndarray:
+        """``size`` numbers: one number for all, or a list of ``size``."""
+        value = self._data.get(key)
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            return np.full(size, self.number(key, nonnegative=nonnegative))
+        return self.vector(key, size, nonnegative=nonnegative)
+
     def matrix(self, key: str, shape: tuple[int | None, int]) -> np.ndarray:
         value = self._get(key, _REQUIRED)
         try:
@@ -121,7 +130,10 @@ class Section:
         """Raise :class:`ParameterError` if the table holds keys that were never read."""
         unknown = sorted(set(self._data) - self._used)
         if unknown:
-            raise ParameterError(f"{self.where}: unknown key(s) {', '.join(repr(k) for k in unknown)}")
+            known = sorted((self._used | self._asked) - set(self._data))
+            close = difflib.get_close_matches(unknown[0], known, n=1)
+            hint = f" (is '{unknown[0]}' a misspelling of '{close[0]}'?)" if close else ""
+            raise ParameterError(f"{self.where}: unknown key(s) {', '.join(repr(k) for k in unknown)}{hint}")
 
 
 _REQUIRED = object()

@@ -34,3 +34,15 @@ class QuaternionNormError(UvmsWbcError, ValueError):
 
 class ThrusterAllocationError(UvmsWbcError):
     """Thrust allocation failed (the QP could not be solved)."""
+
+
+class FrameNotFoundError(ParameterError):
+    """A frame the model needs (end-effector, tool, thruster) is not in the URDF."""
+
+
+class MissingJointLimitError(ModelFileError):
+    """A revolute or prismatic URDF joint has no ``<limit>`` element."""
+
+
+class MasslessBodyError(ModelFileError):
+    """A joint moves no inertia, so the mass matrix is singular."""

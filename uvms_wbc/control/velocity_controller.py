@@ -31,6 +31,14 @@ force task regulate a contact force through velocities.
 Effort limits: the vehicle part ``tau_v`` (a wrench in B) is allocated to the thrusters within their limits;
 the joint part is clipped to the joints' effort limits. Anti-windup: the integral stops on the components
 whose effort saturated (all six vehicle components when any thruster saturates).
+
+Any thruster set: on a vehicle whose thrust map ``B`` has rank < 6 the vehicle part of the error is first
+projected onto the actuated subspace, the range of ``B`` (coordinates in B, the twist's components read as
+the wrench's: ``e_v <- (I - U U^T) e_v`` with ``U`` the left null space of ``B``), so neither the
+proportional nor the integral term asks for what the thrusters cannot give, and the integral cannot wind up
+on the unactuated axes: those are left to the restoring forces. A fully actuated vehicle skips the projection
+(its arithmetic is unchanged). The allocation returns the best bounded least-squares thrust, so the applied
+wrench ``B u`` drops the unactuated part of the request (the model's restoring moment included).
 """
 
 from __future__ import annotations
@@ -60,9 +68,11 @@ class VelocityController:
 
     def __init__(self, model: UVMS, omega: float = 6.5, omega_joints: float = 20.0,
                  kp: float | np.ndarray | None = None, ki: float | np.ndarray | None = None, model_every: int = 1):
-        if model.thrusters is None or model.thrusters.rank < 6:
-            raise ParameterError("the velocity controller needs a fully actuated thruster set (rank 6)")
+        if model.thrusters is None:
+            raise ParameterError("the velocity controller needs thrusters: give [thrusters] in the parameter file")
         nv = model.nv
+        # None on a fully actuated vehicle: no projection, the rank-6 arithmetic as it always was
+        self._actuated = None if model.thrusters.fully_actuated else model.thrusters.actuated_projector()
         w = np.concatenate([np.full(6, omega), np.full(nv - 6, omega_joints)])
         self._omega_q = float(omega_joints)
         self.model = model
@@ -88,6 +98,8 @@ class VelocityController:
     def step(self, q: np.ndarray, v: np.ndarray, zeta_ref: np.ndarray, dt: float) -> ControlOutput:
         """The generalized forces for one control period ``dt`` [s]."""
         e = zeta_ref - v
+        if self._actuated is not None:
+            e[:6] = self._actuated @ e[:6]
         if self._calls % self.model_every == 0 or self._terms is None:
             self._terms = self._model0._dynamics(q, v)   # q, v come from the plant: valid by construction
         self._calls += 1

@@ -3,24 +3,29 @@
 The URDF gives the rigid bodies, joints, limits and geometry; the root becomes a Pinocchio free-flyer.
 Hydrodynamics come from the collision geometry of each body, reduced to cylinders (URDF cylinders exactly,
 boxes, spheres and meshes through the cylinder that fills their bounding box) and the coefficients of the
-parameter file; a ``[vehicle]`` section replaces the estimate for the root body with published numbers.
-Any URDF of a vehicle with a serial arm loads this way; without a parameter file the defaults of
-:class:`~uvms_wbc.model.parameters.UVMSParameters` apply.
+parameter file; a ``[vehicle]`` section replaces the estimate for the root body with published numbers
+(and, with ``mass`` and ``inertia``, the rigid-body data of the vehicle body: the root link and every
+link fixed to it, which Pinocchio merges into one body). Thrusters are listed in the parameter
+file or read from URDF frames. Any URDF of a vehicle with a serial arm loads this way; without a parameter
+file the defaults of :class:`~uvms_wbc.model.parameters.UVMSParameters` apply.
 """
 
 from __future__ import annotations
 
 import importlib.metadata
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from uvms_wbc.exceptions import ModelFileError, ParameterError
+from uvms_wbc.exceptions import MasslessBodyError, ModelFileError, ParameterError
 from uvms_wbc.model import hydrodynamics as hydro
-from uvms_wbc.model.parameters import UVMSParameters, load_parameters
+from uvms_wbc.model.parameters import ThrusterFrames, UVMSParameters, load_parameters
 from uvms_wbc.model.robot import UVMS
+from uvms_wbc.model.thruster_frames import layout_from_frames
 from uvms_wbc.model.urdf_builder import build_uvms_urdf
+from uvms_wbc.model.urdf_text import check_joint_limits
 
 DEFAULT_URDF = "uvms.urdf"
 DEFAULT_PARAMETERS = "uvms.toml"
@@ -64,12 +69,16 @@ def load_uvms(urdf: str | Path | None = None, params: str | Path | UVMSParameter
     elif not isinstance(params, UVMSParameters):
         params = load_parameters(params)
     text = urdf.read_text()
+    check_joint_limits(text, urdf)
     try:
         model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
     except (RuntimeError, ValueError) as exc:
         raise ModelFileError(f"{urdf}: not a valid URDF: {exc}") from exc
     if model.nv <= 6:
         raise ModelFileError(f"{urdf}: the model has no arm joints (nv = {model.nv})")
+    vehicle = params.vehicle
+    if vehicle is not None and vehicle.mass is not None:   # the vehicle body: every link fixed to the root
+        model.inertias[1] = pin.Inertia(vehicle.mass, vehicle.center_of_mass, np.diag(vehicle.inertia))
     g = params.gravity if params.world_frame == "NED" else -params.gravity
     model.gravity = pin.Motion(np.array([0.0, 0.0, g]), np.zeros(3))
 
@@ -84,8 +93,26 @@ def load_uvms(urdf: str | Path | None = None, params: str | Path | UVMSParameter
     except (RuntimeError, ValueError, OSError) as exc:
         raise ModelFileError(f"{urdf}: geometry could not be loaded: {exc}") from exc
     elements = build_elements(model, collision, params)
-    return UVMS(model, visual, elements, params, text)
+    if isinstance(params.thrusters, ThrusterFrames):
+        params = replace(params, thrusters=layout_from_frames(model, params.thrusters))
+    robot = UVMS(model, visual, elements, params, text)
+    check_moving_inertia(robot, urdf)
+    return robot
 
+
+def check_moving_inertia(robot: UVMS, urdf: Path) -> None:
+    """Raise :class:`MasslessBodyError` naming a joint whose motion moves no inertia (rigid or added) at the
+    neutral configuration: its row of the mass matrix is zero, so no dynamics can be solved."""
+    M = robot.mass_matrix(robot.neutral())
+    scale = float(np.abs(np.diag(M)).max())
+    m = robot.model
+    for j in range(2, m.njoints):
+        for iv in range(m.joints[j].idx_v, m.joints[j].idx_v + m.joints[j].nv):
+            if M[iv, iv] <= 1e-12 * scale:
+                children = [m.names[c] for c in range(j, m.njoints) if c == j or m.parents[c] >= j]
+                raise MasslessBodyError(
+                    f"{urdf}: joint '{m.names[j]}' moves no mass or inertia (bodies on it and after it: "
+                    f"{', '.join(children)}): give its child link an <inertial> with mass and inertia")
 
 def build_elements(model: pin.Model, collision: pin.GeometryModel, params: UVMSParameters) -> hydro.HydroElements:
     """One hydrodynamic element per collision geometry (the root body's replaced by ``[vehicle]``)."""
@@ -155,4 +182,6 @@ def urdf_from_parameters(params: UVMSParameters, name: str = "uvms") -> str:
     if params.vehicle is None or params.arm is None:
         raise ParameterError("building a URDF needs both [vehicle] and [arm] sections")
     v = params.vehicle
+    if v.mass is None or v.size is None:
+        raise ParameterError("building a URDF needs [vehicle] mass, inertia and size")
     return build_uvms_urdf(name, v.mass, tuple(v.inertia), tuple(v.size), params.arm)

@@ -1,9 +1,12 @@
 """The UVMS parameter file (TOML) as typed, validated dataclasses.
 
 Only ``[environment]`` is required. ``[vehicle]`` replaces the geometry-based hydrodynamic estimate of the
-root body with published numbers; ``[arm]`` holds the DH table our URDF is generated from and the joint
-friction; ``[links]`` the cylinder-model coefficients; ``[thrusters]`` and ``[bounds]`` what their names say;
-``[frames]`` the names of the end-effector and tool frames. See ``models/uvms.toml`` for every key.
+root body with published numbers (its ``mass`` and ``inertia`` are optional: given, they replace the URDF's
+inertial data of the vehicle body; absent, the URDF's stand); ``[arm]`` holds the DH table our URDF is generated
+from and the joint friction; ``[links]`` the cylinder-model coefficients; ``[thrusters]`` either lists
+positions and directions in B or names URDF frames whose axis the thrust acts along; ``[bounds]`` what its
+name says; ``[frames]`` the names of the end-effector and tool frames. See ``models/uvms.toml`` for every
+key and ``models/falcon_bravo7.toml`` for thrusters read from URDF frames.
 """
 
 from __future__ import annotations
@@ -20,16 +23,25 @@ from uvms_wbc.model.urdf_builder import ArmGeometry
 
 @dataclass(frozen=True)
 class VehicleParameters:
-    """Published rigid-body and hydrodynamic data of the vehicle, in B (origin at the CoM)."""
+    """Published rigid-body and hydrodynamic data of the vehicle, in B (the URDF root link's frame).
 
-    mass: float                       # [kg]
-    inertia: np.ndarray               # (3,) [kg m^2] principal, about the CoM
+    The vehicle body is the root link with every link fixed to it (as Pinocchio merges them). When ``mass``
+    is given, ``mass``, ``inertia`` (principal, along B's axes, about the centre of mass) and
+    ``center_of_mass`` replace the URDF's inertial data of that body (``None``: the URDF's stand). The added
+    mass and damping act at B's origin; buoyancy at ``center_of_buoyancy``; together they replace the
+    geometry estimate of every collision body of the vehicle body. ``size`` is the hull box of a generated
+    URDF (geometry only).
+    """
+
     added_mass: np.ndarray            # (6,) diagonal [kg x3, kg m^2 x3]
     linear_damping: np.ndarray        # (6,) [N s/m x3, N m s x3]
     quadratic_damping: np.ndarray     # (6,) [N s^2/m^2 x3, N m s^2 x3]
     center_of_buoyancy: np.ndarray    # (3,) [m] in B
     buoyancy: float                   # [N]
-    size: np.ndarray                  # (3,) [m] hull box, geometry only
+    mass: float | None = None         # [kg]
+    inertia: np.ndarray | None = None  # (3,) [kg m^2] principal, about the CoM
+    center_of_mass: np.ndarray = field(default_factory=lambda: np.zeros(3))   # (3,) [m] in B
+    size: np.ndarray | None = None    # (3,) [m] hull box, geometry only
 
 
 @dataclass(frozen=True)
@@ -51,6 +63,24 @@ class ThrusterLayout:
     min_thrust: np.ndarray    # (k,) [N]
     max_thrust: np.ndarray    # (k,) [N]
     time_constant: float = 0.0  # [s] first-order lag of the delivered thrust (0: instantaneous)
+
+
+@dataclass(frozen=True)
+class ThrusterFrames:
+    """Thrusters named by URDF frames fixed to the vehicle: each pushes along ``axis`` of its frame.
+
+    The loader turns this into a :class:`ThrusterLayout` (positions and directions in B) with the model.
+    """
+
+    frames: tuple[str, ...]
+    axis: str                 # "x", "y", "z", "-x", "-y" or "-z"
+    min_thrust: np.ndarray    # (k,) [N]
+    max_thrust: np.ndarray    # (k,) [N]
+    time_constant: float = 0.0  # [s]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return self.frames
 
 
 @dataclass(frozen=True)
@@ -76,7 +106,7 @@ class UVMSParameters:
     arm: ArmGeometry | None = None
     joint_friction: np.ndarray | None = None   # (n,) [N m s]
     links: LinkCoefficients = field(default_factory=LinkCoefficients)
-    thrusters: ThrusterLayout | None = None
+    thrusters: ThrusterLayout | ThrusterFrames | None = None
     bounds: VehicleBounds = field(default_factory=VehicleBounds)
     ee_frame: str = "E"
     tool_frame: str | None = "tool_tip"
@@ -114,17 +144,24 @@ def load_parameters(path: str | Path) -> UVMSParameters:
 def _vehicle(s: Section | None) -> VehicleParameters | None:
     if s is None:
         return None
+    mass = s.number("mass", positive=True) if s.has("mass") else None
+    inertia = s.vector("inertia", 3, nonnegative=True) if s.has("inertia") else None
+    com_given = s.has("center_of_mass")
     v = VehicleParameters(
-        mass=s.number("mass", positive=True),
-        inertia=s.vector("inertia", 3, nonnegative=True),
         added_mass=s.vector("added_mass", 6, nonnegative=True),
         linear_damping=s.vector("linear_damping", 6, nonnegative=True),
         quadratic_damping=s.vector("quadratic_damping", 6, nonnegative=True),
         center_of_buoyancy=s.vector("center_of_buoyancy", 3),
         buoyancy=s.number("buoyancy", nonnegative=True),
-        size=s.vector("size", 3, nonnegative=True),
+        mass=mass, inertia=inertia,
+        center_of_mass=s.vector("center_of_mass", 3, default=[0.0, 0.0, 0.0]),
+        size=s.vector("size", 3, nonnegative=True) if s.has("size") else None,
     )
     s.finish()
+    if (mass is None) != (inertia is None):
+        raise ParameterError(f"{s.where}: give mass and inertia together (or neither: the URDF's stand)")
+    if mass is None and com_given:
+        raise ParameterError(f"{s.where}.center_of_mass: only with mass and inertia")
     return v
 
 
@@ -166,9 +203,26 @@ def _links(s: Section | None) -> LinkCoefficients:
     return c
 
 
-def _thrusters(s: Section | None) -> ThrusterLayout | None:
+_AXES = ("x", "y", "z", "-x", "-y", "-z")
+
+
+def _thrusters(s: Section | None) -> ThrusterLayout | ThrusterFrames | None:
     if s is None:
         return None
+    if s.has("frames"):
+        if s.has("names") or s.has("positions") or s.has("directions"):
+            raise ParameterError(f"{s.where}: give either frames (and axis) or names, positions and directions")
+        frames = s.strings("frames")
+        k = len(frames)
+        if k == 0 or len(set(frames)) != k:
+            raise ParameterError(f"{s.where}.frames: needs one or more distinct frame names, got {frames}")
+        axis = s.string("axis", default="x", choices=_AXES)
+        lo, hi = s.numbers("min_thrust", k), s.numbers("max_thrust", k)
+        if np.any(lo > hi):
+            raise ParameterError(f"{s.where}: min_thrust exceeds max_thrust")
+        lag = s.number("time_constant", default=0.0, nonnegative=True)
+        s.finish()
+        return ThrusterFrames(tuple(frames), axis, lo, hi, lag)
     names = s.strings("names")
     k = len(names)
     pos = s.matrix("positions", (k, 3))
@@ -177,7 +231,7 @@ def _thrusters(s: Section | None) -> ThrusterLayout | None:
     if np.any(np.abs(norms - 1.0) > 1e-6):
         bad = names[int(np.argmax(np.abs(norms - 1.0)))]
         raise ParameterError(f"{s.where}.directions: thruster '{bad}' direction is not a unit vector")
-    lo, hi = s.vector("min_thrust", k), s.vector("max_thrust", k)
+    lo, hi = s.numbers("min_thrust", k), s.numbers("max_thrust", k)
     if np.any(lo > hi):
         raise ParameterError(f"{s.where}: min_thrust exceeds max_thrust")
     lag = s.number("time_constant", default=0.0, nonnegative=True)

@@ -16,10 +16,10 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 
-from uvms_wbc.exceptions import ParameterError, QuaternionNormError
+from uvms_wbc.exceptions import FrameNotFoundError, ParameterError, QuaternionNormError
 from uvms_wbc.model import hydrodynamics as hydro
 from uvms_wbc.model.bounds import Bounds
-from uvms_wbc.model.parameters import UVMSParameters
+from uvms_wbc.model.parameters import ThrusterLayout, UVMSParameters
 from uvms_wbc.model.thrusters import ThrusterSet
 from uvms_wbc.validation import as_vector
 
@@ -44,12 +44,14 @@ class UVMS:
         self.gravity_I = model.gravity.linear.copy()
         self.ee_frame = params.ee_frame
         self.tool_frame = params.tool_frame
-        self.ee_frame_id = self._frame_id(params.ee_frame)
-        self.tool_frame_id = self._frame_id(params.tool_frame) if params.tool_frame else None
+        self.ee_frame_id = self._named_frame(params.ee_frame, "end-effector", "ee")
+        self.tool_frame_id = self._named_frame(params.tool_frame, "tool", "tool") if params.tool_frame else None
         fr = params.joint_friction if params.joint_friction is not None else np.zeros(self.n_joints)
         if fr.size != self.n_joints:
             raise ParameterError(f"joint_friction has {fr.size} entries, the model has {self.n_joints} joints")
         self.joint_friction = np.asarray(fr, float)
+        if params.thrusters is not None and not isinstance(params.thrusters, ThrusterLayout):
+            raise ParameterError("thrusters given by URDF frames must be resolved by load_uvms first")
         self.thrusters = ThrusterSet(params.thrusters) if params.thrusters is not None else None
         self.bounds = self._make_bounds()
         # element bookkeeping for the vectorised hydrodynamics
@@ -64,8 +66,16 @@ class UVMS:
     # ------------------------------------------------------------------ construction helpers
     def _frame_id(self, name: str) -> int:
         if not self.model.existFrame(name):
-            raise ParameterError(f"frame '{name}' is not in the model (frames: "
-                                 f"{', '.join(f.name for f in self.model.frames)})")
+            raise FrameNotFoundError(f"frame '{name}' is not in the model (frames: {self._frame_names()})")
+        return self.model.getFrameId(name)
+
+    def _frame_names(self) -> str:
+        return ", ".join(f.name for f in self.model.frames if f.name != "universe")
+
+    def _named_frame(self, name: str, role: str, key: str) -> int:
+        if not self.model.existFrame(name):
+            raise FrameNotFoundError(f"{role} frame '{name}' is not in the URDF: set [frames] {key} in the "
+                                     f"parameter file to one of {self._frame_names()}")
         return self.model.getFrameId(name)
 
     def _make_bounds(self) -> Bounds:
@@ -73,10 +83,7 @@ class UVMS:
         n = self.n_joints
         vel_joint = m.velocityLimit[6:]
         eff_joint = m.effortLimit[6:]
-        if self.thrusters is not None and self.thrusters.rank == 6 and self.thrusters.count == 6:
-            cap = self.thrusters.axis_capability()
-        else:
-            cap = np.full(6, np.inf)
+        cap = self.thrusters.axis_capability() if self.thrusters is not None else np.full(6, np.inf)
         vel = np.concatenate([b.linear_velocity_limit, b.angular_velocity_limit, vel_joint])
         eff = np.concatenate([cap, eff_joint])
         lo, hi = np.full(n, -np.pi), np.full(n, np.pi)      # continuous joints: one turn either way

@@ -1,11 +1,19 @@
 """Thrusters: the thrust map ``tau_v = B u`` and allocation of a vehicle wrench within thrust limits.
 
-Allocation: when ``B`` is square and invertible and ``B^-1 tau`` respects the limits, that is the answer
-(exact, no QP). Otherwise a small box-constrained least-squares QP, solved with ProxSuite,
+``B`` (6, k) may have any number of columns and any rank: a vehicle whose thrusters do not span all six
+axes (rank < 6) has *unactuated* wrench directions, the left null space of ``B``
+(:func:`unactuated_directions`), which the restoring forces must carry.
+
+Allocation is the bounded least-squares problem
 
     min_u ||B u - tau||^2 + eps ||u||^2    s.t.  u_min <= u <= u_max,
 
-gives the closest achievable wrench; the result reports which thrusters saturated and the wrench error.
+solved exactly. First the cheap path: ``u = B^+ tau`` (``B^-1`` when B is square and invertible, else the
+minimum-norm pseudo-inverse), the unconstrained optimum, is the answer when it respects the limits. Otherwise
+the bounded problem goes to an active-set solver (bounded-variable least squares, Stark and Parker 1995:
+exact after finitely many active-set changes, no iteration cap reached on these few-variable problems); the
+``eps`` term picks the least-effort answer when thrusters are redundant. The result reports which
+thrusters saturated; its ``wrench`` is what the thrusts deliver, ``B u``, never the request.
 """
 
 from __future__ import annotations
@@ -13,14 +21,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import proxsuite
+from scipy.optimize import linprog, lsq_linear
 
 from uvms_wbc.exceptions import ThrusterAllocationError
 from uvms_wbc.model.parameters import ThrusterLayout
 from uvms_wbc.validation import as_vector
 
-_EPS = 1e-9           # regularisation of the allocation QP (makes it strictly convex)
+_EPS = 1e-9           # regularisation of the bounded least squares (a unique, least-effort answer)
 _SAT_TOL = 1e-6       # [N] a command this close to a limit counts as saturated
+_RANK_TOL = 1e-9      # a singular value of B below this times the largest counts as zero
+_BVLS_TOL = 1e-12     # KKT tolerance of the active-set solver (relative, scipy's definition)
+_BVLS_MAX_ITER = 1000  # far above what k <= ~20 variables need: active-set changes are finite
 
 
 @dataclass(frozen=True)
@@ -63,55 +74,84 @@ class ThrusterSet:
         self.min_thrust = layout.min_thrust.copy()
         self.max_thrust = layout.max_thrust.copy()
         self.count = len(layout.names)
-        self.rank = int(np.linalg.matrix_rank(self.matrix))
-        self.unactuated_basis = unactuated_directions(self.matrix)
-        self._inverse = np.linalg.inv(self.matrix) if self.count == 6 and self.rank == 6 else None
-        self._qp = None
+        self.unactuated_basis = unactuated_directions(self.matrix, _RANK_TOL)
+        self.rank = 6 - self.unactuated_basis.shape[1]
+        self._square = self.count == 6 and self.rank == 6
+        self._inverse = (np.linalg.inv(self.matrix) if self._square
+                         else np.linalg.pinv(self.matrix, rcond=_RANK_TOL))
+        self._augmented = np.vstack([self.matrix, np.sqrt(_EPS) * np.eye(self.count)])
+
+    @property
+    def fully_actuated(self) -> bool:
+        """True when the thrusters can produce every body wrench (rank 6)."""
+        return self.rank == 6
 
     def wrench(self, thrust: np.ndarray) -> np.ndarray:
         """Body wrench in B produced by commands ``thrust`` (k,)."""
         return self.matrix @ as_vector(thrust, self.count, "thrust")
 
+    def actuated_projector(self) -> np.ndarray:
+        """(6, 6) orthogonal projector onto the wrenches in B the thrusters can produce (range of B)."""
+        U = self.unactuated_basis
+        return np.eye(6) - U @ U.T
+
     def axis_capability(self) -> np.ndarray:
-        """(6,) largest wrench magnitude along each B axis alone (others zero) within the limits."""
-        if self._inverse is None:
-            raise ThrusterAllocationError("axis capability needs a square, full-rank thrust map")
+        """(6,) largest wrench component along each B axis [N, N m] the thrusters deliver within their limits.
+
+        Along axis ``i`` the thrusters are asked for ``t d_i`` with ``d_i = P e_i``, the producible part of the
+        unit wrench ``e_i`` (``P``: :meth:`actuated_projector`; ``d_i = e_i`` on a fully actuated vehicle, so the
+        other components stay zero), and the capability is ``t* P_ii`` for the largest ``t*`` the limits allow,
+        the smaller of the two signs. An axis that no thrust combination reaches (``P_ii = 0``) gets 0. Square
+        invertible maps use the closed form ``u = t B^-1 e_i``; any other map one linear programme per sign.
+        """
         caps = np.empty(6)
+        P = self.actuated_projector()
         for i in range(6):
-            u = self._inverse[:, i]
-            with np.errstate(divide="ignore"):
-                pos = np.where(u > 0, self.max_thrust / u, np.where(u < 0, self.min_thrust / u, np.inf))
-                neg = np.where(u > 0, -self.min_thrust / u, np.where(u < 0, -self.max_thrust / u, np.inf))
-            caps[i] = min(pos.min(), neg.min())
+            if self._square:
+                caps[i] = self._closed_form_capability(self._inverse[:, i])
+            elif P[i, i] < 1e-9:
+                caps[i] = 0.0
+            else:
+                caps[i] = P[i, i] * min(self._lp_capability(P[:, i], sign) for sign in (1.0, -1.0))
         return caps
+
+    def _closed_form_capability(self, u: np.ndarray) -> float:
+        with np.errstate(divide="ignore"):
+            pos = np.where(u > 0, self.max_thrust / u, np.where(u < 0, self.min_thrust / u, np.inf))
+            neg = np.where(u > 0, -self.min_thrust / u, np.where(u < 0, -self.max_thrust / u, np.inf))
+        return float(min(pos.min(), neg.min()))
+
+    def _lp_capability(self, direction: np.ndarray, sign: float) -> float:
+        """``max t`` s.t. ``B u = sign t direction``, ``u`` within the limits (variables ``[u, t]``)."""
+        k = self.count
+        cost = np.zeros(k + 1)
+        cost[-1] = -1.0
+        a_eq = np.hstack([self.matrix, -sign * direction[:, None]])
+        bounds = [(float(lo), float(hi)) for lo, hi in zip(self.min_thrust, self.max_thrust, strict=True)]
+        res = linprog(cost, A_eq=a_eq, b_eq=np.zeros(6), bounds=[*bounds, (0.0, None)], method="highs")
+        if res.status == 3:        # unbounded: unlimited thrusters along this direction
+            return np.inf
+        if res.status != 0:
+            raise ThrusterAllocationError(f"axis capability LP failed: {res.message}")
+        return float(res.x[-1])
 
     def allocate(self, wrench: np.ndarray) -> Allocation:
         """Thruster commands for the requested body wrench (6,) in B, within the limits."""
         tau = as_vector(wrench, 6, "wrench")
-        if self._inverse is not None:
-            u = self._inverse @ tau
-            if np.all(u <= self.max_thrust) and np.all(u >= self.min_thrust):
-                return Allocation(u, tau.copy(), tau, np.zeros(self.count, bool), 0.0)
-        u = self._solve_qp(tau)
+        u = self._inverse @ tau
+        if np.all(u <= self.max_thrust) and np.all(u >= self.min_thrust):
+            achieved = self.matrix @ u
+            return Allocation(u, achieved, tau, np.zeros(self.count, bool), float(np.linalg.norm(achieved - tau)))
+        u = self._bounded_least_squares(tau)
         achieved = self.matrix @ u
         sat = (u >= self.max_thrust - _SAT_TOL) | (u <= self.min_thrust + _SAT_TOL)
         return Allocation(u, achieved, tau, sat, float(np.linalg.norm(achieved - tau)))
 
-    def _solve_qp(self, tau: np.ndarray) -> np.ndarray:
-        B = self.matrix
-        H = B.T @ B + _EPS * np.eye(self.count)
-        g = -B.T @ tau
-        if self._qp is None:
-            qp = proxsuite.proxqp.dense.QP(self.count, 0, 0, True)
-            qp.settings.eps_abs = 1e-9
-            qp.settings.max_iter = 1000
-            qp.init(H, g, None, None, None, None, None, self.min_thrust, self.max_thrust)
-            self._qp = qp
-        else:
-            self._qp.update(g=g)
-        self._qp.solve()
-        status = self._qp.results.info.status
-        if status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
-            raise ThrusterAllocationError(f"thrust allocation QP failed: {status}")
-        u = np.clip(self._qp.results.x, self.min_thrust, self.max_thrust)
-        return u
+    def _bounded_least_squares(self, tau: np.ndarray) -> np.ndarray:
+        """The exact optimum of the regularised bounded least squares (active-set BVLS)."""
+        b = np.concatenate([tau, np.zeros(self.count)])
+        res = lsq_linear(self._augmented, b, bounds=(self.min_thrust, self.max_thrust), method="bvls",
+                         tol=_BVLS_TOL, max_iter=_BVLS_MAX_ITER)
+        if res.status < 1:
+            raise ThrusterAllocationError(f"thrust allocation did not converge: {res.message}")
+        return np.clip(res.x, self.min_thrust, self.max_thrust)
