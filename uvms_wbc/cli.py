@@ -36,6 +36,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
     else:
         print("  thrusters: none defined")
     q, v = default_initial_state(robot)
+    _print_actuation_and_trim(robot, robot.joint_angles(q) if args.joints is None else args.joints)
     trace = free_decay(robot, q, v, duration=args.duration)
     print(f"\nfree decay for {args.duration:g} s from surge 0.5 m/s, yaw 0.2 rad/s, joints 0.3 rad/s (RK4, 1 ms):")
     print(f"  {'t [s]':>6s} {'kinetic [J]':>12s} {'potential [J]':>14s} {'total [J]':>11s}")
@@ -45,6 +46,37 @@ def _cmd_info(args: argparse.Namespace) -> int:
     print(f"  dissipated by damping and friction: {lost:.4f} J "
           f"({100 * lost / trace.kinetic[0]:.1f} % of the initial kinetic energy)")
     return 0
+
+
+def _float_list(text: str) -> np.ndarray:
+    try:
+        return np.array([float(x) for x in text.split(",")])
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from exc
+
+
+def _print_actuation_and_trim(robot, joints: np.ndarray) -> None:
+    from uvms_wbc.model.trim import trim_report, unactuated_axes
+
+    weak = [(name, frac) for name, frac in unactuated_axes(robot) if frac < 0.5]
+    if robot.thrusters is not None and robot.thrusters.rank < 6:
+        U = robot.thrusters.unactuated_basis
+        print(f"  unactuated wrench directions in B (left null space of the thrust map, {U.shape[1]}), "
+              "left to the restoring forces:")
+        for u in U.T:
+            print("    [" + " ".join(f"{x:+.3f}" for x in u) + "]  (Fx Fy Fz Mx My Mz)")
+        print("  mostly unactuated axes (actuated fraction < 0.5): "
+              + ", ".join(f"{name} {frac:.2f}" for name, frac in weak))
+    elif robot.thrusters is not None:
+        print("  fully actuated: the thrusters produce every body wrench")
+    trim = trim_report(robot, joints)
+    tilt = np.rad2deg(trim.equilibrium_tilt)
+    print(f"  trim at level, joints [{', '.join(f'{x:.3g}' for x in joints)}] rad: restoring moment roll "
+          f"{trim.moment_at_level[0]:+.2f} N m, pitch {trim.moment_at_level[1]:+.2f} N m; stiffness "
+          f"{trim.stiffness[0]:.1f}, {trim.stiffness[1]:.1f} N m/rad; equilibrium tilt {tilt[0]:+.1f}, "
+          f"{tilt[1]:+.1f} deg")
+    for text in trim.warnings:
+        print(f"  WARNING: {text}")
 
 
 def _print_metrics(label: str, m: dict) -> None:
@@ -145,6 +177,8 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--urdf", default=None, help="URDF of another UVMS (default: the paper's)")
     info.add_argument("--params", default=None, help="its parameter file (TOML)")
     info.add_argument("--duration", type=float, default=1.0, help="free-decay duration [s]")
+    info.add_argument("--joints", type=_float_list, default=None,
+                      help="arm posture of the trim check, comma-separated [rad] (default: the free decay's)")
     info.set_defaults(func=_cmd_info)
 
     run = sub.add_parser("run", help="run a scenario (no argument: the paper's Sec. 5.4 CWBC vs HWBC comparison)")

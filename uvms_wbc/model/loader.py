@@ -109,10 +109,12 @@ def check_moving_inertia(robot: UVMS, urdf: Path) -> None:
     for j in range(2, m.njoints):
         for iv in range(m.joints[j].idx_v, m.joints[j].idx_v + m.joints[j].nv):
             if M[iv, iv] <= 1e-12 * scale:
-                children = [m.names[c] for c in range(j, m.njoints) if c == j or m.parents[c] >= j]
+                subtree = subtree_of(m, j)
+                links = [f.name for f in m.frames if f.type == pin.FrameType.BODY and f.parentJoint in subtree]
                 raise MasslessBodyError(
-                    f"{urdf}: joint '{m.names[j]}' moves no mass or inertia (bodies on it and after it: "
-                    f"{', '.join(children)}): give its child link an <inertial> with mass and inertia")
+                    f"{urdf}: joint '{m.names[j]}' moves no mass or inertia (links moving with it: "
+                    f"{', '.join(links)}): give its child link an <inertial> with mass and inertia")
+
 
 def build_elements(model: pin.Model, collision: pin.GeometryModel, params: UVMSParameters) -> hydro.HydroElements:
     """One hydrodynamic element per collision geometry (the root body's replaced by ``[vehicle]``)."""
@@ -150,6 +152,15 @@ def build_elements(model: pin.Model, collision: pin.GeometryModel, params: UVMSP
         added_mass=np.array(added), linear_damping=np.array(lin), quadratic_damping=np.array(quad),
         volume=np.array(vol, dtype=float), center_of_buoyancy=np.array(cob, dtype=float),
     )
+
+
+def subtree_of(model: pin.Model, joint: int) -> set[int]:
+    """The joint indices of ``joint`` and every joint after it in the kinematic tree."""
+    out = {joint}
+    for c in range(joint + 1, model.njoints):
+        if model.parents[c] in out:
+            out.add(c)
+    return out
 
 
 def _equivalent_cylinder(go: pin.GeometryObject) -> hydro.Cylinder:
