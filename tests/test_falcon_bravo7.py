@@ -21,10 +21,11 @@ def falcon():
 def test_falcon_loads_as_a_free_flyer_with_hydrodynamics(falcon):
     assert falcon.nv == 12 and falcon.n_joints == 6
     assert falcon.nq == 7 + 6 + 3           # three continuous joints take (cos, sin) each
-    assert falcon.hydro.count >= 8          # hull pieces, floaters and every arm link
+    assert falcon.hydro.names[0] == "vehicle"     # [vehicle] stands for the hull, skid and floaters
+    assert falcon.hydro.count >= 8          # the vehicle and every moving arm link
     assert np.all(falcon.hydro.volume > 0.0)
     assert falcon.gravity_I[2] < 0.0        # ENU
-    assert falcon.thrusters is None
+    assert falcon.thrusters.count == 5 and falcon.thrusters.rank == 4
 
 
 @pytest.mark.parametrize("seed", range(3))
