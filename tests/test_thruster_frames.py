@@ -65,16 +65,12 @@ def _with_thrusters(tmp_path, block: str):
     return path
 
 
-def test_thruster_frame_errors_are_named(tmp_path):
-    with pytest.raises(ex.FrameNotFoundError, match="'nozzle' is not a frame"):
-        load_uvms(URDF, _with_thrusters(tmp_path, '[thrusters]\nframes = ["nozzle"]\nmax_thrust = 1.0\n'
-                                                  'min_thrust = -1.0\n'))
-    with pytest.raises(ex.ParameterError, match="'link3' moves with joint 'joint2'"):
-        load_uvms(URDF, _with_thrusters(tmp_path, '[thrusters]\nframes = ["link3"]\nmax_thrust = 1.0\n'
-                                                  'min_thrust = -1.0\n'))
-    with pytest.raises(ex.ParameterError, match="either frames"):
-        load_uvms(URDF, _with_thrusters(tmp_path, '[thrusters]\nframes = ["falcon"]\nnames = ["a"]\n'
-                                                  'max_thrust = 1.0\nmin_thrust = -1.0\n'))
-    with pytest.raises(ex.ParameterError, match="axis: must be one of"):
-        load_uvms(URDF, _with_thrusters(tmp_path, '[thrusters]\nframes = ["falcon"]\naxis = "w"\n'
-                                                  'max_thrust = 1.0\nmin_thrust = -1.0\n'))
+@pytest.mark.parametrize(("keys", "error", "message"), [
+    ('frames = ["nozzle"]', ex.FrameNotFoundError, "'nozzle' is not a frame"),
+    ('frames = ["link3"]', ex.ParameterError, "'link3' moves with joint 'joint2'"),
+    ('frames = ["falcon"]\nnames = ["a"]', ex.ParameterError, "either frames"),
+    ('frames = ["falcon"]\naxis = "w"', ex.ParameterError, "axis: must be one of"),
+])
+def test_thruster_frame_errors_are_named(tmp_path, keys, error, message):
+    with pytest.raises(error, match=message):
+        load_uvms(URDF, _with_thrusters(tmp_path, f"[thrusters]\n{keys}\nmax_thrust = 1.0\nmin_thrust = -1.0\n"))
