@@ -37,7 +37,7 @@ def test_malformed_toml_is_refused(tmp_path):
 
 
 def test_unknown_and_missing_keys_are_named(tmp_path):
-    with pytest.raises(ex.ParameterError, match=r"unknown key\(s\) 'mas' \(is 'mas' a misspelling of 'mass'"):
+    with pytest.raises(ex.ParameterError, match=r"unknown key\(s\) 'mas' \(did you mean 'mass'\?\)"):
         load_parameters(_params_with(tmp_path, "mass = 450.0", "mas = 450.0"))
     with pytest.raises(ex.ParameterError, match=r"unknown key.*'colour'"):
         load_parameters(_params_with(tmp_path, "mass = 450.0", "mass = 450.0\ncolour = 1"))
