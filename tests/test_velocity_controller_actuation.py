@@ -28,11 +28,15 @@ def test_integral_does_not_wind_up_on_unactuated_axes(falcon):
     dt = 1e-3
     for _ in range(200):
         assert not ctrl.step(q, np.zeros(falcon.nv), ref, dt).allocation.any_saturated
+    # no integral action along U: U^T M_vv integral = 0 (M_vv: the vehicle block of the controller's model)
     U = falcon.thrusters.unactuated_basis
-    np.testing.assert_allclose(U.T @ ctrl.integral[:6], 0.0, atol=1e-12)
-    # the actuated part integrates as it would on a fully actuated vehicle: 200 steps of the projected error
-    P = np.eye(6) - U @ U.T
-    np.testing.assert_allclose(ctrl.integral[:6], 200 * dt * (P @ ref[:6]), rtol=1e-9, atol=1e-12)
+    M = falcon.with_options(friction=False).mass_matrix(q)[:6, :6]
+    np.testing.assert_allclose(U.T @ M @ ctrl.integral[:6], 0.0, atol=1e-12)
+    # the rest integrates as on a fully actuated vehicle: 200 steps of the error less its unactuated part,
+    # the oblique projection I - M^-1 U U^T M written out here
+    keep = np.eye(6) - np.linalg.solve(M, U) @ U.T @ M
+    np.testing.assert_allclose(ctrl.integral[:6], 200 * dt * (keep @ ref[:6]), rtol=1e-9, atol=1e-12)
+    assert np.linalg.norm(ctrl.integral[:6]) > 0.5 * 200 * dt * np.linalg.norm(ref[:6])
 
 
 def test_fully_actuated_vehicle_keeps_the_unprojected_integral(robot):
@@ -75,4 +79,5 @@ def test_falcon_closed_loop_holds_roll_and_pitch_by_the_restoring_moments(falcon
     np.testing.assert_allclose(last.mean(axis=0), predicted, atol=0.5)
     assert np.all(np.ptp(last, axis=0) < 1.5)
     U = falcon.thrusters.unactuated_basis
-    np.testing.assert_allclose(U.T @ ctrl.integral[:6], 0.0, atol=1e-12)
+    M = falcon.with_options(friction=False).mass_matrix(plant.q)[:6, :6]    # the last step's model
+    np.testing.assert_allclose(U.T @ M @ ctrl.integral[:6], 0.0, atol=1e-9)

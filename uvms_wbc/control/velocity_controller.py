@@ -32,13 +32,19 @@ Effort limits: the vehicle part ``tau_v`` (a wrench in B) is allocated to the th
 the joint part is clipped to the joints' effort limits. Anti-windup: the integral stops on the components
 whose effort saturated (all six vehicle components when any thruster saturates).
 
-Any thruster set: on a vehicle whose thrust map ``B`` has rank < 6 the vehicle part of the error is first
-projected onto the actuated subspace, the range of ``B`` (coordinates in B, the twist's components read as
-the wrench's: ``e_v <- (I - U U^T) e_v`` with ``U`` the left null space of ``B``), so neither the
-proportional nor the integral term asks for what the thrusters cannot give, and the integral cannot wind up
-on the unactuated axes: those are left to the restoring forces. A fully actuated vehicle skips the projection
-(its arithmetic is unchanged). The allocation returns the best bounded least-squares thrust, so the applied
-wrench ``B u`` drops the unactuated part of the request (the model's restoring moment included).
+Any thruster set: a vehicle whose thrust map ``B`` has rank < 6 cannot produce the wrenches of ``U``, the
+left null space of ``B``; the allocation (the best bounded least-squares thrust) drops them from the request,
+so they are left to the restoring forces. The velocity errors those wrenches alone would correct are the
+directions ``M_vv^-1 U`` (``M_vv``: the model's vehicle block of the mass matrix): the vehicle part of the
+error, and of the integral, is projected off them,
+
+    e_v <- e_v - M_vv^-1 U U^T M_vv e_v      (so U^T M_vv e_v = 0 after it),
+
+an oblique projection that leaves ``M_vv e_v`` with exactly the part the allocation delivers: the
+proportional action is what it would be without it, and the integral cannot wind up on the unactuated axes.
+(With the vehicle gains equal on its six components, the default; a Euclidean projection of the velocity
+error would instead mix the roll rate into the sway request through ``U``'s force components.) A fully
+actuated vehicle skips the projection: its arithmetic is unchanged.
 """
 
 from __future__ import annotations
@@ -72,7 +78,8 @@ class VelocityController:
             raise ParameterError("the velocity controller needs thrusters: give [thrusters] in the parameter file")
         nv = model.nv
         # None on a fully actuated vehicle: no projection, the rank-6 arithmetic as it always was
-        self._actuated = None if model.thrusters.fully_actuated else model.thrusters.actuated_projector()
+        self._unactuated = None if model.thrusters.fully_actuated else model.thrusters.unactuated_basis
+        self._reach: np.ndarray | None = None      # M_vv^-1 U at the last model evaluation
         w = np.concatenate([np.full(6, omega), np.full(nv - 6, omega_joints)])
         self._omega_q = float(omega_joints)
         self.model = model
@@ -95,16 +102,24 @@ class VelocityController:
         self.integral[:] = 0.0
         self._calls, self._terms = 0, None
 
+    def _actuated_part(self, M: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """``x - M_vv^-1 U U^T M_vv x``: the vehicle velocity ``x`` (6,) without the directions that only the
+        unactuated wrenches could change."""
+        return x - self._reach @ (self._unactuated.T @ (M[:6, :6] @ x))
+
     def step(self, q: np.ndarray, v: np.ndarray, zeta_ref: np.ndarray, dt: float) -> ControlOutput:
         """The generalized forces for one control period ``dt`` [s]."""
         e = zeta_ref - v
-        if self._actuated is not None:
-            e[:6] = self._actuated @ e[:6]
         if self._calls % self.model_every == 0 or self._terms is None:
             self._terms = self._model0._dynamics(q, v)   # q, v come from the plant: valid by construction
+            if self._unactuated is not None:
+                self._reach = np.linalg.solve(self._terms[0][:6, :6], self._unactuated)
         self._calls += 1
         M, n0 = self._terms
         trial = self.integral + e * dt
+        if self._unactuated is not None:
+            e[:6] = self._actuated_part(M, e[:6])
+            trial[:6] = self._actuated_part(M, trial[:6])
         tau_req = M @ (self.kp * e + self.ki * trial) + n0
         tau_req[6:] += self._friction * (zeta_ref[6:] + self._omega_q * trial[6:])
         alloc = self.model.thrusters.allocate(tau_req[:6])

@@ -49,6 +49,24 @@ def example_robot_data_dir() -> Path:
     return Path(str(dist.locate_file("cmeel.prefix/share")))
 
 
+PACKAGE_PREFIX = "package://"
+
+
+def resolve_package_path(text: str) -> Path | None:
+    """The file a ``package://`` path names, or ``None`` for any other path: ``package://uvms_wbc/models/<file>``
+    is a shipped model file (:func:`model_dir`), ``package://example-robot-data/<path>`` one of
+    example-robot-data's (as its URDFs name their meshes)."""
+    if not text.startswith(PACKAGE_PREFIX):
+        return None
+    package, _, rest = text[len(PACKAGE_PREFIX):].partition("/")
+    if package == "uvms_wbc" and rest.startswith("models/"):
+        return model_dir() / rest[len("models/"):]
+    if package == "example-robot-data":
+        return example_robot_data_dir() / package / rest
+    raise ModelFileError(f"{text}: unknown package '{package}' (known: package://uvms_wbc/models/..., "
+                         "package://example-robot-data/...)")
+
+
 def load_uvms(urdf: str | Path | None = None, params: str | Path | UVMSParameters | None = None, *,
               package_dirs: list[str | Path] | None = None) -> UVMS:
     """Load a UVMS. With no arguments: the paper's vehicle and arm (``models/uvms.urdf`` and ``uvms.toml``).

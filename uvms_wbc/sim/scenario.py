@@ -29,6 +29,7 @@ from uvms_wbc.config_reader import Key, Section
 from uvms_wbc.contact import ContactChange
 from uvms_wbc.control.modes import MODES
 from uvms_wbc.exceptions import ModelFileError, ParameterError
+from uvms_wbc.model.loader import resolve_package_path
 from uvms_wbc.observation import VisionForceObservation
 from uvms_wbc.package_data import scenarios_dir
 from uvms_wbc.tasks import Task, task_class
@@ -47,10 +48,12 @@ ROOT_KEYS = (
 #: these defaults (those marked required must be given when the section is)
 SECTIONS: dict[str, tuple[Key, ...]] = {
     "model": (
-        Key("urdf", "path", default=None, doc="URDF of the vehicle and arm, relative to the scenario file "
+        Key("urdf", "path", default=None, doc="URDF of the vehicle and arm, relative to the scenario file or "
+            "package://uvms_wbc/models/<file>, package://example-robot-data/<path> "
             "(default: the paper's UVMS, models/uvms.urdf)"),
         Key("params", "path", default=None, doc="its parameter file (hydrodynamics, thrusters, frames: what "
-            "load_uvms reads), relative to the scenario file (default: models/uvms.toml with the paper's URDF, "
+            "load_uvms reads), relative to the scenario file or package://... as urdf "
+            "(default: models/uvms.toml with the paper's URDF, "
             "the parameter defaults with another URDF)"),
         Key("vision", "path", default=None, doc="camera, target, wall: only read when a vision/force task is "
             "used (default: models/vision.toml)"),
@@ -374,7 +377,8 @@ def _raw_scenario(text: str, path: Path | None, seen: tuple[str, ...] = ()) -> d
     if isinstance(model, dict) and path is not None:
         for key in ("urdf", "params", "vision"):
             if isinstance(model.get(key), str):
-                model[key] = str((path.parent / model[key]).resolve())
+                shipped = resolve_package_path(model[key])
+                model[key] = str(shipped if shipped is not None else (path.parent / model[key]).resolve())
     base_name = raw.pop("extends", None)
     if base_name is None:
         return raw
