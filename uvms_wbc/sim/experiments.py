@@ -1,5 +1,6 @@
 """The paper's experiments as runs and comparisons: one run folder per controller (or gain case) and a
-Table-3-like table of the contact-force metrics.
+Table-3-like table of the contact-force metrics; a scenario without the vision/force set-up gets a table of
+its tasks' final errors and of the vehicle's roll and pitch range instead.
 
 Figures are not this module's: a caller passes ``figures(run_dir)`` (drawn after each run, also one that
 stopped early) and ``comparison_figure({label: run_dir}, path)`` (after a comparison); the command line passes
@@ -11,6 +12,9 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
 
 from uvms_wbc.sim.scenario import Scenario
 from uvms_wbc.sim.simulator import RunResult, Simulation, SimulationError
@@ -58,13 +62,14 @@ def compare(scenario: Scenario, out_dir: Path, *, controllers: tuple[str, ...] |
         try:
             result = run_one(sc, controller, out_dir / label, seed=seed, duration=duration, progress=progress,
                              figures=figures)
-            rows[label] = _row(label, controller, sc, result.metrics)
+            rows[label] = _row(label, controller, sc, result.metrics, result.arrays)
         except SimulationError as exc:
             failures[label] = str(exc)
             metrics_path = out_dir / label / "metrics.json"
             metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
-            rows[label] = _row(label, controller, sc, metrics)
-    table = {"scenario": scenario.name, "rows": rows, "failures": failures}
+            rows[label] = _row(label, controller, sc, metrics, None)
+    table = {"scenario": scenario.name, "rows": rows, "failures": failures,
+             "kind": "force" if scenario.needs_vision else "pose"}
     (out_dir / "table.json").write_text(json.dumps(table, indent=2))
     (out_dir / "table.md").write_text(format_table(table))
     if comparison_figure is not None and rows:
@@ -72,7 +77,21 @@ def compare(scenario: Scenario, out_dir: Path, *, controllers: tuple[str, ...] |
     return table
 
 
-def _row(label: str, controller: str, sc: Scenario, m: dict) -> dict:
+def attitude_range(q: np.ndarray) -> dict[str, list[float]]:
+    """``{"roll": [min, max], "pitch": [min, max]}`` [deg] of the vehicle over the recorded configurations
+    ``q`` (K, nq) (Pinocchio order: base quaternion x, y, z, w at 3:7; ZYX Euler angles)."""
+    rpy = np.rad2deg([pin.rpy.matrixToRpy(pin.Quaternion(row[6], row[3], row[4], row[5]).toRotationMatrix())
+                      for row in np.atleast_2d(q)])
+    return {name: [float(rpy[:, i].min()), float(rpy[:, i].max())] for i, name in enumerate(("roll", "pitch"))}
+
+
+def _row(label: str, controller: str, sc: Scenario, m: dict, arrays: dict | None) -> dict:
+    if not sc.needs_vision:
+        q = None if not arrays else arrays.get("q")
+        return {"label": label, "controller": controller, "task_error_final": m.get("task_error_final", {}),
+                "max_residual": m.get("max_residual", {}),
+                "attitude_range": attitude_range(q) if q is not None and len(q) else None,
+                "complete": m.get("complete", False), "real_time_factor": m.get("real_time_factor")}
     f = m.get("force", {})
     row = {"label": label, "controller": controller, "lambda_f": sc.gains.get("L_f"),
            "rmse": f.get("rmse"), "settling_time": f.get("settling_time"), "overshoot": f.get("overshoot"),
@@ -94,7 +113,9 @@ def format_number(x, digits=2) -> str:
 
 
 def format_table(table: dict) -> str:
-    """The comparison as a Markdown table (the paper's Table 3 columns, plus a few)."""
+    """The comparison as a Markdown table (the paper's Table 3 columns, plus a few; or the pose table)."""
+    if table.get("kind") == "pose":
+        return format_pose_table(table)
     lines = [f"Contact force from the insertion of L_f, scenario `{table['scenario']}` (metrics on the true force, "
              "up to a contact change if there is one)", "",
              "| run | controller | lambda_f | RMSE (N) | ST (s) | ST, 1 s mean (s) | OS (N) | OS, first 5 s (N) "
@@ -109,6 +130,32 @@ def format_table(table: dict) -> str:
                  num(r.get("settled_at")), num(r["force_mean_last_2s"]),
                  f"{num(r.get('contact_recovery_time'))} / {num(r.get('contact_recovery_time_smoothed'))}",
                  "yes" if r["complete"] else "no"]
+        lines.append("| " + " | ".join(cells) + " |")
+    for label, why in table.get("failures", {}).items():
+        lines.append(f"\n{label} stopped early: {why}")
+    return "\n".join(lines) + "\n"
+
+
+def format_pose_table(table: dict) -> str:
+    """A comparison without the vision/force set-up: each task's error norm at the end (in its own unit: m for
+    a position, rad for an orientation or a posture; also of a task no longer in the stack), the vehicle's roll
+    and pitch range [deg], and the largest residual of the actuation level (when the thrusters cannot roll or
+    pitch)."""
+    rows = list(table["rows"].values())
+    tasks = list(dict.fromkeys(name for r in rows for name in r["task_error_final"]))
+    top = [name for name in ("actuation",) if any(name in r["max_residual"] for r in rows)]
+    head = (["run", "controller"] + [f"{name} error at the end" for name in tasks]
+            + ["roll range (deg)", "pitch range (deg)"] + [f"max residual, {name} level" for name in top]
+            + ["complete"])
+    lines = [f"Task errors at the end and the vehicle's attitude, scenario `{table['scenario']}`", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    num = format_number
+    for label, r in table["rows"].items():
+        att = r.get("attitude_range")
+        ranges = ([f"{num(att[k][0], 1)} .. {num(att[k][1], 1)}" for k in ("roll", "pitch")] if att else ["-", "-"])
+        cells = ([label, r["controller"]] + [num(r["task_error_final"].get(name), 4) for name in tasks] + ranges
+                 + [f"{r['max_residual'][name]:.1e}" if r["max_residual"].get(name) is not None else "-"
+                    for name in top] + ["yes" if r["complete"] else "no"])
         lines.append("| " + " | ".join(cells) + " |")
     for label, why in table.get("failures", {}).items():
         lines.append(f"\n{label} stopped early: {why}")
