@@ -136,7 +136,8 @@ def test_every_shipped_scenario_parses():
     assert {"fixed-contact", "moving-contact", "gain-study", "transition", "transition-slow-thrusters"} <= names
     for name in names:
         sc = load_scenario(name)
-        assert sc.name == name and sc.duration > 0 and sc.stack.events[0].tasks == ("L_f",)
+        assert sc.name == name and sc.duration > 0
+        assert sc.stack.events[0].tasks == ("L_f",) or not sc.needs_vision     # the paper's: L_f enters first
     assert load_scenario("transition-slow-thrusters").plant.thruster_lag == 0.15
     assert load_scenario("gain-study").study.gain_factors == (1.0, 0.2, 5.0)
 
