@@ -20,7 +20,6 @@ import numpy as np
 import pinocchio as pin
 
 import uvms_wbc
-from uvms_wbc.sim.experiments import attitude_range
 
 
 def pose_errors(robot: uvms_wbc.UVMS, q: np.ndarray, frame: str, target: np.ndarray,
@@ -56,7 +55,7 @@ def main() -> None:
         pos, ang = pose_errors(sim.robot, q, reach["frame"], np.asarray(reach["target"]),
                                np.asarray(orient["quaternion"]))
         rpy = rpy_deg(q)
-        att = attitude_range(q)
+        att = result.metrics["roll_pitch_range_deg"]
         print(f"{controller}: complete {result.complete}; at the end position error {1e3 * pos[-1]:.1f} mm, "
               f"attitude error {ang[-1]:.2f} deg; roll {att['roll'][0]:+.1f} .. {att['roll'][1]:+.1f} deg, "
               f"pitch {att['pitch'][0]:+.1f} .. {att['pitch'][1]:+.1f} deg")

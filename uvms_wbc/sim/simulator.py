@@ -217,13 +217,12 @@ class Simulation:
     def _features_reference(self, t: float) -> np.ndarray:
         """``s*(t)``: the tangential task's reference and the normal-moment task's a_n* (NaN where absent)."""
         out = np.full(3, np.nan)
-        for name, task in self.tasks.items():
+        for task in self.tasks.values():
             kind = type(task).type_name
             if kind == "tangential_moments" and np.isnan(out[0]):
                 out[:2] = task.reference(t)
             elif kind == "normal_moment" and np.isnan(out[2]):
                 out[2] = task.reference(t)[0]
-            del name
         return out
 
     def _ee_quaternion_reference(self, t: float) -> np.ndarray:
@@ -456,6 +455,9 @@ class Simulation:
         names = list(m["errors"][0]) if m["errors"] else []
         out["task_rmse"] = {name: rmse(np.array([e[name] for e in m["errors"]])) for name in names}
         out["task_error_final"] = {name: m["errors"][-1][name] for name in names}
+        rp = np.degrees(np.array([self.robot.pose_vector(q)[3:5] for q in self._rows["q"]]))
+        out["roll_pitch_range_deg"] = {"roll": [float(rp[:, 0].min()), float(rp[:, 0].max())],
+                                       "pitch": [float(rp[:, 1].min()), float(rp[:, 1].max())]}
         res = np.array(m["residual"])
         out["max_residual"] = {name: float(np.nanmax(res[:, i])) if np.any(np.isfinite(res[:, i])) else None
                                for i, name in enumerate(self.level_names)}
