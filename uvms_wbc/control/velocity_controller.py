@@ -40,8 +40,9 @@ error, and of the integral, is projected off them,
 
     e_v <- e_v - M_vv^-1 U U^T M_vv e_v      (so U^T M_vv e_v = 0 after it),
 
-an oblique projection that leaves ``M_vv e_v`` with exactly the part the allocation delivers: the
-proportional action is what it would be without it, and the integral cannot wind up on the unactuated axes.
+an oblique projection that leaves ``M_vv e_v`` with exactly the part the allocation delivers: the thrusters get
+what they would get without it, the joint torques no longer brace for vehicle accelerations the thrusters
+cannot make (the ``M_qv e_v`` coupling), and the integral cannot wind up on the unactuated axes.
 (With the vehicle gains equal on its six components, the default; a Euclidean projection of the velocity
 error would instead mix the roll rate into the sway request through ``U``'s force components.) A fully
 actuated vehicle skips the projection: its arithmetic is unchanged.
