@@ -38,6 +38,7 @@ class Section:
             raise ParameterError(f"{where}: expected a table, got {type(data).__name__}")
         self._data = data
         self._used: set[str] = set()
+        self._asked: set[str] = set()      # optional keys looked for with has(): suggestions for typos
         self.where = where
         self.path = path                          # dotted key of this table in its file ("" = the root)
         self.overridden = frozenset(overridden)   # dotted keys set on the command line (--set), not in the file
@@ -48,6 +49,7 @@ class Section:
         return f"--set {dotted}" if dotted in self.overridden else f"{self.where}.{key}"
 
     def has(self, key: str) -> bool:
+        self._asked.add(key)
         return key in self._data
 
     def _get(self, key: str, default: Any) -> Any:
@@ -145,6 +147,13 @@ class Section:
             raise ParameterError(f"{self.at(key)}: entries must be >= 0, got {value!r}")
         return arr
 
+    def numbers(self, key: str, size: int, *, nonnegative: bool = False) -> np.ndarray:
+        """``size`` numbers: one number for all, or a list of ``size``."""
+        value = self._data.get(key)
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            return np.full(size, self.number(key, nonnegative=nonnegative))
+        return self.vector(key, size, nonnegative=nonnegative)
+
     def matrix(self, key: str, shape: tuple[int | None, int]) -> np.ndarray:
         value = self._get(key, _REQUIRED)
         try:
@@ -184,7 +193,7 @@ class Section:
         if unknown:
             hints = []
             for k in unknown:
-                close = difflib.get_close_matches(k, sorted(self._used), n=1)
+                close = difflib.get_close_matches(k, sorted(self._used | self._asked), n=1)
                 hints.append(f"'{k}'" + (f" (did you mean '{close[0]}'?)" if close else ""))
             dotted = f"{self.path}.{unknown[0]}" if self.path else unknown[0]
             where = f"--set {dotted}" if dotted in self.overridden else self.where
