@@ -290,17 +290,23 @@ FIGURES: dict[str, Callable[[ReplayRun, Path], Path]] = {
     "joint_velocity.png": plot_joint_velocity,
     "ee_velocity_x.png": plot_ee_velocity_x,
 }
+VISION_FIGURES = ("tangential_moments.png", "normal_moment_force.png")
+"""The figures of the paper's vision/force set-up: a run without it (no camera) has none, and is not warned."""
 
 
 def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
     """Write the figures of one run (see the module table) into ``out_dir`` (default: the run folder) and
-    return their paths. A figure whose channels the run lacks is skipped with a warning naming the channel;
+    return their paths. A figure whose channels the run lacks is skipped with a warning naming the channel
+    (the vision/force figures of a run without that set-up are skipped silently);
     a missing, partial or corrupt run raises :class:`RunFileError`."""
     run = load_replay_run(run_dir)
     out = Path(out_dir) if out_dir is not None else run.path.parent
     out.mkdir(parents=True, exist_ok=True)
     written = []
+    vision = "camera" in run.attrs
     for name, draw in FIGURES.items():
+        if name in VISION_FIGURES and not vision:
+            continue
         try:
             written.append(draw(run, out / name))
         except PlotError as exc:
