@@ -1,19 +1,35 @@
-"""Scenario overrides (`--set`) and parameter sweeps (`uvms-wbc sweep`)."""
+"""Scenario overrides (`--set`) and sweeps (`uvms-wbc sweep`): seeds, case keys, the case file, statistics, and
+the sweep on real dask clusters (a scheduler and two worker processes started here, all on 127.0.0.1)."""
 
 import json
-from dataclasses import replace
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pytest
+from scipy import stats
 
+import uvms_wbc
 from uvms_wbc.cli import main
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.sim.recorder import load_run
-from uvms_wbc.sim.scenario import load_scenario, parse_assignment, with_overrides
-from uvms_wbc.sim.simulator import Simulation
-from uvms_wbc.sim.sweep import format_sweep, run_sweep
+from uvms_wbc.sim.scenario import load_scenario, parse_assignment, parse_scenario, with_overrides
+from uvms_wbc.sim.simulator import SimulationError
+from uvms_wbc.sim.sweep import METRICS, ROW_METRICS, run_sweep, sweep_cases
+from uvms_wbc.sim.sweep_cli import parse_seeds
+from uvms_wbc.sim.sweep_stats import describe, median_interval, paired_ratios, summarize, t_interval
+from uvms_wbc.sim.sweep_store import CaseStore, scenario_hash
 
 SHORT = 4.6      # [s] L_f enters at ~4.1 s: the force metrics exist
+ROOT = Path(uvms_wbc.__file__).resolve().parents[1]
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
+       "MPLBACKEND": "Agg"}
+TIMEOUT = 240    # [s] bound on any subprocess of these tests
 
 
 def test_assignments_read_values_as_toml_does():
@@ -41,30 +57,6 @@ def test_overrides_go_through_the_scenario_checks():
         with_overrides(base, {"duration.x": 1.0})
 
 
-def test_a_sweep_runs_the_product_and_matches_direct_runs():
-    sc = load_scenario("transition")
-    table = run_sweep(sc, {"plant.force_filter_hz": [0.4, 5.0]}, seeds=[1], controllers=["hwbc"], duration=SHORT)
-    rows = table["rows"]
-    assert [(r["plant.force_filter_hz"], r["seed"], r["controller"]) for r in rows] == [(0.4, 1, "hwbc"),
-                                                                                         (5.0, 1, "hwbc")]
-    direct = Simulation(replace(sc, force_filter_hz=5.0), controller="hwbc", seed=1, duration=SHORT).run().metrics
-    assert rows[1]["rmse"] == direct["force"]["rmse"] and rows[1]["overshoot"] == direct["force"]["overshoot"]
-    assert rows[0]["overshoot"] > rows[1]["overshoot"] + 1.0      # the slow filter makes the direct switch overshoot
-    assert all(r["complete"] for r in rows)
-    assert "| 0.40 | 1 | hwbc |" in format_sweep(table)
-
-
-def test_the_sweep_command_in_parallel_writes_its_table(tmp_path, capsys):
-    code = main(["sweep", "gain-study", "--set", "plant.snr_db=10,20", "--duration", str(SHORT), "--jobs", "2",
-                 "--out", str(tmp_path), "--quiet"])
-    assert code == 0
-    table = json.loads((tmp_path / "sweep.json").read_text())
-    assert [(r["plant.snr_db"], r["label"]) for r in table["rows"]] == [
-        (10, "case1"), (10, "case2"), (10, "case3"), (20, "case1"), (20, "case2"), (20, "case3")]
-    assert (tmp_path / "sweep.md").read_text() in capsys.readouterr().out
-    assert main(["sweep", "transition", "--out", str(tmp_path)]) == 2             # no --set: named error
-
-
 def test_run_with_set_records_the_overrides(tmp_path):
     code = main(["run", "transition", "--set", "plant.force_filter_hz=2", "--set", "tasks.force_row=a_n",
                  "--duration", "0.2", "--out", str(tmp_path), "--no-plots", "--no-replay", "--quiet"])
@@ -74,3 +66,363 @@ def test_run_with_set_records_the_overrides(tmp_path):
     assert json.loads((tmp_path / "metrics.json").read_text())["overrides"]["tasks.force_row"] == "a_n"
     assert np.all(np.isfinite(run["force_measured"]))
     assert main(["run", "transition", "--set", "plant.force_filter_hz=1,2", "--out", str(tmp_path)]) == 2
+
+
+# ---------------------------------------------------------------- seeds, cases, keys, the case file
+
+def test_seeds_take_lists_and_inclusive_ranges():
+    assert parse_seeds("1,5,9-12") == [1, 5, 9, 10, 11, 12]
+    assert parse_seeds("1-100") == list(range(1, 101))
+    assert parse_seeds(" 7 ") == [7]
+    for bad, why in (("a,b", "'a' is not a seed"), ("1,,2", "'' is not"), ("5-1", "ranges run low-high"),
+                     ("1-", "'1-' is not"), ("-3", "'-3' is not"), ("1,2,1-3", "seed 1 appears twice"),
+                     ("1.5", "'1.5' is not")):
+        with pytest.raises(ParameterError, match=why):
+            parse_seeds(bad)
+
+
+def test_the_cases_are_the_product_and_their_keys_name_what_decides_a_result():
+    sc = load_scenario("transition")
+    runs = sweep_cases(sc, {"plant.force_filter_hz": [0.4, 5.0]}, seeds=[1, 2])
+    assert [(c.overrides["plant.force_filter_hz"], c.seed, c.label) for c in runs] == [
+        (f, s, c) for f in (0.4, 5.0) for s in (1, 2) for c in sc.compare]
+    assert runs[-1].scenario.force_filter_hz == 5.0
+    assert len({c.key for c in runs}) == len(runs)
+    assert [c.key for c in sweep_cases(sc, {"plant.force_filter_hz": [0.4, 5.0]}, seeds=[1, 2])] == \
+        [c.key for c in runs]                                      # the same sweep: the same keys
+    assert sweep_cases(sc, seeds=[1], duration=SHORT)[0].key != sweep_cases(sc, seeds=[1])[0].key
+    # no --set: the scenario as it is, over its own seed and its compare list
+    assert [(c.overrides, c.seed, c.controller) for c in sweep_cases(sc)] == [({}, sc.seed, c) for c in sc.compare]
+    gains = sweep_cases(load_scenario("gain-study"), controllers=["hwbc"])
+    assert [c.label for c in gains] == ["case1", "case2", "case3"]
+    # the scenario's hash follows its values, not its comments
+    text = sc.source_text
+    assert scenario_hash(parse_scenario(text + "\n# a comment\n")) == scenario_hash(sc)
+    assert scenario_hash(parse_scenario(text.replace("force = 10.0", "force = 12.0", 1))) != scenario_hash(sc)
+    with pytest.raises(ParameterError, match="appears twice"):
+        sweep_cases(sc, seeds=[1, 1])
+
+
+def test_the_case_file_keeps_whole_lines_and_skips_a_line_cut_short(tmp_path):
+    store = CaseStore(tmp_path / "out")
+    store.append({"key": "a", "status": "done", "x": 1.0})
+    store.append({"key": "b", "status": "failed", "x": float("nan")})
+    store.append({"key": "a", "status": "done", "x": 2.0})           # a later line of a key wins
+    with store.path.open("a") as fh:
+        fh.write('{"key": "c", "status": "do')                       # a write cut by a crash
+    with pytest.warns(UserWarning, match="cut short"):
+        records = store.load()
+    assert set(records) == {"a", "b"} and records["a"]["x"] == 2.0 and np.isnan(records["b"]["x"])
+
+
+# ---------------------------------------------------------------- statistics
+
+def test_t_interval_is_students_and_covers_the_mean_95_percent_of_the_time():
+    rng = np.random.default_rng(3)
+    x = rng.normal(2.0, 0.5, 12)
+    assert np.allclose(t_interval(x), stats.ttest_1samp(x, 0.0).confidence_interval(0.95))
+    hits = 0
+    for _ in range(4000):
+        low, high = t_interval(rng.normal(3.0, 2.0, 6))
+        hits += low <= 3.0 <= high
+    assert 0.94 <= hits / 4000 <= 0.96
+    assert t_interval([1.0]) is None
+    d = describe([1.0, float("nan"), 3.0])                           # NaN = "never settled": not counted
+    assert (d["n"], d["mean"], d["min"], d["max"]) == (2, 2.0, 1.0, 3.0) and d["std"] == pytest.approx(np.sqrt(2))
+
+
+def test_median_interval_holds_the_median_and_narrows_with_more_seeds():
+    rng = np.random.default_rng(4)
+    few, many = rng.lognormal(2.0, 0.4, 10), rng.lognormal(2.0, 0.4, 200)
+    for x in (few, many):
+        low, high = median_interval(x)
+        assert low <= np.median(x) <= high
+    assert np.diff(median_interval(many))[0] < np.diff(median_interval(few))[0]
+    assert median_interval([4.0, 4.0, 4.0]) == [4.0, 4.0]
+    assert median_interval([4.0]) is None
+
+
+def _row(seed, label, os_, status="done", **values):
+    return {**values, "seed": seed, "label": label, "controller": label, "status": status,
+            **dict.fromkeys(ROW_METRICS, 1.0), "overshoot": os_}
+
+
+def test_ratios_pair_the_seeds_both_ran_and_groups_keep_their_values_apart():
+    rows = [_row(1, "cwbc", 0.5, k=1), _row(2, "cwbc", 0.25, k=1), _row(3, "cwbc", 0.0, k=1),
+            _row(4, "cwbc", 1.0, "failed", k=1),
+            _row(2, "hwbc", 5.0, k=1), _row(3, "hwbc", 4.0, k=1), _row(4, "hwbc", 4.0, k=1), _row(5, "hwbc", 1.0, k=1),
+            _row(1, "hwbc", 3.0, k=2), _row(1, "cwbc", 1.5, k=2)]
+    paired = {(p["k"], p["metric"]): p for p in paired_ratios(rows, ["k"], ROW_METRICS)}
+    os1 = paired[(1, "overshoot")]
+    # seed 1: no hwbc; 3: zero denominator; 4: cwbc failed; 5: no cwbc -> only seed 2
+    assert (os1["numerator"], os1["denominator"], os1["per_seed"]) == ("hwbc", "cwbc", [[2, 20.0]])
+    assert paired[(2, "overshoot")]["per_seed"] == [[1, 2.0]]
+    assert paired[(1, "rmse")]["per_seed"] == [[2, 1.0], [3, 1.0]]
+    summary = {(g["k"], g["label"]): g for g in summarize(rows, ["k"], ROW_METRICS)}
+    assert (summary[(1, "cwbc")]["n"], summary[(1, "cwbc")]["failed"]) == (3, 1)
+    assert summary[(1, "hwbc")]["metrics"]["overshoot"]["mean"] == pytest.approx(3.5)
+    assert summary[(2, "hwbc")]["seeds"] == [1]
+
+
+# ---------------------------------------------------------------- the sweep loop, on an in-process cluster
+
+class _FakeSimulation:
+    """Stands in for the closed loop: seed 1 runs, seed 2 stops early (a named error), seed 3 hits a bug."""
+
+    calls: ClassVar[list] = []
+
+    def __init__(self, scenario, controller, seed, duration):
+        self.seed, self.controller = seed, controller
+        self.metrics = {"complete": False, "force": {"rmse": 9.0}}
+
+    def run(self):
+        _FakeSimulation.calls.append((self.seed, self.controller))
+        if self.seed == 2:
+            raise SimulationError("t = 1.000 s: target lost from view")
+        if self.seed == 3:
+            raise RuntimeError("a bug")
+        return type("R", (), {"metrics": {"complete": True, "force": {"rmse": 0.5, "overshoot": float(self.seed)},
+                                          "force_mean_last_2s": 10.0}})()
+
+
+def test_failed_cases_are_recorded_and_a_second_run_skips_what_is_there(tmp_path, monkeypatch):
+    from distributed import Client, LocalCluster
+
+    monkeypatch.setattr("uvms_wbc.sim.sweep.Simulation", _FakeSimulation)
+    _FakeSimulation.calls = []
+    sc = load_scenario("transition")
+    lines = []
+    with LocalCluster(n_workers=1, processes=False, dashboard_address="127.0.0.1:0") as cluster, \
+            Client(cluster, set_as_default=False) as client:
+        table = run_sweep(sc, seeds=[1, 2, 3], controllers=["hwbc"], out_dir=tmp_path, client=client)
+        assert [(r["seed"], r["status"]) for r in table["rows"]] == [(1, "done"), (2, "failed"), (3, "failed")]
+        assert table["rows"][1]["stop_reason"] == "SimulationError: t = 1.000 s: target lost from view"
+        assert table["rows"][1]["rmse"] == 9.0                       # what the stopped run measured
+        assert table["rows"][2]["stop_reason"] == "RuntimeError: a bug" and np.isnan(table["rows"][2]["rmse"])
+        assert table["summary"][0]["n"] == 1 and table["summary"][0]["failed"] == 2
+        assert len(_FakeSimulation.calls) == 3
+        again = run_sweep(sc, seeds=[1, 2, 3, 4], controllers=["hwbc"], out_dir=tmp_path, client=client,
+                          say=lines.append)
+        assert _FakeSimulation.calls[3:] == [(4, "hwbc")] and again["counts"]["skipped"] == 3
+        assert lines == [f"sweep: 3 of 4 cases already in {tmp_path / 'cases.jsonl'}: skipped"]
+        run_sweep(sc, seeds=[1, 2, 3, 4], controllers=["hwbc"], out_dir=tmp_path, client=client, retry_failed=True)
+        assert sorted(_FakeSimulation.calls[4:]) == [(2, "hwbc"), (3, "hwbc")]
+    md = (tmp_path / "sweep.md").read_text()
+    assert "4 cases: 2 done, 2 failed" in md and "no: RuntimeError: a bug" in md
+    assert (tmp_path / "sweep_overshoot.png").stat().st_size > 1000
+    saved = json.loads((tmp_path / "sweep.json").read_text())
+    assert [r["seed"] for r in saved["rows"]] == [1, 2, 3, 4]
+    assert saved["summary"][0]["metrics"]["overshoot"]["mean"] == pytest.approx(2.5)   # seeds 1 and 4
+
+
+# ---------------------------------------------------------------- the command line: bad input
+
+@pytest.mark.parametrize("args, names", [
+    (["--seeds", "a,b"], "--seeds 'a,b'"),
+    (["--seeds", "3-1"], "--seeds '3-1'"),
+    (["--jobs", "0"], "--jobs '0'"),
+    (["--jobs", "two"], "--jobs 'two'"),
+    (["--duration", "-1"], "--duration '-1'"),
+    (["--scheduler", "nonsense"], "--scheduler 'nonsense'"),
+    (["--scheduler", "tcp://127.0.0.1:1"], "nothing answers there"),
+    (["--scheduler", "tcp://127.0.0.1:8786", "--jobs", "2"], "--jobs is for the local cluster"),
+    (["--set", "plant.force_filter=1,2"], "unknown key"),
+])
+def test_bad_sweep_input_is_one_line_and_exit_2(tmp_path, args, names):
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "uvms_wbc.cli", "sweep", "transition", *args, "--out", str(out)],
+                       capture_output=True, text=True, timeout=TIMEOUT, env=ENV, cwd=tmp_path)
+    assert p.returncode == 2, p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr, p.stderr
+    assert p.stderr.startswith("uvms-wbc: error: ") and names in p.stderr
+    assert not out.exists()
+
+
+# ---------------------------------------------------------------- real clusters on 127.0.0.1
+
+def _start(cmd: list[str]) -> subprocess.Popen:
+    return subprocess.Popen(cmd, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    """End a process and everything it started (its own session), waiting a bounded time."""
+    for sig, wait in ((signal.SIGTERM, 20), (signal.SIGKILL, 10)):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            proc.wait(timeout=wait)
+            time.sleep(0.5)                                            # let its children go
+        except subprocess.TimeoutExpired:
+            continue
+
+
+def _group_alive(pgid: int, wait: float = 20.0) -> bool:
+    """Whether a process of group ``pgid`` still runs after up to ``wait`` seconds (zombies, which only wait
+    for a parent to collect their exit status, do not count)."""
+    deadline = time.monotonic() + wait
+    while not Path("/proc").is_dir():                        # not Linux: zombies count
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return False
+        if time.monotonic() > deadline:
+            return True
+        time.sleep(0.5)
+    while True:
+        alive = []
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            try:
+                fields = stat.read_text().rsplit(")", 1)[1].split()
+            except (OSError, IndexError):
+                continue
+            if int(fields[2]) == pgid and fields[0] != "Z":
+                alive.append(stat.parent.name)
+        if not alive or time.monotonic() > deadline:
+            return bool(alive)
+        time.sleep(0.5)
+
+
+@pytest.fixture(scope="module")
+def scheduler(tmp_path_factory):
+    """A `dask scheduler` and two `dask worker` processes (one single-threaded worker each), on 127.0.0.1."""
+    from distributed import Client
+
+    folder = tmp_path_factory.mktemp("cluster")
+    file = folder / "scheduler.json"
+    dask_cli = [sys.executable, "-m", "dask"]
+    procs = [_start([*dask_cli, "scheduler", "--host", "127.0.0.1", "--port", "0", "--dashboard-address",
+                     "127.0.0.1:0", "--scheduler-file", str(file)])]
+    try:
+        deadline = time.monotonic() + 60
+        while not file.is_file() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        address = json.loads(file.read_text())["address"]
+        for _ in range(2):
+            procs.append(_start([*dask_cli, "worker", address, "--nworkers", "1", "--nthreads", "1", "--host",
+                                 "127.0.0.1", "--no-dashboard", "--death-timeout", "60"]))
+        with Client(address, timeout=30, set_as_default=False) as client:
+            client.wait_for_workers(2, timeout=120)
+            yield address, client
+    finally:
+        for p in reversed(procs):
+            _stop(p)
+        assert not any(_group_alive(p.pid) for p in procs), "a dask process outlived the tests"
+
+
+def _sweep_cmd(out: Path, *args: str) -> list[str]:
+    return [sys.executable, "-m", "uvms_wbc.cli", "sweep", "transition", "--duration", str(SHORT), "--quiet",
+            "--out", str(out), *args]
+
+
+def _cases(out: Path) -> list[dict]:
+    return [json.loads(line) for line in (out / "cases.jsonl").read_text().splitlines()]
+
+
+def _metrics(row: dict) -> list[float]:
+    return [row[m] for m in ROW_METRICS]
+
+
+@pytest.mark.slow
+def test_the_cluster_sweep_matches_the_local_one_and_single_runs(tmp_path, scheduler):
+    address, _ = scheduler
+    on_cluster, local = tmp_path / "cluster", tmp_path / "local"
+    for out, where in ((on_cluster, ["--scheduler", address]), (local, ["--jobs", "2"])):
+        p = subprocess.run(_sweep_cmd(out, "--seeds", "1,2", *where), capture_output=True, text=True, env=ENV,
+                           timeout=TIMEOUT, cwd=tmp_path)
+        assert p.returncode == 0, p.stderr
+    a = json.loads((on_cluster / "sweep.json").read_text())["rows"]
+    b = json.loads((local / "sweep.json").read_text())["rows"]
+    assert [(r["seed"], r["label"]) for r in a] == [(1, "cwbc"), (1, "hwbc"), (2, "cwbc"), (2, "hwbc")]
+    np.testing.assert_array_equal([_metrics(r) for r in a], [_metrics(r) for r in b])
+    for r in a:                                   # each case as `uvms-wbc run` gives it with that seed
+        run = tmp_path / f"run-{r['label']}-{r['seed']}"
+        assert main(["run", "transition", "--controller", r["label"], "--seed", str(r["seed"]), "--duration",
+                     str(SHORT), "--out", str(run), "--no-plots", "--no-replay", "--quiet"]) == 0
+        m = json.loads((run / "metrics.json").read_text())
+        np.testing.assert_array_equal([*(m["force"][k] for k in METRICS), m["force_mean_last_2s"]], _metrics(r))
+    hwbc = [r["overshoot"] for r in a if r["label"] == "hwbc"]
+    assert hwbc[0] != hwbc[1]                     # the seeds differ (noise, the model error's signs)
+
+
+def _wait_for_lines(out: Path, n: int, proc: subprocess.Popen, timeout: float = TIMEOUT) -> None:
+    deadline = time.monotonic() + timeout
+    path = out / "cases.jsonl"
+    while time.monotonic() < deadline and proc.poll() is None:
+        if path.is_file() and len(path.read_text().splitlines()) >= n:
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"{path}: fewer than {n} lines while the sweep ran")
+
+
+@pytest.mark.slow
+def test_an_interrupted_sweep_resumes_and_ends_with_every_case_once(tmp_path, scheduler):
+    address, _ = scheduler
+    out = tmp_path / "out"
+    seeds = ["--seeds", "1-3"]
+    # a local cluster, interrupted (Ctrl-C) after its first case: exit 130, no process left behind
+    proc = subprocess.Popen(_sweep_cmd(out, *seeds, "--jobs", "2"), env=ENV, cwd=tmp_path, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        _wait_for_lines(out, 1, proc)
+        os.killpg(proc.pid, signal.SIGINT)                 # Ctrl-C: the whole process group gets SIGINT
+        _, err = proc.communicate(timeout=60)
+        leaked = _group_alive(proc.pid)
+    finally:
+        _stop(proc)
+    assert proc.returncode == 130, err
+    assert "run the same command again to resume" in err and "Traceback" not in err, err
+    assert not leaked, "the local cluster outlived its sweep"
+    first = _cases(out)
+    assert 1 <= len(first) < 6
+    # the same sweep again, now on the running cluster: only the missing cases run
+    p = subprocess.run(_sweep_cmd(out, *seeds, "--scheduler", address), capture_output=True, text=True, env=ENV,
+                       timeout=TIMEOUT, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert f"{len(first)} of 6 cases already in" in p.stdout
+    lines = _cases(out)
+    assert lines[: len(first)] == first and len(lines) == 6 and len({r["key"] for r in lines}) == 6
+    rows = json.loads((out / "sweep.json").read_text())["rows"]
+    assert sorted((r["seed"], r["label"]) for r in rows) == [(s, c) for s in (1, 2, 3) for c in ("cwbc", "hwbc")]
+
+
+@pytest.mark.slow
+def test_a_killed_worker_costs_a_retry_not_the_sweep(tmp_path, scheduler):
+    address, client = scheduler
+    out = tmp_path / "out"
+    proc = subprocess.Popen(_sweep_cmd(out, "--seeds", "1,2", "--scheduler", address), env=ENV, cwd=tmp_path,
+                            text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        deadline, killed = time.monotonic() + TIMEOUT, None
+        while killed is None and time.monotonic() < deadline and proc.poll() is None:
+            busy = [w for w, tasks in client.processing().items() if tasks]
+            if busy:
+                pid = client.run(os.getpid, workers=[busy[0]])[busy[0]]
+                os.kill(pid, signal.SIGKILL)                # mid-case: its worker process dies
+                killed = busy[0]
+            time.sleep(0.2)
+        assert killed is not None, "no case was seen running"
+        _, err = proc.communicate(timeout=TIMEOUT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=30)
+    assert proc.returncode == 0, err
+    rows = _cases(out)
+    assert sorted((r["seed"], r["label"], r["status"]) for r in rows) == [
+        (s, c, "done") for s in (1, 2) for c in ("cwbc", "hwbc")]
+    client.wait_for_workers(2, timeout=120)                  # the nanny started a new worker process
+    reference = {(r["seed"], r["label"]): _metrics(r) for r in sweep_reference(tmp_path, address)}
+    for r in rows:
+        np.testing.assert_array_equal(_metrics(r), reference[(r["seed"], r["label"])])
+
+
+def sweep_reference(tmp_path: Path, address: str) -> list[dict]:
+    """The same four cases, undisturbed, on the same cluster."""
+    out = tmp_path / "reference"
+    p = subprocess.run(_sweep_cmd(out, "--seeds", "1,2", "--scheduler", address), capture_output=True, text=True,
+                       env=ENV, timeout=TIMEOUT, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    return _cases(out)

@@ -108,24 +108,6 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 1 if table["failures"] else 0
 
 
-def _cmd_sweep(args: argparse.Namespace) -> int:
-    from uvms_wbc.sim.scenario import load_scenario, parse_assignment
-    from uvms_wbc.sim.sweep import format_sweep, run_sweep, write_sweep
-
-    scenario = load_scenario(args.scenario)
-    grid = dict(parse_assignment(text) for text in args.set)
-    if not grid:
-        raise ParameterError("sweep: give at least one --set KEY=V1[,V2...]")
-    seeds = [int(x) for x in args.seeds.split(",")] if args.seeds else None
-    controllers = args.controllers.split(",") if args.controllers else None
-    table = run_sweep(scenario, grid, seeds=seeds, controllers=controllers, duration=args.duration,
-                      jobs=args.jobs, progress=not args.quiet)
-    out = write_sweep(table, Path(args.out) if args.out else Path("runs") / f"sweep-{scenario.name}")
-    print(format_sweep(table))
-    print(f"sweep.md and sweep.json in {out}")
-    return 0 if all(r["complete"] for r in table["rows"]) else 1
-
-
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key, e.g. plant.force_filter_hz=5 (repeatable)")
@@ -161,22 +143,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_options(cmp)
     cmp.set_defaults(func=_cmd_compare)
 
-    swp = sub.add_parser("sweep", help="a scenario over a grid of overridden keys, seeds and controllers: "
-                         "one table of the force metrics")
-    swp.add_argument("scenario", help="a shipped scenario or a scenario TOML file")
-    swp.add_argument("--set", action="append", default=[], metavar="KEY=V1[,V2...]",
-                     help="a scenario key and the values to try (repeatable: the runs are the product)")
-    swp.add_argument("--seeds", default=None, help="comma-separated seeds (default: the scenario's)")
-    swp.add_argument("--controllers", default=None, help="comma-separated (default: the scenario's list)")
-    swp.add_argument("--duration", type=float, default=None, help="simulated time [s] (default: the scenario's)")
-    swp.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
-    swp.add_argument("--out", default=None, help="output folder (default: runs/sweep-<scenario>)")
-    swp.add_argument("--quiet", action="store_true", help="no progress bar")
-    swp.set_defaults(func=_cmd_sweep)
-
     from uvms_wbc.bench.cli import add_bench_parser
+    from uvms_wbc.sim.sweep_cli import add_sweep_parser
     from uvms_wbc.viz.replay_cli import add_plot_parser, add_replay_parser
 
+    add_sweep_parser(sub)
     add_replay_parser(sub)
     add_plot_parser(sub)
     add_bench_parser(sub)

@@ -1,89 +1,213 @@
-"""Parameter sweeps: one scenario run over the product of overridden keys, seeds and controllers (or gain
-cases), in parallel processes, with one table of the contact-force metrics.
+"""Sweeps and Monte Carlo studies: one scenario run over the product of overridden keys, seeds and controllers
+(or gain cases) on a dask.distributed cluster, each finished case on disk at once, one table at the end.
 
-    uvms-wbc sweep transition --set plant.force_filter_hz=0.4,5 --set tasks.force_row=a_n,tool --seeds 1,2
+    uvms-wbc sweep transition --seeds 1-50                                   # Monte Carlo over seeds
+    uvms-wbc sweep transition --set plant.force_filter_hz=0.4,5 --seeds 1,2  # a grid, on a local cluster
+    uvms-wbc sweep transition --seeds 1-100 --scheduler tcp://scheduler-host:8786
 
 Each combination of values is applied to the scenario's TOML text with
 :func:`~uvms_wbc.sim.scenario.with_overrides`, so a misspelled key or a bad value is refused before anything
-runs. No run folders are written: a case worth keeping is one ``uvms-wbc run --set ...`` away.
+runs. Every case goes to the cluster as one task (:func:`run_case`); the client writes each result to
+``cases.jsonl`` as it arrives (:mod:`uvms_wbc.sim.sweep_store`), and the same command run again skips what is
+there. A worker that dies mid-case loses that case's progress only: the scheduler runs it again elsewhere.
+No run folders are written: a case worth keeping is one ``uvms-wbc run --set ... --seed N`` away.
 """
 
 from __future__ import annotations
 
 import itertools
 import json
-from collections.abc import Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
+import time
+import uuid
+from collections.abc import Callable, Mapping, Sequence
 from contextlib import nullcontext
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from uvms_wbc.exceptions import ParameterError
+from uvms_wbc.exceptions import ParameterError, UvmsWbcError
 from uvms_wbc.sim.experiments import cases, format_number
 from uvms_wbc.sim.scenario import Scenario, with_overrides
-from uvms_wbc.sim.simulator import Simulation, SimulationError
+from uvms_wbc.sim.simulator import Simulation
+from uvms_wbc.sim.sweep_store import CaseStore, case_key, finished, scenario_hash
 
 METRICS = ("rmse", "settling_time", "settling_time_smoothed", "overshoot", "rise_time", "settled_at")
+ROW_METRICS = (*METRICS, "force_mean_last_2s")
+"""The numbers of one case: the contact-force metrics from the insertion of L_f and the mean of the last 2 s."""
 
 
-def sweep_runs(scenario: Scenario, grid: Mapping[str, Sequence], seeds: Sequence[int] | None = None,
-               controllers: Sequence[str] | None = None) -> list[dict]:
-    """Every run of the sweep, in order: ``{"overrides", "seed", "label", "controller", "scenario"}``.
-    ``grid``: dotted scenario key -> the values to try; ``seeds`` default to the scenario's own."""
+@dataclass(frozen=True)
+class SweepCase:
+    """One run of a sweep: the overridden values, seed, label (controller or gain case), and its key."""
+
+    overrides: dict[str, Any]
+    seed: int
+    label: str
+    controller: str
+    scenario: Scenario
+    key: str
+
+    def describe(self) -> dict[str, Any]:
+        """What a row of the table says about the case itself."""
+        return {**self.overrides, "seed": self.seed, "label": self.label, "controller": self.controller}
+
+
+def sweep_cases(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, seeds: Sequence[int] | None = None,
+                controllers: Sequence[str] | None = None, duration: float | None = None) -> list[SweepCase]:
+    """Every case of the sweep, in order (values, then seeds, then labels). ``grid``: dotted scenario key -> the
+    values to try (none: the scenario as it is); ``seeds`` default to the scenario's own; ``controllers`` to its
+    ``compare`` list (a gain study runs its gain cases instead)."""
+    grid = dict(grid or {})
     if any(len(values) == 0 for values in grid.values()):
         raise ParameterError("every swept key needs at least one value")
-    runs = []
+    if seeds is not None and len(set(seeds)) != len(seeds):
+        raise ParameterError("--seeds: a seed appears twice")
+    digest = scenario_hash(scenario)
+    out = []
     for combo in itertools.product(*grid.values()):
         overrides = dict(zip(grid, combo, strict=True))
         sc = with_overrides(scenario, overrides)
-        for seed in seeds or (sc.seed,):
+        for seed in seeds if seeds else (sc.seed,):
             for label, (case, controller) in cases(sc, tuple(controllers) if controllers else None).items():
-                runs.append({"overrides": overrides, "seed": int(seed), "label": label, "controller": controller,
-                             "scenario": case})
-    return runs
+                out.append(SweepCase(overrides, int(seed), label, controller, case,
+                                     case_key(digest, overrides, int(seed), label, duration)))
+    return out
 
 
-def _run(job: tuple[Scenario, str, int, float | None]) -> dict:
-    """One run's force metrics (a worker of :func:`run_sweep`; top level so that processes can take it)."""
-    scenario, controller, seed, duration = job
-    sim = Simulation(scenario, controller=controller, seed=seed, duration=duration)
+def run_case(scenario: Scenario, controller: str, seed: int, duration: float | None) -> dict[str, Any]:
+    """One case's metrics and status (the task a worker runs; top level so that it pickles by reference).
+
+    ``status`` is ``done`` for a run to its end, ``failed`` for one that stopped early or could not start
+    (``reason`` says why; the metrics of a stopped run cover what it ran). Other exceptions propagate to the
+    client, which records them as failed too."""
+    t0 = time.perf_counter()
+    metrics: dict = {}
     try:
-        result = sim.run()
-        metrics, stop = result.metrics, ""
-    except SimulationError as exc:
-        metrics, stop = sim.metrics, str(exc)
+        sim = Simulation(scenario, controller=controller, seed=seed, duration=duration)
+        try:
+            metrics = sim.run().metrics
+            status, reason = "done", ""
+        finally:
+            metrics = metrics or getattr(sim, "metrics", {})
+    except UvmsWbcError as exc:
+        status, reason = "failed", f"{type(exc).__name__}: {exc}"
     force = metrics.get("force", {})
-    row = {k: force.get(k, float("nan")) for k in METRICS}
+    row: dict[str, Any] = {k: force.get(k, float("nan")) for k in METRICS}
     row["force_mean_last_2s"] = metrics.get("force_mean_last_2s", float("nan"))
-    row["complete"] = bool(metrics.get("complete", False))
-    row["stop_reason"] = stop
+    row["complete"] = bool(metrics.get("complete", False)) and status == "done"
+    row["stop_reason"] = reason
+    row["status"] = status
+    row["case_wall_s"] = time.perf_counter() - t0
     return row
 
 
-def run_sweep(scenario: Scenario, grid: Mapping[str, Sequence], *, seeds: Sequence[int] | None = None,
-              controllers: Sequence[str] | None = None, duration: float | None = None, jobs: int = 1,
-              progress: bool = False) -> dict:
-    """Run the sweep (``jobs`` processes; 1 = in this process) and return its table:
-    ``{"scenario", "keys", "rows": [{overrides..., "seed", "label", "controller", metrics...}]}``."""
-    if int(jobs) < 1:
-        raise ParameterError(f"jobs must be >= 1, got {jobs}")
-    runs = sweep_runs(scenario, grid, seeds, controllers)
-    work = [(r["scenario"], r["controller"], r["seed"], duration) for r in runs]
-    bar = None
-    if progress:
-        from tqdm import tqdm
+def _failed_row(reason: str) -> dict[str, Any]:
+    return {**dict.fromkeys(ROW_METRICS, float("nan")), "complete": False, "stop_reason": reason,
+            "status": "failed", "case_wall_s": float("nan")}
 
-        bar = tqdm(total=len(work), desc=f"sweep {scenario.name}", unit="run", leave=False)
-    results = []
-    with ProcessPoolExecutor(max_workers=int(jobs)) if int(jobs) > 1 else nullcontext() as pool:
-        for row in (pool.map if pool is not None else map)(_run, work):
-            results.append(row)
-            if bar is not None:
-                bar.update()
-    if bar is not None:
-        bar.close()
-    rows = [{**r["overrides"], "seed": r["seed"], "label": r["label"], "controller": r["controller"], **m}
-            for r, m in zip(runs, results, strict=True)]
-    return {"scenario": scenario.name, "keys": list(grid), "rows": rows}
+
+class Progress:
+    """Counts of done, failed and skipped cases, drawn as one tqdm bar over the cases (or not at all)."""
+
+    def __init__(self, total: int, skipped: int, label: str, show: bool):
+        self.counts = {"done": 0, "failed": 0, "skipped": skipped}
+        self.bar = None
+        if show:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, initial=skipped, desc=label, unit="case", leave=True)
+            self.bar.set_postfix(self.counts)
+
+    def add(self, status: str) -> None:
+        self.counts[status] += 1
+        if self.bar is not None:
+            self.bar.set_postfix(self.counts, refresh=False)
+            self.bar.update()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run_sweep(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, *,
+              seeds: Sequence[int] | None = None, controllers: Sequence[str] | None = None,
+              duration: float | None = None, out_dir: str | Path, client: Any = None,
+              scheduler: str | None = None, jobs: int | None = None, progress: bool = False,
+              retry_failed: bool = False, say: Callable[[str], None] | None = None) -> dict:
+    """Run every case not yet in ``out_dir/cases.jsonl``, appending each as it finishes; return the table
+    (:func:`sweep_table`) and write it (:func:`write_sweep`).
+
+    The cases go to ``client`` (a :class:`distributed.Client`) if given, else to the scheduler at ``scheduler``,
+    else to a local cluster of ``jobs`` worker processes (default: the cores). ``say`` gets the lines worth
+    printing (cases skipped, the dashboard's address). A ``KeyboardInterrupt`` cancels the cases in flight and
+    propagates; what finished is on disk."""
+    from uvms_wbc.sim.cluster import dashboard_link, open_client
+
+    out = Path(out_dir)
+    store = CaseStore(out)
+    runs = sweep_cases(scenario, grid, seeds, controllers, duration)
+    records = store.load()
+    skip = finished(records, [c.key for c in runs], retry_failed)
+    todo = [c for c in runs if c.key not in skip]
+    say = say or (lambda _line: None)
+    if skip:
+        say(f"sweep: {len(skip)} of {len(runs)} cases already in {store.path}: skipped")
+    if todo:
+        with nullcontext(client) if client is not None else open_client(scheduler, jobs) as using:
+            link = dashboard_link(using, local=scheduler is None) if client is None else None
+            if link:
+                say(f"sweep: dashboard at {link}")
+            bar = Progress(len(runs), len(skip), f"sweep {scenario.name}", progress)
+            try:
+                _submit_and_collect(using, todo, duration, store, bar)
+            finally:
+                bar.close()
+        records = store.load()
+    table = sweep_table(scenario, list(grid or {}), runs, records)
+    table["counts"]["skipped"] = len(skip)
+    write_sweep(table, out)
+    return table
+
+
+def _submit_and_collect(client: Any, todo: list[SweepCase], duration: float | None, store: CaseStore,
+                        bar: Progress) -> None:
+    """One task per case; each result appended to the store the moment it arrives."""
+    from distributed import as_completed
+
+    tag = uuid.uuid4().hex[:8]
+    futures = {client.submit(run_case, c.scenario, c.controller, c.seed, duration,
+                             key=f"{c.label}-seed{c.seed}-{c.key[:8]}-{tag}"): c for c in todo}
+    pending = set(futures)
+    try:
+        for future in as_completed(futures, loop=client.loop):
+            pending.discard(future)
+            case = futures[future]
+            try:
+                row = future.result()
+            except Exception as exc:     # a bug in the case, or a worker that kept dying: record it, go on
+                row = _failed_row(f"{type(exc).__name__}: {exc}")
+            store.append({"key": case.key, **case.describe(), **row})
+            bar.add(row["status"])
+            future.release()
+    finally:
+        if pending:                      # interrupted: give the cluster its workers back
+            client.cancel(list(pending))
+
+
+def sweep_table(scenario: Scenario, keys: list[str], runs: Sequence[SweepCase], records: Mapping[str, dict]) -> dict:
+    """``{"scenario", "keys", "rows", "summary", "paired", "counts"}`` for the cases of ``runs`` found in
+    ``records``, rows in the sweep's order; ``missing`` counts the cases not recorded (an interrupted sweep)."""
+    from uvms_wbc.sim.sweep_stats import paired_ratios, summarize
+
+    rows = []
+    for case in runs:
+        record = records.get(case.key)
+        if record is not None:
+            rows.append({**case.describe(), **{k: v for k, v in record.items() if k not in ("key", *case.describe())}})
+    done = sum(r["status"] == "done" for r in rows)
+    counts = {"cases": len(runs), "done": done, "failed": len(rows) - done, "missing": len(runs) - len(rows)}
+    return {"scenario": scenario.name, "keys": keys, "rows": rows, "counts": counts,
+            "summary": summarize(rows, keys, ROW_METRICS), "paired": paired_ratios(rows, keys, ROW_METRICS)}
 
 
 def _cell(x) -> str:
@@ -91,25 +215,40 @@ def _cell(x) -> str:
     return format_number(x) if isinstance(x, float) else str(x)
 
 
-def format_sweep(table: dict) -> str:
-    """The sweep as a Markdown table, one row per run."""
+def format_cases(table: dict) -> str:
+    """The sweep's cases as a Markdown table, one row per case."""
     keys = table["keys"]
     head = [*keys, "seed", "run", "RMSE (N)", "ST (s)", "ST, 1 s mean (s)", "OS (N)", "rise to 90 % (s)",
             "settled at (s)", "mean f, last 2 s (N)", "complete"]
-    lines = [f"Sweep of `{table['scenario']}`: contact-force metrics from the insertion of L_f (true force)", "",
-             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in table["rows"]:
         cells = [_cell(r[k]) for k in keys] + [str(r["seed"]), r["label"]]
-        cells += [_cell(r[k]) for k in (*METRICS, "force_mean_last_2s")]
+        cells += [_cell(r[k]) for k in ROW_METRICS]
         cells.append("yes" if r["complete"] else f"no: {r['stop_reason']}")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
-def write_sweep(table: dict, out_dir: str | Path) -> Path:
-    """``sweep.json`` and ``sweep.md`` in ``out_dir`` (created); returns the folder."""
+def format_sweep(table: dict) -> str:
+    """``sweep.md``: the summary over seeds, the paired ratios, then every case."""
+    from uvms_wbc.sim.sweep_stats import format_paired, format_summary
+
+    c = table["counts"]
+    head = (f"Sweep of `{table['scenario']}`: contact-force metrics from the insertion of L_f (true force); "
+            f"{c['cases']} cases: {c['done']} done, {c['failed']} failed"
+            + (f", {c['missing']} not run yet" if c["missing"] else "") + ".")
+    parts = [head, "", format_summary(table), format_paired(table), "### Every case", "", format_cases(table)]
+    return "\n".join(p for p in parts if p is not None)
+
+
+def write_sweep(table: dict, out_dir: str | Path, plots: bool = True) -> Path:
+    """``sweep.json``, ``sweep.md`` and ``sweep_<metric>.png`` (box plots) in ``out_dir`` (created)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep.json").write_text(json.dumps(table, indent=2))
     (out / "sweep.md").write_text(format_sweep(table))
+    if plots and table["rows"]:
+        from uvms_wbc.viz.sweep_plots import plot_sweep
+
+        plot_sweep(table, out)
     return out
