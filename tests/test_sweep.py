@@ -426,3 +426,18 @@ def sweep_reference(tmp_path: Path, address: str) -> list[dict]:
                        env=ENV, timeout=TIMEOUT, cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     return _cases(out)
+
+
+@pytest.mark.slow
+def test_the_bench_section_times_a_serial_sweep_no_faster_than_its_cases():
+    from uvms_wbc.bench.sweep_throughput import format_section, measure
+
+    one = measure(1, 2, 0.3)
+    assert one["done"] == 2
+    # one worker runs the cases one after the other: the sweep takes at least the sum of their run times
+    assert one["wall_s"] >= 2 * one["case_run_s"] and one["overhead_per_case_s"] >= 0.0
+    assert one["cases_per_min"] == pytest.approx(60.0 * 2 / one["wall_s"])
+    result = {"cases": 2, "duration": 0.3, "scenario": "transition", "controller": "hwbc",
+              "configs": {"1": one, "2": {**one, "workers": 2}}, "parallel_efficiency": 0.5}
+    md = format_section(result)
+    assert "## Sweep throughput" in md and "efficiency with 2 workers: **50 %**" in md

@@ -29,7 +29,7 @@ def add_bench_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=None, help=f"folder for the report and the PNGs (default: {DEFAULT_OUT})")
     p.add_argument("--json", default=None, help="JSON report path (default: OUT/bench.json)")
     p.add_argument("--md", default=None, help="Markdown report path (default: OUT/RESULTS.md); the PNGs go beside it")
-    p.add_argument("--no-closed-loop", action="store_true", help="skip the closed loop and the memory part")
+    p.add_argument("--no-closed-loop", action="store_true", help="skip the closed loop, memory and sweep parts")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 

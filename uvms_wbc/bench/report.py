@@ -38,6 +38,7 @@ class BenchOptions:
     scaling_rounds: int = 30
     closed_loop: bool = True
     memory: bool = True
+    sweep: bool = True                   # the sweep's throughput (with the closed loop only)
     plots: bool = True
     budget_s: float | None = None
 
@@ -126,6 +127,13 @@ def run_report(options: BenchOptions, out_dir: str | Path | None = None, log: An
         say("closed loop: each paper scenario once, in a child process ...")
         report["closed_loop"] = run_closed_loop(options.quick, QUICK_SCENARIO_S)
         report["parts_s"]["closed_loop"] = time.perf_counter() - t0
+    if options.closed_loop and options.sweep:
+        from uvms_wbc.bench.sweep_throughput import run_sweep_throughput
+
+        t0 = time.perf_counter()
+        say("sweep throughput: a local dask cluster of 1, then 2 workers ...")
+        report["sweep"] = run_sweep_throughput(options.quick)
+        report["parts_s"]["sweep"] = time.perf_counter() - t0
     if options.plots and out_dir is not None:
         from uvms_wbc.bench.plots import plot_scaling
 
@@ -398,6 +406,11 @@ def format_markdown(report: dict[str, Any]) -> str:
                  f"**{_x(mem.get('peak_rss_mib'))} MiB**; the same "
                  f"child stopped after building the simulation (imports, models, scene): "
                  f"{_x(mem.get('setup_only_peak_rss_mib'))} MiB.\n")
+
+    if report.get("sweep"):
+        from uvms_wbc.bench.sweep_throughput import format_section
+
+        L.append(format_section(report["sweep"]))
 
     L.append("## Peers\n")
     L.append("| peer | version | status |")

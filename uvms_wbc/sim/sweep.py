@@ -159,7 +159,7 @@ def run_sweep(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, *,
                 say(f"sweep: dashboard at {link}")
             bar = Progress(len(runs), len(skip), f"sweep {scenario.name}", progress)
             try:
-                _submit_and_collect(using, todo, duration, store, bar)
+                submit_and_collect(using, todo, duration, store, bar)
             finally:
                 bar.close()
         records = store.load()
@@ -169,9 +169,9 @@ def run_sweep(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, *,
     return table
 
 
-def _submit_and_collect(client: Any, todo: list[SweepCase], duration: float | None, store: CaseStore,
+def submit_and_collect(client: Any, todo: list[SweepCase], duration: float | None, store: CaseStore,
                         bar: Progress) -> None:
-    """One task per case; each result appended to the store the moment it arrives."""
+    """One task per case on ``client``; each result appended to ``store`` the moment it arrives."""
     from distributed import as_completed
 
     tag = uuid.uuid4().hex[:8]
