@@ -419,6 +419,17 @@ def test_a_killed_worker_costs_a_retry_not_the_sweep(tmp_path, scheduler):
         np.testing.assert_array_equal(_metrics(r), reference[(r["seed"], r["label"])])
 
 
+@pytest.mark.slow
+def test_workers_of_another_version_are_refused_before_any_case(tmp_path, scheduler, monkeypatch):
+    from uvms_wbc.sim.cluster import ClusterError
+
+    _, client = scheduler
+    monkeypatch.setattr("uvms_wbc.sim.cluster.__version__", "9.9.9")
+    with pytest.raises(ClusterError, match=r"another uvms_wbc than this client's 9.9.9: tcp://127.0.0.1:\d+ has"):
+        run_sweep(load_scenario("transition"), seeds=[1], duration=SHORT, out_dir=tmp_path, client=client)
+    assert not (tmp_path / "cases.jsonl").exists()
+
+
 def sweep_reference(tmp_path: Path, address: str) -> list[dict]:
     """The same four cases, undisturbed, on the same cluster."""
     out = tmp_path / "reference"

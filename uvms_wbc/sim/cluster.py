@@ -14,6 +14,7 @@ import socket
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+from uvms_wbc import __version__
 from uvms_wbc.exceptions import ParameterError, UvmsWbcError
 
 CONNECT_TIMEOUT_S = 10.0
@@ -57,6 +58,29 @@ def dashboard_link(client, local: bool = False) -> str | None:
         return client.dashboard_link
     except Exception:             # a scheduler that cannot say: no link to print
         return None
+
+
+def worker_version() -> str:
+    """This package's version where it runs (a worker: sent by reference, so it fails where the package is not
+    installed)."""
+    from uvms_wbc import __version__ as version
+
+    return version
+
+
+def check_workers(client) -> int:
+    """The number of workers connected now, after checking that each runs this package's version: a worker
+    without it, or with another, would fail or differ case by case. Workers that join later are not checked."""
+    try:
+        found = client.run(worker_version)
+    except Exception as exc:
+        raise ClusterError(f"a worker of the cluster cannot run uvms_wbc ({type(exc).__name__}: {_first_line(exc)}):"
+                           " install this package on every worker machine") from None
+    other = {w: v for w, v in found.items() if v != __version__}
+    if other:
+        listed = ", ".join(f"{w} has {v}" for w, v in sorted(other.items()))
+        raise ClusterError(f"workers run another uvms_wbc than this client's {__version__}: {listed}")
+    return len(found)
 
 
 def _first_line(exc: BaseException) -> str:

@@ -141,7 +141,7 @@ def run_sweep(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, *,
     else to a local cluster of ``jobs`` worker processes (default: the cores). ``say`` gets the lines worth
     printing (cases skipped, the dashboard's address). A ``KeyboardInterrupt`` cancels the cases in flight and
     propagates; what finished is on disk."""
-    from uvms_wbc.sim.cluster import dashboard_link, open_client
+    from uvms_wbc.sim.cluster import check_workers, dashboard_link, open_client
 
     out = Path(out_dir)
     store = CaseStore(out)
@@ -157,6 +157,8 @@ def run_sweep(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, *,
             link = dashboard_link(using, local=scheduler is None) if client is None else None
             if link:
                 say(f"sweep: dashboard at {link}")
+            if check_workers(using) == 0:
+                say("sweep: the scheduler has no workers yet: the cases wait for `dask worker` to join")
             bar = Progress(len(runs), len(skip), f"sweep {scenario.name}", progress)
             try:
                 submit_and_collect(using, todo, duration, store, bar)
