@@ -78,7 +78,7 @@ def run_case(scenario: Scenario, controller: str, seed: int, duration: float | N
     """One case's metrics and status (the task a worker runs; top level so that it pickles by reference).
 
     ``status`` is ``done`` for a run to its end, ``failed`` for one that stopped early or could not start
-    (``reason`` says why; the metrics of a stopped run cover what it ran). Other exceptions propagate to the
+    (``stop_reason`` says why; the metrics of a stopped run cover what it ran). Other exceptions propagate to the
     client, which records them as failed too."""
     t0 = time.perf_counter()
     metrics: dict = {}

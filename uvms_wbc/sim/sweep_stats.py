@@ -161,7 +161,7 @@ def format_paired(table: dict) -> str | None:
                                         _interval(p["ci95"]), _num(p["min"]), _num(p["max"])]) + " |")
     for p in table["paired"]:
         if p["metric"] == "overshoot" and p["per_seed"]:
-            where = " ".join(_values(p, keys))
+            where = "".join(f", {k} = {p[k]}" for k in keys)
             seeds = ", ".join(f"{s}: {r:.1f}" for s, r in p["per_seed"])
-            lines.append(f"\n{p['numerator']} / {p['denominator']} overshoot {where}, seed: ratio: {seeds}")
+            lines.append(f"\n{p['numerator']} / {p['denominator']} overshoot{where}, seed: ratio: {seeds}")
     return "\n".join(lines) + "\n"

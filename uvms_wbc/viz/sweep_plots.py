@@ -37,7 +37,7 @@ def plot_sweep(table: dict, out_dir: str | Path) -> list[Path]:
             labels.append(f"{_group_label(g, keys)}\n(n = {len(data[-1])})")
         if not any(data):
             continue
-        fig = Figure(figsize=(max(4.0, 1.3 * len(data) + 1.5), 4.0), dpi=DPI)
+        fig = Figure(figsize=(max(4.5, 1.3 * len(data) + 1.5), 4.0), dpi=DPI)
         ax = fig.add_subplot()
         ax.boxplot([d if d else [np.nan] for d in data], showmeans=True)
         ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=8)
@@ -45,8 +45,8 @@ def plot_sweep(table: dict, out_dir: str | Path) -> list[Path]:
         for i, d in enumerate(data, 1):
             ax.plot(i + rng.uniform(-0.12, 0.12, len(d)), d, ".", color="0.35", alpha=0.6, markersize=4)
         ax.set_ylabel(METRIC_NAMES.get(metric, metric))
-        ax.set_title(f"{table['scenario']}: {METRIC_NAMES.get(metric, metric)} over the seeds "
-                     "(box: quartiles, triangle: mean)", fontsize=9)
+        ax.set_title(f"{table['scenario']}: {METRIC_NAMES.get(metric, metric)} over the seeds\n"
+                     "(box: quartiles, whiskers: 1.5 IQR, triangle: mean, dots: cases)", fontsize=9)
         ax.grid(True, axis="y", alpha=0.3)
         fig.tight_layout()
         path = out / f"sweep_{metric}.png"
