@@ -200,13 +200,14 @@ def test_failed_cases_are_recorded_and_a_second_run_skips_what_is_there(tmp_path
         assert table["rows"][1]["rmse"] == 9.0                       # what the stopped run measured
         assert table["rows"][2]["stop_reason"] == "RuntimeError: a bug" and np.isnan(table["rows"][2]["rmse"])
         assert table["summary"][0]["n"] == 1 and table["summary"][0]["failed"] == 2
-        assert len(_FakeSimulation.calls) == 3
+        # the unexpected error is tried twice (retries = 1), the named one once
+        assert sorted(_FakeSimulation.calls) == [(1, "hwbc"), (2, "hwbc"), (3, "hwbc"), (3, "hwbc")]
         again = run_sweep(sc, seeds=[1, 2, 3, 4], controllers=["hwbc"], out_dir=tmp_path, client=client,
                           say=lines.append)
-        assert _FakeSimulation.calls[3:] == [(4, "hwbc")] and again["counts"]["skipped"] == 3
+        assert _FakeSimulation.calls[4:] == [(4, "hwbc")] and again["counts"]["skipped"] == 3
         assert lines == [f"sweep: 3 of 4 cases already in {tmp_path / 'cases.jsonl'}: skipped"]
         run_sweep(sc, seeds=[1, 2, 3, 4], controllers=["hwbc"], out_dir=tmp_path, client=client, retry_failed=True)
-        assert sorted(_FakeSimulation.calls[4:]) == [(2, "hwbc"), (3, "hwbc")]
+        assert sorted(_FakeSimulation.calls[5:]) == [(2, "hwbc"), (3, "hwbc"), (3, "hwbc")]
     md = (tmp_path / "sweep.md").read_text()
     assert "4 cases: 2 done, 2 failed" in md and "no: RuntimeError: a bug" in md
     assert (tmp_path / "sweep_overshoot.png").stat().st_size > 1000

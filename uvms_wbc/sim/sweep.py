@@ -34,6 +34,8 @@ from uvms_wbc.sim.sweep_store import CaseStore, case_key, finished, scenario_has
 METRICS = ("rmse", "settling_time", "settling_time_smoothed", "overshoot", "rise_time", "settled_at")
 ROW_METRICS = (*METRICS, "force_mean_last_2s")
 """The numbers of one case: the contact-force metrics from the insertion of L_f and the mean of the last 2 s."""
+RETRIES = 1
+"""Extra tries of a case that raised an unexpected exception on its worker (see :func:`submit_and_collect`)."""
 
 
 @dataclass(frozen=True)
@@ -177,7 +179,11 @@ def submit_and_collect(client: Any, todo: list[SweepCase], duration: float | Non
     from distributed import as_completed
 
     tag = uuid.uuid4().hex[:8]
-    futures = {client.submit(run_case, c.scenario, c.controller, c.seed, duration,
+    # A worker that dies mid-case is the scheduler's to handle: it runs the case again on another worker (up to
+    # its `distributed.scheduler.allowed-failures`, 3 by default, then KilledWorker, recorded as failed).
+    # `retries` is for a case that raised something other than a named error (out of memory, a full disk on one
+    # machine): once more, perhaps elsewhere, before it is recorded as failed.
+    futures = {client.submit(run_case, c.scenario, c.controller, c.seed, duration, retries=RETRIES,
                              key=f"{c.label}-seed{c.seed}-{c.key[:8]}-{tag}"): c for c in todo}
     pending = set(futures)
     try:
