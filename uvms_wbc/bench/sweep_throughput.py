@@ -11,6 +11,7 @@ that once per worker, not per case), then times one sweep of ``cases`` Sec. 5.4 
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from typing import Any
@@ -61,10 +62,11 @@ def measure(workers: int, cases: int, duration: float) -> dict[str, Any]:
 def run_sweep_throughput(quick: bool = False) -> dict[str, Any]:
     """Both configurations and the efficiency ``rate(2) / (2 rate(1))``."""
     size = QUICK if quick else FULL
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     configs = {str(n): measure(n, size["cases"], size["duration"]) for n in WORKERS}
     one, two = configs["1"]["cases_per_min"], configs["2"]["cases_per_min"]
     return {**size, "scenario": "transition", "controller": "hwbc", "configs": configs,
-            "parallel_efficiency": two / (2.0 * one)}
+            "parallel_efficiency": two / (2.0 * one), "cores": os.cpu_count(), "load_average_start": load}
 
 
 def format_section(result: dict[str, Any]) -> str:
@@ -82,8 +84,12 @@ def format_section(result: dict[str, Any]) -> str:
         lines.append(f"| {c['workers']} | {c['cases_per_min']:.1f} | {c['wall_s']:.1f} | {c['case_run_s']:.2f} | "
                      f"{c['overhead_per_case_s']:.2f} | {100 * c['overhead_per_case_s'] / c['case_run_s']:.0f} % | "
                      f"{c['cluster_start_s']:.1f} | {c['warm_up_s']:.1f} |")
+    load = result.get("load_average_start")
     lines.append(f"\nParallel efficiency with 2 workers: **{100 * result['parallel_efficiency']:.0f} %** "
-                 "(cases per minute with 2 workers / twice those with 1).\n")
+                 "(cases per minute with 2 workers / twice those with 1)"
+                 + (f"; {result.get('cores')} cores, 1-minute load average {load:.1f} at the start: a case's own "
+                    "run time with 2 workers against 1 shows what the other load took" if load is not None else "")
+                 + ".\n")
     return "\n".join(lines) + "\n"
 
 
