@@ -228,6 +228,7 @@ def test_failed_cases_are_recorded_and_a_second_run_skips_what_is_there(tmp_path
     (["--scheduler", "tcp://127.0.0.1:1"], "nothing answers there"),
     (["--scheduler", "tcp://127.0.0.1:8786", "--jobs", "2"], "--jobs is for the local cluster"),
     (["--set", "plant.force_filter=1,2"], "unknown key"),
+    (["--controllers", "hwbc,xwbc"], "--controllers: 'xwbc'"),
 ])
 def test_bad_sweep_input_is_one_line_and_exit_2(tmp_path, args, names):
     out = tmp_path / "out"

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from uvms_wbc.control.whole_body import MODES
 from uvms_wbc.exceptions import ParameterError, UvmsWbcError
 from uvms_wbc.sim.experiments import cases, format_number
 from uvms_wbc.sim.scenario import Scenario, with_overrides
@@ -64,6 +65,10 @@ def sweep_cases(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, 
         raise ParameterError("every swept key needs at least one value")
     if seeds is not None and len(set(seeds)) != len(seeds):
         raise ParameterError("--seeds: a seed appears twice")
+    unknown = [c for c in controllers or () if c not in MODES]
+    if unknown or (controllers is not None and not controllers):
+        raise ParameterError(f"--controllers: {', '.join(map(repr, unknown)) or 'none given'}: expected a "
+                             f"comma-separated list of {', '.join(MODES)}")
     digest = scenario_hash(scenario)
     out = []
     for combo in itertools.product(*grid.values()):
