@@ -27,7 +27,7 @@ def test_run_writes_a_run_folder_and_prints_its_metrics(capsys, tmp_path):
     assert main(["run", "transition", "--controller", "hwbc", "--duration", "4.5", "--out", str(out),
                  "--no-replay", "--quiet"]) == 0
     text = capsys.readouterr().out
-    assert "transition/hwbc: complete" in text and "overshoot" in text
+    assert "transition/hwbc: complete" in text and ", OS " in text
     for name in ("run.h5", "metrics.json", "normal_moment_force.png", "tangential_moments.png"):
         assert (out / name).is_file(), name
 
@@ -57,9 +57,9 @@ def test_run_without_a_scenario_is_the_sec_5_4_comparison(monkeypatch):
 
 def test_a_run_that_stops_early_exits_non_zero(capsys, tmp_path):
     scenario = tmp_path / "away.toml"
-    scenario.write_text('extends = "transition"\nname = "away"\n[references]\n'
-                        'ee_quaternion = [0.7071, 0.0, -0.7071, 0.0]\n[stack]\n'
-                        'initial = ["L_q", "L_c", "L_pn", "L_ps", "L_pr"]\n[tasks.max_rates]\nL_q = 5.0\n')
+    scenario.write_text('extends = "transition"\nname = "away"\n[[tasks]]\nname = "L_q"\n'
+                        'quaternion = [0.7071, 0.0, -0.7071, 0.0]\nmax_rate = 5.0\n[stack]\n'
+                        'initial = ["L_q", "L_c", "L_pn", "L_ps", "L_pr"]\n')
     assert main(["run", str(scenario), "--duration", "5", "--out", str(tmp_path / "o"), "--no-replay",
                  "--no-plots", "--quiet"]) == 1
     assert "stopped early" in capsys.readouterr().err

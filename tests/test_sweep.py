@@ -3,6 +3,7 @@ the sweep on real dask clusters (a scheduler and two worker processes started he
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -21,9 +22,9 @@ from uvms_wbc.sim.recorder import load_run
 from uvms_wbc.sim.scenario import load_scenario, parse_assignment, parse_scenario, with_overrides
 from uvms_wbc.sim.simulator import SimulationError
 from uvms_wbc.sim.sweep import METRICS, ROW_METRICS, run_sweep, sweep_cases
-from uvms_wbc.sim.sweep_cli import parse_seeds
 from uvms_wbc.sim.sweep_stats import describe, median_interval, paired_ratios, summarize, t_interval
 from uvms_wbc.sim.sweep_store import CaseStore, scenario_hash
+from uvms_wbc.sweep_cli import parse_seeds
 
 SHORT = 4.6      # [s] L_f enters at ~4.1 s: the force metrics exist
 ROOT = Path(uvms_wbc.__file__).resolve().parents[1]
@@ -45,25 +46,25 @@ def test_assignments_read_values_as_toml_does():
 
 def test_overrides_go_through_the_scenario_checks():
     base = load_scenario("transition")
-    sc = with_overrides(base, {"plant.force_filter_hz": 2.0, "tasks.gains.L_f": 0.001})
-    assert (sc.force_filter_hz, sc.gains["L_f"], sc.gains["L_q"]) == (2.0, 0.001, base.gains["L_q"])
-    assert sc.overrides == (("plant.force_filter_hz", 2.0), ("tasks.gains.L_f", 0.001))
+    sc = with_overrides(base, {"plant.force_filter_hz": 2.0, "tasks.L_f.gain": 0.001})
+    assert (sc.plant.force_filter_hz, sc.gains["L_f"], sc.gains["L_q"]) == (2.0, 0.001, base.gains["L_q"])
+    assert sc.overrides == (("plant.force_filter_hz", 2.0), ("tasks.L_f.gain", 0.001))
     assert with_overrides(base, {}) is base
     with pytest.raises(ParameterError, match=r"unknown key.*force_filter"):
         with_overrides(base, {"plant.force_filter": 2.0})
-    with pytest.raises(ParameterError, match="force_row: must be one of"):
-        with_overrides(base, {"tasks.force_row": "tip"})
+    with pytest.raises(ParameterError, match="row: must be one of"):
+        with_overrides(base, {"tasks.L_f.row": "tip"})
     with pytest.raises(ParameterError, match="'duration' is a value"):
         with_overrides(base, {"duration.x": 1.0})
 
 
 def test_run_with_set_records_the_overrides(tmp_path):
-    code = main(["run", "transition", "--set", "plant.force_filter_hz=2", "--set", "tasks.force_row=a_n",
+    code = main(["run", "transition", "--set", "plant.force_filter_hz=2", "--set", "tasks.L_f.row=a_n",
                  "--duration", "0.2", "--out", str(tmp_path), "--no-plots", "--no-replay", "--quiet"])
     assert code == 0
     run = load_run(tmp_path)
-    assert run.attrs["overrides"] == {"plant.force_filter_hz": 2, "tasks.force_row": "a_n"}
-    assert json.loads((tmp_path / "metrics.json").read_text())["overrides"]["tasks.force_row"] == "a_n"
+    assert run.attrs["overrides"] == {"plant.force_filter_hz": 2, "tasks.L_f.row": "a_n"}
+    assert json.loads((tmp_path / "metrics.json").read_text())["overrides"]["tasks.L_f.row"] == "a_n"
     assert np.all(np.isfinite(run["force_measured"]))
     assert main(["run", "transition", "--set", "plant.force_filter_hz=1,2", "--out", str(tmp_path)]) == 2
 
@@ -86,7 +87,7 @@ def test_the_cases_are_the_product_and_their_keys_name_what_decides_a_result():
     runs = sweep_cases(sc, {"plant.force_filter_hz": [0.4, 5.0]}, seeds=[1, 2])
     assert [(c.overrides["plant.force_filter_hz"], c.seed, c.label) for c in runs] == [
         (f, s, c) for f in (0.4, 5.0) for s in (1, 2) for c in sc.compare]
-    assert runs[-1].scenario.force_filter_hz == 5.0
+    assert runs[-1].scenario.plant.force_filter_hz == 5.0
     assert len({c.key for c in runs}) == len(runs)
     assert [c.key for c in sweep_cases(sc, {"plant.force_filter_hz": [0.4, 5.0]}, seeds=[1, 2])] == \
         [c.key for c in runs]                                      # the same sweep: the same keys
@@ -208,6 +209,9 @@ def test_failed_cases_are_recorded_and_a_second_run_skips_what_is_there(tmp_path
         assert lines == [f"sweep: 3 of 4 cases already in {tmp_path / 'cases.jsonl'}: skipped"]
         run_sweep(sc, seeds=[1, 2, 3, 4], controllers=["hwbc"], out_dir=tmp_path, client=client, retry_failed=True)
         assert sorted(_FakeSimulation.calls[5:]) == [(2, "hwbc"), (3, "hwbc"), (3, "hwbc")]
+    from uvms_wbc.viz.sweep_plots import plot_sweep
+
+    plot_sweep(again, tmp_path)
     md = (tmp_path / "sweep.md").read_text()
     assert "4 cases: 2 done, 2 failed" in md and "no: RuntimeError: a bug" in md
     assert (tmp_path / "sweep_overshoot.png").stat().st_size > 1000
@@ -223,7 +227,8 @@ def test_failed_cases_are_recorded_and_a_second_run_skips_what_is_there(tmp_path
     (["--seeds", "3-1"], "--seeds '3-1'"),
     (["--jobs", "0"], "--jobs '0'"),
     (["--jobs", "two"], "--jobs 'two'"),
-    (["--duration", "-1"], "--duration '-1'"),
+    (["--duration", "-1"], "--duration: must be a finite number of seconds > 0, got '-1'"),
+    (["--out", "a-file"], "a-file is a file, not a folder"),
     (["--scheduler", "nonsense"], "--scheduler 'nonsense'"),
     (["--scheduler", "tcp://127.0.0.1:1"], "nothing answers there"),
     (["--scheduler", "tcp://127.0.0.1:8786", "--jobs", "2"], "--jobs is for the local cluster"),
@@ -232,12 +237,15 @@ def test_failed_cases_are_recorded_and_a_second_run_skips_what_is_there(tmp_path
 ])
 def test_bad_sweep_input_is_one_line_and_exit_2(tmp_path, args, names):
     out = tmp_path / "out"
-    p = subprocess.run([sys.executable, "-m", "uvms_wbc.cli", "sweep", "transition", *args, "--out", str(out)],
+    if "--out" in args:                                      # an output "folder" that is a file
+        out = tmp_path / args[args.index("--out") + 1]
+        out.write_text("not a folder")
+    p = subprocess.run([sys.executable, "-m", "uvms_wbc.cli", "sweep", "transition", "--out", str(out), *args],
                        capture_output=True, text=True, timeout=TIMEOUT, env=ENV, cwd=tmp_path)
     assert p.returncode == 2, p.stderr
     assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr, p.stderr
-    assert p.stderr.startswith("uvms-wbc: error: ") and names in p.stderr
-    assert not out.exists()
+    assert re.match(r"uvms-wbc( sweep)?: error: ", p.stderr) and names in p.stderr
+    assert not out.exists() or out.read_text() == "not a folder"
 
 
 # ---------------------------------------------------------------- real clusters on 127.0.0.1

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from uvms_wbc import __version__
+from uvms_wbc import __version__, cli_args
+from uvms_wbc.control.modes import MODES
 from uvms_wbc.exceptions import ParameterError, UvmsWbcError
 
 
@@ -36,6 +37,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
     else:
         print("  thrusters: none defined")
     q, v = default_initial_state(robot)
+    _print_actuation_and_trim(robot, robot.joint_angles(q) if args.joints is None else args.joints)
     trace = free_decay(robot, q, v, duration=args.duration)
     print(f"\nfree decay for {args.duration:g} s from surge 0.5 m/s, yaw 0.2 rad/s, joints 0.3 rad/s (RK4, 1 ms):")
     print(f"  {'t [s]':>6s} {'kinetic [J]':>12s} {'potential [J]':>14s} {'total [J]':>11s}")
@@ -47,12 +49,46 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _float_list(text: str) -> np.ndarray:
+    try:
+        return np.array([float(x) for x in text.split(",")])
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from exc
+
+
+def _print_actuation_and_trim(robot, joints: np.ndarray) -> None:
+    from uvms_wbc.model.trim import trim_report, unactuated_axes
+
+    weak = [(name, frac) for name, frac in unactuated_axes(robot) if frac < 0.5]
+    if robot.thrusters is not None and robot.thrusters.rank < 6:
+        U = robot.thrusters.unactuated_basis
+        print(f"  unactuated wrench directions in B (left null space of the thrust map, {U.shape[1]}), "
+              "left to the restoring forces:")
+        for u in U.T:
+            print("    [" + " ".join(f"{x:+.3f}" for x in u) + "]  (Fx Fy Fz Mx My Mz)")
+        print("  mostly unactuated axes (actuated fraction < 0.5): "
+              + ", ".join(f"{name} {frac:.2f}" for name, frac in weak))
+    elif robot.thrusters is not None:
+        print("  fully actuated: the thrusters produce every body wrench")
+    trim = trim_report(robot, joints)
+    tilt = np.rad2deg(trim.equilibrium_tilt)
+    print(f"  trim at level, joints [{', '.join(f'{x:.3g}' for x in joints)}] rad: restoring moment roll "
+          f"{trim.moment_at_level[0]:+.2f} N m, pitch {trim.moment_at_level[1]:+.2f} N m; stiffness "
+          f"{trim.stiffness[0]:.1f}, {trim.stiffness[1]:.1f} N m/rad; equilibrium tilt {tilt[0]:+.1f}, "
+          f"{tilt[1]:+.1f} deg")
+    for text in trim.warnings:
+        print(f"  WARNING: {text}")
+
+
 def _print_metrics(label: str, m: dict) -> None:
+    from uvms_wbc.sim.experiments import format_time
+
     f = m.get("force")
     line = f"{label}: {'complete' if m.get('complete') else 'STOPPED: ' + m.get('stop_reason', '?')}"
-    if f:
-        line += (f"; force from t = {f['t_insert']:.2f} s: RMSE {f['rmse']:.2f} N, settling {f['settling_time']:.2f} s,"
-                 f" overshoot {f['overshoot']:.2f} N")
+    if f:          # the table's names: RMSE, ST (settling time), OS (overshoot); "never" if it never settled
+        st = format_time(f["settling_time"])
+        st += " s" if st[0].isdigit() else ""
+        line += f"; force from t = {f['t_insert']:.2f} s: RMSE {f['rmse']:.2f} N, ST {st}, OS {f['overshoot']:.2f} N"
     if "force_mean_last_2s" in m:
         line += f"; mean force over the last 2 s {m['force_mean_last_2s']:.2f} N"
     if "contact_change" in m:
@@ -62,8 +98,9 @@ def _print_metrics(label: str, m: dict) -> None:
 
 
 def _scenario(args: argparse.Namespace):
-    """The scenario named on the command line with its ``--set KEY=VALUE`` overrides (one value each)."""
-    from uvms_wbc.sim.scenario import load_scenario, parse_assignment, with_overrides
+    """The scenario named on the command line with its ``--set KEY=VALUE`` overrides (one value each) and its
+    ``--urdf/--params`` in place of its ``[model]``."""
+    from uvms_wbc.sim.scenario import load_scenario, parse_assignment, with_model, with_overrides
 
     overrides = {}
     for text in getattr(args, "set", None) or []:
@@ -71,38 +108,61 @@ def _scenario(args: argparse.Namespace):
         if len(values) != 1:
             raise ParameterError(f"--set {text!r}: one value per key here; `uvms-wbc sweep` runs several")
         overrides[key] = values[0]
-    return with_overrides(load_scenario(args.scenario), overrides)
+    scenario = load_scenario(args.scenario)
+    scenario = with_model(scenario, getattr(args, "urdf", None), getattr(args, "params", None))
+    return with_overrides(scenario, overrides)
+
+
+def _outputs(args: argparse.Namespace):
+    """The figure writers for run and compare (the command line wires viz into sim's runs)."""
+    from uvms_wbc.viz.outputs import comparison_output, run_outputs
+
+    return run_outputs(not args.no_plots, not args.no_replay), comparison_output(not args.no_plots)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from uvms_wbc.sim import run_folder
     from uvms_wbc.sim.experiments import run_one
     from uvms_wbc.sim.simulator import SimulationError
 
-    if args.scenario is None:           # the headline: the paper's Sec. 5.4 comparison
+    if args.scenario is None:           # the headline: the paper's Sec. 5.4 comparison (or one of its runs)
         args.scenario = "transition"
-        return _cmd_compare(args)
+        if args.controller is None:
+            return _cmd_compare(args)
     scenario = _scenario(args)
     controller = args.controller or scenario.controller
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{controller}"
-    try:
-        result = run_one(scenario, controller, out, seed=args.seed, duration=args.duration,
-                         progress=not args.quiet, plots=not args.no_plots, replay=not args.no_replay)
-    except SimulationError as exc:
-        print(f"uvms-wbc: the run stopped early: {exc}\n  what was recorded is in {out}", file=sys.stderr)
-        return 1
+    with run_folder.claim(out) as replaced:
+        if replaced:
+            print(f"uvms-wbc: note: {run_folder.describe(replaced, out)}", file=sys.stderr)
+        try:
+            result = run_one(scenario, controller, out, seed=args.seed, duration=args.duration,
+                             progress=not args.quiet, figures=_outputs(args)[0])
+        except SimulationError as exc:
+            print(f"uvms-wbc: the run stopped early: {exc}; what was recorded is in {out}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            print(f"uvms-wbc: interrupted at t = {run_folder.last_time(out):.2f} s; the partial run is in {out}",
+                  file=sys.stderr)
+            return 130
     _print_metrics(f"{scenario.name}/{controller}", result.metrics)
     print(f"run folder: {out}")
     return 0
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from uvms_wbc.sim.experiments import compare, format_table
+    from uvms_wbc.sim import run_folder
+    from uvms_wbc.sim.experiments import cases, compare, format_table
 
     scenario = _scenario(args)
     out = Path(args.out) if args.out else Path("runs") / scenario.name
     controllers = tuple(args.controllers.split(",")) if getattr(args, "controllers", None) else None
-    table = compare(scenario, out, controllers=controllers, seed=args.seed, duration=args.duration,
-                    progress=not args.quiet, plots=not args.no_plots, replay=not args.no_replay)
+    figures, comparison = _outputs(args)
+    with run_folder.claim(out, runs=cases(scenario, controllers)) as replaced:
+        if replaced:
+            print(f"uvms-wbc: note: {run_folder.describe(replaced, out)}", file=sys.stderr)
+        table = compare(scenario, out, controllers=controllers, seed=args.seed, duration=args.duration,
+                        progress=not args.quiet, figures=figures, comparison_figure=comparison)
     print(format_table(table))
     print(f"run folders and table.json / table.md in {out}")
     return 1 if table["failures"] else 0
@@ -111,40 +171,50 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key, e.g. plant.force_filter_hz=5 (repeatable)")
-    p.add_argument("--out", default=None, help="output folder (default: runs/...)")
-    p.add_argument("--duration", type=float, default=None, help="simulated time [s] (default: the scenario's)")
-    p.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
+    p.add_argument("--out", type=cli_args.out_folder, default=None,
+                   help="output folder (default: runs/...); outputs of a previous run there are replaced")
+    p.add_argument("--duration", type=cli_args.duration, default=None,
+                   help="simulated time [s] (default: the scenario's)")
+    p.add_argument("--seed", type=cli_args.seed, default=None, help="random seed (default: the scenario's)")
     p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
     p.add_argument("--no-replay", action="store_true", help="do not write replay.html")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--urdf", default=None, help="URDF of another UVMS, in place of the scenario's [model] urdf")
+    p.add_argument("--params", default=None, help="its parameter file, in place of [model] params")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="uvms-wbc", description=__doc__)
+    parser = cli_args.Parser(prog="uvms-wbc", description=__doc__, epilog=cli_args.MAIN_EPILOG)
     parser.add_argument("--version", action="version", version=f"uvms_wbc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     info = sub.add_parser("info", help="summary of the model and a one-second free decay with its energy")
     info.add_argument("--urdf", default=None, help="URDF of another UVMS (default: the paper's)")
     info.add_argument("--params", default=None, help="its parameter file (TOML)")
-    info.add_argument("--duration", type=float, default=1.0, help="free-decay duration [s]")
+    info.add_argument("--duration", type=cli_args.duration, default=1.0, help="free-decay duration [s]")
+    info.add_argument("--joints", type=_float_list, default=None,
+                      help="arm posture of the trim check, comma-separated [rad] (default: the free decay's)")
     info.set_defaults(func=_cmd_info)
 
-    run = sub.add_parser("run", help="run a scenario (no argument: the paper's Sec. 5.4 CWBC vs HWBC comparison)")
+    run = sub.add_parser("run", help="run a scenario (no argument: the paper's Sec. 5.4 CWBC vs HWBC comparison)",
+                         epilog=cli_args.scenario_epilog("run"))
     run.add_argument("scenario", nargs="?", default=None,
-                     help="fixed-contact | moving-contact | gain-study | transition, or a scenario TOML file")
-    run.add_argument("--controller", choices=("owbc", "hwbc", "cwbc"), default=None,
+                     help="a shipped scenario (listed below) or a scenario TOML file; none: the Sec. 5.4 "
+                          "comparison, or with --controller its one run")
+    run.add_argument("--controller", choices=MODES, default=None,
                      help="whole-body controller (default: the scenario's)")
     _add_run_options(run)
     run.set_defaults(func=_cmd_run)
 
-    cmp = sub.add_parser("compare", help="run a scenario with several controllers (or gain cases) side by side")
-    cmp.add_argument("scenario", nargs="?", default="transition")
+    cmp = sub.add_parser("compare", help="run a scenario with several controllers (or gain cases) side by side",
+                         epilog=cli_args.scenario_epilog("compare"))
+    cmp.add_argument("scenario", nargs="?", default="transition",
+                     help="a shipped scenario (listed below) or a scenario TOML file (default: transition)")
     cmp.add_argument("--controllers", default=None, help="comma-separated (default: the scenario's list)")
     _add_run_options(cmp)
     cmp.set_defaults(func=_cmd_compare)
 
     from uvms_wbc.bench.cli import add_bench_parser
-    from uvms_wbc.sim.sweep_cli import add_sweep_parser
+    from uvms_wbc.sweep_cli import add_sweep_parser
     from uvms_wbc.viz.replay_cli import add_plot_parser, add_replay_parser
 
     add_sweep_parser(sub)
@@ -159,8 +229,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except UvmsWbcError as exc:
-        print(f"uvms-wbc: error: {exc}", file=sys.stderr)
-        return 2
+        return cli_args.fail(str(exc))
+    except KeyboardInterrupt:
+        print("uvms-wbc: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

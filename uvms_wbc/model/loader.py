@@ -3,24 +3,29 @@
 The URDF gives the rigid bodies, joints, limits and geometry; the root becomes a Pinocchio free-flyer.
 Hydrodynamics come from the collision geometry of each body, reduced to cylinders (URDF cylinders exactly,
 boxes, spheres and meshes through the cylinder that fills their bounding box) and the coefficients of the
-parameter file; a ``[vehicle]`` section replaces the estimate for the root body with published numbers.
-Any URDF of a vehicle with a serial arm loads this way; without a parameter file the defaults of
-:class:`~uvms_wbc.model.parameters.UVMSParameters` apply.
+parameter file; a ``[vehicle]`` section replaces the estimate for the root body with published numbers
+(and, with ``mass`` and ``inertia``, the rigid-body data of the vehicle body: the root link and every
+link fixed to it, which Pinocchio merges into one body). Thrusters are listed in the parameter
+file or read from URDF frames. Any URDF of a vehicle with a serial arm loads this way; without a parameter
+file the defaults of :class:`~uvms_wbc.model.parameters.UVMSParameters` apply.
 """
 
 from __future__ import annotations
 
 import importlib.metadata
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from uvms_wbc.exceptions import ModelFileError, ParameterError
+from uvms_wbc.exceptions import MasslessBodyError, ModelFileError, ParameterError
 from uvms_wbc.model import hydrodynamics as hydro
-from uvms_wbc.model.parameters import UVMSParameters, load_parameters
+from uvms_wbc.model.parameters import ThrusterFrames, UVMSParameters, load_parameters
 from uvms_wbc.model.robot import UVMS
+from uvms_wbc.model.thruster_frames import layout_from_frames
 from uvms_wbc.model.urdf_builder import build_uvms_urdf
+from uvms_wbc.model.urdf_text import check_joint_limits
 
 DEFAULT_URDF = "uvms.urdf"
 DEFAULT_PARAMETERS = "uvms.toml"
@@ -44,6 +49,24 @@ def example_robot_data_dir() -> Path:
     return Path(str(dist.locate_file("cmeel.prefix/share")))
 
 
+PACKAGE_PREFIX = "package://"
+
+
+def resolve_package_path(text: str) -> Path | None:
+    """The file a ``package://`` path names, or ``None`` for any other path: ``package://uvms_wbc/models/<file>``
+    is a shipped model file (:func:`model_dir`), ``package://example-robot-data/<path>`` one of
+    example-robot-data's (as its URDFs name their meshes)."""
+    if not text.startswith(PACKAGE_PREFIX):
+        return None
+    package, _, rest = text[len(PACKAGE_PREFIX):].partition("/")
+    if package == "uvms_wbc" and rest.startswith("models/"):
+        return model_dir() / rest[len("models/"):]
+    if package == "example-robot-data":
+        return example_robot_data_dir() / package / rest
+    raise ModelFileError(f"{text}: unknown package '{package}' (known: package://uvms_wbc/models/..., "
+                         "package://example-robot-data/...)")
+
+
 def load_uvms(urdf: str | Path | None = None, params: str | Path | UVMSParameters | None = None, *,
               package_dirs: list[str | Path] | None = None) -> UVMS:
     """Load a UVMS. With no arguments: the paper's vehicle and arm (``models/uvms.urdf`` and ``uvms.toml``).
@@ -64,12 +87,16 @@ def load_uvms(urdf: str | Path | None = None, params: str | Path | UVMSParameter
     elif not isinstance(params, UVMSParameters):
         params = load_parameters(params)
     text = urdf.read_text()
+    check_joint_limits(text, urdf)
     try:
         model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
     except (RuntimeError, ValueError) as exc:
         raise ModelFileError(f"{urdf}: not a valid URDF: {exc}") from exc
     if model.nv <= 6:
         raise ModelFileError(f"{urdf}: the model has no arm joints (nv = {model.nv})")
+    vehicle = params.vehicle
+    if vehicle is not None and vehicle.mass is not None:   # the vehicle body: every link fixed to the root
+        model.inertias[1] = pin.Inertia(vehicle.mass, vehicle.center_of_mass, np.diag(vehicle.inertia))
     g = params.gravity if params.world_frame == "NED" else -params.gravity
     model.gravity = pin.Motion(np.array([0.0, 0.0, g]), np.zeros(3))
 
@@ -84,7 +111,27 @@ def load_uvms(urdf: str | Path | None = None, params: str | Path | UVMSParameter
     except (RuntimeError, ValueError, OSError) as exc:
         raise ModelFileError(f"{urdf}: geometry could not be loaded: {exc}") from exc
     elements = build_elements(model, collision, params)
-    return UVMS(model, visual, elements, params, text)
+    if isinstance(params.thrusters, ThrusterFrames):
+        params = replace(params, thrusters=layout_from_frames(model, params.thrusters))
+    robot = UVMS(model, visual, elements, params, text)
+    check_moving_inertia(robot, urdf)
+    return robot
+
+
+def check_moving_inertia(robot: UVMS, urdf: Path) -> None:
+    """Raise :class:`MasslessBodyError` naming a joint whose motion moves no inertia (rigid or added) at the
+    neutral configuration: its row of the mass matrix is zero, so no dynamics can be solved."""
+    M = robot.mass_matrix(robot.neutral())
+    scale = float(np.abs(np.diag(M)).max())
+    m = robot.model
+    for j in range(2, m.njoints):
+        for iv in range(m.joints[j].idx_v, m.joints[j].idx_v + m.joints[j].nv):
+            if M[iv, iv] <= 1e-12 * scale:
+                subtree = subtree_of(m, j)
+                links = [f.name for f in m.frames if f.type == pin.FrameType.BODY and f.parentJoint in subtree]
+                raise MasslessBodyError(
+                    f"{urdf}: joint '{m.names[j]}' moves no mass or inertia (links moving with it: "
+                    f"{', '.join(links)}): give its child link an <inertial> with mass and inertia")
 
 
 def build_elements(model: pin.Model, collision: pin.GeometryModel, params: UVMSParameters) -> hydro.HydroElements:
@@ -125,6 +172,15 @@ def build_elements(model: pin.Model, collision: pin.GeometryModel, params: UVMSP
     )
 
 
+def subtree_of(model: pin.Model, joint: int) -> set[int]:
+    """The joint indices of ``joint`` and every joint after it in the kinematic tree."""
+    out = {joint}
+    for c in range(joint + 1, model.njoints):
+        if model.parents[c] in out:
+            out.add(c)
+    return out
+
+
 def _equivalent_cylinder(go: pin.GeometryObject) -> hydro.Cylinder:
     """The cylinder standing for one collision geometry, its frame's x axis along the cylinder axis."""
     geom = go.geometry
@@ -155,4 +211,6 @@ def urdf_from_parameters(params: UVMSParameters, name: str = "uvms") -> str:
     if params.vehicle is None or params.arm is None:
         raise ParameterError("building a URDF needs both [vehicle] and [arm] sections")
     v = params.vehicle
+    if v.mass is None or v.size is None:
+        raise ParameterError("building a URDF needs [vehicle] mass, inertia and size")
     return build_uvms_urdf(name, v.mass, tuple(v.inertia), tuple(v.size), params.arm)

@@ -2,7 +2,7 @@
 (or gain cases) on a dask.distributed cluster, each finished case on disk at once, one table at the end.
 
     uvms-wbc sweep transition --seeds 1-50                                   # Monte Carlo over seeds
-    uvms-wbc sweep transition --set plant.force_filter_hz=0.4,5 --seeds 1,2  # a grid, on a local cluster
+    uvms-wbc sweep transition --set plant.force_filter_hz=0.4,5 --set tasks.L_f.row=a_n,tool --seeds 1,2
     uvms-wbc sweep transition --seeds 1-100 --scheduler tcp://scheduler-host:8786
 
 Each combination of values is applied to the scenario's TOML text with
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from uvms_wbc.control.whole_body import MODES
+from uvms_wbc.control.modes import MODES
 from uvms_wbc.exceptions import ParameterError, UvmsWbcError
 from uvms_wbc.sim.experiments import cases, format_number
 from uvms_wbc.sim.scenario import Scenario, with_overrides
@@ -254,14 +254,11 @@ def format_sweep(table: dict) -> str:
     return "\n".join(p for p in parts if p is not None)
 
 
-def write_sweep(table: dict, out_dir: str | Path, plots: bool = True) -> Path:
-    """``sweep.json``, ``sweep.md`` and ``sweep_<metric>.png`` (box plots) in ``out_dir`` (created)."""
+def write_sweep(table: dict, out_dir: str | Path) -> Path:
+    """``sweep.json`` and ``sweep.md`` in ``out_dir`` (created); returns the folder. The box plots are
+    :func:`uvms_wbc.viz.sweep_plots.plot_sweep` (``uvms-wbc sweep`` draws them)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "sweep.json").write_text(json.dumps(table, indent=2))
     (out / "sweep.md").write_text(format_sweep(table))
-    if plots and table["rows"]:
-        from uvms_wbc.viz.sweep_plots import plot_sweep
-
-        plot_sweep(table, out)
     return out

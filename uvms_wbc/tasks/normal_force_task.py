@@ -3,22 +3,27 @@ paper's) or the tool tip's own normal rate."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
+from uvms_wbc.config_reader import Key
 from uvms_wbc.exceptions import ParameterError
-from uvms_wbc.scene import Observation
-from uvms_wbc.tasks.task import Reference, ReferenceLike, Task
+from uvms_wbc.observation import VisionForceObservation
+from uvms_wbc.tasks.registry import register_task
+from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
 
 ROWS = ("a_n", "tool")
 
 
+@register_task("normal_force")
 class NormalForceTask(Task):
     """One row ``J zeta = -lambda (f* - f)`` [m/s], ``lambda`` in m/s per N; ``f`` is the *measured* force.
 
     ``row = "a_n"`` (the paper): ``J = J_sa[2]``, the rate of the normal image moment, i.e. of the camera's
     distance to the wall. Pressing harder means ``a_n`` falling, hence the minus sign: the paper prints
     ``x_dot = lambda e``, which with ``e = f* - f > 0`` (too little force) would back away from the wall; the
-    extraction lost the sign (PAPER-EQUATIONS §7 notes that it drops them).
+    extraction lost the sign (docs/equations.md §3: it drops them).
 
     ``row = "tool"``: ``J = -n_I^T J_tip`` (minus the tool tip's rate into the wall), the same law on the
     point where the force acts. The two rows agree while E does not rotate; when it does, a camera beside the
@@ -26,6 +31,17 @@ class NormalForceTask(Task):
     the orientation task, solved in the force row's null space, still moves the tip and the force with it
     (the paper's row leaves a bias of 0.2-0.4 N in our runs; see the README).
     """
+
+    summary = "L_f: the normal contact force to f* (paper Sec. 3.1.3; 1 row)"
+
+    observation = VisionForceObservation
+    keys = (Key("force", "number", default=10.0, doc="f*: the normal force to press with [N]"),
+            Key("row", "string", default="a_n", choices=ROWS,
+                doc="the row the law acts on: a_n (the paper's J_sa row) or tool (the tool tip's normal rate)"))
+
+    @classmethod
+    def build(cls, context: TaskContext, *, force: float, **values: Any) -> Task:
+        return cls(force, **values)
 
     def __init__(self, reference: ReferenceLike = 10.0, gain: float = 0.0036,
                  max_rate: float | None = None, row: str = "a_n", name: str = "L_f"):
@@ -35,13 +51,13 @@ class NormalForceTask(Task):
         self.row = row
         self.reference = Reference(reference, 1, f"{name} reference")
 
-    def compute_error(self, obs: Observation, t: float) -> np.ndarray:
+    def compute_error(self, obs: VisionForceObservation, t: float) -> np.ndarray:
         """``f* - f`` [N]."""
         return self.reference(t) - np.array([obs.force])
 
-    def bounds(self, obs: Observation, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, obs: VisionForceObservation, t: float) -> tuple[np.ndarray, np.ndarray]:
         target = self.saturate(-self.gain * self.compute_error(obs, t))
         return target, target
 
-    def compute_jacobian(self, obs: Observation) -> np.ndarray:
+    def compute_jacobian(self, obs: VisionForceObservation) -> np.ndarray:
         return obs.J_sa[2:3] if self.row == "a_n" else -obs.J_tool_n

@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from uvms_wbc import cli_args
 from uvms_wbc.exceptions import ParameterError
 
 INTERRUPTED = 130
@@ -44,18 +45,6 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
-def _duration(text: str | None) -> float | None:
-    if text is None:
-        return None
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not value > 0 or value == float("inf"):
-        raise ParameterError(f"--duration {text!r}: expected a simulated time > 0 in seconds")
-    return value
-
-
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Run the sweep the options describe, print its summary; 0 if every case ran to its end, 1 if some
     failed, 130 if interrupted."""
@@ -67,7 +56,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     jobs = parse_jobs(args.jobs)
     if args.scheduler is not None and args.jobs is not None:
         raise ParameterError("--jobs is for the local cluster; with --scheduler the cluster's workers run the cases")
-    duration = _duration(args.duration)
+    duration = args.duration
     grid = dict(parse_assignment(text) for text in args.set)
     scenario = load_scenario(args.scenario)
     controllers = [c.strip() for c in args.controllers.split(",")] if args.controllers else None
@@ -80,6 +69,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"\nuvms-wbc sweep: interrupted; the finished cases are in {out / 'cases.jsonl'}: run the same "
               "command again to resume", file=sys.stderr)
         return INTERRUPTED
+    if table["rows"]:
+        from uvms_wbc.viz.sweep_plots import plot_sweep
+
+        plot_sweep(table, out)
     md = format_sweep(table)
     print(md[: md.index("### Every case")] if "### Every case" in md else md)
     c = table["counts"]
@@ -104,12 +97,14 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="seeds and ranges, e.g. 1-100 or 1,5,9-12 (default: the scenario's seed)")
     p.add_argument("--controllers", default=None,
                    help="comma-separated (default: the scenario's compare list)")
-    p.add_argument("--duration", default=None, help="simulated time [s] (default: the scenario's)")
+    p.add_argument("--duration", type=cli_args.duration, default=None,
+                   help="simulated time [s] (default: the scenario's)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="a running dask scheduler, e.g. tcp://scheduler-host:8786 (default: a local cluster)")
     p.add_argument("--jobs", default=None, metavar="N",
                    help="worker processes of the local cluster (default: the number of cores)")
-    p.add_argument("--out", default=None, help="output folder (default: runs/sweep-<scenario>)")
+    p.add_argument("--out", type=cli_args.out_folder, default=None,
+                   help="output folder (default: runs/sweep-<scenario>)")
     p.add_argument("--retry-failed", action="store_true", help="run the cases recorded as failed again")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
