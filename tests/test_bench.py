@@ -21,6 +21,7 @@ def report(tmp_path_factory):
     return run_report(opts, out_dir=tmp_path_factory.mktemp("bench"))
 
 
+@pytest.mark.slow
 def test_report_structure(report):
     for key in ("machine", "peers", "paper_stack", "scaling_levels", "scaling_variables", "goals", "plots"):
         assert key in report
@@ -36,6 +37,7 @@ def test_report_structure(report):
     assert "## Goals" in md and "## Peers" in md
 
 
+@pytest.mark.slow
 def test_every_peer_measured_or_skipped_with_a_reason(report):
     measured = set(report["paper_stack"]["cascade"]["timing"]) | set(report["paper_stack"]["ik"]["timing"])
     expected = {"qpsolvers/": "qpsolvers/", "casadi/": "casadi/"}

@@ -3,6 +3,7 @@
 import re
 
 import numpy as np
+import pytest
 
 from uvms_wbc.cli import main
 
@@ -22,6 +23,7 @@ def test_info_reports_a_bad_model_file_cleanly(capsys, tmp_path):
     assert "URDF not found" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_run_writes_a_run_folder_and_prints_its_metrics(capsys, tmp_path):
     out = tmp_path / "run"
     assert main(["run", "transition", "--controller", "hwbc", "--duration", "4.5", "--out", str(out),
@@ -32,6 +34,7 @@ def test_run_writes_a_run_folder_and_prints_its_metrics(capsys, tmp_path):
         assert (out / name).is_file(), name
 
 
+@pytest.mark.slow
 def test_compare_writes_one_folder_per_controller_and_a_table(capsys, tmp_path):
     assert main(["compare", "fixed-contact", "--controllers", "cwbc,owbc", "--duration", "4.5",
                  "--out", str(tmp_path), "--no-replay", "--no-plots", "--quiet"]) == 0

@@ -11,6 +11,8 @@ from uvms_wbc.sim.experiments import cases
 from uvms_wbc.sim.scenario import load_scenario
 from uvms_wbc.sim.simulator import Simulation
 
+pytestmark = pytest.mark.slow   # full-length closed-loop runs
+
 F_REF = 10.0
 
 

@@ -274,6 +274,8 @@ def test_replay_cli_writes_the_file_and_names_errors(run_dir, tmp_path, capsys):
 
 
 # ---------------------------------------------------------------------- a real browser
+@pytest.mark.slow
+@pytest.mark.browser
 def test_the_scene_renders_in_headless_chromium(chromium, html, tmp_path):
     full = mpimg.imread(screenshot(replay_url(html, T_CONTACT_VIEW), tmp_path / "full.png"))[..., :3]
     bare = mpimg.imread(screenshot(replay_url(html, T_CONTACT_VIEW, hide=("robot",)), tmp_path / "bare.png"))
@@ -291,6 +293,8 @@ def test_the_scene_renders_in_headless_chromium(chromium, html, tmp_path):
     assert yellow(full)[changed].mean() > 0.5 and yellow(bare).mean() < 0.002
 
 
+@pytest.mark.slow
+@pytest.mark.browser
 def test_the_overlay_follows_the_animation_clock(chromium, html, stopped_html):
     text = _overlay_text(dump_dom(replay_url(html, T_TRANSITION_VIEW), budget_ms=1500))
     assert "t = 3.00 s" in text and "phase: insert" in text and "1. L_c" in text and "2. L_q  (inaccurate)" in text
@@ -309,6 +313,8 @@ def test_the_overlay_follows_the_animation_clock(chromium, html, stopped_html):
     assert "run stopped early at t = 3.20 s" in text and "t = 3.20 s" in text
 
 
+@pytest.mark.slow
+@pytest.mark.browser
 def test_the_live_viewer_renders_in_headless_chromium(chromium, run_dir, tmp_path):
     server = serve_replay(run_dir, block=False)
     try:

@@ -141,6 +141,7 @@ def test_every_shipped_scenario_parses():
     assert load_scenario("gain-study").gain_factors == (1.0, 0.2, 5.0)
 
 
+@pytest.mark.slow
 def test_the_contact_change_of_sec_5_2_acts_during_the_run(tmp_path):
     sim = Simulation(load_scenario("moving-contact"), "cwbc", duration=12.6)
     sim.run(tmp_path)

@@ -41,6 +41,7 @@ def test_overrides_go_through_the_scenario_checks():
         with_overrides(base, {"duration.x": 1.0})
 
 
+@pytest.mark.slow
 def test_a_sweep_runs_the_product_and_matches_direct_runs():
     sc = load_scenario("transition")
     table = run_sweep(sc, {"plant.force_filter_hz": [0.4, 5.0]}, seeds=[1], controllers=["hwbc"], duration=SHORT)
@@ -54,6 +55,7 @@ def test_a_sweep_runs_the_product_and_matches_direct_runs():
     assert "| 0.40 | 1 | hwbc |" in format_sweep(table)
 
 
+@pytest.mark.slow
 def test_the_sweep_command_in_parallel_writes_its_table(tmp_path, capsys):
     code = main(["sweep", "gain-study", "--set", "plant.snr_db=10,20", "--duration", str(SHORT), "--jobs", "2",
                  "--out", str(tmp_path), "--quiet"])

@@ -154,8 +154,9 @@ class Scene:
 
     def contact_wrench(self, q, v) -> np.ndarray:
         """(6,) contact wrench on the robot referred to E's origin, in I: what ``forward_dynamics`` takes."""
-        p, pd = self.tool_state(q, v)
-        return self.contact.wrench_on_robot_about(p, pd, self.robot.data.oMf[self.robot.ee_frame_id].translation)
+        p, pd = self.tool_state(q, v)        # the joint placements at q; E's frame must follow them
+        p_ee = pin.updateFramePlacement(self.robot.model, self.robot.data, self.robot.ee_frame_id).translation
+        return self.contact.wrench_on_robot_about(p, pd, p_ee)
 
     # ---------------------------------------------------------------- everything at once
     def observe(self, q, v, force: float | None = None) -> Observation:

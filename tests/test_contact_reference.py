@@ -1,0 +1,117 @@
+"""The contact wrench the plant applies about E, and the paper's disturbance, against hand computations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uvms_wbc.scene import Scene
+from uvms_wbc.sim.disturbance import paper_disturbance
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return Scene.default()
+
+
+def _pressing_state(scene, depth: float, rng):
+    """A configuration with the tool tip ``depth`` [m] into the wall (vehicle moved along the normal, joints
+    perturbed so E's axis is not along the normal) and a random velocity."""
+    r = scene.robot
+    q = scene.initial_configuration()
+    q = r.integrate(q, np.concatenate([np.zeros(6), rng.uniform(-0.2, 0.2, r.n_joints)]), 1.0)
+    n = scene.contact.normal_I
+    gap = scene.contact.x_e - float(n @ r.tool_placement(q).translation)
+    q[:3] += (gap + depth) * n
+    return q, 0.002 * rng.normal(size=r.nv)
+
+
+def _tip_velocity_fd(robot, q, v, h=1e-7):
+    """The tool tip's velocity in I by central differences of its position along q (+) v t."""
+    plus = robot.tool_placement(robot.integrate(q, v, h)).translation
+    minus = robot.tool_placement(robot.integrate(q, v, -h)).translation
+    return (plus - minus) / (2.0 * h)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_plants_contact_wrench_is_the_tip_force_moved_to_e(scene, seed):
+    rng = np.random.default_rng(seed)
+    r = scene.robot
+    q, v = _pressing_state(scene, 0.004, rng)
+    r.dynamics(q, v)                               # what the plant does before it asks for the wrench
+    w = scene.contact_wrench_from_data(r, v)
+    # hand computation: law (9) at the tip, force -f n on the robot, moment (p_tip - p_E) x F
+    p_tip = r.tool_placement(q).translation
+    p_E = r.ee_placement(q).translation
+    n = scene.contact.normal_I
+    x = float((p_tip - scene.contact.point_I) @ n)
+    xdot = float(_tip_velocity_fd(r, q, v) @ n)
+    f = max(0.0, scene.contact.damping * xdot + scene.contact.stiffness * x)
+    assert x == pytest.approx(0.004, abs=1e-9) and f > 0.5
+    F = -f * n
+    M = np.cross(p_tip - p_E, F)
+    np.testing.assert_allclose(w[:3], F, rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(w[3:], M, rtol=1e-6, atol=1e-8)
+    assert np.linalg.norm(M) > 1e-2 * f           # the lever is not along the force: a real moment
+    # the same wrench from the other path (no data cached) agrees
+    np.testing.assert_allclose(scene.contact_wrench(q, v), w, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_wrench_about_e_does_the_work_of_the_tip_force(scene, seed):
+    """Mapped through E's Jacobian, the wrench about E gives the same generalized force as the tip force
+    through the tip's Jacobian (virtual work): J_E^T [F; r x F] = J_tip,lin^T F."""
+    rng = np.random.default_rng(10 + seed)
+    r = scene.robot
+    q, v = _pressing_state(scene, 0.006, rng)
+    r.dynamics(q, v)
+    w = scene.contact_wrench_from_data(r, v)
+    J_E = r.frame_jacobian(q, r.ee_frame_id)
+    J_tip = r.frame_jacobian(q, r.tool_frame_id)
+    np.testing.assert_allclose(J_E.T @ w, J_tip[:3].T @ w[:3], rtol=1e-9, atol=1e-9)
+
+
+def test_no_contact_no_wrench(scene):
+    r = scene.robot
+    q = scene.initial_configuration()               # camera 0.5 m from the wall: the tip is out
+    v = np.zeros(r.nv)
+    r.dynamics(q, v)
+    np.testing.assert_array_equal(scene.contact_wrench_from_data(r, v), np.zeros(6))
+
+
+# ---------------------------------------------------------------------- disturbance
+def test_the_disturbance_is_the_papers_rotating_force_in_y_and_z():
+    """f_d = [0, A sin(w t), A cos(w t), 0, 0, 0]: fitted on one period, y has amplitude A in phase with
+    sin(w t), z amplitude A in phase with cos(w t), the rest is zero."""
+    A, w = 10.0, 0.6
+    t = np.linspace(0.0, 2.0 * np.pi / w, 400, endpoint=False) + 0.37
+    f = np.array([paper_disturbance(tk) for tk in t])
+    basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
+    coef = np.linalg.lstsq(basis, f, rcond=None)[0]             # (3 basis, 6 channels)
+    expected = np.zeros((3, 6))
+    expected[0, 1] = A          # y = A sin
+    expected[1, 2] = A          # z = A cos
+    np.testing.assert_allclose(coef, expected, atol=1e-9)
+    np.testing.assert_allclose(paper_disturbance(0.0), [0.0, 0.0, A, 0.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(paper_disturbance(np.pi / (2 * w)), [0.0, A, 0.0, 0.0, 0.0, 0.0], atol=1e-12)
+
+
+def test_the_disturbance_takes_its_amplitude_and_frequency():
+    f = paper_disturbance(1.0, amplitude=3.0, frequency=2.0)
+    np.testing.assert_allclose(f, [0.0, 3.0 * np.sin(2.0), 3.0 * np.cos(2.0), 0.0, 0.0, 0.0], atol=1e-12)
+
+
+def test_the_disturbance_acts_on_e_in_i(scene):
+    """The plant maps f_d with E's world-aligned Jacobian: a force along y_I at E moves E's origin along
+    y_I, not along a body axis (checked on the forward dynamics from rest, contact off)."""
+    r = scene.robot.with_options(damping=False, friction=False)
+    q = r.configuration(rpy=[0.0, 0.0, 0.9], joints=np.deg2rad([0.0, -60.0, -60.0, 0.0, 0.0, 0.0]))
+    v = np.zeros(r.nv)
+    g = r.restoring_forces(q)
+    a = r.forward_dynamics(q, v, g, paper_disturbance(np.pi / (2 * 0.6)))
+    J = r.frame_jacobian(q, r.ee_frame_id)
+    # at rest with the restoring forces cancelled, the generalized force is J^T f: M a = J^T f, and the push
+    # along +y_I accelerates E's origin along +y_I (positive work)
+    M = r.mass_matrix(q)
+    np.testing.assert_allclose(M @ a, J.T @ np.array([0.0, 10.0, 0.0, 0, 0, 0]), atol=1e-8)
+    assert (J @ a)[1] > 0.0
