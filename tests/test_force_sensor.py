@@ -98,3 +98,42 @@ def test_bad_arguments() -> None:
     sensor.measure(np.zeros(3))
     with pytest.raises(ShapeError):
         sensor.measure(np.zeros(6))
+
+
+@pytest.mark.parametrize(("cutoff", "freqs"), [(50.0, [5.0, 50.0, 200.0]), (0.4, [0.1, 0.4, 2.0])])
+def test_filter_gain_and_phase_are_its_discrete_transfer_function(cutoff, freqs):
+    """z_k = z_(k-1) + a (y_k - z_(k-1)) is H(z) = a / (1 - (1 - a) z^-1), a = 1 - exp(-2 pi f_c dt): a long
+    sine through the sensor (no noise), fitted once the start has died out, has gain |H| and phase arg H at
+    z = exp(i 2 pi f dt)."""
+    dt = 1e-3
+    a = 1.0 - np.exp(-2.0 * np.pi * cutoff * dt)
+    settle = int(12.0 / (2.0 * np.pi * cutoff * dt)) + 1           # 12 time constants: e^-12 of the start left
+    for f in freqs:
+        sensor = ForceSensor(snr_db=np.inf, cutoff_hz=cutoff, dt=dt)
+        k = np.arange(settle + int(4.0 / (f * dt)))                   # then four periods to fit
+        u = np.sin(2.0 * np.pi * f * dt * k)
+        y = np.array([sensor.measure(x) for x in u])
+        tail = slice(settle, None)
+        basis = np.column_stack([np.sin(2.0 * np.pi * f * dt * k[tail]), np.cos(2.0 * np.pi * f * dt * k[tail])])
+        s, c = np.linalg.lstsq(basis, y[tail], rcond=None)[0]
+        H = a / (1.0 - (1.0 - a) * np.exp(-2j * np.pi * f * dt))
+        assert np.hypot(s, c) == pytest.approx(abs(H), rel=1e-5), f
+        assert np.arctan2(c, s) == pytest.approx(np.angle(H), abs=1e-5), f
+
+
+def test_filter_step_response_is_geometric():
+    """A unit step after a zero first sample: z_k = 1 - (1 - a)^k exactly."""
+    dt, fc = 1e-3, 20.0
+    sensor = ForceSensor(snr_db=np.inf, cutoff_hz=fc, dt=dt)
+    a = 1.0 - np.exp(-2.0 * np.pi * fc * dt)
+    out = np.array([sensor.measure(0.0)] + [sensor.measure(1.0) for _ in range(50)])
+    np.testing.assert_allclose(out, 1.0 - (1.0 - a) ** np.arange(51), rtol=0, atol=1e-14)
+
+
+def test_noise_level_is_the_snr_on_the_reference_force():
+    for snr, ref in [(10.0, 10.0), (20.0, 10.0), (0.0, 3.0), (6.0, -4.0)]:
+        sensor = ForceSensor(snr_db=snr, reference_force=ref, seed=1)
+        assert sensor.noise_std == pytest.approx(abs(ref) * 10.0 ** (-snr / 20.0))
+        x = np.array([sensor.measure(0.0) for _ in range(20000)])
+        assert np.std(x) == pytest.approx(abs(ref) * 10.0 ** (-snr / 20.0), rel=0.03)
+        assert abs(np.mean(x)) < 4.0 * sensor.noise_std / np.sqrt(x.size)

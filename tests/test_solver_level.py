@@ -140,3 +140,42 @@ def test_bad_profiles_are_refused():
         get_activation(lambda s: math.sin(3.0 * math.pi * s) ** 2 if s < 1 else 1.0)  # not monotone
     custom = get_activation(lambda s: s**2)
     assert custom(0.5) == 0.25
+
+
+INTERIOR = [0.05, 0.2, 0.35, 0.5, 0.63, 0.8, 0.97]
+
+
+def _logistic(x: float) -> float:
+    return 1.0 / (1.0 + np.exp(-x))
+
+
+@pytest.mark.parametrize(("name", "formula"), [
+    ("linear", lambda s: s),
+    ("cosine", lambda s: 0.5 - 0.5 * np.cos(np.pi * s)),
+    ("smoothstep", lambda s: s * s * (3.0 - 2.0 * s)),
+    ("smootherstep", lambda s: 10.0 * s**3 - 15.0 * s**4 + 6.0 * s**5),
+    ("sigmoid", lambda s: (_logistic(12.0 * (s - 0.5)) - _logistic(-6.0)) / (_logistic(6.0) - _logistic(-6.0))),
+])
+def test_each_activation_is_its_formula_inside_the_interval(name, formula):
+    f = ACTIVATIONS[name]
+    for s in INTERIOR:
+        assert f(s) == pytest.approx(formula(s), rel=1e-12, abs=1e-15), (name, s)
+    assert f(0.0) == pytest.approx(0.0, abs=1e-15) and f(1.0) == pytest.approx(1.0, abs=1e-15)
+    # and through the clock: alpha(t) = f((t - t0) / T)
+    for s in INTERIOR:
+        assert transition_alpha(2.0 + 4.0 * s, 2.0, 4.0, f) == pytest.approx(formula(s), rel=1e-12, abs=1e-15)
+
+
+@pytest.mark.parametrize(("name", "slope0", "curv0"), [
+    ("linear", 1.0, 0.0), ("cosine", 0.0, np.pi**2 / 2.0), ("smoothstep", 0.0, 6.0), ("smootherstep", 0.0, 0.0),
+])
+def test_activation_slopes_and_curvatures_at_the_start(name, slope0, curv0):
+    """One-sided finite differences at s = 0: f'(0) and f''(0) of each formula (the ends a profile is chosen
+    for: cosine and smoothstep start with zero slope, smootherstep also with zero curvature)."""
+    f = ACTIVATIONS[name]
+    h = 1e-4
+    assert (f(h) - f(0.0)) / h == pytest.approx(slope0, abs=1e-3)
+    assert (f(2 * h) - 2 * f(h) + f(0.0)) / h**2 == pytest.approx(curv0, abs=1e-2 * max(1.0, curv0))
+    # the profiles are symmetric: f(1 - s) = 1 - f(s)
+    for s in INTERIOR:
+        assert f(1.0 - s) == pytest.approx(1.0 - f(s), abs=1e-12)

@@ -53,7 +53,20 @@ def test_axis_capability_is_the_exact_single_axis_limit(robot):
         e[i] = caps[i]
         assert not t.allocate(0.999 * e).any_saturated
         assert t.allocate(1.01 * e).any_saturated
-    np.testing.assert_allclose(robot.bounds.effort_upper[:6], caps)
+    # the vehicle's effort bounds are these limits: each the largest c with B u = c e_i, u within the limits,
+    # found here by a linear program instead of the closed form axis_capability uses
+    from scipy.optimize import linprog
+
+    for i in range(6):
+        e = np.zeros(6)
+        e[i] = 1.0
+        cost = np.zeros(t.count + 1)
+        cost[-1] = -1.0                                      # maximise c over (u, c)
+        lp = linprog(cost, A_eq=np.column_stack([t.matrix, -e]), b_eq=np.zeros(6),
+                     bounds=[*zip(t.min_thrust, t.max_thrust, strict=True), (0, None)])
+        assert lp.status == 0
+        assert robot.bounds.effort_upper[i] == pytest.approx(lp.x[-1], rel=1e-7)
+        assert robot.bounds.effort_lower[i] == pytest.approx(-lp.x[-1], rel=1e-7)   # symmetric limits
 
 
 def test_an_underactuated_layout_reports_its_rank():
@@ -86,3 +99,32 @@ def test_unactuated_directions_span_the_left_null_space():
 
 def test_paper_vehicle_is_fully_actuated(robot):
     assert robot.thrusters.unactuated_basis.shape == (6, 0)
+
+
+@pytest.mark.parametrize("scale", [0.2, 0.4, 5.0, 10.0])
+def test_delivered_wrench_is_b_u_and_the_bounded_least_squares_optimum(robot, scale):
+    """Saturated or not, the reported wrench is what the commands produce (B u), the commands respect their
+    limits, and they satisfy the optimality conditions of min ||B u - tau||^2 on the box: the gradient
+    B^T (B u - tau) vanishes on free thrusters, is <= 0 at an upper limit and >= 0 at a lower one."""
+    t = robot.thrusters
+    rng = np.random.default_rng(int(scale * 10))
+    saturated = []
+    for _ in range(5):
+        tau = scale * rng.normal(size=6) * np.array([150.0, 150.0, 150.0, 40.0, 40.0, 40.0])
+        alloc = t.allocate(tau)
+        np.testing.assert_allclose(alloc.wrench, t.matrix @ alloc.thrust, rtol=1e-12, atol=1e-9)
+        np.testing.assert_array_equal(alloc.requested, tau)
+        assert alloc.error == pytest.approx(np.linalg.norm(t.matrix @ alloc.thrust - tau), abs=1e-9)
+        assert np.all(alloc.thrust <= t.max_thrust + 1e-9) and np.all(alloc.thrust >= t.min_thrust - 1e-9)
+        grad = t.matrix.T @ (t.matrix @ alloc.thrust - tau)
+        tol = 1e-5 * (1.0 + np.linalg.norm(tau))
+        at_hi = alloc.thrust >= t.max_thrust - 1e-6
+        at_lo = alloc.thrust <= t.min_thrust + 1e-6
+        free = ~(at_hi | at_lo)
+        assert np.all(np.abs(grad[free]) <= tol)
+        assert np.all(grad[at_hi] <= tol) and np.all(grad[at_lo] >= -tol)
+        np.testing.assert_array_equal(alloc.saturated, at_hi | at_lo)
+        if not alloc.any_saturated:
+            assert alloc.error < 1e-6
+        saturated.append(alloc.any_saturated)
+    assert any(saturated) == (scale >= 5.0)          # the small requests are met, the large ones not all

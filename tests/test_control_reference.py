@@ -1,0 +1,111 @@
+"""The velocity controller's closed loop and the plant's friction step against closed forms."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from uvms_wbc.control.velocity_controller import VelocityController
+from uvms_wbc.sim.plant import Plant
+
+
+def _no_wrench(robot, v):
+    return np.zeros(6)
+
+
+def _closed_loop_error(robot, ref: np.ndarray, duration: float, dt: float = 1e-3):
+    """Run the controller on the exact model (its own, no friction, no disturbance) from rest towards the
+    constant reference ``ref``; returns times and the velocity errors (K, nv)."""
+    q0 = robot.configuration(position=[0.0, 0.0, 2.0], joints=np.deg2rad([0.0, -60.0, -60.0, 0.0, 0.0, 0.0]))
+    plant = Plant(robot, q0, np.zeros(robot.nv))
+    ctrl = VelocityController(robot)
+    ts, errors = [], []
+    for k in range(round(duration / dt) + 1):
+        ts.append(k * dt)
+        errors.append(ref - plant.v)
+        out = ctrl.step(plant.q, plant.v, ref, dt)
+        assert not out.saturated.any()
+        plant.step(out.tau, _no_wrench, dt)
+    return np.array(ts), np.array(errors)
+
+
+@pytest.mark.parametrize(("index", "size", "omega", "tol"), [
+    (0, 0.02, 6.5, 0.01),      # vehicle surge [m/s]
+    (5, 0.02, 6.5, 0.01),      # vehicle yaw rate [rad/s]
+    (7, 0.1, 20.0, 0.025),     # shoulder joint rate [rad/s]
+    (10, 0.1, 20.0, 0.025),    # wrist joint rate [rad/s]
+])
+def test_a_velocity_step_is_the_critically_damped_closed_form(robot, index, size, omega, tol):
+    """With an exact model the loop is e' = -K_p e - K_i int e per component; the gains are chosen for
+    K_p = 2 omega, K_i = omega^2, so a step e(0) = e0 decays as e0 (1 - omega t) exp(-omega t) (omega =
+    6.5 rad/s on the vehicle, 20 rad/s on the joints), and the other components stay at rest. ``tol``
+    (of e0) covers the 1 kHz discretisation, O(omega dt)."""
+    exact = robot.with_options(friction=False)
+    ref = np.zeros(exact.nv)
+    ref[index] = size
+    t, e = _closed_loop_error(exact, ref, duration=6.0 / omega)
+    closed = size * (1.0 - omega * t) * np.exp(-omega * t)
+    assert np.max(np.abs(e[:, index] - closed)) <= tol * size
+    others = np.delete(np.arange(exact.nv), index)
+    assert np.max(np.abs(e[:, others])) <= 1e-9
+    # the closed form crosses zero at t = 1 / omega and undershoots by e0 / e^2 at t = 2 / omega
+    assert np.min(e[:, index]) == pytest.approx(-size * np.exp(-2.0), abs=tol * size)
+
+
+def test_the_default_gains_are_two_omega_and_omega_squared(robot):
+    ctrl = VelocityController(robot, omega=3.0, omega_joints=7.0)
+    np.testing.assert_allclose(ctrl.kp, [6.0] * 6 + [14.0] * 6)
+    np.testing.assert_allclose(ctrl.ki, [9.0] * 6 + [49.0] * 6)
+
+
+# ---------------------------------------------------------------------- plant
+def _frozen_step(robot, q, v, tau, dt):
+    """Backward Euler in F and the exact solution of M v' = r - F v over one step, with M and
+    r = tau - n_0(q, v) frozen at the step's start (n_0: everything but the joint friction)."""
+    M, n = robot.dynamics(q, v)
+    F = np.concatenate([np.zeros(6), robot.joint_friction])
+    r = tau - (n - F * v)
+    backward = np.linalg.solve(M + dt * np.diag(F), M @ v + dt * r)
+    A = -np.linalg.solve(M, np.diag(F))
+    b = np.linalg.solve(M, r)
+    aug = np.zeros((robot.nv + 1, robot.nv + 1))
+    aug[:-1, :-1], aug[:-1, -1] = A, b
+    exact = (expm(aug * dt) @ np.append(v, 1.0))[:-1]
+    return backward, exact
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_plant_takes_the_friction_implicitly(robot, seed):
+    """The plant's step is backward Euler in the friction (stable however stiff), forward in the rest, and
+    the position follows with the new velocity."""
+    rng = np.random.default_rng(seed)
+    q = robot.configuration(position=rng.normal(size=3), rpy=rng.uniform(-0.4, 0.4, 3),
+                            joints=rng.uniform(-1.5, 1.5, robot.n_joints))
+    v = 0.3 * rng.normal(size=robot.nv)
+    tau = robot.restoring_forces(q) + rng.normal(size=robot.nv) * np.r_[[20.0] * 6, [2.0] * 6]
+    for dt in (1e-3, 2e-2):
+        plant = Plant(robot, q, v)
+        plant.step(tau, _no_wrench, dt)
+        backward, exact = _frozen_step(robot, q, v, tau, dt)
+        np.testing.assert_allclose(plant.v, backward, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(plant.q, robot.integrate(q, plant.v, dt), rtol=0, atol=1e-14)
+        # the stiff wrist: its exact rate change is bounded by the free decay; backward Euler's too
+        assert np.all(np.isfinite(plant.v)) and np.linalg.norm(plant.v - exact) < np.linalg.norm(plant.v - v) + 1.0
+
+
+def test_the_friction_step_converges_to_the_exact_one_at_first_order(robot):
+    """Backward Euler's one-step error against exp(A dt) is O(dt^2): halving dt quarters it (the wrist's
+    F/M ~ 1500 /s is resolved only below ~1e-4 s, so the ratio is taken there)."""
+    rng = np.random.default_rng(4)
+    q = robot.configuration(joints=rng.uniform(-1.0, 1.0, robot.n_joints))
+    v = 0.3 * rng.normal(size=robot.nv)
+    tau = robot.restoring_forces(q)
+    errs = []
+    for dt in (4e-5, 2e-5, 1e-5):
+        plant = Plant(robot, q, v)
+        plant.step(tau, _no_wrench, dt)
+        errs.append(np.linalg.norm(plant.v - _frozen_step(robot, q, v, tau, dt)[1]))
+    assert errs[0] / errs[1] == pytest.approx(4.0, rel=0.15)
+    assert errs[1] / errs[2] == pytest.approx(4.0, rel=0.15)
+
