@@ -76,7 +76,7 @@ def _path(f) -> tuple[np.ndarray, np.ndarray]:
 
 @settings(max_examples=12, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(case=transition_cases(max_n=12, max_levels=4))
-def test_no_step_of_a_transition_carries_most_of_its_motion(case):
+def test_no_step_of_a_transition_hides_a_jump(case):
     n, levels, new, index, i, bounds = case
     s = ContinuousSolver(n, bounds)
     inserted = [*levels[:index], new, *levels[index:]]
@@ -86,9 +86,13 @@ def test_no_step_of_a_transition_carries_most_of_its_motion(case):
         lambda a: s.swap(levels, i, a).zeta,
     ):
         zs, steps = _path(f)
-        # a jump would put all of the motion into one step of 0.01; a continuous path spreads it
-        # (1e-4 of slack: ProxSuite's accuracy on active rows is about 1e-6 to 1e-5)
-        assert steps.max() <= 0.5 * steps.sum() + 1e-4 * (1.0 + np.abs(zs).max())
+        # refine the largest step 16-fold: on a continuous (Lipschitz) path its sub-steps shrink with the
+        # step, a jump stays whole in one of them (1e-4 of slack: ProxSuite's accuracy on active rows is
+        # about 1e-6 to 1e-5)
+        k = int(np.argmax(steps))
+        fine = np.array([f(a) for a in np.linspace(k / 100.0, (k + 1) / 100.0, 17)])
+        sub = np.linalg.norm(np.diff(fine, axis=0), axis=1)
+        assert sub.max() <= 0.5 * steps[k] + 1e-4 * (1.0 + np.abs(zs).max())
 
 
 def _conflict() -> tuple[Level, Level, Level]:
