@@ -11,7 +11,7 @@ from uvms_wbc.bench.peers import DaqpHierarchy, QpsolversCascade
 from uvms_wbc.bench.scaling import random_bounds, random_stack
 from uvms_wbc.bench.timing import fit_power_law, interleaved
 from uvms_wbc.model import load_uvms
-from uvms_wbc.solvers import HierarchicalSolver
+from uvms_wbc.solvers import HierarchicalSolver, Level
 
 
 @pytest.fixture(scope="module")
@@ -68,11 +68,22 @@ def test_textbook_cascades_agree_with_hwbc():
     stack = random_stack(n, 4, rng)
     ref = HierarchicalSolver(n, bounds).solve(stack).zeta
     z = QpsolversCascade(n, bounds, "daqp").solve(stack)
-    for lv in stack:
-        assert lv.residual_norm(z) <= lv.residual_norm(ref) + 1e-5
     zd = DaqpHierarchy(n, bounds).solve(stack)
+    # lexicographic optimality fixes every level's residual: the three must agree both ways, level by level
     for lv in stack:
-        assert lv.residual_norm(zd) <= lv.residual_norm(ref) + 1e-4
+        assert lv.residual_norm(z) == pytest.approx(lv.residual_norm(ref), abs=1e-5)
+        assert lv.residual_norm(zd) == pytest.approx(lv.residual_norm(ref), abs=1e-4)
+    # the stack is feasible by construction (every level drawn through one point): HWBC meets every level
+    assert max(lv.residual_norm(ref) for lv in stack) <= 1e-6
+    # a bottom level that the 4 dof left cannot meet: its residual is the same lexicographic optimum for all
+    low = Level.equality(rng.standard_normal((n, n)), rng.uniform(-0.5, 0.5, n), "low")
+    full = [*stack, low]
+    ref = HierarchicalSolver(n, bounds).solve(full).zeta
+    r_ref = low.residual_norm(ref)
+    assert r_ref > 1e-2
+    assert low.residual_norm(QpsolversCascade(n, bounds, "daqp").solve(full)) == pytest.approx(r_ref, rel=1e-4)
+    # DAQP's own hierarchy stops ~1 % short of the optimum on such a conflicting level (its tolerances)
+    assert low.residual_norm(DaqpHierarchy(n, bounds).solve(full)) == pytest.approx(r_ref, rel=2e-2)
 
 
 def test_multi_arm_vehicle_loads(tmp_path):

@@ -62,7 +62,7 @@ def test_the_target_stays_in_view_and_the_state_in_bounds(short_cwbc):
     sim, _, run = short_cwbc
     b = sim.robot.bounds
     for q, v in zip(run["q"], run["v"], strict=True):
-        assert not b.violations(sim.robot.pose_vector(q), np.clip(v, b.velocity_lower, b.velocity_upper))
+        assert not b.violations(sim.robot.pose_vector(q), v)
     assert np.all(np.isfinite(run["s"]))
 
 

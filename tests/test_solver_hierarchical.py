@@ -185,10 +185,17 @@ def test_diagnostics_report_every_level():
     json.dumps(qp.as_dict())
 
 
-def test_functional_form_equals_the_solver():
+def test_functional_form_solves_the_stack_with_its_bounds():
+    """solve_hierarchy against the textbook cascade solved by another QP solver, with and without bounds
+    (so the functional form passes its arguments on)."""
     rng = np.random.default_rng(1)
     levels = random_stack(rng, 5, ["ineq", "eq", "mixed"])
-    np.testing.assert_array_equal(solve_hierarchy(levels), HierarchicalSolver(5).solve(levels).zeta)
+    for bounds in (None, (-0.3 * np.ones(5), 0.3 * np.ones(5))):
+        z_ref, r_ref = qp_cascade(levels, 5, bounds)
+        z = solve_hierarchy(levels, bounds=bounds)
+        np.testing.assert_allclose([lv.residual_norm(z) for lv in levels], r_ref, rtol=1e-3, atol=2e-5)
+        np.testing.assert_allclose(z, z_ref, atol=1e-4)
+    assert np.abs(solve_hierarchy(levels, bounds=bounds)).max() <= 0.3 + 1e-9
 
 
 # ---------------------------------------------------------------------- errors

@@ -177,7 +177,12 @@ def test_joint_limit_bounds_tighten_near_a_limit(scene):
     lower, upper = task.bounds(obs, 0.0)
     np.testing.assert_array_equal(task.compute_jacobian(obs)[:, 6:], np.eye(6))
     assert upper[1] < 0.0 and lower[1] <= upper[1]                # past the buffer: must move back
-    assert upper[0] == pytest.approx(robot.bounds.velocity_upper[6])
+    # far from its limits, joint 1 keeps its rate limit as the parameter file gives it
+    import tomllib
+    from pathlib import Path
+
+    arm = tomllib.loads((Path(__file__).parents[1] / "models" / "uvms.toml").read_text())["arm"]
+    assert upper[0] == pytest.approx(arm["velocity_limit"][0]) and lower[0] == pytest.approx(-arm["velocity_limit"][0])
 
 
 def test_time_varying_reference_with_a_wrong_size_is_refused(scene):
