@@ -115,3 +115,44 @@ def test_the_disturbance_acts_on_e_in_i(scene):
     M = r.mass_matrix(q)
     np.testing.assert_allclose(M @ a, J.T @ np.array([0.0, 10.0, 0.0, 0, 0, 0]), atol=1e-8)
     assert (J @ a)[1] > 0.0
+
+
+# ---------------------------------------------------------------------- changes and checks
+def test_a_contact_change_moves_the_plane_and_sets_both_coefficients():
+    from uvms_wbc.contact import ContactChange, ContactPlane
+
+    wall = ContactPlane.paper_wall()
+    ContactChange(12.0, x_e=1.12, stiffness=600.0, damping=250.0).apply(wall)
+    assert (wall.x_e, wall.stiffness, wall.damping) == pytest.approx((1.12, 600.0, 250.0))
+    # law (9) with the new numbers: 5 mm past the new plane, moving in at 0.01 m/s
+    assert wall.normal_force([1.125, 0.3, 2.0], [0.01, 0.0, 0.0]) == pytest.approx(600 * 0.005 + 250 * 0.01)
+
+
+def test_a_plane_given_by_a_point_and_a_normal():
+    from uvms_wbc.contact import ContactPlane
+
+    wall = ContactPlane.paper_wall()
+    wall.set_parameters(point_I=[0.0, 0.0, 3.0], normal_I=[0.0, 0.0, 2.0])      # the floor z = 3 (NED: below)
+    np.testing.assert_allclose(wall.normal_I, [0.0, 0.0, 1.0])
+    assert wall.penetration([5.0, -1.0, 3.02]) == pytest.approx(0.02)
+    assert wall.x_e == pytest.approx(3.0)
+    wall.set_parameters(x_e=3.5)                                                 # moved along its normal
+    assert wall.penetration([0.0, 0.0, 3.52]) == pytest.approx(0.02)
+
+
+def test_bad_contact_arguments_are_named():
+    from uvms_wbc.contact import ContactPlane
+    from uvms_wbc.exceptions import NonFiniteError, ParameterError, ShapeError
+
+    wall = ContactPlane.paper_wall()
+    with pytest.raises(ParameterError, match="x_e or point_I"):
+        wall.set_parameters(x_e=1.0, point_I=[1.0, 0.0, 0.0])
+    with pytest.raises(NonFiniteError, match="x_e"):
+        wall.set_parameters(x_e=np.nan)
+    with pytest.raises(ParameterError, match="stiffness"):
+        wall.set_parameters(stiffness=-1.0)
+    with pytest.raises(ParameterError, match="damping"):
+        wall.set_parameters(damping=-1.0)
+    with pytest.raises(ShapeError, match="point_I"):
+        wall.set_parameters(point_I=[1.0, 0.0])
+    assert (wall.x_e, wall.stiffness, wall.damping) == pytest.approx((1.14, 1000.0, 300.0))   # nothing applied

@@ -153,3 +153,14 @@ def test_damping_wrench_is_linear_plus_quadratic_per_axis():
     out = hydro.damping_wrench(lin, quad, nu)[0]
     for k in range(6):
         assert out[k] == pytest.approx(lin[0, k] * nu[0, k] + quad[0, k] * nu[0, k] * abs(nu[0, k]))
+
+
+def test_the_cylinder_filling_a_box_lies_along_its_longest_side():
+    centre, axis, radius, length = hydro.box_to_cylinder(np.array([-1.0, 0.0, 2.0]), np.array([3.0, 1.0, 2.5]))
+    np.testing.assert_allclose(centre, [1.0, 0.5, 2.25])
+    np.testing.assert_allclose(axis, [1.0, 0.0, 0.0])
+    assert radius == pytest.approx(0.5 * (1.0 + 0.5) / 2.0)       # half the mean of the two other sides
+    assert length == pytest.approx(4.0)
+    _, axis, _, length = hydro.box_to_cylinder([0.0, 0.0, -3.0], [1.0, 2.0, 3.0])
+    np.testing.assert_allclose(axis, [0.0, 0.0, 1.0])
+    assert length == pytest.approx(6.0)

@@ -128,3 +128,10 @@ def test_delivered_wrench_is_b_u_and_the_bounded_least_squares_optimum(robot, sc
             assert alloc.error < 1e-6
         saturated.append(alloc.any_saturated)
     assert any(saturated) == (scale >= 5.0)          # the small requests are met, the large ones not all
+
+
+def test_thrust_of_the_wrong_size_is_named(robot):
+    from uvms_wbc.exceptions import ShapeError
+
+    with pytest.raises(ShapeError, match=r"thrust.*6"):
+        robot.thrusters.wrench(np.zeros(5))

@@ -210,3 +210,13 @@ def test_bad_inputs() -> None:
         feature_jacobian(T, TARGET, np.zeros((5, 12)), CameraMount())
     with pytest.raises(NonFiniteError):
         feature_jacobian(T, TARGET, np.full((6, 12), math.nan), CameraMount())
+
+
+def test_the_offset_shifts_only_the_tangential_features():
+    from uvms_wbc.vision.features import features_from_image
+
+    xy = np.array([[0.1, 0.2], [-0.1, 0.2], [-0.1, -0.05], [0.1, -0.05]])
+    R = np.eye(3)
+    plain = features_from_image(xy, R, 0.35, 0.35)
+    shifted = features_from_image(xy, R, 0.35, 0.35, offset=[0.86, 0.74])
+    np.testing.assert_allclose(shifted - plain, [0.86, 0.74, 0.0], atol=1e-15)
