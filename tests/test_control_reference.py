@@ -109,3 +109,24 @@ def test_the_friction_step_converges_to_the_exact_one_at_first_order(robot):
     assert errs[0] / errs[1] == pytest.approx(4.0, rel=0.15)
     assert errs[1] / errs[2] == pytest.approx(4.0, rel=0.15)
 
+
+
+@pytest.mark.parametrize("index", [7, 10])
+def test_with_friction_the_step_response_is_the_compensated_closed_form(robot, index):
+    """With the joint friction F in the (exact) model and its compensation F (qdot* + omega_q int e), the
+    loop is M (e' + K_p e + K_i int e) = -F (e + W int e), W = diag(omega). With y = e + W int e this is
+    y' = -(W + M^-1 F) y and (int e)' = y - W int e: a linear system whose solution (M frozen at the start:
+    the arm moves by ~0.01 rad) the simulated error must follow, the wrist's F / M ~ 1500 /s included."""
+    ref = np.zeros(robot.nv)
+    ref[index] = 0.1
+    t, e = _closed_loop_error(robot, ref, duration=0.3)
+    q0 = robot.configuration(position=[0.0, 0.0, 2.0], joints=np.deg2rad([0.0, -60.0, -60.0, 0.0, 0.0, 0.0]))
+    M = robot.mass_matrix(q0)
+    F = np.diag(np.concatenate([np.zeros(6), robot.joint_friction]))
+    W = np.diag(np.concatenate([np.full(6, 6.5), np.full(6, 20.0)]))
+    nv = robot.nv
+    A = np.block([[-W, np.eye(nv)], [np.zeros((nv, nv)), -(W + np.linalg.solve(M, F))]])
+    z0 = np.concatenate([np.zeros(nv), ref])                   # int e = 0, y = e0
+    closed = np.array([(lambda z: z[nv:] - W @ z[:nv])(expm(A * tk) @ z0) for tk in t])
+    assert np.max(np.abs(e - closed)) <= 0.03 * 0.1
+    assert abs(e[250, index]) < 0.05 * 0.1                     # within 5 % of the step by t = 0.25 s

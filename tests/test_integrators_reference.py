@@ -108,3 +108,25 @@ def test_the_plant_moves_under_the_lagged_wrench(robot):
     direct.step(np.concatenate([dt / (lag + dt) * tau[:6], tau[6:]]), lambda r, v: np.zeros(6), dt)
     np.testing.assert_allclose(lagged.v, direct.v, rtol=1e-12, atol=1e-15)
     assert np.linalg.norm(lagged.v[:6]) > 0.0
+
+
+def test_the_rk4_plant_agrees_with_the_default_one_to_first_order(robot):
+    """Both plant methods integrate the same dynamics, external wrench on E included: over 0.1 s their
+    velocities differ by O(dt) (the semi-implicit step is first order), halving with dt, while the wrench
+    moves the state by much more than that."""
+    rng = np.random.default_rng(5)
+    q0 = robot.configuration(position=[0.0, 0.0, 2.0], rpy=[0.1, -0.1, 0.3], joints=rng.uniform(-1, 1, 6))
+    v0 = 0.1 * rng.normal(size=robot.nv)
+    tau = robot.restoring_forces(q0)
+    push = np.array([15.0, -10.0, 5.0, 1.0, 0.0, -1.0])
+
+    def run(method, dt, wrench):
+        plant = Plant(robot, q0, v0, method=method)
+        for _ in range(round(0.1 / dt)):
+            plant.step(tau, lambda r, v: wrench, dt)
+        return plant.v
+
+    gaps = [np.linalg.norm(run("rk4", dt, push) - run("semi-implicit-euler", dt, push)) for dt in (1e-3, 5e-4)]
+    assert gaps[0] / gaps[1] == pytest.approx(2.0, rel=0.25)
+    effect = np.linalg.norm(run("rk4", 1e-3, push) - run("rk4", 1e-3, np.zeros(6)))
+    assert effect > 20.0 * gaps[0]
