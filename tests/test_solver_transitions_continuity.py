@@ -82,8 +82,8 @@ def test_a_scheduled_insertion_moves_at_most_l_times_the_alpha_step(profile):
     stack.add("P", index=0, duration=1.0, t=0.0)
     levels = {"B": B, "P": P}
     zs, alphas = [], []
-    for k in range(1002):
-        zs.append(stack.step(k * 1e-3, levels).zeta)
+    for k in range(252):                               # 4 ms control steps over the 1 s transition
+        zs.append(stack.step(k * 4e-3, levels).zeta)
         alphas.append(stack.alpha if stack.alpha is not None else 1.0)
     zs, alphas = np.array(zs), np.array(alphas)
     np.testing.assert_allclose(zs[-1], [3.0, -3.0], atol=TOL)
