@@ -156,3 +156,11 @@ def test_bad_contact_arguments_are_named():
     with pytest.raises(ShapeError, match="point_I"):
         wall.set_parameters(point_I=[1.0, 0.0])
     assert (wall.x_e, wall.stiffness, wall.damping) == pytest.approx((1.14, 1000.0, 300.0))   # nothing applied
+
+
+def test_in_contact_means_strictly_past_the_plane():
+    from uvms_wbc.contact import ContactPlane
+
+    wall = ContactPlane.paper_wall()
+    assert wall.in_contact([1.1401, 0.0, 0.0]) and not wall.in_contact([1.14, 0.0, 0.0])
+    assert not wall.in_contact([1.0, 5.0, -2.0])

@@ -130,3 +130,21 @@ def test_with_friction_the_step_response_is_the_compensated_closed_form(robot, i
     closed = np.array([(lambda z: z[nv:] - W @ z[:nv])(expm(A * tk) @ z0) for tk in t])
     assert np.max(np.abs(e - closed)) <= 0.03 * 0.1
     assert abs(e[250, index]) < 0.05 * 0.1                     # within 5 % of the step by t = 0.25 s
+
+
+def test_reset_forgets_the_integral_and_the_held_model_terms(robot):
+    exact = robot.with_options(friction=False)
+    ctrl = VelocityController(exact, model_every=1000)
+    q = exact.configuration(position=[0.0, 0.0, 2.0])
+    ref = np.zeros(exact.nv)
+    ref[0] = 0.02
+    first = ctrl.step(q, np.zeros(exact.nv), ref, 1e-3).tau
+    q2 = exact.configuration(position=[0.0, 0.0, 2.0], rpy=[0.3, 0.0, 0.0])
+    held = ctrl.step(q2, np.zeros(exact.nv), ref, 1e-3).tau       # M and n of the first call, held
+    ctrl.reset()
+    assert np.all(ctrl.integral == 0.0)
+    again = ctrl.step(q2, np.zeros(exact.nv), ref, 1e-3).tau      # re-evaluated at q2, integral restarted
+    fresh = VelocityController(exact).step(q2, np.zeros(exact.nv), ref, 1e-3).tau
+    np.testing.assert_allclose(again, fresh, rtol=1e-12, atol=1e-9)
+    assert not np.allclose(held, fresh, atol=1e-3)                  # held terms differ (rolled: restoring)
+    assert not np.allclose(first, held)                             # the integral grew between the steps
