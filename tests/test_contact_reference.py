@@ -164,3 +164,35 @@ def test_in_contact_means_strictly_past_the_plane():
     wall = ContactPlane.paper_wall()
     assert wall.in_contact([1.1401, 0.0, 0.0]) and not wall.in_contact([1.14, 0.0, 0.0])
     assert not wall.in_contact([1.0, 5.0, -2.0])
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_wrench_about_a_point_is_r_cross_f_for_an_oblique_wall(seed):
+    from uvms_wbc.contact import ContactPlane
+
+    rng = np.random.default_rng(seed)
+    n = rng.normal(size=3)
+    n /= np.linalg.norm(n)
+    wall = ContactPlane(rng.normal(size=3), n, 800.0, 200.0)
+    p_tip = wall.point_I + 0.01 * n + 0.3 * np.cross(n, rng.normal(size=3))   # 1 cm in, off the point
+    v_tip = 0.02 * n
+    p_ref = p_tip + rng.normal(size=3)
+    w = wall.wrench_on_robot_about(p_tip, v_tip, p_ref)
+    F = -(800.0 * 0.01 + 200.0 * 0.02) * n
+    np.testing.assert_allclose(w[:3], F, rtol=1e-12)
+    np.testing.assert_allclose(w[3:], np.cross(p_tip - p_ref, F), rtol=1e-12, atol=1e-14)
+
+
+def test_bad_points_are_named():
+    from uvms_wbc.contact import ContactPlane
+    from uvms_wbc.exceptions import ParameterError, ShapeError
+
+    with pytest.raises(ShapeError, match="point_I"):
+        ContactPlane([1.0, 0.0], [1.0, 0.0, 0.0], 1.0, 1.0)
+    with pytest.raises(ParameterError, match="damping"):
+        ContactPlane([1.0, 0.0, 0.0], [1.0, 0.0, 0.0], 1.0, -1.0)
+    wall = ContactPlane.paper_wall()
+    with pytest.raises(ShapeError, match="p_tip_I"):
+        wall.wrench_on_robot_about([1.0, 0.0], np.zeros(3), np.zeros(3))
+    with pytest.raises(ShapeError, match="p_ref_I"):
+        wall.wrench_on_robot_about(np.zeros(3), np.zeros(3), [0.0])

@@ -164,3 +164,12 @@ def test_the_cylinder_filling_a_box_lies_along_its_longest_side():
     _, axis, _, length = hydro.box_to_cylinder([0.0, 0.0, -3.0], [1.0, 2.0, 3.0])
     np.testing.assert_allclose(axis, [0.0, 0.0, 1.0])
     assert length == pytest.approx(6.0)
+
+
+@pytest.mark.parametrize("axis", [[3.0, 0, 0], [0, 0, -2.0], [0, 0.5, 0], [1.0, -2.0, 0.5], [0.1, 0.2, 4.0]])
+def test_axis_to_x_is_a_rotation_whose_x_column_is_the_axis(axis):
+    """Any orthonormal completion is right for a cylinder (its two transverse coefficients are equal)."""
+    R = hydro.axis_to_x(np.array(axis))
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) == pytest.approx(1.0)
+    np.testing.assert_allclose(R[:, 0], np.array(axis) / np.linalg.norm(axis), atol=1e-12)

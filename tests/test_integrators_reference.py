@@ -130,3 +130,19 @@ def test_the_rk4_plant_agrees_with_the_default_one_to_first_order(robot):
     assert gaps[0] / gaps[1] == pytest.approx(2.0, rel=0.25)
     effect = np.linalg.norm(run("rk4", 1e-3, push) - run("rk4", 1e-3, np.zeros(6)))
     assert effect > 20.0 * gaps[0]
+
+
+def test_both_steps_pass_the_velocity_to_the_acceleration(robot):
+    """A velocity-dependent acceleration (viscous decay a = -c v): the semi-implicit step gives
+    v (1 - c dt) exactly, RK4 the first five terms of v exp(-c dt)."""
+    q0, v0 = _start(robot)
+    c, dt = 4.0, 0.05
+
+    def decay(q, v):
+        return -c * v
+
+    _, v = semi_implicit_euler_step(robot.model, q0, v0, decay, dt)
+    np.testing.assert_allclose(v, v0 * (1.0 - c * dt), rtol=1e-14)
+    _, v = rk4_step(robot.model, q0, v0, decay, dt)
+    x = -c * dt
+    np.testing.assert_allclose(v, v0 * (1 + x + x**2 / 2 + x**3 / 6 + x**4 / 24), rtol=1e-14)
