@@ -119,3 +119,89 @@ def test_rise_time_from_above_and_a_ripple_that_only_the_trailing_mean_removes()
     # the 1 s trailing mean after x seconds is 10 x plus at most 1 / (10 pi) of ripple: it enters the band
     # (9.5 N) at x = 0.95 s, give or take 0.032 / 10 s
     assert m["settling_time_smoothed"] == pytest.approx(0.95, abs=0.006)
+
+
+# ---------------------------------------------------------------------- edges of the definitions
+T = np.arange(0, 91) / 10.0          # 0.0, 0.1, ..., 9.0 s, exact decimals
+
+
+def test_settling_counts_from_the_sample_after_the_last_one_outside():
+    v = np.full(T.size, 10.0)
+    v[:31] = 20.0                                     # outside up to t = 3.0 s
+    assert settling_time(T, v, 10.0, 0.5, 1.0) == pytest.approx(2.1)       # settled at 3.1 s
+    v[50] = 12.0                                      # one more excursion at 5.0 s
+    assert settling_time(T, v, 10.0, 0.5, 1.0) == pytest.approx(4.1)
+    single = np.full(T.size, 10.0)
+    single[20] = 12.0                                 # a single sample outside
+    assert settling_time(T, single, 10.0, 0.5, 0.0) == pytest.approx(2.1)
+    assert settling_time(T, np.full(T.size, 10.0), 10.0, 0.5, 0.0) == 0.0   # never outside
+    on_band = np.full(T.size, 10.5)                   # exactly on the band's edge counts as inside
+    assert settling_time(T, on_band, 10.0, 0.5, 0.0) == 0.0
+
+
+def test_settling_window_starts_at_t0_inclusive_and_needs_the_last_sample_inside():
+    v = np.full(T.size, 10.0)
+    v[10] = 20.0                                      # outside exactly at t0 = 1.0
+    assert settling_time(T, v, 10.0, 0.5, 1.0) == pytest.approx(0.1)
+    v = np.full(T.size, 10.0)
+    v[-1] = 20.0                                      # only the last sample outside
+    assert np.isnan(settling_time(T, v, 10.0, 0.5, 0.0))
+    v = np.full(T.size, 10.0)
+    v[-2] = 20.0                                      # outside at 8.9 s, back at 9.0 s
+    assert settling_time(T, v, 10.0, 0.5, 0.0, hold=0.0) == pytest.approx(9.0)
+    assert np.isnan(settling_time(T, v, 10.0, 0.5, 0.0))
+    assert np.isnan(settling_time(T, v, 10.0, 0.5, 10.0))                    # t0 after the end
+    assert settling_time(T, np.full(T.size, 10.0), 10.0, 0.5, 9.0) == 0.0    # one sample, inside
+
+
+def test_settling_must_hold_for_the_hold_time_exactly():
+    v = np.full(T.size, 10.0)
+    v[:80] = 20.0                                     # settled at 8.0 s: 1.0 s left of the run
+    assert settling_time(T, v, 10.0, 0.5, 0.0) == pytest.approx(8.0)          # default hold = 1 s
+    assert np.isnan(settling_time(T, v, 10.0, 0.5, 0.0, hold=1.05))
+    v[:85] = 20.0                                     # settled at 8.5 s: only 0.5 s left
+    assert np.isnan(settling_time(T, v, 10.0, 0.5, 0.0))
+
+
+def test_rise_time_edges():
+    from uvms_wbc.sim.metrics import rise_time
+
+    v = np.where(T < 2.0, 0.0, 10.0)
+    assert rise_time(T, v, 10.0, 1.0) == pytest.approx(1.0)                  # first sample at 2.0 s
+    assert rise_time(T, np.full(T.size, 10.0), 10.0, 1.0) == 0.0              # already there at t0
+    v = np.where(T < 3.0, 0.0, 5.0)                                           # exactly on the edge counts
+    assert rise_time(T, v, 10.0, 0.0, fraction=0.5) == pytest.approx(3.0)
+
+
+def test_peak_rate_window_edges():
+    step_at = np.where(T < 2.05, 0.0, 1.0)            # the jump is between 2.0 and 2.1 s
+    assert peak_rate(T, step_at, 2.0, 5.0) == pytest.approx(10.0)             # both samples in [t0, t1)
+    late = np.where(T < 5.05, 0.0, 1.0)               # between 5.0 and 5.1: outside [2, 5)
+    assert peak_rate(T, late, 2.0, 5.0) == 0.0
+    early = np.where(T < 1.05, 0.0, 1.0)              # before the window
+    assert peak_rate(T, early, 2.0, 5.0) == 0.0
+    edge = np.where(T < 4.95, 0.0, 1.0)               # between 4.9 and 5.0: 5.0 is outside [2, 5)
+    assert peak_rate(T, edge, 2.0, 5.0) == 0.0
+    assert peak_rate(T, step_at, 2.0, 2.15) == pytest.approx(10.0)           # two samples are enough
+    assert np.isnan(peak_rate(T, step_at, 2.0, 2.05))                         # one is not
+    assert np.isnan(rmse(np.array([])))
+
+
+def test_the_transient_window_is_five_seconds_from_the_insertion_inclusive():
+    f = np.full(T.size, 10.0)
+    f[55] = 14.0                                      # at 5.5 s: 4.5 s after an insertion at 1.0 s
+    m = force_metrics(T, f, 10.0, 1.0)
+    assert m["transition_overshoot"] == pytest.approx(4.0)
+    f[55], f[65] = 10.0, 14.0                         # at 6.5 s: past the transient
+    assert force_metrics(T, f, 10.0, 1.0)["transition_overshoot"] == 0.0
+    f[65], f[10] = 10.0, 13.0                         # at the insertion sample itself
+    assert force_metrics(T, f, 10.0, 1.0)["transition_overshoot"] == pytest.approx(3.0)
+    f[10], f[60] = 10.0, 13.0                         # at 6.0 s = t_insert + transient: outside [t, t + 5)
+    assert force_metrics(T, f, 10.0, 1.0)["transition_overshoot"] == 0.0
+
+
+def test_a_trailing_mean_shorter_than_a_sample_is_the_force_itself():
+    v = np.where(T < 3.0, 0.0, 10.0)
+    v[40] = 20.0
+    m = force_metrics(T, v, 10.0, 1.0, smooth=0.01)
+    assert m["settling_time_smoothed"] == pytest.approx(m["settling_time"]) == pytest.approx(3.1)
