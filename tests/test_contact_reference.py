@@ -196,3 +196,22 @@ def test_bad_points_are_named():
         wall.wrench_on_robot_about([1.0, 0.0], np.zeros(3), np.zeros(3))
     with pytest.raises(ShapeError, match="p_ref_I"):
         wall.wrench_on_robot_about(np.zeros(3), np.zeros(3), [0.0])
+
+
+def test_bad_velocities_and_normals_are_named():
+    from uvms_wbc.contact import ContactPlane
+    from uvms_wbc.exceptions import NonFiniteError, ParameterError, ShapeError
+
+    wall = ContactPlane.paper_wall()
+    with pytest.raises(ShapeError, match="v_tip_I"):
+        wall.normal_force([1.2, 0.0, 0.0], [0.0, 0.0])
+    with pytest.raises(ShapeError, match="p_tip_I"):
+        wall.penetration([1.2, 0.0])
+    with pytest.raises(ShapeError, match="normal_I"):
+        ContactPlane([1.0, 0.0, 0.0], [1.0, 0.0], 1.0, 1.0)
+    with pytest.raises(ParameterError, match="normal_I"):
+        ContactPlane([1.0, 0.0, 0.0], [0.0, 0.0, 0.0], 1.0, 1.0)
+    with pytest.raises(NonFiniteError, match="stiffness"):
+        ContactPlane([1.0, 0.0, 0.0], [1.0, 0.0, 0.0], np.nan, 1.0)
+    with pytest.raises(ParameterError, match="stiffness"):
+        ContactPlane([1.0, 0.0, 0.0], [1.0, 0.0, 0.0], -2.0, 1.0)

@@ -179,3 +179,16 @@ def test_activation_slopes_and_curvatures_at_the_start(name, slope0, curv0):
     # the profiles are symmetric: f(1 - s) = 1 - f(s)
     for s in INTERIOR:
         assert f(1.0 - s) == pytest.approx(1.0 - f(s), abs=1e-12)
+
+
+def test_a_profile_with_one_wrong_end_is_refused_and_named():
+    with pytest.raises(ActivationError, match=r"f\(0\)=0.0, f\(1\)=0.5"):
+        get_activation(lambda s: 0.5 * s)                       # f(1) != 1 only
+    with pytest.raises(ActivationError, match=r"f\(0\)=0.5"):
+        get_activation(lambda s: 0.5 + 0.5 * s)                 # f(0) != 0 only
+    with pytest.raises(ActivationError, match=r"bogus.*cosine"):
+        get_activation("bogus")
+    with pytest.raises(ActivationError, match="int"):
+        get_activation(3)
+    with pytest.raises(ActivationError, match="monotone"):
+        get_activation(lambda s: min(1.0, 2.0 * s) if s < 0.9 else 1.0 - 0.2 * (1.0 - s) * 10.0 * (s < 1.0))
