@@ -192,3 +192,13 @@ def test_a_profile_with_one_wrong_end_is_refused_and_named():
         get_activation(3)
     with pytest.raises(ActivationError, match="monotone"):
         get_activation(lambda s: min(1.0, 2.0 * s) if s < 0.9 else 1.0 - 0.2 * (1.0 - s) * 10.0 * (s < 1.0))
+
+
+def test_transition_alpha_saturates_past_the_end_and_clamps_any_profile():
+    for name, f in ACTIVATIONS.items():
+        for s in (1.0, 1.3, 1.7, 5.0):
+            assert transition_alpha(2.0 + 4.0 * s, 2.0, 4.0, f) == 1.0, (name, s)
+        assert transition_alpha(1.0, 2.0, 4.0, f) == 0.0
+    assert transition_alpha(3.0, 2.0, 4.0, lambda s: 1.5) == 1.0        # a raw callable is clamped too
+    assert transition_alpha(3.0, 2.0, 4.0, lambda s: -0.5) == 0.0
+    assert get_activation(lambda s: max(0.0, 2.0 * s - 1.0))(0.25) == 0.0   # a flat start is a valid profile
