@@ -137,3 +137,34 @@ def test_noise_level_is_the_snr_on_the_reference_force():
         x = np.array([sensor.measure(0.0) for _ in range(20000)])
         assert np.std(x) == pytest.approx(abs(ref) * 10.0 ** (-snr / 20.0), rel=0.03)
         assert abs(np.mean(x)) < 4.0 * sensor.noise_std / np.sqrt(x.size)
+
+
+def test_defaults_properties_and_the_documented_noise_draws():
+    """Defaults are the paper's (10 dB on f* = 10 N); each sample is f + sigma w with w the seeded PCG64
+    standard normal draws, in order."""
+    sensor = ForceSensor(seed=7)
+    assert sensor.snr_db == 10.0 and sensor.reference_force == 10.0 and sensor.cutoff_hz is None
+    assert sensor.noise_std == pytest.approx(10.0 / 10.0 ** 0.5)
+    w = np.random.default_rng(7).standard_normal(4)
+    got = [sensor.measure(f) for f in (1.0, 2.0, 3.0, 4.0)]
+    np.testing.assert_allclose(got, np.array([1.0, 2.0, 3.0, 4.0]) + sensor.noise_std * w, rtol=1e-14)
+    assert isinstance(got[0], float)
+    filtered = ForceSensor(snr_db=math.inf, cutoff_hz=2.0, dt=0.01)
+    assert filtered.cutoff_hz == 2.0 and "cutoff_hz=2.0" in repr(filtered) and "dt=0.01" in repr(filtered)
+    out = ForceSensor(snr_db=math.inf).measure(np.array([1, 2]))
+    assert out.dtype == float and out.tolist() == [1.0, 2.0]
+
+
+def test_bad_filter_settings_are_refused_and_named():
+    for kwargs, text in [({"cutoff_hz": 0.0, "dt": 1e-3}, "cutoff_hz"), ({"cutoff_hz": 1.0}, "dt is required"),
+                         ({"cutoff_hz": 1.0, "dt": 0.0}, "dt must be > 0"),
+                         ({"cutoff_hz": 1.0, "dt": math.inf}, "dt must be > 0"), ({"dt": -1.0}, "dt must be > 0"),
+                         ({"snr_db": math.nan}, "snr_db"), ({"reference_force": math.inf}, "reference_force")]:
+        with pytest.raises((ParameterError, NonFiniteError), match=text):
+            ForceSensor(**kwargs)
+    sensor = ForceSensor(snr_db=math.inf, cutoff_hz=1.0, dt=1e-3)
+    sensor.measure(np.zeros(3))
+    with pytest.raises(ShapeError, match="differs"):
+        sensor.measure(np.zeros(2))
+    with pytest.raises(NonFiniteError, match="true_force"):
+        sensor.measure(math.nan)
