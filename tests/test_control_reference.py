@@ -148,3 +148,59 @@ def test_reset_forgets_the_integral_and_the_held_model_terms(robot):
     np.testing.assert_allclose(again, fresh, rtol=1e-12, atol=1e-9)
     assert not np.allclose(held, fresh, atol=1e-3)                  # held terms differ (rolled: restoring)
     assert not np.allclose(first, held)                             # the integral grew between the steps
+
+
+def test_given_gains_are_used_and_negative_ones_refused(robot):
+    from uvms_wbc.exceptions import ParameterError
+
+    ctrl = VelocityController(robot, kp=0.5, ki=np.linspace(0.0, 0.9, robot.nv))
+    np.testing.assert_array_equal(ctrl.kp, np.full(robot.nv, 0.5))
+    np.testing.assert_array_equal(ctrl.ki, np.linspace(0.0, 0.9, robot.nv))
+    VelocityController(robot, kp=0.0, ki=0.0)                                  # zero is allowed
+    for kwargs in ({"kp": -0.1}, {"ki": -0.1}):
+        with pytest.raises(ParameterError, match="gains must be >= 0"):
+            VelocityController(robot, **kwargs)
+    with pytest.raises(ParameterError, match="model_every"):
+        VelocityController(robot, model_every=0)
+
+
+def test_an_underactuated_vehicle_is_refused(robot):
+    from uvms_wbc.exceptions import ParameterError
+    from uvms_wbc.model import ThrusterSet
+    from uvms_wbc.model.parameters import ThrusterLayout
+
+    weak = robot.copy()
+    lay = robot.thrusters.layout
+    weak.thrusters = ThrusterSet(ThrusterLayout(lay.names[:5], lay.positions[:5], lay.directions[:5],
+                                                lay.min_thrust[:5], lay.max_thrust[:5]))
+    with pytest.raises(ParameterError, match="rank 6"):
+        VelocityController(weak)
+
+
+def test_model_terms_are_held_for_model_every_steps(robot):
+    """At zero error the request is n^_0 of the configuration whose terms are held: with model_every = 3,
+    calls 0-2 use the first configuration, call 3 the fourth (n^_0 at rest = the restoring forces)."""
+    exact = robot.with_options(friction=False)
+    ctrl = VelocityController(exact, model_every=3)
+    qs = [exact.configuration(position=[0.0, 0.0, 2.0], rpy=[0.1 * k, -0.05 * k, 0.0]) for k in range(5)]
+    zero = np.zeros(exact.nv)
+    got = [ctrl.step(q, zero, zero, 1e-3).tau_requested for q in qs]
+    held = [0, 0, 0, 3, 3]
+    for k, j in enumerate(held):
+        np.testing.assert_allclose(got[k], exact.restoring_forces(qs[j]), rtol=1e-12, atol=1e-9)
+    assert not np.allclose(got[0], got[3], atol=1e-3)
+
+
+def test_joint_torques_are_clipped_to_their_limits_and_their_integral_stops(robot):
+    ctrl = VelocityController(robot)
+    q = robot.configuration(position=[0.0, 0.0, 2.0], joints=np.deg2rad([0.0, -60.0, -60.0, 0.0, 0.0, 0.0]))
+    ref = np.zeros(robot.nv)
+    ref[6], ref[7] = 200.0, -200.0                      # far beyond the shoulder's effort, either way
+    out = ctrl.step(q, np.zeros(robot.nv), ref, 1e-3)
+    lo, hi = robot.bounds.effort_lower[6:], robot.bounds.effort_upper[6:]
+    assert out.tau_requested[6] > hi[0] and out.tau_requested[7] < lo[1]
+    assert out.tau[6] == hi[0] and out.tau[7] == lo[1]
+    within = (out.tau_requested[6:] >= lo) & (out.tau_requested[6:] <= hi)
+    np.testing.assert_array_equal(out.saturated[6:], ~within)
+    np.testing.assert_array_equal(out.tau[6:][within], out.tau_requested[6:][within])
+    assert np.all(ctrl.integral[6:][~within] == 0.0) and np.all(ctrl.integral[6:][within] != 0.0)

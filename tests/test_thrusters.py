@@ -135,3 +135,9 @@ def test_thrust_of_the_wrong_size_is_named(robot):
 
     with pytest.raises(ShapeError, match=r"thrust.*6"):
         robot.thrusters.wrench(np.zeros(5))
+
+
+def test_saturation_flags_are_booleans_on_both_paths(robot):
+    t = robot.thrusters
+    assert t.allocate(np.zeros(6)).saturated.dtype == bool
+    assert t.allocate(np.array([5000.0, 0, 0, 0, 0, 0])).saturated.dtype == bool
