@@ -173,3 +173,33 @@ def test_axis_to_x_is_a_rotation_whose_x_column_is_the_axis(axis):
     np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
     assert np.linalg.det(R) == pytest.approx(1.0)
     np.testing.assert_allclose(R[:, 0], np.array(axis) / np.linalg.norm(axis), atol=1e-12)
+
+
+def test_the_displaced_water_model_is_each_bodys_water_at_its_centre_of_buoyancy(robot):
+    """Built here from the elements: each joint's body of water has mass rho * (sum of its volumes) at the
+    volume-weighted mean of its elements' centres of buoyancy (in the joint frame); no rotational inertia."""
+    el = robot.hydro
+    water = hydro.displaced_water_model(robot.model, el, RHO)
+    for j in range(robot.model.njoints):
+        idx = [e for e in range(el.count) if int(el.joint[e]) == j]
+        if not idx:
+            assert water.inertias[j].mass == 0.0
+            continue
+        vol = np.array([el.volume[e] for e in idx])
+        centres = np.array([el.placement[e].rotation @ el.center_of_buoyancy[e] + el.placement[e].translation
+                            for e in idx])
+        assert water.inertias[j].mass == pytest.approx(RHO * vol.sum())
+        np.testing.assert_allclose(water.inertias[j].lever, (vol @ centres) / vol.sum(), atol=1e-12)
+        np.testing.assert_allclose(water.inertias[j].inertia, np.zeros((3, 3)), atol=1e-12)
+
+
+def test_element_action_matrices_map_joint_twists_into_the_element_frame(robot):
+    X = robot.hydro.action_stack()
+    assert X.shape == (robot.hydro.count, 6, 6)
+    rng = np.random.default_rng(3)
+    for e in range(robot.hydro.count):
+        T = robot.hydro.placement[e]                       # joint -> element
+        v, w = rng.normal(size=3), rng.normal(size=3)      # joint-frame twist at the joint origin
+        w_e = T.rotation.T @ w
+        v_e = T.rotation.T @ (v + np.cross(w, T.translation))
+        np.testing.assert_allclose(X[e] @ np.concatenate([v, w]), np.concatenate([v_e, w_e]), atol=1e-12)

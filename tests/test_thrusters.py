@@ -54,9 +54,11 @@ def test_axis_capability_is_the_exact_single_axis_limit(robot):
         assert not t.allocate(0.999 * e).any_saturated
         assert t.allocate(1.01 * e).any_saturated
     # the vehicle's effort bounds are these limits: each the largest c with B u = c e_i, u within the limits,
-    # found here by a linear program instead of the closed form axis_capability uses
+    # found here by a linear program instead of the closed form axis_capability uses (also on a set built
+    # here, so the capability is computed in the test and not only when the robot was loaded)
     from scipy.optimize import linprog
 
+    fresh = ThrusterSet(t.layout).axis_capability()
     for i in range(6):
         e = np.zeros(6)
         e[i] = 1.0
@@ -67,6 +69,7 @@ def test_axis_capability_is_the_exact_single_axis_limit(robot):
         assert lp.status == 0
         assert robot.bounds.effort_upper[i] == pytest.approx(lp.x[-1], rel=1e-7)
         assert robot.bounds.effort_lower[i] == pytest.approx(-lp.x[-1], rel=1e-7)   # symmetric limits
+        assert fresh[i] == pytest.approx(lp.x[-1], rel=1e-7)
 
 
 def test_an_underactuated_layout_reports_its_rank():
@@ -141,3 +144,32 @@ def test_saturation_flags_are_booleans_on_both_paths(robot):
     t = robot.thrusters
     assert t.allocate(np.zeros(6)).saturated.dtype == bool
     assert t.allocate(np.array([5000.0, 0, 0, 0, 0, 0])).saturated.dtype == bool
+
+
+def test_seven_thrusters_of_rank_six_allocate_through_the_qp():
+    rng = np.random.default_rng(8)
+    directions = rng.normal(size=(7, 3))
+    directions /= np.linalg.norm(directions, axis=1)[:, None]
+    layout = ThrusterLayout(tuple(f"t{k}" for k in range(7)), rng.uniform(-0.5, 0.5, (7, 3)), directions,
+                            -100.0 * np.ones(7), 100.0 * np.ones(7))
+    t = ThrusterSet(layout)
+    assert t.count == 7 and t.rank == 6 and t.names == layout.names and t.layout is layout
+    assert t.unactuated_basis.shape == (6, 0)
+    tau = np.array([10.0, -5.0, 3.0, 1.0, 0.5, -0.2])
+    alloc = t.allocate(tau)
+    np.testing.assert_allclose(t.matrix @ alloc.thrust, tau, atol=1e-6)
+
+
+def test_the_rank_of_a_thrust_map_is_relative_to_its_largest_singular_value():
+    from uvms_wbc.exceptions import ThrusterAllocationError
+    from uvms_wbc.model.thrusters import unactuated_directions
+
+    B = np.diag([1e6, 1e6, 1e6, 1e6, 1e6, 1e-4])          # 1e-10 of the largest: numerically zero
+    U = unactuated_directions(B)
+    assert U.shape == (6, 1) and abs(U[5, 0]) == pytest.approx(1.0)
+    assert unactuated_directions(np.diag([1e-6] * 5 + [1e-12])).shape == (6, 1)   # below 1e-9 absolute
+    assert unactuated_directions(np.diag([1e-6] * 6)).shape == (6, 0)
+    with pytest.raises(ThrusterAllocationError, match=r"\(6, k\)"):
+        unactuated_directions(np.zeros((5, 6)))
+    with pytest.raises(ThrusterAllocationError, match=r"\(6, k\)"):
+        unactuated_directions(np.zeros(6))
