@@ -205,3 +205,15 @@ def test_a_trailing_mean_shorter_than_a_sample_is_the_force_itself():
     v[40] = 20.0
     m = force_metrics(T, v, 10.0, 1.0, smooth=0.01)
     assert m["settling_time_smoothed"] == pytest.approx(m["settling_time"]) == pytest.approx(3.1)
+
+
+def test_the_trailing_mean_grows_over_the_first_window_and_empty_windows_are_nan():
+    f = np.full(T.size, 10.0)                          # at f* from the first sample
+    m = force_metrics(T, f, 10.0, 0.0)
+    assert m["settling_time_smoothed"] == 0.0          # the mean of the samples so far, not of a full window
+    step = np.where(T < 3.0, 0.0, 10.0)
+    m = force_metrics(T, step, 10.0, 1.0, t_end=6.05)
+    assert m["t_end"] == pytest.approx(6.0)            # the last sample before t_end
+    empty = force_metrics(T, step, 10.0, 20.0)          # insertion after the end of the run
+    for key in ("rmse", "overshoot", "transition_overshoot", "t_end", "rise_time"):
+        assert np.isnan(empty[key]), key
