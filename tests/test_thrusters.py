@@ -173,3 +173,25 @@ def test_the_rank_of_a_thrust_map_is_relative_to_its_largest_singular_value():
         unactuated_directions(np.zeros((5, 6)))
     with pytest.raises(ThrusterAllocationError, match=r"\(6, k\)"):
         unactuated_directions(np.zeros(6))
+
+
+def test_axis_capability_with_asymmetric_limits_is_the_weaker_direction(robot):
+    """Thrusters that push 100 N one way and 40 N the other (alternately): along each axis the capability is the smaller
+    of the largest +c and the largest -c with B u = c e_i within the limits (two linear programs)."""
+    from scipy.optimize import linprog
+
+    lay = robot.thrusters.layout
+    t = ThrusterSet(ThrusterLayout(lay.names, lay.positions, lay.directions, np.array([-40.0, -100.0] * 3),
+                                 np.array([100.0, 40.0] * 3)))
+    caps = t.axis_capability()
+    for i in range(6):
+        e = np.zeros(6)
+        e[i] = 1.0
+        best = []
+        for sign in (1.0, -1.0):
+            cost = np.zeros(7)
+            cost[-1] = -1.0
+            lp = linprog(cost, A_eq=np.column_stack([t.matrix, -sign * e]), b_eq=np.zeros(6),
+                         bounds=[*zip(t.min_thrust, t.max_thrust, strict=True), (0, None)])
+            best.append(lp.x[-1])
+        assert caps[i] == pytest.approx(min(best), rel=1e-7)
