@@ -178,17 +178,17 @@ def test_an_underactuated_vehicle_is_refused(robot):
 
 
 def test_model_terms_are_held_for_model_every_steps(robot):
-    """At zero error the request is n^_0 of the configuration whose terms are held: with model_every = 3,
-    calls 0-2 use the first configuration, call 3 the fourth (n^_0 at rest = the restoring forces)."""
+    """At zero error the request is n^_0 of the configuration whose terms are held: with model_every = 4,
+    calls 0-3 use the first configuration, calls 4-5 the fifth (n^_0 at rest = the restoring forces)."""
     exact = robot.with_options(friction=False)
-    ctrl = VelocityController(exact, model_every=3)
-    qs = [exact.configuration(position=[0.0, 0.0, 2.0], rpy=[0.1 * k, -0.05 * k, 0.0]) for k in range(5)]
+    ctrl = VelocityController(exact, model_every=4)
+    qs = [exact.configuration(position=[0.0, 0.0, 2.0], rpy=[0.1 * k, -0.05 * k, 0.0]) for k in range(6)]
     zero = np.zeros(exact.nv)
     got = [ctrl.step(q, zero, zero, 1e-3).tau_requested for q in qs]
-    held = [0, 0, 0, 3, 3]
+    held = [0, 0, 0, 0, 4, 4]
     for k, j in enumerate(held):
         np.testing.assert_allclose(got[k], exact.restoring_forces(qs[j]), rtol=1e-12, atol=1e-9)
-    assert not np.allclose(got[0], got[3], atol=1e-3)
+    assert not np.allclose(got[0], got[4], atol=1e-3)
 
 
 def test_joint_torques_are_clipped_to_their_limits_and_their_integral_stops(robot):

@@ -146,3 +146,22 @@ def test_both_steps_pass_the_velocity_to_the_acceleration(robot):
     _, v = rk4_step(robot.model, q0, v0, decay, dt)
     x = -c * dt
     np.testing.assert_allclose(v, v0 * (1 + x + x**2 / 2 + x**3 / 6 + x**4 / 24), rtol=1e-14)
+
+
+@pytest.mark.parametrize("method", ["semi-implicit-euler", "rk4"])
+def test_the_external_wrench_sees_the_robot_at_the_current_state(robot, method):
+    """The plant calls external(robot, v) right after the dynamics at the current configuration: E's frame
+    read from that robot is E at q, and v is the state's velocity (the first stage's, for RK4)."""
+    q0, v0 = _start(robot)
+    seen = []
+
+    def external(r, v):
+        seen.append((r.frame_state(r.ee_frame_id)[0].translation.copy(), v.copy()))
+        return np.zeros(6)
+
+    plant = Plant(robot, q0, v0, method=method)
+    plant.step(robot.restoring_forces(q0), external, 1e-3)
+    p_E, v = seen[0]
+    np.testing.assert_allclose(p_E, robot.ee_placement(q0).translation, atol=1e-12)
+    np.testing.assert_array_equal(v, v0)
+    assert len(seen) == (4 if method == "rk4" else 1)
