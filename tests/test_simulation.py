@@ -60,7 +60,7 @@ def test_the_target_stays_in_view_and_the_state_in_bounds(short_cwbc):
     sim, _, run = short_cwbc
     b = sim.robot.bounds
     for q, v in zip(run["q"], run["v"], strict=True):
-        assert not b.violations(sim.robot.pose_vector(q), np.clip(v, b.velocity_lower, b.velocity_upper))
+        assert not b.violations(sim.robot.pose_vector(q), v)
     assert np.all(np.isfinite(run["s"]))
 
 
@@ -142,6 +142,7 @@ def test_every_shipped_scenario_parses():
     assert load_scenario("gain-study").study.gain_factors == (1.0, 0.2, 5.0)
 
 
+@pytest.mark.slow
 def test_the_contact_change_of_sec_5_2_acts_during_the_run(tmp_path):
     sim = Simulation(load_scenario("moving-contact"), "cwbc", duration=12.6)
     sim.run(tmp_path)
