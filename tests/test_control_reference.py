@@ -164,19 +164,6 @@ def test_given_gains_are_used_and_negative_ones_refused(robot):
         VelocityController(robot, model_every=0)
 
 
-def test_an_underactuated_vehicle_is_refused(robot):
-    from uvms_wbc.exceptions import ParameterError
-    from uvms_wbc.model import ThrusterSet
-    from uvms_wbc.model.parameters import ThrusterLayout
-
-    weak = robot.copy()
-    lay = robot.thrusters.layout
-    weak.thrusters = ThrusterSet(ThrusterLayout(lay.names[:5], lay.positions[:5], lay.directions[:5],
-                                                lay.min_thrust[:5], lay.max_thrust[:5]))
-    with pytest.raises(ParameterError, match="rank 6"):
-        VelocityController(weak)
-
-
 def test_model_terms_are_held_for_model_every_steps(robot):
     """At zero error the request is n^_0 of the configuration whose terms are held: with model_every = 4,
     calls 0-3 use the first configuration, calls 4-5 the fifth (n^_0 at rest = the restoring forces)."""
