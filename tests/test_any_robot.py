@@ -10,6 +10,8 @@ from uvms_wbc.cli import main
 from uvms_wbc.sim.recorder import load_run
 from uvms_wbc.sim.scenario import load_scenario
 
+pytestmark = pytest.mark.slow   # closed-loop runs of the test robot through the CLI
+
 DATA = Path(__file__).parent / "data"
 SCENARIO = DATA / "box_arm_reach.toml"
 TARGET = np.array([1.3, 0.25, 5.0])

@@ -9,6 +9,8 @@ import subprocess
 import pytest
 from _cli_process import files_under, run_cli
 
+pytestmark = pytest.mark.slow   # each case runs the real CLI in a subprocess (~2 s of imports)
+
 
 @pytest.fixture
 def workdir(tmp_path):

@@ -17,6 +17,8 @@ from _cli_process import run_cli, start_cli
 from uvms_wbc.cli import main
 from uvms_wbc.sim.recorder import RunFileWriteError, RunRecorder, load_run
 
+pytestmark = pytest.mark.slow   # real processes, signals and a filling disk
+
 WAIT = 300.0        # [s] patience for a subprocess to reach a state (not a measured time)
 
 

@@ -235,6 +235,7 @@ def test_failed_cases_are_recorded_and_a_second_run_skips_what_is_there(tmp_path
     (["--set", "plant.force_filter=1,2"], "unknown key"),
     (["--controllers", "hwbc,xwbc"], "--controllers: 'xwbc'"),
 ])
+@pytest.mark.slow
 def test_bad_sweep_input_is_one_line_and_exit_2(tmp_path, args, names):
     out = tmp_path / "out"
     if "--out" in args:                                      # an output "folder" that is a file
