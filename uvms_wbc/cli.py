@@ -245,11 +245,13 @@ def build_parser() -> argparse.ArgumentParser:
     swp.set_defaults(func=_cmd_sweep)
 
     from uvms_wbc.bench.cli import add_bench_parser
+    from uvms_wbc.examples_cli import add_examples_parser
     from uvms_wbc.viz.replay_cli import add_plot_parser, add_replay_parser
 
     add_replay_parser(sub)
     add_plot_parser(sub)
     add_bench_parser(sub)
+    add_examples_parser(sub)
     return parser
 
 
