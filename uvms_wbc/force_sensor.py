@@ -2,7 +2,7 @@
 
 Noise level. The true contact force starts at zero, so the SNR is referred to a fixed
 reference level ``f_ref`` [N] (default 10 N, the paper's desired force f*), not to the
-signal itself: with SNR in dB defined on power, ``SNR = 10 log10(f_ref^2 / sigma^2)``, so
+signal itself: with SNR in dB defined on power, ``SNR = 10 log10(f_ref^2 / sigma^2)``, so::
 
     sigma = |f_ref| / 10^(snr_db / 20)   [N],
 

@@ -10,7 +10,7 @@ Two groups, each timed round-robin on the same closed-loop states (:mod:`.inputs
   QP on ProxSuite) and the OWBC solve alone, against Pink's ``solve_ik`` with equivalent tasks.
 
 A peer is compared only if it gives the same answer: after the timing, each peer's zeta on every input is
-checked against HWBC's (worst level-residual excess and max |zeta difference|); a peer whose residual on
+checked against HWBC's (worst level-residual excess and max ``|zeta difference|``); a peer whose residual on
 some level is worse by more than :data:`AGREEMENT_TOL` is reported as disagreeing, and left out of the
 goals' ratios (its timing is still shown).
 """

@@ -8,7 +8,7 @@ element's centre, for a cylinder its x axis along the cylinder's axis) with, in 
 - a displaced volume ``V`` whose buoyancy ``-rho V g`` (in I) acts at the centre of buoyancy ``r_b``.
 
 With ``J_e`` the element's body Jacobian (LOCAL), ``nu_e = J_e zeta`` its twist and ``a0_e`` its spatial
-acceleration at ``zeta_dot = 0``, the generalized terms added to Pinocchio's rigid-body ones are
+acceleration at ``zeta_dot = 0``, the generalized terms added to Pinocchio's rigid-body ones are::
 
     M   += sum_e J_e^T M_A,e J_e
     n   += sum_e J_e^T ( M_A,e a0_e + nu_e x* (M_A,e nu_e)      # added-mass Coriolis (Kirchhoff)

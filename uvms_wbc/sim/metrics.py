@@ -1,6 +1,7 @@
 """Metrics of a run (our definitions: the paper gives none; see docs/equations.md, "Metrics").
 
 On the true (noise-free) normal force from the moment the force task enters the stack, ``t_f``:
+
 - RMSE of ``f - f*``;
 - settling time: from ``t_f`` until ``|f - f*|`` stays within ``band`` (5 %) of ``f*`` to the end, for at
   least a second (else it never settled in the run);

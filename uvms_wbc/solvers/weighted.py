@@ -1,4 +1,4 @@
-"""OWBC: one weighted QP, priorities only through weights (paper (35)-(37)).
+"""OWBC: one weighted QP, priorities only through weights (paper (35)-(37))::
 
     min_{zeta, s}  sum_k w_k ( ||J_E,k zeta - b_k||^2 + ||s_k||^2 ) + regularization ||zeta||^2
     s.t.           lower_I,k <= J_I,k zeta - s_k <= upper_I,k      (every inequality row, slacked)

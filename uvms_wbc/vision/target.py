@@ -3,7 +3,7 @@
 The target lies on a plane given by its points and a unit normal ``n_I`` in I, pointing
 *into* the wall, i.e. away from the side the camera looks from. The virtual camera A
 (:mod:`uvms_wbc.vision.reprojection`) takes ``z_A = n_I``, and its in-plane axes from a
-hint vector ``h`` (in I):
+hint vector ``h`` (in I)::
 
     x_A = (h - (h . n) n) / |h - (h . n) n|,   y_A = z_A x x_A,   z_A = n,
     R_I_A = [x_A  y_A  z_A]   (columns; constant for a fixed plane).

@@ -3,17 +3,17 @@
 
 Figures of one run (written into the run folder):
 
-===========================  ==============================================================  ============
-file                         content                                                         paper
-===========================  ==============================================================  ============
-``tangential_moments.png``   ``x_n``, ``y_n`` [m] and their references                       Figs. 4, 9
-``ee_quaternion.png``        E's attitude quaternion (w, x, y, z) in I and its reference     Figs. 5, 10
-``normal_moment_force.png``  ``a_n`` [m] and the contact force [N] (true, measured, reference),  Figs. 6, 11
+===========================  =====================================================================  ============
+file                         content                                                                paper
+===========================  =====================================================================  ============
+``tangential_moments.png``   ``x_n``, ``y_n`` [m] and their references                              Figs. 4, 9
+``ee_quaternion.png``        E's attitude quaternion (w, x, y, z) in I and its reference            Figs. 5, 10
+``normal_moment_force.png``  ``a_n`` [m] and the contact force [N] (true, measured, reference),     Figs. 6, 11
                              with L_f's insertion marked
-``vehicle_velocity.png``     ``zeta[0:6]``: B's linear [m/s] and angular [rad/s] velocity in B  Figs. 7, 12
-``joint_velocity.png``       ``zeta[6:]`` [rad/s]                                            Figs. 8, 13
-``ee_velocity_x.png``        E's linear velocity along the wall normal, in I [m/s]           Fig. 16
-===========================  ==============================================================  ============
+``vehicle_velocity.png``     ``zeta[0:6]``: B's linear [m/s] and angular [rad/s] velocity in B      Figs. 7, 12
+``joint_velocity.png``       ``zeta[6:]`` [rad/s]                                                   Figs. 8, 13
+``ee_velocity_x.png``        E's linear velocity along the wall normal, in I [m/s]                  Fig. 16
+===========================  =====================================================================  ============
 
 :func:`plot_comparison` overlays one quantity (the contact force by default) of several runs: Figs. 14, 15.
 
