@@ -41,6 +41,20 @@ API = {
     "uvms_wbc.config_reader": "the TOML key tables every file reader checks against",
 }
 
+#: The theory section (docs/theory.md) each module implements: its API page links to it.
+THEORY = {
+    "uvms_wbc.model.robot": "theory-dynamics", "uvms_wbc.model.hydrodynamics": "theory-dynamics",
+    "uvms_wbc.model.integrators": "theory-dynamics", "uvms_wbc.model.thrusters": "theory-thrusters",
+    "uvms_wbc.model.thruster_frames": "theory-thrusters", "uvms_wbc.model.trim": "theory-thrusters",
+    "uvms_wbc.vision.moments": "theory-vision", "uvms_wbc.vision.features": "theory-vision",
+    "uvms_wbc.vision.reprojection": "theory-vision", "uvms_wbc.contact": "theory-contact",
+    "uvms_wbc.force_sensor": "theory-contact", "uvms_wbc.tasks.task": "theory-tasks",
+    "uvms_wbc.solvers.level": "theory-tasks", "uvms_wbc.solvers.weighted": "theory-owbc",
+    "uvms_wbc.solvers.hierarchical": "theory-hwbc", "uvms_wbc.solvers.transitions": "theory-cwbc",
+    "uvms_wbc.solvers.activation": "theory-cwbc", "uvms_wbc.control.whole_body": "theory-cwbc",
+    "uvms_wbc.control.velocity_controller": "theory-velocity",
+}
+
 _SECTION = re.compile(r"^## §(\d+) ", re.M)
 _CITE = re.compile(r"(?<![`<])docs/equations\.md(?: §(\d+))?")
 
@@ -69,6 +83,8 @@ def _api_page(name: str, summary: str) -> str:
             sub = f"``{mod}``"
             lines += [sub, "-" * len(sub), ""]
         only_docstring = i == 0 and len(mods) > 1    # a package: its modules below document its names
+        if mod in THEORY:
+            lines += [f"The equations: :ref:`{THEORY[mod]}`.", ""]
         lines += [f".. automodule:: {mod}", *(["   :no-members:"] if only_docstring else []), ""]
     return "\n".join(lines) + "\n"
 
@@ -81,6 +97,9 @@ def uvms_wbc_names() -> list[str]:
 
 
 def _write_api(app: Sphinx) -> None:
+    known = {mod for name in API for mod in api_modules(name)}
+    for mod in sorted(set(THEORY) - known):
+        LOG.warning(f"THEORY names {mod}, which is not a module of the public API")
     out = Path(app.srcdir) / "api" / "_generated"
     out.mkdir(parents=True, exist_ok=True)
     for name, summary in API.items():
