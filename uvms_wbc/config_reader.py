@@ -49,6 +49,7 @@ class Section:
         return f"--set {dotted}" if dotted in self.overridden else f"{self.where}.{key}"
 
     def has(self, key: str) -> bool:
+        """Whether ``key`` is given (it then counts as read: not reported as unknown)."""
         self._asked.add(key)
         return key in self._data
 
@@ -63,6 +64,7 @@ class Section:
         return self._data[key]
 
     def section(self, key: str, required: bool = True) -> Section | None:
+        """The table at ``key`` as a :class:`Section` (None when absent and not ``required``)."""
         value = self._get(key, _REQUIRED if required else None)
         return None if value is None else self.child(value, key)
 
@@ -108,6 +110,7 @@ class Section:
 
     def number(self, key: str, default: Any = None, *, positive: bool = False,
                nonnegative: bool = False) -> float:
+        """The finite number at ``key`` (``default`` when absent; required when it is None), optionally > 0 or >= 0."""
         value = self._get(key, _REQUIRED if default is None else default)
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ParameterError(f"{self.at(key)}: expected a number, got {value!r}")
@@ -133,6 +136,8 @@ class Section:
 
     def vector(self, key: str, size: int | None = None, default: Any = None, *,
                nonnegative: bool = False) -> np.ndarray:
+        """The list of finite numbers at ``key`` as an array, of length ``size`` if given (``default`` when
+        absent; required when it is None)."""
         value = self._get(key, _REQUIRED if default is None else default)
         try:
             arr = np.asarray(value, dtype=float)
@@ -155,6 +160,7 @@ class Section:
         return self.vector(key, size, nonnegative=nonnegative)
 
     def matrix(self, key: str, shape: tuple[int | None, int]) -> np.ndarray:
+        """The table of numbers at ``key`` as an array of ``shape`` (None: any row count); required."""
         value = self._get(key, _REQUIRED)
         try:
             arr = np.asarray(value, dtype=float)
@@ -167,6 +173,7 @@ class Section:
         return arr
 
     def string(self, key: str, default: Any = None, choices: tuple[str, ...] | None = None) -> str:
+        """The string at ``key``, one of ``choices`` if given (``default`` when absent; required when it is None)."""
         value = self._get(key, _REQUIRED if default is None else default)
         if not isinstance(value, str):
             raise ParameterError(f"{self.at(key)}: expected a string, got {value!r}")
@@ -175,12 +182,14 @@ class Section:
         return value
 
     def flag(self, key: str, default: bool | None = None) -> bool:
+        """The boolean at ``key`` (``default`` when absent; required when it is None)."""
         value = self._get(key, _REQUIRED if default is None else default)
         if not isinstance(value, bool):
             raise ParameterError(f"{self.at(key)}: expected true or false, got {value!r}")
         return value
 
     def strings(self, key: str) -> list[str]:
+        """The list of strings at ``key``; required."""
         value = self._get(key, _REQUIRED)
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
             raise ParameterError(f"{self.at(key)}: expected a list of strings, got {value!r}")
@@ -226,4 +235,5 @@ class Key:
 
     @property
     def required(self) -> bool:
+        """Whether the key must be given (no default)."""
         return self.default is REQUIRED

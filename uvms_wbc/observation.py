@@ -61,6 +61,7 @@ class KinematicObservation:
 
     # ------------------------------------------------------------------ frames
     def frame_id(self, frame: str | int) -> int:
+        """The Pinocchio frame index of ``frame`` (a name or already an index)."""
         return frame if isinstance(frame, int) else self.robot._frame_id(frame)
 
     def _data(self) -> pin.Data:

@@ -32,6 +32,7 @@ class ChildRun:
 
     @property
     def peak_rss_mib(self) -> float:
+        """The child's peak resident memory [MiB]."""
         return self.peak_rss_bytes / 2**20
 
 

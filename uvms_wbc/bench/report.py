@@ -43,10 +43,12 @@ class BenchOptions:
 
     @classmethod
     def full(cls) -> BenchOptions:
+        """The options of a full run (every case, every round)."""
         return cls()
 
     @classmethod
     def quick_preset(cls) -> BenchOptions:
+        """The options of ``--quick``: fewer states, rounds and sizes (about 20 s)."""
         return cls(quick=True, paper_states=12, paper_rounds=12, level_counts=[1, 2, 5, 10, 20],
                    arm_counts=[1, 2, 3, 5, 7], scaling_inputs=4, scaling_rounds=6)
 

@@ -100,6 +100,7 @@ class VelocityController:
         self._eff_hi = model.bounds.effort_upper[6:]
 
     def reset(self) -> None:
+        """Forget the integral and the cached model terms (a new run)."""
         self.integral[:] = 0.0
         self._calls, self._terms = 0, None
 

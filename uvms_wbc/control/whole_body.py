@@ -115,6 +115,7 @@ class WholeBodyController:
 
     @property
     def has_actuation_level(self) -> bool:
+        """Whether the stack has the top level that keeps zeta off the unactuated wrench directions."""
         return self._actuation is not None
 
     def _duration(self, duration: float | None) -> float:

@@ -44,6 +44,7 @@ class HydroElements:
 
     @property
     def count(self) -> int:
+        """The number of hydrodynamic elements."""
         return len(self.names)
 
     def action_stack(self) -> np.ndarray:

@@ -80,6 +80,7 @@ class ThrusterFrames:
 
     @property
     def names(self) -> tuple[str, ...]:
+        """The thrusters' names: their URDF frame names."""
         return self.frames
 
 

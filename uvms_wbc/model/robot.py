@@ -118,6 +118,7 @@ class UVMS:
         return q
 
     def check_velocity(self, v, name: str = "v") -> np.ndarray:
+        """``v`` as a float vector of length nv; anything else raises, naming ``name``."""
         return as_vector(v, self.nv, name)
 
     def neutral(self) -> np.ndarray:

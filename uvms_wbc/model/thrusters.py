@@ -46,6 +46,7 @@ class Allocation:
 
     @property
     def any_saturated(self) -> bool:
+        """Whether any thruster is at a limit."""
         return bool(self.saturated.any())
 
 

@@ -20,6 +20,7 @@ class EnergyTrace:
 
     @property
     def total(self) -> np.ndarray:
+        """Kinetic plus potential energy [J] at each sample."""
         return self.kinetic + self.potential
 
 

@@ -22,6 +22,7 @@ import numpy as np
 
 
 def rmse(error: np.ndarray) -> float:
+    """Root mean square of ``error`` (NaN for an empty array), in its unit."""
     e = np.asarray(error, float)
     return float(np.sqrt(np.mean(e**2))) if e.size else float("nan")
 

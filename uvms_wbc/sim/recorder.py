@@ -90,6 +90,7 @@ class RunRecorder:
         self.rows = 0
 
     def set_attr(self, key: str, value: Any) -> None:
+        """Set the file attribute ``key`` (non-scalar values stored as JSON)."""
         self._file.attrs[key] = _encode(value)
 
     def append(self, **row: Any) -> None:
@@ -207,6 +208,7 @@ class Run:
 
     @property
     def complete(self) -> bool:
+        """Whether the run reached its end (the file's ``complete`` attribute)."""
         return bool(self.attrs.get("complete", False))
 
     def __len__(self) -> int:

@@ -202,6 +202,7 @@ class TaskSpec:
 
     @property
     def cls(self) -> type[Task]:
+        """The task class registered under this spec's type."""
         return task_class(self.type)
 
 
@@ -215,6 +216,7 @@ class Condition:
     text: str
 
     def holds(self, value: float) -> bool:
+        """Whether ``value`` (the signal's) satisfies ``op threshold``."""
         return bool(_OPS[self.op](value, self.threshold))
 
 
@@ -231,6 +233,7 @@ class Event:
 
     @property
     def label(self) -> str:
+        """A short label of the event for figures, e.g. ``insert L_f``."""
         verb = {"add": "insert", "remove": "remove", "swap": "swap"}[self.action]
         return f"{verb} {' / '.join(self.tasks)}"
 
@@ -283,6 +286,7 @@ class Scenario:
 
     # ------------------------------------------------------------------ views
     def task(self, name: str) -> TaskSpec:
+        """The task spec named ``name``; an unknown name raises, listing the tasks."""
         for spec in self.tasks:
             if spec.name == name:
                 return spec
@@ -302,14 +306,17 @@ class Scenario:
             ev.when is not None and SIGNALS.get(ev.when.signal, ("", False))[1] for ev in self.stack.events)
 
     def tasks_of_type(self, type_name: str) -> tuple[TaskSpec, ...]:
+        """The used tasks (in the stack or an event) of type ``type_name``."""
         return tuple(t for t in self.used_tasks if t.type == type_name)
 
     @property
     def weights(self) -> dict[str, float]:
+        """Each task's OWBC weight by task name."""
         return {t.name: t.weight for t in self.tasks}
 
     @property
     def gains(self) -> dict[str, float]:
+        """Each task's gain lambda [1/s] by task name."""
         return {t.name: t.gain for t in self.tasks}
 
     def with_gain(self, task: str, factor: float) -> Scenario:
@@ -319,6 +326,7 @@ class Scenario:
         return replace(self, tasks=tasks)
 
     def with_duration(self, duration: float) -> Scenario:
+        """A copy with the simulated time ``duration`` [s]."""
         return replace(self, duration=float(duration))
 
 

@@ -72,6 +72,7 @@ class RunResult:
 
     @property
     def data(self) -> dict[str, np.ndarray]:
+        """The recorded channels by name (the same dict as :attr:`arrays`)."""
         return self.arrays
 
 

@@ -29,6 +29,7 @@ class LoopbackBridge(ZMQWebSocketBridge):
     """meshcat's ZeroMQ-to-websocket bridge with its web server bound to ``host`` as well."""
 
     def make_app(self):
+        """meshcat's web application, listening on the bridge's host only."""
         app = super().make_app()
         app.listen = functools.partial(app.listen, address=self.host)   # tornado's default: every interface
         return app

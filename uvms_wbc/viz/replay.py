@@ -390,6 +390,7 @@ class ReplayServer:
     replay: Replay
 
     def close(self) -> None:
+        """Stop the meshcat server."""
         _stop_visualizer(self.replay.vis)
 
 

@@ -52,21 +52,26 @@ class ReplayRun:
     # ------------------------------------------------------------------ access
     @property
     def path(self) -> Path:
+        """The run file's path."""
         return self.run.path
 
     @property
     def attrs(self) -> dict[str, Any]:
+        """The run file's attributes (JSON values decoded)."""
         return self.run.attrs
 
     @property
     def complete(self) -> bool:
+        """Whether the run reached its end."""
         return self.run.complete
 
     @property
     def stop_reason(self) -> str:
+        """Why the run stopped (``unknown`` when the file does not say)."""
         return str(self.attrs.get("stop_reason", "unknown"))
 
     def has(self, name: str) -> bool:
+        """Whether the run file has the channel ``name``."""
         return name in self.run.arrays
 
     def __getitem__(self, name: str) -> np.ndarray:

@@ -54,6 +54,7 @@ class TextTexture(mg.Texture):
         self.text, self.font_size, self.font_face = str(text), int(font_size), str(font_face)
 
     def lower(self, object_data: dict) -> dict:
+        """The texture as meshcat's JSON object data."""
         return {"uuid": self.uuid, "type": "_text", "text": self.text, "font_size": self.font_size,
                 "font_face": self.font_face}
 

@@ -92,6 +92,7 @@ def dump_dom(url: str, budget_ms: int = 3000, size: tuple[int, int] = (1024, 768
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Command line: screenshot a replay HTML file with headless Chromium; the exit code."""
     parser = argparse.ArgumentParser(description="Screenshot a replay HTML file with headless Chromium.")
     parser.add_argument("html", type=Path)
     parser.add_argument("png", type=Path)

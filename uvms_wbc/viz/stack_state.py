@@ -59,6 +59,7 @@ class StackState:
         return text
 
     def phase_name(self, row: int) -> str:
+        """The name of the stack phase at ``row`` (empty without phases)."""
         if self.phase is None:
             return ""
         p = int(self.phase[row])
