@@ -214,6 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.set_defaults(func=_cmd_compare)
 
     from uvms_wbc.bench.cli import add_bench_parser
+    from uvms_wbc.examples_cli import add_examples_parser
     from uvms_wbc.sweep_cli import add_sweep_parser
     from uvms_wbc.viz.replay_cli import add_plot_parser, add_replay_parser
 
@@ -221,6 +222,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_replay_parser(sub)
     add_plot_parser(sub)
     add_bench_parser(sub)
+    add_examples_parser(sub)
     return parser
 
 

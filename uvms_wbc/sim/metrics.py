@@ -1,6 +1,7 @@
 """Metrics of a run (our definitions: the paper gives none; see docs/equations.md, "Metrics").
 
 On the true (noise-free) normal force from the moment the force task enters the stack, ``t_f``:
+
 - RMSE of ``f - f*``;
 - settling time: from ``t_f`` until ``|f - f*|`` stays within ``band`` (5 %) of ``f*`` to the end, for at
   least a second (else it never settled in the run);
@@ -21,6 +22,7 @@ import numpy as np
 
 
 def rmse(error: np.ndarray) -> float:
+    """Root mean square of ``error`` (NaN for an empty array), in its unit."""
     e = np.asarray(error, float)
     return float(np.sqrt(np.mean(e**2))) if e.size else float("nan")
 
