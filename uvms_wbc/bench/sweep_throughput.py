@@ -94,6 +94,7 @@ def format_section(result: dict[str, Any]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m uvms_wbc.bench.sweep_throughput [--quick]``: print this section of the benchmark report."""
     parser = argparse.ArgumentParser(prog="python -m uvms_wbc.bench.sweep_throughput", description=__doc__)
     parser.add_argument("--quick", action="store_true", help=f"{QUICK['cases']} cases of {QUICK['duration']:g} s")
     args = parser.parse_args(argv)

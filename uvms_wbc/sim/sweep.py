@@ -126,12 +126,14 @@ class Progress:
             self.bar.set_postfix(self.counts)
 
     def add(self, status: str) -> None:
+        """Count one case as ``status`` (``done``, ``failed`` or ``skipped``) and move the bar on."""
         self.counts[status] += 1
         if self.bar is not None:
             self.bar.set_postfix(self.counts, refresh=False)
             self.bar.update()
 
     def close(self) -> None:
+        """Close the bar (it stays on screen with the final counts)."""
         if self.bar is not None:
             self.bar.close()
 
