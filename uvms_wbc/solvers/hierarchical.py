@@ -63,9 +63,11 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-import proxsuite
 from numpy.typing import ArrayLike
 
+from uvms_wbc._core import STATUS_MAX_ITER as _STATUS_MAX_ITER
+from uvms_wbc._core import STATUS_SOLVED as _STATUS_SOLVED
+from uvms_wbc._core import LevelQP, status_name
 from uvms_wbc.exceptions import ShapeError
 from uvms_wbc.solvers.diagnostics import (
     CLOSED_FORM,
@@ -91,12 +93,6 @@ try:  # LAPACK called directly is about twice as fast as numpy.linalg.svd on 3 x
     from scipy.linalg.lapack import dgesdd as _dgesdd
 except ImportError:  # pragma: no cover - scipy comes with qpsolvers
     _dgesdd = None
-
-_PQ = proxsuite.proxqp
-_DENSE = _PQ.dense
-_STATUS_SOLVED = _PQ.QPSolverOutput.PROXQP_SOLVED
-_STATUS_MAX_ITER = _PQ.QPSolverOutput.PROXQP_MAX_ITER_REACHED
-_WARM = _PQ.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
 
 Bounds = tuple[ArrayLike, ArrayLike] | None
 
@@ -197,58 +193,25 @@ class CascadeState:
 
 
 class _Workspace:
-    """One ProxSuite dense QP of fixed sizes (no equality block, no box) and its preallocated data.
+    """One compiled ProxSuite dense QP of fixed sizes (no equality block, no box), see :class:`LevelQP`.
 
     Variables ``x = (y, w)`` (d + s); the last s inequality rows carry ``-I`` on w (the slacks of
-    (42)) and H has ``I`` on the slack block.
+    (42)) and H has ``I`` on the slack block. ``H, g, C, l, u`` are numpy views on the buffers the
+    compiled QP owns: the fill functions write the level's data straight into them.
     """
 
-    __slots__ = ("C", "H", "diag", "fresh", "g", "l", "qp", "sig", "u")
+    __slots__ = ("C", "H", "diag", "g", "l", "qp", "sig", "u")
 
     def __init__(self, d: int, s: int, nc: int, eps_abs: float, max_iter: int, bcl: bool = True) -> None:
-        nv = d + s
         self.sig = (d, s, nc)
-        self.qp = _DENSE.QP(nv, 0, nc, False)
-        st = self.qp.settings
-        st.initial_guess = _WARM  # must precede init (ProxSuite 0.8 segfaults otherwise)
-        st.eps_abs = eps_abs
-        st.eps_rel = 0.0
-        st.max_iter = max_iter
-        st.verbose = False
-        # Our QPs are feasible and bounded by construction (the current point is feasible, the
-        # objective is >= 0), and ProxSuite's infeasibility tests gave false alarms on them (seen:
-        # PRIMAL_INFEASIBLE on a feasible QP, with eps_primal_inf = 1e-14); 0 switches them off.
-        st.eps_primal_inf = 0.0
-        st.eps_dual_inf = 0.0
-        # With a semidefinite H (slack-only objectives) ProxSuite can stop on small residuals at a
-        # point that is not optimal (seen: duality gap 0.45 reported as SOLVED); test the gap too.
-        st.check_duality_gap = True
-        st.eps_duality_gap_abs = 10.0 * eps_abs
-        st.eps_duality_gap_rel = 1e-7
-        st.bcl_update = bcl
-        self.H = np.zeros((nv, nv))
-        if s:
-            self.H[d:, d:] = np.eye(s)
+        qp = self.qp = LevelQP(d, s, nc, eps_abs, max_iter, bcl)
+        self.H, self.g = qp.H, qp.g
+        self.C, self.l, self.u = (qp.C, qp.l, qp.u) if nc else (None, None, None)
         self.diag = (np.arange(d), np.arange(d))
-        self.g = np.zeros(nv)
-        self.C = np.zeros((nc, nv)) if nc else None
-        if s:
-            self.C[nc - s :, d:] = -np.eye(s)  # type: ignore[index]
-        self.l = np.zeros(nc) if nc else None
-        self.u = np.zeros(nc) if nc else None
-        self.fresh = True
 
-    def run(self) -> tuple[np.ndarray, Any, int]:
+    def run(self) -> tuple[np.ndarray, int, int]:
         """init (first call) or update, then solve; return a copy of x, the status and iterations."""
-        qp = self.qp
-        if self.fresh:
-            qp.init(self.H, self.g, None, None, self.C, self.l, self.u)
-            self.fresh = False
-        else:
-            qp.update(self.H, self.g, None, None, self.C, self.l, self.u)
-        qp.solve()
-        res = qp.results
-        return res.x.copy(), res.info.status, int(res.info.iter)
+        return self.qp.run()
 
 
 class HierarchicalSolver:
@@ -805,60 +768,37 @@ class HierarchicalSolver:
             return spare[0], INACCURATE, iters
         self._ws.pop(key, None)
         cls = IterationLimitError if status == _STATUS_MAX_ITER else SolverError
-        info = ws.qp.results.info  # type: ignore[union-attr]
+        qp = ws.qp  # type: ignore[union-attr]
         raise cls(
             f"ProxSuite failed on level {index} ({name!r}, branch {key[0]!r}): "
-            f"{status.name} after {iters} iterations in {len(attempts)} attempts "
-            f"(max_iter={self.max_iter}, primal residual {info.pri_res:.2e}, "
-            f"dual residual {info.dua_res:.2e})",
+            f"{status_name(status)} after {iters} iterations in {len(attempts)} attempts "
+            f"(max_iter={self.max_iter}, primal residual {qp.primal_residual:.2e}, "
+            f"dual residual {qp.dual_residual:.2e})",
             level_name=name,
             level_index=index,
             branch=key[0],
-            status=status.name,
+            status=status_name(status),
             iterations=iters,
         )
 
-    @staticmethod
-    def _complementary(ws: _Workspace, x: np.ndarray) -> bool:
-        """Does every nonzero multiplier sit on an active bound?
-
-        ProxSuite's residuals do not test complementarity, and a warm start can end at once
-        (0 iterations, SOLVED) with the previous step's multiplier on a row that is no longer
-        active: the old x is then returned for new data. Seen in transitions; caught here.
-        """
-        if ws.C is None:
-            return True
-        zm = ws.qp.results.z
-        zt = 1e-6 * (1.0 + max(float(zm.max()), -float(zm.min())))  # below: rounding noise
-        up = (zm > zt).nonzero()[0]
-        lo = (zm < -zt).nonzero()[0]
-        if up.size == 0 and lo.size == 0:
-            return True
-        # ProxSuite leaves an active row up to ~mu_in * z inside its bound (seen: 1e-6 with
-        # eps_abs = 1e-9): a row is only "wrongly released" if it is clearly inside and its share
-        # of the duality gap is clearly too big. (The stale case seen: z = 0.08 at 2e-3 inside.)
-        v = ws.C @ x  # type: ignore[operator]
-        su = ws.u[up] - v[up]  # type: ignore[index]
-        sl = v[lo] - ws.l[lo]  # type: ignore[index]
-        bad_up = (su > 1e-4 * (1.0 + np.abs(v[up]))) & (zm[up] * su > 1e-6)
-        bad_lo = (sl > 1e-4 * (1.0 + np.abs(v[lo]))) & (-zm[lo] * sl > 1e-6)
-        return not bool(bad_up.any() or bad_lo.any())
-
-    def _verdict(self, ws: _Workspace, x: np.ndarray, status: Any) -> str | None:
+    def _verdict(self, ws: _Workspace, x: np.ndarray, status: int) -> str | None:
         """``"solved"``, ``"inaccurate"`` (max_iter, but residuals below accept_tol) or None (failed)."""
         if not math.isfinite(float(x @ x)):  # any NaN/Inf (or absurd magnitude) in x
             return None
         if status == _STATUS_SOLVED:
             # the stale-multiplier exit happens without an iteration; an iterating run updates them
-            return SOLVED if ws.qp.results.info.iter > 0 or self._complementary(ws, x) else None
+            # (ProxSuite's residuals do not test complementarity, and a warm start can end at once,
+            # 0 iterations, SOLVED, with the previous multiplier on a row no longer active: the old
+            # x is then returned for new data; seen in transitions, caught by ``complementary``.)
+            return SOLVED if ws.qp.iterations > 0 or ws.qp.complementary() else None
         if status == _STATUS_MAX_ITER and self.accept_tol > 0.0:
             # On degenerate QPs (more active rows than free directions, seen after a few levels
             # with active bounds) the multipliers grow like 1/tol and ProxSuite's duality gap stops
             # closing although x has converged; accept small residuals with a loose relative gap.
-            info = ws.qp.results.info
+            qp = ws.qp
             tol = self.accept_tol
-            gap_ok = abs(info.duality_gap) <= math.sqrt(tol) * (1.0 + abs(info.objValue))
-            if info.pri_res <= tol and info.dua_res <= tol and gap_ok:
+            gap_ok = abs(qp.duality_gap) <= math.sqrt(tol) * (1.0 + abs(qp.objective))
+            if qp.primal_residual <= tol and qp.dual_residual <= tol and gap_ok:
                 return INACCURATE
         return None
 
