@@ -393,14 +393,18 @@ class DaqpHierarchy:
 
     The variable bounds are the first level, of hard rows (``sense`` 0); every task row is soft (8), so
     DAQP minimises each level's violation in priority order. Infinite bounds are passed as +-1e30.
+
+    ``primal_tol`` defaults to 1e-10, as accurate as our cascade: DAQP's own default (1e-6) left level
+    residuals up to ~5e-6 on stacks whose levels can all be met exactly, at about the same speed.
     """
 
     BIG = 1e30
 
-    def __init__(self, n: int, bounds: tuple[np.ndarray, np.ndarray] | None) -> None:
+    def __init__(self, n: int, bounds: tuple[np.ndarray, np.ndarray] | None, primal_tol: float = 1e-10) -> None:
         import daqp
 
         self._solve = daqp.solve
+        self.primal_tol = float(primal_tol)
         self.n = int(n)
         self.bounds = bounds
         self.failures = 0
@@ -430,7 +434,7 @@ class DaqpHierarchy:
         A = np.vstack(Js)
         lo = np.clip(np.concatenate(los), -self.BIG, self.BIG)
         hi = np.clip(np.concatenate(his), -self.BIG, self.BIG)
-        x, _, flag, _ = self._solve(None, None, A, hi, lo, sense.copy(), bp)
+        x, _, flag, _ = self._solve(None, None, A, hi, lo, sense.copy(), bp, primal_tol=self.primal_tol)
         if flag < 0 or not np.all(np.isfinite(x)):
             self.failures += 1
             return self._last
