@@ -34,6 +34,16 @@ find_package(proxsuite 0.7 CONFIG REQUIRED COMPONENTS proxsuite)
 
 nanobind_add_module(_core NB_STATIC cpp/bindings.cpp cpp/level_qp.cpp)
 target_link_libraries(_core PRIVATE proxsuite::proxsuite Eigen3::Eigen)
+# Our choice: compile for the building machine's instruction set (pip builds from source where it installs).
+# ProxSuite's Python wheel picks its AVX2/AVX-512 build at run time; without these flags Eigen falls back to
+# SSE2 and the compiled QPs ran ~25 % slower than the wheel's. The module links no Eigen-based library, so
+# its flags cannot clash with another library's memory layouts. -DUVMS_WBC_NATIVE=OFF for a portable build.
+option(UVMS_WBC_NATIVE "compile the core with -march=native" ON)
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag(-march=native UVMS_WBC_HAS_MARCH_NATIVE)
+if(UVMS_WBC_NATIVE AND UVMS_WBC_HAS_MARCH_NATIVE)
+  target_compile_options(_core PRIVATE -march=native)
+endif()
 install(TARGETS _core LIBRARY DESTINATION uvms_wbc)
 # The robot models ship inside the package (found by uvms_wbc.model.loader as uvms_wbc/_models).
 install(DIRECTORY models/ DESTINATION uvms_wbc/_models)
