@@ -32,7 +32,8 @@ list(PREPEND CMAKE_PREFIX_PATH ${UVMS_CMEEL_PREFIXES})
 find_package(Eigen3 3.4 CONFIG REQUIRED)
 find_package(proxsuite 0.7 CONFIG REQUIRED COMPONENTS proxsuite)
 
-nanobind_add_module(_core NB_STATIC cpp/bindings.cpp cpp/level_qp.cpp)
+# NOMINSIZE: nanobind's default -Os made the QPs ~1.8x slower than ProxSuite's own wheel.
+nanobind_add_module(_core NB_STATIC NOMINSIZE cpp/bindings.cpp cpp/level_qp.cpp)
 target_link_libraries(_core PRIVATE proxsuite::proxsuite Eigen3::Eigen)
 # Our choice: compile for the building machine's instruction set (pip builds from source where it installs).
 # ProxSuite's Python wheel picks its AVX2/AVX-512 build at run time; without these flags Eigen falls back to
