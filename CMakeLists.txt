@@ -1,0 +1,52 @@
+# The compiled core uvms_wbc._core, built by scikit-build-core (`pip install .`).
+#
+# Headers come from wheels: ProxSuite's (dense solver, header-only) from the `proxsuite` wheel and
+# Eigen's from `cmeel-eigen`, both under the `cmeel.prefix` folder of the build environment.
+cmake_minimum_required(VERSION 3.18...3.31)
+project(uvms_wbc_core LANGUAGES NONE)
+
+include(CheckLanguage)
+check_language(CXX)
+if(NOT CMAKE_CXX_COMPILER)
+  message(FATAL_ERROR
+    "uvms_wbc: building the compiled core (uvms_wbc._core) needs a C++17 compiler (g++ >= 9 or clang >= 10) "
+    "and none was found. Install one (Debian/Ubuntu: `apt-get install g++`) or point CXX at it, then rerun "
+    "`pip install .`.")
+endif()
+enable_language(CXX)
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
+find_package(nanobind CONFIG REQUIRED)
+
+# Every cmeel.prefix on the build interpreter's path (the isolated build environment's first).
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -c
+    "import os, sys; print(';'.join(p for p in (os.path.join(d, 'cmeel.prefix') for d in sys.path if d) if os.path.isdir(p)))"
+  OUTPUT_VARIABLE UVMS_CMEEL_PREFIXES OUTPUT_STRIP_TRAILING_WHITESPACE)
+list(PREPEND CMAKE_PREFIX_PATH ${UVMS_CMEEL_PREFIXES})
+find_package(Eigen3 3.4 CONFIG REQUIRED)
+find_package(proxsuite 0.7 CONFIG REQUIRED COMPONENTS proxsuite)
+
+# NOMINSIZE: nanobind's default -Os made the QPs ~1.8x slower than ProxSuite's own wheel.
+nanobind_add_module(_core NB_STATIC NOMINSIZE cpp/bindings.cpp cpp/level_qp.cpp)
+target_link_libraries(_core PRIVATE proxsuite::proxsuite Eigen3::Eigen)
+# Our choice: compile for the building machine's instruction set (pip builds from source where it installs).
+# ProxSuite's Python wheel picks its AVX2/AVX-512 build at run time; without these flags Eigen falls back to
+# SSE2 and the compiled QPs ran ~25 % slower than the wheel's. The module links no Eigen-based library, so
+# its flags cannot clash with another library's memory layouts. -DUVMS_WBC_NATIVE=OFF for a portable build.
+option(UVMS_WBC_NATIVE "compile the core with -march=native" ON)
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag(-march=native UVMS_WBC_HAS_MARCH_NATIVE)
+if(UVMS_WBC_NATIVE AND UVMS_WBC_HAS_MARCH_NATIVE)
+  target_compile_options(_core PRIVATE -march=native)
+endif()
+install(TARGETS _core LIBRARY DESTINATION uvms_wbc)
+# The robot models and the example scripts ship inside the package (found as uvms_wbc/_models by
+# uvms_wbc.package_data and as uvms_wbc/_examples by `uvms-wbc examples`).
+install(DIRECTORY models/ DESTINATION uvms_wbc/_models)
+install(DIRECTORY examples/ DESTINATION uvms_wbc/_examples FILES_MATCHING PATTERN "*.py")
