@@ -19,6 +19,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow   # each page's code runs in a fresh interpreter
+
 ROOT = Path(__file__).resolve().parents[1]
 FENCE = re.compile(r"(?:^(<!--[^\n]*-->)\n)?^```(\w*)[^\n]*\n(.*?)^```", re.M | re.S)
 NOT_RUN = re.compile(r"<!-- not-run: (.+\S) -->")

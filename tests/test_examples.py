@@ -15,6 +15,8 @@ import pytest
 from uvms_wbc.cli import main
 from uvms_wbc.examples_cli import example_summaries, examples_dir
 
+pytestmark = pytest.mark.slow   # each example script runs in a subprocess
+
 ROOT = Path(__file__).resolve().parents[1]
 # Extra arguments per script: the short run of each (a script without an entry runs as it is, in a few seconds).
 ARGS = {"falcon_bravo7.py": ["{tmp}/falcon.png", "--duration", "0.5"]}
