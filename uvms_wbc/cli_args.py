@@ -13,9 +13,10 @@ import os
 import sys
 import tempfile
 import tomllib
-from importlib import resources
 from pathlib import Path
 from typing import NoReturn
+
+from uvms_wbc.package_data import scenarios_dir
 
 MAX_SEED = 2**32 - 2        # our choice: seed and seed + 1 (the force sensor's) stay 32-bit integers
 
@@ -35,13 +36,12 @@ class Parser(argparse.ArgumentParser):
 def shipped_scenarios() -> dict[str, str]:
     """The scenarios that ship with the package: name -> description (read from their TOML files)."""
     out = {}
-    for entry in sorted((resources.files("uvms_wbc") / "scenarios").iterdir(), key=lambda p: str(p)):
-        if str(entry).endswith(".toml"):
-            try:
-                data = tomllib.loads(entry.read_text())
-            except (OSError, tomllib.TOMLDecodeError):
-                data = {}
-            out[Path(str(entry)).stem] = str(data.get("description", ""))
+    for entry in sorted(scenarios_dir().glob("*.toml")):
+        try:
+            data = tomllib.loads(entry.read_text())
+        except (OSError, tomllib.TOMLDecodeError):
+            data = {}
+        out[entry.stem] = str(data.get("description", ""))
     return out
 
 
