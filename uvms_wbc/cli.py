@@ -49,13 +49,6 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
-def _float_list(text: str) -> np.ndarray:
-    try:
-        return np.array([float(x) for x in text.split(",")])
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from exc
-
-
 def _print_actuation_and_trim(robot, joints: np.ndarray) -> None:
     from uvms_wbc.model.trim import trim_report, unactuated_axes
 
@@ -191,7 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--urdf", default=None, help="URDF of another UVMS (default: the paper's)")
     info.add_argument("--params", default=None, help="its parameter file (TOML)")
     info.add_argument("--duration", type=cli_args.duration, default=1.0, help="free-decay duration [s]")
-    info.add_argument("--joints", type=_float_list, default=None,
+    info.add_argument("--joints", type=cli_args.float_list, default=None,
                       help="arm posture of the trim check, comma-separated [rad] (default: the free decay's)")
     info.set_defaults(func=_cmd_info)
 

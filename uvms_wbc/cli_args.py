@@ -16,6 +16,8 @@ import tomllib
 from pathlib import Path
 from typing import NoReturn
 
+import numpy as np
+
 from uvms_wbc.package_data import scenarios_dir
 
 MAX_SEED = 2**32 - 2        # our choice: seed and seed + 1 (the force sensor's) stay 32-bit integers
@@ -127,6 +129,14 @@ def out_file(text: str) -> Path:
         raise argparse.ArgumentTypeError(f"{path}: not writable")
     _writable_parent(path.parent)
     return path
+
+
+def float_list(text: str) -> np.ndarray:
+    """Comma-separated numbers (e.g. joint angles [rad]) as an array."""
+    try:
+        return np.array([float(x) for x in text.split(",")])
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from exc
 
 
 def bounded(low: float, high: float, what: str):
