@@ -14,12 +14,12 @@ list :func:`claim` returns. Files that are not ours are left alone.
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from uvms_wbc.exceptions import UvmsWbcError
+from uvms_wbc.sim.recorder import load_run
 
 try:
     import fcntl
@@ -86,8 +86,10 @@ def describe(removed: list[Path], folder: Path) -> str:
 
 
 def last_time(folder: Path) -> float:
-    """The last recorded time [s] of the run in ``folder`` (from its ``metrics.json``; NaN if unknown)."""
+    """The last time [s] in the run file of ``folder`` (NaN if it cannot be read): what an interrupted run
+    kept, even when the interrupt came between a row's bookkeeping and its write."""
     try:
-        return float(json.loads((Path(folder) / "metrics.json").read_text())["duration"])
-    except (OSError, ValueError, KeyError, TypeError):
+        t = load_run(folder)["t"]
+    except (UvmsWbcError, OSError, KeyError):
         return float("nan")
+    return float(t[-1]) if len(t) else float("nan")
