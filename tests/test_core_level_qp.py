@@ -10,7 +10,7 @@ from hypothesis import given
 from test_solver_hierarchical import SETTINGS, stacks
 
 from uvms_wbc import _core
-from uvms_wbc.solvers import ContinuousSolver, HierarchicalSolver, hierarchical
+from uvms_wbc.solvers import ContinuousSolver, HierarchicalSolver, qp_pool
 
 
 def _random_qp(rng: np.random.Generator, d: int, s: int, nc: int, ws) -> None:  # type: ignore[no-untyped-def]
@@ -88,7 +88,7 @@ def _both(monkeypatch, make, solve):  # type: ignore[no-untyped-def]
     """The cascade's answer with the compiled workspace, then with the Python-bindings oracle."""
     compiled = solve(make())
     with monkeypatch.context() as m:
-        m.setattr(hierarchical, "_Workspace", PythonWorkspace)
+        m.setattr(qp_pool.QPPool, "workspace_class", PythonWorkspace)
         oracle = solve(make())
     return compiled, oracle
 

@@ -30,9 +30,9 @@ from uvms_wbc.solvers.exceptions import (
 )
 from uvms_wbc.solvers.hierarchical import HierarchicalSolver, solve_hierarchy
 from uvms_wbc.solvers.level import Level
+from uvms_wbc.solvers.transition_stack import TransitionStack
 from uvms_wbc.solvers.transitions import (
     ContinuousSolver,
-    TransitionStack,
     solve_insert,
     solve_remove,
     solve_swap,

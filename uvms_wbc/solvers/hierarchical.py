@@ -40,23 +40,17 @@ Formulation (our choice; exact up to the tolerances below):
   rows with no component left in span(N) (constant from here on) are dropped and rows that are
   parallel in span(N) are merged (bounds intersected): degenerate copies of one constraint made
   ProxSuite stall at max_iter on a feasible problem.
-- Warm start: one ProxSuite ``dense.QP`` per (branch, level position), kept between calls; its
-  ``initial_guess`` is set to WARM_START_WITH_PREVIOUS_RESULT before ``init`` (changing it after
-  ``init`` segfaults ProxSuite 0.8), and later calls use ``update`` + ``solve``. A workspace is
-  rebuilt only when its sizes change (free dimension, a level's row count, or the number of
-  inequality rows above it): constant while the stack's structure is.
-- Failure policy: a QP that ends in any status other than PROXQP_SOLVED (or with a non-finite x) is
-  retried on a fresh workspace, then on one with ProxSuite's other penalty-update rule; a run
-  stopped by ``max_iter`` with residuals below ``accept_tol`` (and a duality gap below
-  ``sqrt(accept_tol)`` relative) is used if nothing better comes, reported as ``"inaccurate"``.
-  If all fail, :class:`IterationLimitError` (status MAX_ITER_REACHED) or :class:`SolverError` is
-  raised, naming the level: nothing is returned.
-  (:class:`~uvms_wbc.solvers.transitions.TransitionStack` can hold the previous zeta instead, flagged.)
+- Warm start and failure policy: one ProxSuite ``dense.QP`` per (branch, level position), kept
+  between calls in a :class:`~uvms_wbc.solvers.qp_pool.QPPool`, rebuilt only when its sizes change
+  (free dimension, a level's row count, or the number of inequality rows above it): constant while
+  the stack's structure is. A failed QP is retried as the pool's docstring says; if all attempts
+  fail, :class:`IterationLimitError` or :class:`SolverError` is raised, naming the level: nothing is
+  returned. (:class:`~uvms_wbc.solvers.transition_stack.TransitionStack` can hold the previous zeta
+  instead, flagged.) The null-space helpers are in :mod:`~uvms_wbc.solvers.null_space`.
 """
 
 from __future__ import annotations
 
-import math
 import time
 import warnings
 from collections.abc import Sequence
@@ -65,46 +59,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from uvms_wbc._core import STATUS_MAX_ITER as _STATUS_MAX_ITER
-from uvms_wbc._core import STATUS_SOLVED as _STATUS_SOLVED
-from uvms_wbc._core import LevelQP, status_name
 from uvms_wbc.exceptions import ShapeError
-from uvms_wbc.solvers.diagnostics import (
-    CLOSED_FORM,
-    EMPTY,
-    INACCURATE,
-    QP,
-    SOLVED,
-    Diagnostics,
-    SolveResult,
-)
+from uvms_wbc.solvers.diagnostics import CLOSED_FORM, EMPTY, QP, SOLVED, Diagnostics, SolveResult
 from uvms_wbc.solvers.exceptions import (
     BoundsOrderError,
     InfeasibleStackWarning,
-    IterationLimitError,
-    SolverError,
     SolverOptionError,
     StackError,
 )
 from uvms_wbc.solvers.level import Level
+from uvms_wbc.solvers.null_space import DEAD_ROW, ls_increment, merge_parallel_rows, numerical_rank, svd
+from uvms_wbc.solvers.qp_pool import QPPool, Workspace
 from uvms_wbc.validation import as_vector
 
-try:  # LAPACK called directly is about twice as fast as numpy.linalg.svd on 3 x 12 matrices
-    from scipy.linalg.lapack import dgesdd as _dgesdd
-except ImportError:  # pragma: no cover - scipy comes with qpsolvers
-    _dgesdd = None
-
 Bounds = tuple[ArrayLike, ArrayLike] | None
-
-
-def _svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Full SVD ``M = U diag(s) Vt`` (U: r x r, s: min(r, d), Vt: d x d)."""
-    if _dgesdd is not None:
-        u, s, vt, info = _dgesdd(M, compute_uv=1, full_matrices=1)
-        if info == 0:
-            return u, s, vt
-    u, s, vt = np.linalg.svd(M, full_matrices=True)
-    return u, s, vt
 
 
 def check_bounds(bounds: Bounds, n: int) -> tuple[np.ndarray, np.ndarray] | None:
@@ -138,6 +106,15 @@ def infer_n(levels: Sequence[Level], n: int | None) -> int:
         if lev.n != n:
             raise ShapeError(f"level {k} ({lev.name!r}) has {lev.n} columns, expected n = {n}")
     return int(n)
+
+
+def check_levels(levels: Sequence[Level], n: int) -> None:
+    """Cheap per-step check: every entry is a Level with n columns."""
+    for k, lev in enumerate(levels):
+        if not isinstance(lev, Level):
+            raise StackError(f"stack entry {k} is a {type(lev).__name__}, not a Level")
+        if lev.J.shape[1] != n:
+            raise ShapeError(f"level {k} ({lev.name!r}) has {lev.J.shape[1]} columns, expected n = {n}")
 
 
 class CascadeState:
@@ -190,28 +167,6 @@ class CascadeState:
     def free_dim(self) -> int:
         """Dimension d of the directions still free."""
         return self.z.shape[0] if self.N is None else self.N.shape[1]
-
-
-class _Workspace:
-    """One compiled ProxSuite dense QP of fixed sizes (no equality block, no box), see :class:`LevelQP`.
-
-    Variables ``x = (y, w)`` (d + s); the last s inequality rows carry ``-I`` on w (the slacks of
-    (42)) and H has ``I`` on the slack block. ``H, g, C, l, u`` are numpy views on the buffers the
-    compiled QP owns: the fill functions write the level's data straight into them.
-    """
-
-    __slots__ = ("C", "H", "diag", "g", "l", "qp", "sig", "u")
-
-    def __init__(self, d: int, s: int, nc: int, eps_abs: float, max_iter: int, bcl: bool = True) -> None:
-        self.sig = (d, s, nc)
-        qp = self.qp = LevelQP(d, s, nc, eps_abs, max_iter, bcl)
-        self.H, self.g = qp.H, qp.g
-        self.C, self.l, self.u = (qp.C, qp.l, qp.u) if nc else (None, None, None)
-        self.diag = (np.arange(d), np.arange(d))
-
-    def run(self) -> tuple[np.ndarray, int, int]:
-        """init (first call) or update, then solve; return a copy of x, the status and iterations."""
-        return self.qp.run()
 
 
 class HierarchicalSolver:
@@ -287,11 +242,10 @@ class HierarchicalSolver:
             self._ubt = ub + self.feasibility_tol
             self._bounded = np.flatnonzero(np.isfinite(lb) | np.isfinite(ub))
             self._bound_rows = np.eye(self.n)[self._bounded]
-        self._ws: dict[tuple[str, int | str], _Workspace] = {}
+        self.pool = QPPool(self.eps_abs, self.max_iter, self.accept_tol)
+        """The warm-started level QPs and their retry policy."""
         self._chain_failed: dict[tuple[str, int], bool] = {}
-        self.workspaces_built = 0
         self._warned_infeasible = False
-        """ProxSuite QP objects built so far (``init`` calls): constant while the stack's sizes are."""
 
     # ------------------------------------------------------------------ public API
     def solve(self, levels: Sequence[Level]) -> SolveResult:
@@ -331,22 +285,35 @@ class HierarchicalSolver:
 
     def check(self, levels: Sequence[Level]) -> None:
         """Cheap per-step check: every entry is a Level with n columns."""
-        n = self.n
-        for k, lev in enumerate(levels):
-            if not isinstance(lev, Level):
-                raise StackError(f"stack entry {k} is a {type(lev).__name__}, not a Level")
-            if lev.J.shape[1] != n:
-                raise ShapeError(f"level {k} ({lev.name!r}) has {lev.J.shape[1]} columns, expected n = {n}")
+        check_levels(levels, self.n)
 
     def reset(self) -> None:
         """Drop every ProxSuite workspace (the next solve starts cold)."""
-        self._ws.clear()
+        self.pool.clear()
         self._chain_failed.clear()
 
     @property
     def workspace_count(self) -> int:
         """Number of ProxSuite QP objects kept for warm starts."""
-        return len(self._ws)
+        return len(self.pool)
+
+    @property
+    def workspaces_built(self) -> int:
+        """ProxSuite QP objects built so far (``init`` calls): constant while the stack's sizes are."""
+        return self.pool.workspaces_built
+
+    @property
+    def start_point(self) -> np.ndarray:
+        """The minimum-norm point of the variable box (the cascade's start, ``S_0``)."""
+        return self._z0
+
+    @property
+    def bound_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The bounded variables as rows ``lo <= B zeta <= hi`` (``B`` rows of the identity), ``None`` if unbounded."""
+        if self.bounds is None:
+            return None
+        idx = self._bounded
+        return self._bound_rows, self.bounds[0][idx], self.bounds[1][idx]
 
     def begin(self) -> CascadeState:
         """An empty cascade: ``S_0`` is the variable box, the current point its min-norm point."""
@@ -404,18 +371,18 @@ class HierarchicalSolver:
         cache: list[Any] = []
         ineq: list[Level] = []
         for lev in levels:
-            JE = lev._JE
+            JE = lev.J_eq
             entry = None
             if JE is not None and (N is None or N.shape[1] > 0):
-                U, s, Vt = _svd(JE if N is None else JE @ N)
+                U, s, Vt = svd(JE if N is None else JE @ N)
                 rank = self._rank(s)
                 NV = Vt.T if N is None else N @ Vt.T
-                z = z + self._ls_increment(U, s, NV, rank, lev._bE - JE @ z, z)  # type: ignore[operator]
+                z = z + self._ls_increment(U, s, NV, rank, lev.b_eq - JE @ z, z)  # type: ignore[operator]
                 N_out = NV[:, rank:] if rank else N
                 entry = (N, U, s, Vt, rank, NV, N_out)
                 N = N_out
             cache.append(entry)
-            if lev._JI is not None:
+            if lev.J_ineq is not None:
                 ineq.append(lev)
         if minimum_norm:
             if N is None:
@@ -426,8 +393,8 @@ class HierarchicalSolver:
             return None, cache
         tol = self.feasibility_tol
         for lev in ineq:
-            v = lev._JI @ z  # type: ignore[operator]
-            if (v < lev._lI - tol).any() or (v > lev._uI + tol).any():  # type: ignore[operator]
+            v = lev.J_ineq @ z  # type: ignore[operator]
+            if (v < lev.lower_ineq - tol).any() or (v > lev.upper_ineq + tol).any():  # type: ignore[operator]
                 return None, cache
         out = st.copy()
         out.z = self._clip(z) if minimum_norm else z
@@ -438,7 +405,7 @@ class HierarchicalSolver:
             out.statuses.append(SOLVED)
             out.iters.append(0)
         for lev in ineq:
-            self._append_rows(out, lev._JI, lev._lI - tol, lev._uI + tol)  # type: ignore[arg-type, operator]
+            self._append_rows(out, lev.J_ineq, lev.lower_ineq - tol, lev.upper_ineq + tol)  # type: ignore[arg-type, operator]
         return out, cache
 
     def _push(self, st: CascadeState, level: Level, branch: str, entry: Any) -> None:
@@ -452,24 +419,24 @@ class HierarchicalSolver:
             return
         z = st.z
         N = st.N
-        JE = level._JE
-        JI = level._JI
+        JE = level.J_eq
+        JI = level.J_ineq
         free = N is None or N.shape[1] > 0
         rank = 0
         NV = N_out = None
-        svd = None
+        dec = None
         zc = z
         if JE is not None and free:
             if entry is not None and entry[0] is N:
                 _, U, s, Vt, rank, NV, N_out = entry
             else:
-                U, s, Vt = _svd(JE if N is None else JE @ N)
+                U, s, Vt = svd(JE if N is None else JE @ N)
                 rank = self._rank(s)
                 NV = Vt.T if N is None else N @ Vt.T
                 N_out = NV[:, rank:]
-            svd = (U, s, Vt, rank)
+            dec = (U, s, Vt, rank)
             if self.closed_form:
-                zc = z + self._ls_increment(U, s, NV, rank, level._bE - JE @ z, z)  # type: ignore[operator]
+                zc = z + self._ls_increment(U, s, NV, rank, level.b_eq - JE @ z, z)  # type: ignore[operator]
         if not free or (self.closed_form and self._certify(st, zc, level, zc is not z)):
             # certified closed-form step (or nothing left free: the level only reads its residual)
             st.z = zc
@@ -478,32 +445,32 @@ class HierarchicalSolver:
             st.iters.append(0)
             if JI is not None:
                 v = JI @ zc
-                w = v - np.clip(v, level._lI, level._uI)
+                w = v - np.clip(v, level.lower_ineq, level.upper_ineq)
                 tol = self.feasibility_tol
-                self._append_rows(st, JI, level._lI + w - tol, level._uI + w + tol)  # type: ignore[operator]
+                self._append_rows(st, JI, level.lower_ineq + w - tol, level.upper_ineq + w + tol)  # type: ignore[operator]
         else:
-            zq, status, iters = self._level_qp(st, level, key, svd)
+            zq, status, iters = self._level_qp(st, level, key, dec)
             st.z = zq
             st.methods.append(QP)
             st.statuses.append(status)
             st.iters.append(iters)
             if JI is not None:
                 v = JI @ zq
-                w = v - np.clip(v, level._lI, level._uI)
+                w = v - np.clip(v, level.lower_ineq, level.upper_ineq)
                 tol = self.feasibility_tol
                 viol = np.abs(w) > self.violation_tol
                 keep = ~viol
                 if keep.all():
-                    self._append_rows(st, JI, level._lI + w - tol, level._uI + w + tol)  # type: ignore[operator]
+                    self._append_rows(st, JI, level.lower_ineq + w - tol, level.upper_ineq + w + tol)  # type: ignore[operator]
                 elif keep.any():
-                    lo = (level._lI + w - tol)[keep]  # type: ignore[operator]
-                    hi = (level._uI + w + tol)[keep]  # type: ignore[operator]
+                    lo = (level.lower_ineq + w - tol)[keep]  # type: ignore[operator]
+                    hi = (level.upper_ineq + w + tol)[keep]  # type: ignore[operator]
                     self._append_rows(st, JI[keep], lo, hi)
                 if viol.any():
                     # A violated row sits at bound + w* at every optimal point: freeze its direction
                     # (and drop it from the inequality rows, where it would only be a degenerate copy).
                     R = JI[viol] if JE is None else np.vstack((JE, JI[viol]))
-                    _, s, Vt = _svd(R if N is None else R @ N)
+                    _, s, Vt = svd(R if N is None else R @ N)
                     rank = self._rank(s)
                     NV = Vt.T if N is None else N @ Vt.T
                     N_out = NV[:, rank:]
@@ -524,47 +491,20 @@ class HierarchicalSolver:
         st.z = self._clip(z)
 
     def _rank(self, s: np.ndarray) -> int:
-        """Numerical rank: singular values (sorted, descending) above ``rank_tol * max(1, s_max)``."""
-        sl = s.tolist()
-        if not sl:
-            return 0
-        thr = self.rank_tol * max(1.0, sl[0])
-        r = 0
-        for v in sl:
-            if v <= thr:
-                break
-            r += 1
-        return r
+        return numerical_rank(s, self.rank_tol)
 
     def _ls_increment(
         self, U: np.ndarray, s: np.ndarray, NV: np.ndarray, rank: int, e: np.ndarray, z: np.ndarray
     ) -> np.ndarray:
-        """Increment ``N y`` minimising ``||M y - e||^2 + damping ||z + N y||^2`` over the free subspace.
-
-        With ``M = U diag(s) V^T`` and ``NV = N V``: undamped, the minimum-norm least-squares step
-        ``N V_r S_r^-1 U_r^T e``; damped, the normal equations ``(M^T M + lambda I) y = M^T e -
-        lambda N^T z`` solved in the singular basis (free directions that M does not see are pulled
-        to zero, as the damped QP does).
-        """
-        lam = self.damping
-        if lam == 0.0:
-            if rank == 0:
-                return np.zeros(self.n)
-            return NV[:, :rank] @ ((U.T[:rank] @ e) / s[:rank])
-        p = U.T @ e
-        c = NV.T @ z
-        k = s.shape[0]
-        coef = -c
-        coef[:k] = (s * p[:k] - lam * c[:k]) / (s * s + lam)
-        return NV @ coef
+        return ls_increment(U, s, NV, rank, e, z, self.damping)
 
     def _certify(self, st: CascadeState, zc: np.ndarray, level: Level, moved: bool) -> bool:
         """Is ``zc`` feasible for the level's inequality rows (and, if it moved, for all rows above)?"""
-        JI = level._JI
+        JI = level.J_ineq
         if JI is not None:
             tol = self.feasibility_tol
             v = JI @ zc
-            if (v < level._lI - tol).any() or (v > level._uI + tol).any():  # type: ignore[operator]
+            if (v < level.lower_ineq - tol).any() or (v > level.upper_ineq + tol).any():  # type: ignore[operator]
                 return False
         return not moved or self._certify_all(st, zc)
 
@@ -617,38 +557,15 @@ class HierarchicalSolver:
         hi = his[0] if len(his) == 1 else np.concatenate(his)
         sq = np.einsum("ij,ij->i", G, G)
         if N is not None:  # rows orthogonal to span(N) are constant from here on
-            live = sq > 1e-18 * (scales[0] if len(scales) == 1 else np.concatenate(scales))
+            live = sq > DEAD_ROW * (scales[0] if len(scales) == 1 else np.concatenate(scales))
             if not live.all():
                 G, lo, hi, sq = G[live], lo[live], hi[live], sq[live]
         m = G.shape[0]
         if m == 0:
             return None
-        if m > 1:
-            nrm = np.sqrt(sq)
-            U = G / nrm[:, None]
-            cos = U @ U.T
-            par = np.abs(cos) > 1.0 - 1e-13
-            if np.count_nonzero(par) > m:  # the diagonal is always there
-                lo, hi = lo.copy(), hi.copy()
-                keep = np.ones(m, dtype=bool)
-                for i in range(m):
-                    if not keep[i]:
-                        continue
-                    for j in np.flatnonzero(par[i, i + 1 :]) + i + 1:
-                        if not keep[j]:
-                            continue
-                        r = nrm[j] / nrm[i] * (1.0 if cos[i, j] > 0.0 else -1.0)  # G_j = r G_i
-                        a, b = lo[j] / r, hi[j] / r
-                        if r < 0.0:
-                            a, b = b, a
-                        lo[i], hi[i] = max(lo[i], a), min(hi[i], b)
-                        keep[j] = False
-                    if lo[i] > hi[i]:  # only by rounding: both intervals hold the current point
-                        lo[i] = hi[i] = 0.5 * (lo[i] + hi[i])
-                G, lo, hi = G[keep], lo[keep], hi[keep]
-        return G, lo, hi
+        return merge_parallel_rows(G, lo, hi, sq)
 
-    def _level_qp(self, st: CascadeState, level: Level, key: tuple[str, int], svd: Any) -> tuple[np.ndarray, str, int]:
+    def _level_qp(self, st: CascadeState, level: Level, key: tuple[str, int], dec: Any) -> tuple[np.ndarray, str, int]:
         """The level QP in the free coordinates; returns the new zeta (clipped to the bounds).
 
         The projected rows are cleaned first: ``J_E N`` is rebuilt from its SVD truncated at the
@@ -658,27 +575,27 @@ class HierarchicalSolver:
         """
         z, N = st.z, st.N
         d = st.free_dim
-        JE, JI = level._JE, level._JI
+        JE, JI = level.J_eq, level.J_ineq
         s = 0 if JI is None else JI.shape[0]
         rows = self._reduced_rows(st)
         m = 0 if rows is None else rows[0].shape[0]
         Hy = gy = None
-        if svd is not None and svd[3] > 0:
-            U, sv, Vt, r = svd
+        if dec is not None and dec[3] > 0:
+            U, sv, Vt, r = dec
             Vr = Vt[:r].T * sv[:r]  # V_r S_r: M^T M = Vr Vr^T, M^T e = Vr U_r^T e
             Hy = Vr @ Vr.T
-            gy = -(Vr @ (U[:, :r].T @ (level._bE - JE @ z)))  # type: ignore[operator]
+            gy = -(Vr @ (U[:, :r].T @ (level.b_eq - JE @ z)))  # type: ignore[operator]
         JN = None
         if JI is not None:
             JN = JI if N is None else JI @ N
             if N is not None:
-                dead = np.einsum("ij,ij->i", JN, JN) <= 1e-18 * np.einsum("ij,ij->i", JI, JI)
+                dead = np.einsum("ij,ij->i", JN, JN) <= DEAD_ROW * np.einsum("ij,ij->i", JI, JI)
                 if dead.any():
                     JN = JN.copy()
                     JN[dead] = 0.0
         lam = self.damping
 
-        def fill(ws: _Workspace) -> None:
+        def fill(ws: Workspace) -> None:
             H, g = ws.H, ws.g
             if Hy is not None:
                 H[:d, :d] = Hy
@@ -696,8 +613,8 @@ class HierarchicalSolver:
             if s:
                 v = JI @ z  # type: ignore[operator]
                 ws.C[m:, :d] = JN  # type: ignore[index]
-                ws.l[m:] = level._lI - v  # type: ignore[index, operator]
-                ws.u[m:] = level._uI - v  # type: ignore[index, operator]
+                ws.l[m:] = level.lower_ineq - v  # type: ignore[index, operator]
+                ws.u[m:] = level.upper_ineq - v  # type: ignore[index, operator]
 
         x, status, iters = self._run(key, d, s, m + s, fill, st, level.name, st.depth - 1)
         y = x[:d]
@@ -710,7 +627,7 @@ class HierarchicalSolver:
         rows = self._reduced_rows(st)
         m = 0 if rows is None else rows[0].shape[0]
 
-        def fill(ws: _Workspace) -> None:
+        def fill(ws: Workspace) -> None:
             ws.H[ws.diag] = 1.0
             ws.g[:] = z if N is None else N.T @ z
             if rows is not None:
@@ -739,68 +656,14 @@ class HierarchicalSolver:
         name: str,
         index: int,
     ) -> tuple[np.ndarray, str, int]:
-        """Fill and solve the workspace of ``key``; on failure retry fresh, then with the other
-        penalty-update rule; fall back to an ``"inaccurate"`` run; else raise."""
-        ws = self._ws.get(key)
-        attempts: list[bool | None] = [None, True, False]  # None: the kept (warm) workspace
-        if ws is None or ws.sig != (d, s, nc):
-            attempts = [True, False]
-        iters = 0
-        spare: tuple[np.ndarray, _Workspace] | None = None
-        status: Any = None
-        for bcl in attempts:
-            if bcl is not None:
-                ws = _Workspace(d, s, nc, self.eps_abs, self.max_iter, bcl)
-                self.workspaces_built += 1
-            fill(ws)
-            x, status, it = ws.run()  # type: ignore[union-attr]
-            st.qp_count += 1
-            st.total_iterations += it
-            iters += it
-            verdict = self._verdict(ws, x, status)  # type: ignore[arg-type]
-            if verdict == SOLVED:
-                self._ws[key] = ws  # type: ignore[assignment]
-                return x, SOLVED, iters
-            if verdict == INACCURATE and spare is None:
-                spare = (x, ws)  # type: ignore[assignment]
-        if spare is not None:
-            self._ws[key] = spare[1]
-            return spare[0], INACCURATE, iters
-        self._ws.pop(key, None)
-        cls = IterationLimitError if status == _STATUS_MAX_ITER else SolverError
-        qp = ws.qp  # type: ignore[union-attr]
-        raise cls(
-            f"ProxSuite failed on level {index} ({name!r}, branch {key[0]!r}): "
-            f"{status_name(status)} after {iters} iterations in {len(attempts)} attempts "
-            f"(max_iter={self.max_iter}, primal residual {qp.primal_residual:.2e}, "
-            f"dual residual {qp.dual_residual:.2e})",
-            level_name=name,
-            level_index=index,
-            branch=key[0],
-            status=status_name(status),
-            iterations=iters,
-        )
-
-    def _verdict(self, ws: _Workspace, x: np.ndarray, status: int) -> str | None:
-        """``"solved"``, ``"inaccurate"`` (max_iter, but residuals below accept_tol) or None (failed)."""
-        if not math.isfinite(float(x @ x)):  # any NaN/Inf (or absurd magnitude) in x
-            return None
-        if status == _STATUS_SOLVED:
-            # the stale-multiplier exit happens without an iteration; an iterating run updates them
-            # (ProxSuite's residuals do not test complementarity, and a warm start can end at once,
-            # 0 iterations, SOLVED, with the previous multiplier on a row no longer active: the old
-            # x is then returned for new data; seen in transitions, caught by ``complementary``.)
-            return SOLVED if ws.qp.iterations > 0 or ws.qp.complementary() else None
-        if status == _STATUS_MAX_ITER and self.accept_tol > 0.0:
-            # On degenerate QPs (more active rows than free directions, seen after a few levels
-            # with active bounds) the multipliers grow like 1/tol and ProxSuite's duality gap stops
-            # closing although x has converged; accept small residuals with a loose relative gap.
-            qp = ws.qp
-            tol = self.accept_tol
-            gap_ok = abs(qp.duality_gap) <= math.sqrt(tol) * (1.0 + abs(qp.objective))
-            if qp.primal_residual <= tol and qp.dual_residual <= tol and gap_ok:
-                return INACCURATE
-        return None
+        """Solve a level QP in the pool (its retry policy), counting the solves in ``st``."""
+        pool = self.pool
+        q0, i0 = pool.qp_count, pool.total_iterations
+        try:
+            return pool.run(key, d, s, nc, fill, name, index)
+        finally:
+            st.qp_count += pool.qp_count - q0
+            st.total_iterations += pool.total_iterations - i0
 
 
 def solve_hierarchy(

@@ -110,11 +110,17 @@ class Level:
             put(self, "_uI", None)
             return
         ineq = ~eq
-        put(self, "_JE", self.J[eq] if eq.any() else None)
-        put(self, "_bE", self.lower[eq] if eq.any() else None)
-        put(self, "_JI", self.J[ineq])
-        put(self, "_lI", self.lower[ineq])
-        put(self, "_uI", self.upper[ineq])
+        blocks = {
+            "_JE": self.J[eq] if eq.any() else None,
+            "_bE": self.lower[eq] if eq.any() else None,
+            "_JI": self.J[ineq],
+            "_lI": self.lower[ineq],
+            "_uI": self.upper[ineq],
+        }
+        for key, block in blocks.items():
+            if block is not None:
+                block.setflags(write=False)
+            put(self, key, block)
 
     @classmethod
     def _trusted(cls, J: np.ndarray, lower: np.ndarray, upper: np.ndarray, name: str) -> Level:
@@ -142,6 +148,31 @@ class Level:
     def renamed(self, name: str) -> Level:
         """The same rows under another name."""
         return Level._trusted(self.J, self.lower, self.upper, name)
+
+    @property
+    def J_eq(self) -> np.ndarray | None:
+        """The equality rows' Jacobian ``J_E`` (read-only view), ``None`` if the level has none."""
+        return self._JE
+
+    @property
+    def b_eq(self) -> np.ndarray | None:
+        """The equality rows' targets ``b_E`` (``J_E zeta = b_E``), ``None`` if the level has none."""
+        return self._bE
+
+    @property
+    def J_ineq(self) -> np.ndarray | None:
+        """The inequality rows' Jacobian ``J_I`` (read-only view), ``None`` if the level has none."""
+        return self._JI
+
+    @property
+    def lower_ineq(self) -> np.ndarray | None:
+        """The inequality rows' lower bounds ``l_I``, ``None`` if the level has none."""
+        return self._lI
+
+    @property
+    def upper_ineq(self) -> np.ndarray | None:
+        """The inequality rows' upper bounds ``u_I``, ``None`` if the level has none."""
+        return self._uI
 
     @property
     def rows(self) -> int:

@@ -25,8 +25,9 @@ from numpy.typing import ArrayLike
 from uvms_wbc.exceptions import NonFiniteError, ShapeError
 from uvms_wbc.solvers.diagnostics import CLOSED_FORM, QP, SOLVED, Diagnostics, SolveResult
 from uvms_wbc.solvers.exceptions import SolverOptionError
-from uvms_wbc.solvers.hierarchical import Bounds, CascadeState, HierarchicalSolver, _Workspace, infer_n
+from uvms_wbc.solvers.hierarchical import Bounds, HierarchicalSolver, check_levels, infer_n
 from uvms_wbc.solvers.level import Level
+from uvms_wbc.solvers.qp_pool import QPPool, Workspace
 
 
 def _row_weights(levels: Sequence[Level], weights: Sequence[float | ArrayLike]) -> list[np.ndarray]:
@@ -59,34 +60,36 @@ class WeightedSolver:
     def __init__(self, n: int, bounds: Bounds = None, *, regularization: float = 1e-6, **options: Any) -> None:
         if not np.isfinite(regularization) or regularization < 0.0:
             raise SolverOptionError(f"regularization must be a finite number >= 0, got {regularization!r}")
-        self._engine = HierarchicalSolver(n, bounds, **options)
-        self.n = self._engine.n
-        self.bounds = self._engine.bounds
+        # the options are checked (and the bounds read) as the cascade's; its pool is not used
+        checked = HierarchicalSolver(n, bounds, **options)
+        self.n = checked.n
+        self.bounds = checked.bounds
+        self.feasibility_tol = checked.feasibility_tol
+        self._bound_rows = checked.bound_rows
         self.regularization = float(regularization)
+        self.pool = QPPool(checked.eps_abs, checked.max_iter, checked.accept_tol)
+        """The warm-started QP and its retry policy."""
 
     def solve(self, levels: Sequence[Level], weights: Sequence[float | ArrayLike]) -> SolveResult:
         """Minimise the weighted sum of the levels' squared residuals."""
         t0 = time.perf_counter()
-        eng = self._engine
-        eng.check(levels)
+        check_levels(levels, self.n)
         w_rows = _row_weights(levels, weights)
         n = self.n
-        JE = [(lev._JE, lev._bE, w[lev.equality_rows]) for lev, w in zip(levels, w_rows, strict=True)]
+        JE = [(lev.J_eq, lev.b_eq, w[lev.equality_rows]) for lev, w in zip(levels, w_rows, strict=True)]
         JI = [
-            (lev._JI, lev._lI, lev._uI, w[~lev.equality_rows])
+            (lev.J_ineq, lev.lower_ineq, lev.upper_ineq, w[~lev.equality_rows])
             for lev, w in zip(levels, w_rows, strict=True)
-            if lev._JI is not None
+            if lev.J_ineq is not None
         ]
         s = sum(j[0].shape[0] for j in JI)  # type: ignore[union-attr]
-        if self.bounds is not None:
-            idx = eng._bounded
-            mb = idx.shape[0]
-            B = np.eye(n)[idx]
-            blo, bhi = self.bounds[0][idx], self.bounds[1][idx]
+        if self._bound_rows is not None:
+            B, blo, bhi = self._bound_rows
+            mb = B.shape[0]
         else:
             mb = 0
 
-        def fill(ws: _Workspace) -> None:
+        def fill(ws: Workspace) -> None:
             H = ws.H
             H[:n, :n] = 0.0
             ws.g[:n] = 0.0
@@ -114,9 +117,10 @@ class WeightedSolver:
             diag = Diagnostics(levels, z, [CLOSED_FORM] * len(levels), [SOLVED] * len(levels), [0] * len(levels),
                                solve_time=time.perf_counter() - t0, total_iterations=0, qp_count=0)
             return SolveResult(z, diag)
-        st = CascadeState(eng._z0)
-        x, status, iters = eng._run(("weighted", 0), n, s, mb + s, fill, st, "<weighted>", 0)
-        z = eng._clip(x[:n])
+        pool = self.pool
+        q0, i0 = pool.qp_count, pool.total_iterations
+        x, status, iters = pool.run(("weighted", 0), n, s, mb + s, fill, "<weighted>", 0)
+        z = x[:n] if self.bounds is None else np.clip(x[:n], self.bounds[0], self.bounds[1])
         diag = Diagnostics(
             levels,
             z,
@@ -124,8 +128,8 @@ class WeightedSolver:
             [status] * len(levels),
             [iters] * len(levels),
             solve_time=time.perf_counter() - t0,
-            total_iterations=st.total_iterations,
-            qp_count=st.qp_count,
+            total_iterations=pool.total_iterations - i0,
+            qp_count=pool.qp_count - q0,
         )
         return SolveResult(z, diag)
 
@@ -147,7 +151,7 @@ class WeightedSolver:
             z = np.linalg.solve(H, g)
         except np.linalg.LinAlgError:
             return None
-        tol = self._engine.feasibility_tol
+        tol = self.feasibility_tol
         for J, lo, hi, _ in JI:
             r = J @ z
             if np.any(r < lo - tol) or np.any(r > hi + tol):
