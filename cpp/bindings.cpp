@@ -2,6 +2,13 @@
 #include <nanobind/eigen/dense.h>
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include <string>
+#include <vector>
+
+#include "cascade.hpp"
 
 #include "level_qp.hpp"
 
@@ -22,6 +29,39 @@ Array2 view(uvms_wbc::RowMatrix& m) {
 Array1 view(Eigen::VectorXd& v) {
   size_t shape[1] = {static_cast<size_t>(v.size())};
   return Array1(v.data(), 1, shape, nb::handle());
+}
+
+using CArray2 = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using CArray1 = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+
+// The method tags of uvms_wbc.solvers.diagnostics.
+const char* method_name(int c) {
+  switch (c) {
+    case uvms_wbc::METHOD_CLOSED_FORM:
+      return "closed-form";
+    case uvms_wbc::METHOD_QP:
+      return "qp";
+    default:
+      return "empty";
+  }
+}
+
+// Copy each Level's J, lower, upper (float64, C-contiguous) into the cascade's own level buffers.
+void load_levels(uvms_wbc::Cascade& c, const nb::sequence& levels) {
+  const size_t k = nb::len(levels);
+  if (c.buffers.size() < k) c.buffers.resize(k);
+  static const nb::str sJ("J"), slo("lower"), shi("upper");
+  for (size_t i = 0; i < k; ++i) {
+    nb::handle lev = levels[i];
+    CArray2 J;
+    CArray1 lo, hi;
+    if (!nb::try_cast(lev.attr(sJ), J) || !nb::try_cast(lev.attr(slo), lo) || !nb::try_cast(lev.attr(shi), hi))
+      throw nb::type_error("cascade: a level's J, lower, upper must be C-contiguous float64 arrays");
+    const size_t m = J.shape(0);
+    if (static_cast<int>(J.shape(1)) != c.n || lo.shape(0) != m || hi.shape(0) != m)
+      throw nb::value_error("cascade: a level's J must have n columns and its bounds one entry per row");
+    c.buffers[i].assign(J.data(), lo.data(), hi.data(), static_cast<int>(m), c.n);
+  }
 }
 
 }  // namespace
@@ -65,4 +105,77 @@ NB_MODULE(_core, m) {
       .def_prop_ro("objective", [](const LevelQP& q) { return q.info().objective; })
       .def("complementary", &LevelQP::complementary,
            "Does every clearly nonzero multiplier of the last solve sit on an active bound?");
+
+  using uvms_wbc::Cascade;
+  using uvms_wbc::CascadeState;
+  // LAPACK's dgesdd from SciPy (a dependency of the package): the SVD the Python cascade used
+  try {
+    nb::object capi = nb::module_::import_("scipy.linalg.cython_lapack").attr("__pyx_capi__");
+    nb::handle cap = capi[nb::str("dgesdd")];
+    void* fn = PyCapsule_GetPointer(cap.ptr(), PyCapsule_GetName(cap.ptr()));
+    if (fn != nullptr) uvms_wbc::set_dgesdd(reinterpret_cast<uvms_wbc::DgesddFn>(fn));
+    else PyErr_Clear();
+  } catch (const nb::python_error&) {
+    // no SciPy: Eigen's JacobiSVD (same answers to the QP tolerance, other null-space bases)
+  }
+  m.def("has_lapack_svd", &uvms_wbc::has_dgesdd, "Does the cascade use LAPACK's dgesdd (from SciPy)?");
+
+  nb::class_<CascadeState>(m, "CascadeState",
+                           "What the levels solved so far leave (a value: copy() branches a cascade).")
+      .def("copy", [](const CascadeState& s) { return CascadeState(s); }, "An independent copy (a branch).")
+      .def_prop_ro("z", [](const CascadeState& s) { return Eigen::VectorXd(s.z); }, "The current point (copy).")
+      .def_prop_ro("free_dim", &CascadeState::free_dim, "Dimension of the directions still free.")
+      .def_ro("depth", &CascadeState::depth)
+      .def_prop_ro("methods", [](const CascadeState& s) {
+        std::vector<std::string> out;
+        out.reserve(s.methods.size());
+        for (int c : s.methods) out.emplace_back(method_name(c));
+        return out;
+      }, "Per level: 'closed-form', 'qp' or 'empty'.")
+      .def_prop_ro("statuses", [](const CascadeState& s) {
+        std::vector<std::string> out;
+        out.reserve(s.statuses.size());
+        for (int c : s.statuses) out.emplace_back(c == uvms_wbc::LEVEL_INACCURATE ? "inaccurate" : "solved");
+        return out;
+      }, "Per level: 'solved' or 'inaccurate'.")
+      .def_ro("iters", &CascadeState::iters)
+      .def_ro("total_iterations", &CascadeState::total_iterations)
+      .def_ro("qp_count", &CascadeState::qp_count)
+      .def_prop_ro("failed", [](const CascadeState& s) { return s.failure.failed; })
+      .def_prop_ro("failure", [](const CascadeState& s) {
+        const auto& f = s.failure;
+        return nb::make_tuple(f.index, f.branch, f.status, f.iterations, f.attempts, f.primal_residual,
+                              f.dual_residual);
+      }, "(level index, branch, status, iterations, attempts, primal residual, dual residual) of a failed QP.");
+
+  nb::class_<Cascade>(m, "Cascade",
+                      "The strict-priority cascade of a stack of levels, on warm-started ProxSuite level QPs.")
+      .def("__init__",
+           [](Cascade* self, int n, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub, bool has_bounds,
+              double damping, bool closed_form, double eps_abs, int max_iter, double accept_tol,
+              double feasibility_tol, double rank_tol, double violation_tol) {
+             if (has_bounds && (lb.size() != n || ub.size() != n))
+               throw nb::value_error("cascade: bounds must have n entries");
+             uvms_wbc::CascadeOptions o{damping, closed_form, eps_abs, max_iter, accept_tol, feasibility_tol,
+                                        rank_tol, violation_tol};
+             new (self) Cascade(n, lb, ub, has_bounds, o);
+           },
+           nb::arg("n"), nb::arg("lb"), nb::arg("ub"), nb::arg("has_bounds"), nb::arg("damping"),
+           nb::arg("closed_form"), nb::arg("eps_abs"), nb::arg("max_iter"), nb::arg("accept_tol"),
+           nb::arg("feasibility_tol"), nb::arg("rank_tol"), nb::arg("violation_tol"))
+      .def("begin", &Cascade::begin, "S_0: the variable box and its minimum-norm point.")
+      .def(
+          "advance",
+          [](Cascade& c, const CascadeState& st, const nb::sequence& levels, const std::string& branch,
+             bool minimum_norm) {
+            load_levels(c, levels);
+            const size_t k = nb::len(levels);
+            nb::gil_scoped_release release;
+            return c.advance(st, c.buffers, k, branch, minimum_norm);
+          },
+          nb::arg("state"), nb::arg("levels"), nb::arg("branch"), nb::arg("minimum_norm"),
+          "Solve the levels (objects with J, lower, upper) below state; returns the new state.")
+      .def("reset", &Cascade::reset, "Drop every level QP (the next solve starts cold).")
+      .def_prop_ro("workspace_count", &Cascade::workspace_count)
+      .def_ro("workspaces_built", &Cascade::workspaces_built);
 }

@@ -1,16 +1,18 @@
 """The compiled level QP (uvms_wbc._core.LevelQP) against its optimality conditions and against the
-Python-bindings workspace it replaced (tests/_python_workspace.py), alone and inside the cascades."""
+Python-bindings workspace it replaced (tests/_python_workspace.py), alone and inside the Python cascade
+(tests/_python_cascade.py, whose QPs go through the pool that WeightedSolver uses)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from _python_cascade import PythonContinuousSolver, PythonHierarchicalSolver
 from _python_workspace import PythonWorkspace
 from hypothesis import given
 from test_solver_hierarchical import SETTINGS, stacks
 
 from uvms_wbc import _core
-from uvms_wbc.solvers import ContinuousSolver, HierarchicalSolver, qp_pool
+from uvms_wbc.solvers import qp_pool
 
 
 def _random_qp(rng: np.random.Generator, d: int, s: int, nc: int, ws) -> None:  # type: ignore[no-untyped-def]
@@ -99,7 +101,8 @@ def _both(monkeypatch, make, solve):  # type: ignore[no-untyped-def]
 def test_cascade_on_the_compiled_qps_equals_the_python_oracle_on_every_level(closed_form, case):
     n, levels, bounds = case
     with pytest.MonkeyPatch.context() as mp:
-        a, b = _both(mp, lambda: HierarchicalSolver(n, bounds, closed_form=closed_form), lambda s: s.solve(levels))
+        a, b = _both(mp, lambda: PythonHierarchicalSolver(n, bounds, closed_form=closed_form),
+                     lambda s: s.solve(levels))
     np.testing.assert_allclose(a.diagnostics.residual_norms, b.diagnostics.residual_norms, rtol=0, atol=1e-8)
     np.testing.assert_allclose(a.zeta, b.zeta, rtol=0, atol=1e-8 * (1.0 + np.linalg.norm(b.zeta)))
     assert [r.method for r in a.diagnostics.levels] == [r.method for r in b.diagnostics.levels]
@@ -111,5 +114,5 @@ def test_transition_insert_on_the_compiled_qps_equals_the_python_oracle(case):
     n, levels, bounds = case
     old, new = levels[:-1], levels[-1]
     with pytest.MonkeyPatch.context() as mp:
-        a, b = _both(mp, lambda: ContinuousSolver(n, bounds), lambda s: s.insert(old, 0, new, 0.4))
+        a, b = _both(mp, lambda: PythonContinuousSolver(n, bounds), lambda s: s.insert(old, 0, new, 0.4))
     np.testing.assert_allclose(a.zeta, b.zeta, rtol=0, atol=1e-8 * (1.0 + np.linalg.norm(b.zeta)))

@@ -51,7 +51,7 @@ THEORY = {
     "uvms_wbc.force_sensor": "theory-contact", "uvms_wbc.tasks.task": "theory-tasks",
     "uvms_wbc.solvers.level": "theory-tasks", "uvms_wbc.solvers.weighted": "theory-owbc",
     "uvms_wbc.solvers.hierarchical": "theory-hwbc", "uvms_wbc.solvers.transitions": "theory-cwbc",
-    "uvms_wbc.solvers.qp_pool": "theory-hwbc", "uvms_wbc.solvers.null_space": "theory-hwbc",
+    "uvms_wbc.solvers.qp_pool": "theory-hwbc",
     "uvms_wbc.solvers.transition_stack": "theory-cwbc",
     "uvms_wbc.solvers.activation": "theory-cwbc", "uvms_wbc.control.whole_body": "theory-cwbc",
     "uvms_wbc.control.velocity_controller": "theory-velocity",

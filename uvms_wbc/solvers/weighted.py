@@ -60,7 +60,7 @@ class WeightedSolver:
     def __init__(self, n: int, bounds: Bounds = None, *, regularization: float = 1e-6, **options: Any) -> None:
         if not np.isfinite(regularization) or regularization < 0.0:
             raise SolverOptionError(f"regularization must be a finite number >= 0, got {regularization!r}")
-        # the options are checked (and the bounds read) as the cascade's; its pool is not used
+        # the options are checked (and the bounds read) as the cascade does; its engine is not used
         checked = HierarchicalSolver(n, bounds, **options)
         self.n = checked.n
         self.bounds = checked.bounds

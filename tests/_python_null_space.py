@@ -1,5 +1,5 @@
-"""Null-space and rank helpers of the strict cascade: SVDs, numerical rank, least-squares steps in a free
-subspace, and the clean-up of rows before a level QP.
+"""Test oracle (not part of the package): the null-space and rank helpers of the Python cascade
+(tests/_python_cascade.py): SVDs, numerical rank, least-squares steps in a free subspace, row clean-up.
 
 The cascade keeps what the levels above leave free as an orthonormal basis N (n x d) of directions; a level
 moves the point only along N, ``zeta + N y``.

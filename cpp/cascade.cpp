@@ -1,0 +1,684 @@
+// The cascade of cascade.hpp. Every step mirrors uvms_wbc/solvers/hierarchical.py's formulation (its module
+// docstring explains the choices); this file holds no ProxSuite header (the QPs are LevelQP objects).
+#include "cascade.hpp"
+
+#include <Eigen/SVD>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace uvms_wbc {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+namespace {
+
+constexpr double kDeadRow = 1e-18;             // a row with |G_i|^2 below this times |J_i|^2 is constant
+constexpr double kParallelCos = 1.0 - 1e-13;  // rows with |cos| above this are one constraint
+
+// Rows of M selected by a mask.
+MatrixXd select_rows(const MatrixXd& M, const std::vector<char>& mask) {
+  int k = 0;
+  for (char c : mask) k += c ? 1 : 0;
+  MatrixXd out(k, M.cols());
+  int r = 0;
+  for (int i = 0; i < M.rows(); ++i)
+    if (mask[i]) out.row(r++) = M.row(i);
+  return out;
+}
+
+VectorXd select(const VectorXd& v, const std::vector<char>& mask) {
+  int k = 0;
+  for (char c : mask) k += c ? 1 : 0;
+  VectorXd out(k);
+  int r = 0;
+  for (int i = 0; i < v.size(); ++i)
+    if (mask[i]) out[r++] = v[i];
+  return out;
+}
+
+void append(MatrixXd& A, const MatrixXd& B) {
+  const Eigen::Index r = A.rows();
+  if (r == 0) {
+    A = B;
+    return;
+  }
+  MatrixXd out(r + B.rows(), B.cols());
+  out.topRows(r) = A;
+  out.bottomRows(B.rows()) = B;
+  A.swap(out);
+}
+
+void append(VectorXd& a, const VectorXd& b) {
+  const Eigen::Index r = a.size();
+  VectorXd out(r + b.size());
+  out.head(r) = a;
+  out.tail(b.size()) = b;
+  a.swap(out);
+}
+
+// The level's slack w = v - clip(v, lo, hi).
+VectorXd slack(const VectorXd& v, const VectorXd& lo, const VectorXd& hi) {
+  return v - v.cwiseMax(lo).cwiseMin(hi);
+}
+
+}  // namespace
+
+void LevelRows::assign(const double* J, const double* lower, const double* upper, int m_, int n) {
+  m = m_;
+  int me = 0;
+  for (int i = 0; i < m; ++i) me += lower[i] == upper[i] ? 1 : 0;
+  const int mi = m - me;
+  JE.resize(me, n);
+  bE.resize(me);
+  JI.resize(mi, n);
+  lI.resize(mi);
+  uI.resize(mi);
+  int e = 0, q = 0;
+  for (int i = 0; i < m; ++i) {
+    const double* row = J + static_cast<std::ptrdiff_t>(i) * n;
+    if (lower[i] == upper[i]) {
+      for (int j = 0; j < n; ++j) JE(e, j) = row[j];
+      bE[e++] = lower[i];
+    } else {
+      for (int j = 0; j < n; ++j) JI(q, j) = row[j];
+      lI[q] = lower[i];
+      uI[q++] = upper[i];
+    }
+  }
+}
+
+// One SVD of a level's equality rows in the free coordinates, as the chain and the level pass share it.
+struct Cascade::Svd {
+  bool valid = false;
+  MatrixXd U;
+  VectorXd s;
+  MatrixXd V;   // d x d (V, not V^T)
+  int rank = 0;
+  MatrixXd NV;  // N V (n x d)
+};
+
+// Rows lo <= G y <= hi on the free coordinates.
+struct Cascade::Rows {
+  MatrixXd G;
+  VectorXd lo, hi;
+};
+
+namespace {
+
+DgesddFn g_dgesdd = nullptr;
+
+// Full SVD of M (r x d) into U (r x r), s (min(r, d)), V (d x d).
+void full_svd(const MatrixXd& M, MatrixXd& U, VectorXd& s, MatrixXd& V) {
+  if (M.rows() == 0 || M.cols() == 0) {
+    U = MatrixXd::Identity(M.rows(), M.rows());
+    s.resize(0);
+    V = MatrixXd::Identity(M.cols(), M.cols());
+    return;
+  }
+  if (g_dgesdd != nullptr) {
+    int m = static_cast<int>(M.rows()), n = static_cast<int>(M.cols());
+    const int mn = std::min(m, n);
+    MatrixXd A = M;  // dgesdd overwrites its input
+    MatrixXd Vt(n, n);
+    U.resize(m, m);
+    s.resize(mn);
+    // SciPy's default workspace size for this call (the Python cascade's): blocking follows it
+    int lwork = std::max(4 * mn * mn + std::max(m, n) + 9 * mn, 1);
+    thread_local std::vector<double> work;
+    thread_local std::vector<int> iwork;
+    work.resize(lwork);
+    iwork.resize(8 * mn);
+    char jobz = 'A';
+    int lda = m, ldu = m, ldvt = n, info = 0;
+    g_dgesdd(&jobz, &m, &n, A.data(), &lda, s.data(), U.data(), &ldu, Vt.data(), &ldvt, work.data(), &lwork,
+             iwork.data(), &info);
+    if (info == 0) {
+      V = Vt.transpose();
+      return;
+    }
+  }
+  Eigen::JacobiSVD<MatrixXd> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  U = svd.matrixU();
+  s = svd.singularValues();
+  V = svd.matrixV();
+}
+
+}  // namespace
+
+void set_dgesdd(DgesddFn fn) { g_dgesdd = fn; }
+bool has_dgesdd() { return g_dgesdd != nullptr; }
+
+Cascade::Cascade(int n_, const VectorXd& lb, const VectorXd& ub, bool has_bounds, const CascadeOptions& o)
+    : n(n_), opt(o), has_bounds_(has_bounds) {
+  z0_ = VectorXd::Zero(n);
+  if (has_bounds_) {
+    lb_ = lb;
+    ub_ = ub;
+    z0_ = z0_.cwiseMax(lb_).cwiseMin(ub_);
+    lbt_ = lb_.array() - opt.feasibility_tol;
+    ubt_ = ub_.array() + opt.feasibility_tol;
+    for (int i = 0; i < n; ++i)
+      if (std::isfinite(lb_[i]) || std::isfinite(ub_[i])) bounded_.push_back(i);
+  }
+}
+
+Cascade::~Cascade() = default;
+
+CascadeState Cascade::begin() const {
+  CascadeState st;
+  st.z = z0_;
+  st.C.resize(0, n);
+  return st;
+}
+
+void Cascade::reset() {
+  ws_.clear();
+  chain_failed_.clear();
+}
+
+int Cascade::rank(const VectorXd& s) const {
+  if (s.size() == 0) return 0;
+  const double thr = opt.rank_tol * std::max(1.0, s[0]);
+  int r = 0;
+  for (Eigen::Index i = 0; i < s.size(); ++i) {
+    if (s[i] <= thr) break;
+    ++r;
+  }
+  return r;
+}
+
+namespace {
+
+// Increment N y minimising ||M y - e||^2 + damping ||z + N y||^2 (see null_space.ls_increment).
+VectorXd ls_increment(const MatrixXd& U, const VectorXd& s, const MatrixXd& NV, int rank, const VectorXd& e,
+                      const VectorXd& z, double lam) {
+  if (lam == 0.0) {
+    if (rank == 0) return VectorXd::Zero(NV.rows());
+    VectorXd p = U.leftCols(rank).transpose() * e;
+    p.array() /= s.head(rank).array();
+    return NV.leftCols(rank) * p;
+  }
+  const VectorXd p = U.transpose() * e;
+  const VectorXd c = NV.transpose() * z;
+  const Eigen::Index k = s.size();
+  VectorXd coef = -c;
+  for (Eigen::Index i = 0; i < k; ++i) coef[i] = (s[i] * p[i] - lam * c[i]) / (s[i] * s[i] + lam);
+  return NV * coef;
+}
+
+}  // namespace
+
+void Cascade::clip(VectorXd& z) const {
+  if (has_bounds_) z = z.cwiseMax(lb_).cwiseMin(ub_);
+}
+
+bool Cascade::certify_all(const CascadeState& st, const VectorXd& zc) const {
+  if (st.C.rows() > 0) {
+    const VectorXd v = st.C * zc;
+    for (Eigen::Index i = 0; i < v.size(); ++i)
+      if (v[i] < st.cl[i] || v[i] > st.cu[i]) return false;
+  }
+  if (has_bounds_) {
+    for (int i = 0; i < n; ++i)
+      if (zc[i] < lbt_[i] || zc[i] > ubt_[i]) return false;
+  }
+  return true;
+}
+
+bool Cascade::certify(const CascadeState& st, const VectorXd& zc, const LevelRows& level, bool moved) const {
+  if (level.has_ineq()) {
+    const double tol = opt.feasibility_tol;
+    const VectorXd v = level.JI * zc;
+    for (Eigen::Index i = 0; i < v.size(); ++i)
+      if (v[i] < level.lI[i] - tol || v[i] > level.uI[i] + tol) return false;
+  }
+  return !moved || certify_all(st, zc);
+}
+
+void Cascade::append_rows(CascadeState& st, const MatrixXd& J, const VectorXd& lo, const VectorXd& hi) const {
+  append(st.C, J);
+  append(st.cl, lo);
+  append(st.cu, hi);
+  append(st.csq, VectorXd(J.rowwise().squaredNorm()));
+}
+
+bool Cascade::reduced_rows(const CascadeState& st, Rows& out) const {
+  const int d = st.free_dim();
+  const int mc = static_cast<int>(st.C.rows());
+  const int mb = has_bounds_ ? static_cast<int>(bounded_.size()) : 0;
+  const int m0 = mc + mb;
+  if (m0 == 0) return false;
+  MatrixXd G(m0, d);
+  VectorXd lo(m0), hi(m0), scale(m0);
+  if (mc > 0) {
+    const VectorXd v = st.C * st.z;
+    if (st.full)
+      G.topRows(mc) = st.C;
+    else
+      G.topRows(mc).noalias() = st.C * st.N;
+    lo.head(mc) = st.cl - v;
+    hi.head(mc) = st.cu - v;
+    scale.head(mc) = st.csq;
+  }
+  for (int k = 0; k < mb; ++k) {
+    const int i = bounded_[k];
+    if (st.full) {
+      G.row(mc + k).setZero();
+      G(mc + k, i) = 1.0;
+    } else {
+      G.row(mc + k) = st.N.row(i);
+    }
+    lo[mc + k] = lb_[i] - st.z[i];
+    hi[mc + k] = ub_[i] - st.z[i];
+    scale[mc + k] = 1.0;
+  }
+  VectorXd sq = G.rowwise().squaredNorm();
+  std::vector<char> keep(m0, 1);
+  int m = m0;
+  if (!st.full) {  // rows orthogonal to span(N) are constant from here on
+    for (int i = 0; i < m0; ++i)
+      if (!(sq[i] > kDeadRow * scale[i])) {
+        keep[i] = 0;
+        --m;
+      }
+  }
+  if (m == 0) return false;
+  if (m < m0) {
+    G = select_rows(G, keep);
+    lo = select(lo, keep);
+    hi = select(hi, keep);
+    sq = select(sq, keep);
+  }
+  // merge rows parallel in span(N) (bounds intersected): degenerate copies stalled ProxSuite
+  if (m > 1) {
+    const VectorXd nrm = sq.cwiseSqrt();
+    const MatrixXd Un = nrm.cwiseInverse().asDiagonal() * G;
+    const MatrixXd cos = Un * Un.transpose();
+    int count = 0;
+    for (int i = 0; i < m; ++i)
+      for (int j = 0; j < m; ++j) count += std::abs(cos(i, j)) > kParallelCos ? 1 : 0;
+    if (count > m) {
+      std::vector<char> k2(m, 1);
+      for (int i = 0; i < m; ++i) {
+        if (!k2[i]) continue;
+        for (int j = i + 1; j < m; ++j) {
+          if (!(std::abs(cos(i, j)) > kParallelCos) || !k2[j]) continue;
+          const double r = nrm[j] / nrm[i] * (cos(i, j) > 0.0 ? 1.0 : -1.0);  // G_j = r G_i
+          double a = lo[j] / r, b = hi[j] / r;
+          if (r < 0.0) std::swap(a, b);
+          lo[i] = std::max(lo[i], a);
+          hi[i] = std::min(hi[i], b);
+          k2[j] = 0;
+        }
+        if (lo[i] > hi[i]) lo[i] = hi[i] = 0.5 * (lo[i] + hi[i]);  // only by rounding
+      }
+      G = select_rows(G, k2);
+      lo = select(lo, k2);
+      hi = select(hi, k2);
+    }
+  }
+  out.G.swap(G);
+  out.lo.swap(lo);
+  out.hi.swap(hi);
+  return true;
+}
+
+int Cascade::verdict(const LevelQP& qp, const VectorXd& x, int status) const {
+  if (!std::isfinite(x.squaredNorm())) return -1;
+  const QPInfo in = qp.info();
+  if (status == status_solved()) return (in.iterations > 0 || qp.complementary()) ? LEVEL_SOLVED : -1;
+  if (status == status_max_iter() && opt.accept_tol > 0.0) {
+    const double tol = opt.accept_tol;
+    const bool gap_ok = std::abs(in.duality_gap) <= std::sqrt(tol) * (1.0 + std::abs(in.objective));
+    if (in.primal_residual <= tol && in.dual_residual <= tol && gap_ok) return LEVEL_INACCURATE;
+  }
+  return -1;
+}
+
+namespace {
+struct QPFailed {};  // unwinds a cascade whose QP failed (the state carries the details)
+}  // namespace
+
+template <class Fill>
+VectorXd Cascade::run(const Key& key, int d, int s, int nc, const Fill& fill, CascadeState& st, int index,
+                      int& status_out, long& iters) {
+  auto it = ws_.find(key);
+  LevelQP* ws = it == ws_.end() ? nullptr : it->second.get();
+  const bool warm = ws != nullptr && ws->d == d && ws->s == s && ws->nc == nc;
+  const int bcl_modes[3] = {-1, 1, 0};  // -1: the kept (warm) workspace
+  const int first = warm ? 0 : 1;
+  iters = 0;
+  std::unique_ptr<LevelQP> spare_ws;
+  VectorXd spare_x;
+  bool have_spare = false;
+  std::unique_ptr<LevelQP> fresh;
+  int status = 0;
+  for (int a = first; a < 3; ++a) {
+    if (bcl_modes[a] >= 0) {
+      fresh = std::make_unique<LevelQP>(d, s, nc, opt.eps_abs, opt.max_iter, bcl_modes[a] == 1);
+      ++workspaces_built;
+      ws = fresh.get();
+    }
+    fill(*ws);
+    ws->run();
+    const QPInfo in = ws->info();
+    status = in.status;
+    VectorXd x = ws->x();
+    ++st.qp_count;
+    st.total_iterations += in.iterations;
+    iters += in.iterations;
+    const int v = verdict(*ws, x, status);
+    if (v == LEVEL_SOLVED) {
+      if (fresh) ws_[key] = std::move(fresh);
+      status_out = LEVEL_SOLVED;
+      return x;
+    }
+    if (v == LEVEL_INACCURATE && !have_spare) {
+      have_spare = true;
+      spare_x = x;
+      if (fresh) spare_ws = std::move(fresh);  // else: the kept workspace is the spare
+    }
+  }
+  if (have_spare) {
+    if (spare_ws) ws_[key] = std::move(spare_ws);
+    status_out = LEVEL_INACCURATE;
+    return spare_x;
+  }
+  const QPInfo in = ws->info();
+  Failure& f = st.failure;
+  f.failed = true;
+  f.index = index;
+  f.branch = key.first;
+  f.status = status;
+  f.iterations = iters;
+  f.attempts = 3 - first;
+  f.primal_residual = in.primal_residual;
+  f.dual_residual = in.dual_residual;
+  ws_.erase(key);
+  throw QPFailed{};
+}
+
+VectorXd Cascade::level_qp(CascadeState& st, const LevelRows& level, const Key& key, const Svd* dec, int& status,
+                           long& iters) {
+  const VectorXd& z = st.z;
+  const int d = st.free_dim();
+  const int s = static_cast<int>(level.JI.rows());
+  Rows rows;
+  const bool have_rows = reduced_rows(st, rows);
+  const int m = have_rows ? static_cast<int>(rows.G.rows()) : 0;
+  MatrixXd Hy;
+  VectorXd gy;
+  const bool have_h = dec != nullptr && dec->rank > 0;
+  if (have_h) {
+    const int r = dec->rank;
+    const MatrixXd Vr = dec->V.leftCols(r) * dec->s.head(r).asDiagonal();  // M^T M = Vr Vr^T
+    Hy.noalias() = Vr * Vr.transpose();
+    const VectorXd e = level.bE - level.JE * z;
+    gy.noalias() = -(Vr * (dec->U.leftCols(r).transpose() * e));
+  }
+  MatrixXd JN;
+  if (s > 0) {
+    if (st.full) {
+      JN = level.JI;
+    } else {
+      JN.noalias() = level.JI * st.N;
+      for (int i = 0; i < s; ++i)
+        if (JN.row(i).squaredNorm() <= kDeadRow * level.JI.row(i).squaredNorm()) JN.row(i).setZero();
+    }
+  }
+  const double lam = opt.damping;
+  VectorXd Ntz;
+  if (lam != 0.0) Ntz = st.full ? z : VectorXd(st.N.transpose() * z);
+  VectorXd vI;
+  if (s > 0) vI = level.JI * z;
+  auto fill = [&](LevelQP& ws) {
+    if (have_h) {
+      ws.H.topLeftCorner(d, d) = Hy;
+      ws.g.head(d) = gy;
+    } else {
+      ws.H.topLeftCorner(d, d).setZero();
+      ws.g.head(d).setZero();
+    }
+    if (lam != 0.0) {
+      for (int i = 0; i < d; ++i) ws.H(i, i) += lam;
+      ws.g.head(d) += lam * Ntz;
+    }
+    if (have_rows) {
+      ws.C.topLeftCorner(m, d) = rows.G;
+      ws.l.head(m) = rows.lo;
+      ws.u.head(m) = rows.hi;
+    }
+    if (s > 0) {
+      ws.C.block(m, 0, s, d) = JN;
+      ws.l.segment(m, s) = level.lI - vI;
+      ws.u.segment(m, s) = level.uI - vI;
+    }
+  };
+  const VectorXd x = run(key, d, s, m + s, fill, st, st.depth - 1, status, iters);
+  VectorXd out = st.full ? VectorXd(z + x.head(d)) : VectorXd(z + st.N * x.head(d));
+  clip(out);
+  return out;
+}
+
+VectorXd Cascade::final_qp(CascadeState& st, const std::string& branch) {
+  const VectorXd& z = st.z;
+  const int d = st.free_dim();
+  Rows rows;
+  const bool have_rows = reduced_rows(st, rows);
+  const int m = have_rows ? static_cast<int>(rows.G.rows()) : 0;
+  const VectorXd g = st.full ? z : VectorXd(st.N.transpose() * z);
+  auto fill = [&](LevelQP& ws) {
+    for (int i = 0; i < d; ++i) ws.H(i, i) = 1.0;
+    ws.g = g;
+    if (have_rows) {
+      ws.C = rows.G;
+      ws.l = rows.lo;
+      ws.u = rows.hi;
+    }
+  };
+  int status = 0;
+  long iters = 0;
+  const VectorXd x = run(Key(branch, -1), d, 0, m, fill, st, -1, status, iters);
+  return st.full ? VectorXd(z + x) : VectorXd(z + st.N * x);
+}
+
+bool Cascade::chain(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count, bool minimum_norm,
+                    std::vector<Svd>& cache, CascadeState& out) const {
+  VectorXd z = st.z;
+  bool full = st.full;
+  MatrixXd N = st.N;
+  cache.assign(count, Svd());
+  for (size_t k = 0; k < count; ++k) {
+    const LevelRows& lev = levels[k];
+    if (lev.has_eq() && (full || N.cols() > 0)) {
+      Svd& e = cache[k];
+      e.valid = true;
+      full_svd(full ? lev.JE : MatrixXd(lev.JE * N), e.U, e.s, e.V);
+      e.rank = rank(e.s);
+      e.NV = full ? e.V : MatrixXd(N * e.V);
+      z += ls_increment(e.U, e.s, e.NV, e.rank, lev.bE - lev.JE * z, z, opt.damping);
+      if (e.rank > 0) {
+        N = e.NV.rightCols(e.NV.cols() - e.rank);
+        full = false;
+      }
+    }
+  }
+  if (minimum_norm) {
+    if (full)
+      z.setZero();
+    else if (N.cols() > 0)
+      z -= N * (N.transpose() * z);
+  }
+  if (!certify_all(st, z)) return false;
+  const double tol = opt.feasibility_tol;
+  for (size_t k = 0; k < count; ++k) {
+    const LevelRows& lev = levels[k];
+    if (!lev.has_ineq()) continue;
+    const VectorXd v = lev.JI * z;
+    for (Eigen::Index i = 0; i < v.size(); ++i)
+      if (v[i] < lev.lI[i] - tol || v[i] > lev.uI[i] + tol) return false;
+  }
+  out = st;
+  if (minimum_norm) clip(z);
+  out.z = z;
+  out.full = full;
+  out.N = N;
+  out.depth += static_cast<int>(count);
+  for (size_t k = 0; k < count; ++k) {
+    const LevelRows& lev = levels[k];
+    out.methods.push_back(lev.m ? METHOD_CLOSED_FORM : METHOD_EMPTY);
+    out.statuses.push_back(LEVEL_SOLVED);
+    out.iters.push_back(0);
+  }
+  for (size_t k = 0; k < count; ++k)
+    if (levels[k].has_ineq())
+      append_rows(out, levels[k].JI, VectorXd(levels[k].lI.array() - tol), VectorXd(levels[k].uI.array() + tol));
+  return true;
+}
+
+void Cascade::push(CascadeState& st, const LevelRows& level, const std::string& branch, const Svd* entry) {
+  const Key key(branch, st.depth);
+  st.depth += 1;
+  if (level.m == 0) {
+    st.methods.push_back(METHOD_EMPTY);
+    st.statuses.push_back(LEVEL_SOLVED);
+    st.iters.push_back(0);
+    return;
+  }
+  const bool free = st.full || st.N.cols() > 0;
+  int rk = 0;
+  MatrixXd N_out;
+  Svd local;
+  const Svd* dec = nullptr;
+  VectorXd zc = st.z;
+  bool moved = false;
+  if (level.has_eq() && free) {
+    if (entry != nullptr && entry->valid) {
+      dec = entry;
+    } else {
+      full_svd(st.full ? level.JE : MatrixXd(level.JE * st.N), local.U, local.s, local.V);
+      local.rank = rank(local.s);
+      local.NV = st.full ? local.V : MatrixXd(st.N * local.V);
+      local.valid = true;
+      dec = &local;
+    }
+    rk = dec->rank;
+    N_out = dec->NV.rightCols(dec->NV.cols() - rk);
+    if (opt.closed_form) {
+      zc = st.z + ls_increment(dec->U, dec->s, dec->NV, rk, level.bE - level.JE * st.z, st.z, opt.damping);
+      moved = true;
+    }
+  }
+  const double tol = opt.feasibility_tol;
+  if (!free || (opt.closed_form && certify(st, zc, level, moved))) {
+    // certified closed-form step (or nothing left free: the level only reads its residual)
+    st.z = zc;
+    st.methods.push_back(METHOD_CLOSED_FORM);
+    st.statuses.push_back(LEVEL_SOLVED);
+    st.iters.push_back(0);
+    if (level.has_ineq()) {
+      const VectorXd w = slack(level.JI * zc, level.lI, level.uI);
+      append_rows(st, level.JI, VectorXd((level.lI + w).array() - tol), VectorXd((level.uI + w).array() + tol));
+    }
+  } else {
+    int status = 0;
+    long iters = 0;
+    VectorXd zq = level_qp(st, level, key, dec, status, iters);
+    st.z = zq;
+    st.methods.push_back(METHOD_QP);
+    st.statuses.push_back(status);
+    st.iters.push_back(iters);
+    if (level.has_ineq()) {
+      const VectorXd w = slack(level.JI * zq, level.lI, level.uI);
+      const Eigen::Index s = w.size();
+      std::vector<char> keep(s), viol(s);
+      int nviol = 0;
+      for (Eigen::Index i = 0; i < s; ++i) {
+        viol[i] = std::abs(w[i]) > opt.violation_tol;
+        keep[i] = !viol[i];
+        nviol += viol[i] ? 1 : 0;
+      }
+      const VectorXd lo = (level.lI + w).array() - tol, hi = (level.uI + w).array() + tol;
+      if (nviol == 0) {
+        append_rows(st, level.JI, lo, hi);
+      } else if (nviol < s) {
+        append_rows(st, select_rows(level.JI, keep), select(lo, keep), select(hi, keep));
+      }
+      if (nviol > 0) {
+        // A violated row sits at bound + w* at every optimal point: freeze its direction
+        MatrixXd R(level.JE.rows() + nviol, n);
+        R.topRows(level.JE.rows()) = level.JE;
+        R.bottomRows(nviol) = select_rows(level.JI, viol);
+        MatrixXd U, V;
+        VectorXd sv;
+        full_svd(st.full ? R : MatrixXd(R * st.N), U, sv, V);
+        rk = rank(sv);
+        const MatrixXd NV = st.full ? V : MatrixXd(st.N * V);
+        N_out = NV.rightCols(NV.cols() - rk);
+      }
+    }
+  }
+  if (rk > 0) {
+    st.N.swap(N_out);
+    st.full = false;
+  }
+}
+
+void Cascade::finish(CascadeState& st, const std::string& branch) {
+  VectorXd z;
+  if (!st.full && st.N.cols() == 0) {
+    z = st.z;  // nothing left free
+  } else {
+    const VectorXd zc = st.full ? VectorXd(VectorXd::Zero(n)) : VectorXd(st.z - st.N * (st.N.transpose() * st.z));
+    if (opt.closed_form && certify_all(st, zc))
+      z = zc;
+    else
+      z = final_qp(st, branch);
+  }
+  clip(z);
+  st.z = z;
+}
+
+CascadeState Cascade::advance(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count,
+                              const std::string& branch, bool minimum_norm) {
+  std::vector<Svd> cache;
+  const Key ck(branch, st.depth);
+  auto it = chain_failed_.find(ck);
+  const bool skip = it != chain_failed_.end() && it->second;
+  bool have_cache = false;
+  if (opt.closed_form && !skip) {
+    CascadeState out;
+    if (chain(st, levels, count, minimum_norm, cache, out)) return out;
+    have_cache = true;
+  }
+  CascadeState nw = st;
+  const long qps = nw.qp_count;
+  try {
+    // the chain's SVDs hold while the level pass keeps the chain's free subspace
+    bool on_chain = have_cache;
+    for (size_t k = 0; k < count; ++k) {
+      const Svd* entry = on_chain ? &cache[k] : nullptr;
+      const Eigen::Index cols_before = nw.full ? -1 : nw.N.cols();
+      push(nw, levels[k], branch, entry);
+      if (on_chain) {
+        // the chain moved N only through its SVD; a frozen violated row (a QP level) moves it elsewhere
+        const Svd& e = cache[k];
+        const Eigen::Index expect = e.valid && e.rank > 0 ? e.NV.cols() - e.rank : cols_before;
+        const Eigen::Index now = nw.full ? -1 : nw.N.cols();
+        if (now != expect || (nw.methods.back() == METHOD_QP && levels[k].has_ineq())) on_chain = false;
+      }
+    }
+    if (minimum_norm) finish(nw, branch);
+  } catch (const QPFailed&) {
+    return nw;
+  }
+  // While inequality rows bind, the whole-chain attempt fails every step: skip it until a level-by-level
+  // pass gets through without a QP again (each level is still certified).
+  chain_failed_[ck] = nw.qp_count > qps;
+  return nw;
+}
+
+}  // namespace uvms_wbc

@@ -1,0 +1,136 @@
+// The strict-priority cascade (HWBC, paper Algorithm 1) in one call: null spaces, the certified closed-form
+// path, the warm-started level QPs (LevelQP) as the fallback, the retry policy, and the per-level log the
+// Python side reports. The formulation is the one uvms_wbc/solvers/hierarchical.py documents.
+//
+// A CascadeState is a value: copying it branches a cascade (the CWBC transition steps solve several stacks
+// below one shared, solved prefix). ProxSuite's headers stay out of this header (see level_qp.hpp).
+#pragma once
+
+#include <Eigen/Core>
+
+#include <map>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "level_qp.hpp"
+
+namespace uvms_wbc {
+
+/// LAPACK's dgesdd (Fortran calling convention). The bindings take it from SciPy (scipy.linalg.cython_lapack), the
+/// routine the Python cascade called; without it the cascade falls back to Eigen's JacobiSVD.
+using DgesddFn = void (*)(char* jobz, int* m, int* n, double* a, int* lda, double* s, double* u, int* ldu,
+                          double* vt, int* ldvt, double* work, int* lwork, int* iwork, int* info);
+void set_dgesdd(DgesddFn fn);
+bool has_dgesdd();
+
+enum Method : int { METHOD_CLOSED_FORM = 0, METHOD_EMPTY = 1, METHOD_QP = 2 };
+enum Status : int { LEVEL_SOLVED = 0, LEVEL_INACCURATE = 1 };
+
+/// One level's rows split into the equality block (J_E zeta = b_E) and the inequality block
+/// (l_I <= J_I zeta <= u_I); buffers owned here, refilled in place every call.
+struct LevelRows {
+  int m = 0;  // all rows
+  Eigen::MatrixXd JE, JI;
+  Eigen::VectorXd bE, lI, uI;
+  bool has_eq() const { return JE.rows() > 0; }
+  bool has_ineq() const { return JI.rows() > 0; }
+  /// Split rows lower <= J zeta <= upper (J row-major m x n) into the two blocks.
+  void assign(const double* J, const double* lower, const double* upper, int m, int n);
+};
+
+/// Why a cascade stopped: the QP of level `index` (-1: the final minimum-norm level) failed.
+struct Failure {
+  bool failed = false;
+  int index = -1;
+  std::string branch;
+  int status = 0;  // ProxSuite status of the last attempt
+  long iterations = 0;
+  int attempts = 0;
+  double primal_residual = 0.0, dual_residual = 0.0;
+};
+
+/// What the levels solved so far leave: the current point z, an orthonormal basis N of the directions still
+/// free (full = all of R^n), and the inequality rows C with relaxed bounds [cl, cu]; one log entry per level.
+struct CascadeState {
+  Eigen::VectorXd z;
+  bool full = true;
+  Eigen::MatrixXd N;  // n x d when !full
+  Eigen::MatrixXd C;  // rows so far
+  Eigen::VectorXd cl, cu, csq;
+  int depth = 0;
+  std::vector<int> methods, statuses;
+  std::vector<long> iters;
+  long total_iterations = 0;
+  long qp_count = 0;
+  Failure failure;
+  int free_dim() const { return full ? static_cast<int>(z.size()) : static_cast<int>(N.cols()); }
+};
+
+struct CascadeOptions {
+  double damping = 0.0;
+  bool closed_form = true;
+  double eps_abs = 1e-9;
+  int max_iter = 200;
+  double accept_tol = 1e-6;
+  double feasibility_tol = 1e-8;
+  double rank_tol = 1e-9;
+  double violation_tol = 1e-7;
+};
+
+class Cascade {
+ public:
+  /// n variables; bounds lb <= zeta <= ub (+-inf allowed; has_bounds = false: none).
+  Cascade(int n, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub, bool has_bounds, const CascadeOptions& opt);
+  ~Cascade();
+  Cascade(const Cascade&) = delete;
+  Cascade& operator=(const Cascade&) = delete;
+
+  /// S_0: the variable box, its minimum-norm point.
+  CascadeState begin() const;
+  /// Solve `levels` below `st` (left as is) on the warm-started QPs of `branch`; with minimum_norm the final
+  /// minimum-norm level too. A failed QP leaves failure.failed set in the returned state.
+  /// `count` levels of `levels` (the first ones) are used.
+  CascadeState advance(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count,
+                       const std::string& branch, bool minimum_norm);
+  void reset();
+  int workspace_count() const { return static_cast<int>(ws_.size()); }
+  long workspaces_built = 0;
+  std::vector<LevelRows> buffers;  // the levels of the current call (the bindings fill them in place)
+
+  const int n;
+  const CascadeOptions opt;
+
+ private:
+  struct Svd;
+  struct Rows;
+  using Key = std::pair<std::string, int>;  // (branch, level position); -1 the final level
+
+  bool chain(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count, bool minimum_norm,
+             std::vector<Svd>& cache, CascadeState& out) const;
+  void push(CascadeState& st, const LevelRows& level, const std::string& branch, const Svd* entry);
+  void finish(CascadeState& st, const std::string& branch);
+  bool certify(const CascadeState& st, const Eigen::VectorXd& zc, const LevelRows& level, bool moved) const;
+  bool certify_all(const CascadeState& st, const Eigen::VectorXd& zc) const;
+  void append_rows(CascadeState& st, const Eigen::MatrixXd& J, const Eigen::VectorXd& lo,
+                   const Eigen::VectorXd& hi) const;
+  bool reduced_rows(const CascadeState& st, Rows& out) const;
+  Eigen::VectorXd level_qp(CascadeState& st, const LevelRows& level, const Key& key, const Svd* dec, int& status,
+                           long& iters);
+  Eigen::VectorXd final_qp(CascadeState& st, const std::string& branch);
+  void clip(Eigen::VectorXd& z) const;
+  int rank(const Eigen::VectorXd& s) const;
+  template <class Fill>
+  Eigen::VectorXd run(const Key& key, int d, int s, int nc, const Fill& fill, CascadeState& st, int index,
+                      int& status, long& iters);
+  int verdict(const LevelQP& qp, const Eigen::VectorXd& x, int status) const;
+
+  bool has_bounds_;
+  Eigen::VectorXd lb_, ub_, lbt_, ubt_, z0_;
+  std::vector<int> bounded_;
+  std::map<Key, std::unique_ptr<LevelQP>> ws_;
+  std::map<Key, bool> chain_failed_;
+};
+
+}  // namespace uvms_wbc

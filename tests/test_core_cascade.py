@@ -1,0 +1,114 @@
+"""The compiled cascade (uvms_wbc._core.Cascade behind HierarchicalSolver and ContinuousSolver) against the
+Python cascade it replaced (tests/_python_cascade.py): equal to 1e-8 on every level of the property-test
+stacks, alone, warm-started over a sequence of steps, damped, inside the CWBC transitions, and in failure."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from _python_cascade import PythonContinuousSolver, PythonHierarchicalSolver
+from hypothesis import given
+from hypothesis import strategies as st
+from test_solver_hierarchical import SETTINGS, stacks
+
+from uvms_wbc import _core
+from uvms_wbc.solvers import ContinuousSolver, HierarchicalSolver, IterationLimitError, Level, SolverError
+from uvms_wbc.solvers.diagnostics import CLOSED_FORM, EMPTY, QP
+
+
+def _equal(a, b, tol: float = 1e-8) -> None:  # type: ignore[no-untyped-def]
+    """Same answer: every level's residual to tol, zeta to tol (relative to its size), same methods."""
+    np.testing.assert_allclose(a.diagnostics.residual_norms, b.diagnostics.residual_norms, rtol=0, atol=tol)
+    np.testing.assert_allclose(a.zeta, b.zeta, rtol=0, atol=tol * (1.0 + np.linalg.norm(b.zeta)))
+    assert [r.method for r in a.diagnostics.levels] == [r.method for r in b.diagnostics.levels]
+
+
+@SETTINGS
+@given(case=stacks())
+@pytest.mark.parametrize("closed_form", [True, False])
+def test_the_compiled_cascade_equals_the_python_cascade_on_every_level(closed_form, case):
+    n, levels, bounds = case
+    a = HierarchicalSolver(n, bounds, closed_form=closed_form).solve(levels)
+    b = PythonHierarchicalSolver(n, bounds, closed_form=closed_form).solve(levels)
+    _equal(a, b)
+    assert a.diagnostics.qp_count == b.diagnostics.qp_count
+
+
+@SETTINGS
+@given(case=stacks(max_levels=5), drift=st.floats(0.01, 0.3))
+def test_warm_started_over_a_sequence_of_steps_it_stays_equal(case, drift):
+    """Persistent solvers over slowly moving bounds (rows start and stop binding): the kept QPs, the
+    skipped whole-chain attempts and the cached SVDs must not change the answer."""
+    n, levels, bounds = case
+    a, b = HierarchicalSolver(n, bounds), PythonHierarchicalSolver(n, bounds)
+    for k in range(6):
+        shift = drift * np.sin(0.7 * k)
+        stack = [Level(lev.J, lev.lower + shift, lev.upper + shift, lev.name) for lev in levels]
+        # 3e-8, not 1e-8: on data that differ by rounding (Eigen's and numpy's products) a warm start can
+        # end after 0 or after 1 iteration, and ProxSuite at eps_abs = 1e-9 leaves ~1e-8 slacks on these
+        # degenerate QPs either way (seen: 1.0e-8 against 0 on one level, both within the QP's tolerance)
+        _equal(a.solve(stack), b.solve(stack), tol=3e-8)
+    assert a.workspace_count == b.workspace_count
+
+
+@SETTINGS
+@given(case=stacks(max_levels=5))
+def test_damped_cascades_are_equal(case):
+    n, levels, bounds = case
+    _equal(HierarchicalSolver(n, bounds, damping=1e-3).solve(levels),
+           PythonHierarchicalSolver(n, bounds, damping=1e-3).solve(levels))
+
+
+@SETTINGS
+@given(case=stacks(max_levels=5), alpha=st.sampled_from([0.0, 0.3, 0.7, 1.0]))
+def test_the_transition_steps_on_the_compiled_engine_equal_the_python_cascade(case, alpha):
+    n, levels, bounds = case
+    compiled, oracle = ContinuousSolver(n, bounds), PythonContinuousSolver(n, bounds)
+    for s in (compiled, oracle):  # the same order of calls: each branch warm-starts from its own past
+        s.results = [s.insert(levels[:-1], 0, levels[-1], alpha), s.remove(levels, len(levels) - 1, alpha)]
+        if len(levels) > 1:
+            s.results.append(s.swap(levels, 0, alpha))
+    for a, b in zip(compiled.results, oracle.results, strict=True):
+        _equal(a, b)
+        assert a.diagnostics.qp_count == b.diagnostics.qp_count
+
+
+def test_a_branch_leaves_the_state_it_starts_from_as_is():
+    rng = np.random.default_rng(3)
+    top = Level(rng.normal(size=(2, 6)), -np.ones(2), np.ones(2), "top")
+    eq = Level.equality(rng.normal(size=(2, 6)), rng.normal(size=2), "eq")
+    s = HierarchicalSolver(6)
+    prefix = s.advance(s.begin(), [top], "main")
+    z0, depth = prefix.z, prefix.depth
+    one = s.advance(prefix, [eq], "one", minimum_norm=True)
+    two = s.advance(prefix, [eq], "two", minimum_norm=True)
+    np.testing.assert_array_equal(prefix.z, z0)
+    assert prefix.depth == depth == 1 and one.depth == two.depth == 2
+    np.testing.assert_allclose(one.z, two.z, atol=1e-12)
+    np.testing.assert_allclose(one.z, s.solve([top, eq]).zeta, atol=1e-12)
+
+
+def test_a_failed_qp_raises_the_same_error_as_the_python_cascade():
+    rng = np.random.default_rng(0)
+    n = 8
+    levels = [Level(rng.normal(size=(6, n)), -0.1 * np.ones(6), 0.1 * np.ones(6), "box"),
+              Level.equality(rng.normal(size=(4, n)), 5.0 * rng.normal(size=4), "far")]
+    errors = []
+    for cls in (HierarchicalSolver, PythonHierarchicalSolver):
+        with pytest.raises(SolverError) as info:
+            cls(n, max_iter=1, accept_tol=0.0).solve(levels)
+        errors.append(info.value)
+    a, b = errors
+    assert isinstance(a, IterationLimitError) and type(a) is type(b)
+    assert (a.level_name, a.level_index, a.branch, a.status) == (b.level_name, b.level_index, b.branch, b.status)
+    assert a.level_name in ("box", "far", "<minimum norm>") and str(a).startswith("ProxSuite failed on level")
+
+
+def test_the_compiled_log_speaks_the_diagnostics_tags_and_uses_lapack():
+    lev = Level(np.eye(3), -np.ones(3), np.ones(3), "box")
+    far = Level.equality(np.ones((1, 3)), [9.0], "far")
+    res = HierarchicalSolver(3).solve([Level(np.zeros((0, 3)), [], [], "none"), lev, far])
+    assert {r.method for r in res.diagnostics.levels} <= {CLOSED_FORM, QP, EMPTY}
+    assert res.diagnostics.levels[0].method == EMPTY and res.diagnostics.levels[2].method == QP
+    np.testing.assert_allclose(res.zeta, [1.0, 1.0, 1.0], atol=1e-7)  # the box binds: far gets 3, not 9
+    assert _core.has_lapack_svd()  # SciPy's dgesdd, as the Python cascade (same null-space bases)
