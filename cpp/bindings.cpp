@@ -177,5 +177,7 @@ NB_MODULE(_core, m) {
           "Solve the levels (objects with J, lower, upper) below state; returns the new state.")
       .def("reset", &Cascade::reset, "Drop every level QP (the next solve starts cold).")
       .def_prop_ro("workspace_count", &Cascade::workspace_count)
-      .def_ro("workspaces_built", &Cascade::workspaces_built);
+      .def_ro("workspaces_built", &Cascade::workspaces_built)
+      .def_ro("held_rows_accepted", &Cascade::held_rows_accepted,
+              "Levels solved in closed form with the binding rows above held (no QP), since construction.");
 }

@@ -326,6 +326,128 @@ bool Cascade::reduced_rows(const CascadeState& st, Rows& out) const {
   return true;
 }
 
+// The closed form with binding rows held: min ||M y - e||^2 over lo <= G y <= hi, by a few passes of an
+// active set (rows held at the bound they cross, as equalities), accepted only when its KKT conditions hold:
+// every row within feasibility_tol, stationarity M^T (M y - e) + A^T lambda = 0 on the held rows A, and every
+// multiplier of the right sign. Returns false (the caller solves the QP) when no pass certifies.
+bool Cascade::held_rows_step(const MatrixXd& M, const VectorXd& e, const Rows& rows, VectorXd& y) const {
+  const int d = static_cast<int>(M.cols());
+  const int m = static_cast<int>(rows.G.rows());
+  const double tol = opt.feasibility_tol;
+  constexpr int kPasses = 4;  // our choice: the prototype's add/drop budget; more passes rarely certify more
+  std::vector<signed char> held(m, 0);  // +1 held at hi, -1 held at lo
+  // start from the rows the unconstrained minimiser crosses
+  {
+    MatrixXd U, V;
+    VectorXd sv;
+    full_svd(M, U, sv, V);
+    const int r = rank(sv);
+    VectorXd y0 = VectorXd::Zero(d);
+    if (r > 0) y0 = V.leftCols(r) * ((U.leftCols(r).transpose() * e).array() / sv.head(r).array()).matrix();
+    const VectorXd v = rows.G * y0;
+    for (int i = 0; i < m; ++i) {
+      if (v[i] > rows.hi[i] + tol) held[i] = 1;
+      else if (v[i] < rows.lo[i] - tol) held[i] = -1;
+    }
+  }
+  for (int pass = 0; pass < kPasses; ++pass) {
+    int k = 0;
+    for (int i = 0; i < m; ++i) k += held[i] != 0;
+    if (k == 0 || k > d) return false;
+    MatrixXd A(k, d);
+    VectorXd b(k);
+    std::vector<int> idx(k);
+    for (int i = 0, j = 0; i < m; ++i)
+      if (held[i]) {
+        A.row(j) = rows.G.row(i);
+        b[j] = held[i] > 0 ? rows.hi[i] : rows.lo[i];
+        idx[j++] = i;
+      }
+    MatrixXd UA, VA;
+    VectorXd sA;
+    full_svd(A, UA, sA, VA);
+    const int rA = rank(sA);
+    if (rA == 0) return false;
+    VectorXd yp = VA.leftCols(rA) * ((UA.leftCols(rA).transpose() * b).array() / sA.head(rA).array()).matrix();
+    if (((A * yp - b).cwiseAbs().array() > tol).any()) return false;  // held rows that contradict each other
+    y = yp;
+    if (rA < d) {
+      const MatrixXd Z = VA.rightCols(d - rA);
+      const MatrixXd MZ = M * Z;
+      MatrixXd U, V;
+      VectorXd sv;
+      full_svd(MZ, U, sv, V);
+      const int r = rank(sv);
+      if (r > 0) {
+        const VectorXd res = e - M * yp;
+        y += Z * (V.leftCols(r) * ((U.leftCols(r).transpose() * res).array() / sv.head(r).array()).matrix());
+      }
+    }
+    // multipliers of the held rows: M^T (M y - e) + A^T lambda = 0
+    const VectorXd g = M.transpose() * (M * y - e);
+    const VectorXd lam = -(UA.leftCols(rA) * ((VA.leftCols(rA).transpose() * g).array() / sA.head(rA).array()).matrix());
+    const double gscale = 1.0 + g.cwiseAbs().maxCoeff() + e.cwiseAbs().maxCoeff();
+    if ((g + A.transpose() * lam).cwiseAbs().maxCoeff() > 1e-9 * gscale) return false;
+    const double lam_tol = 1e-10 * (1.0 + lam.cwiseAbs().maxCoeff());
+    int worst_sign = -1;
+    double worst_sign_val = -lam_tol;
+    for (int j = 0; j < k; ++j) {
+      const double signed_lam = held[idx[j]] > 0 ? lam[j] : -lam[j];  // >= 0 at an optimum
+      if (signed_lam < worst_sign_val) {
+        worst_sign_val = signed_lam;
+        worst_sign = idx[j];
+      }
+    }
+    const VectorXd v = rows.G * y;
+    int worst_row = -1;
+    double worst_viol = 0.0;
+    signed char worst_side = 0;
+    for (int i = 0; i < m; ++i) {
+      const double over = v[i] - rows.hi[i] - tol, under = rows.lo[i] - tol - v[i];
+      if (over > worst_viol) {
+        worst_viol = over;
+        worst_row = i;
+        worst_side = 1;
+      }
+      if (under > worst_viol) {
+        worst_viol = under;
+        worst_row = i;
+        worst_side = -1;
+      }
+    }
+    if (worst_sign < 0 && worst_row < 0) return true;  // certified: feasible, stationary, signs right
+    if (worst_sign >= 0) held[worst_sign] = 0;
+    if (worst_row >= 0) held[worst_row] = worst_side;
+  }
+  return false;
+}
+
+bool Cascade::held_rows_level(const CascadeState& st, const LevelRows& level, const Svd& dec, VectorXd& zc) const {
+  if (level.has_ineq()) return false;  // own inequality rows (slacks): the QP
+  Rows rows;
+  if (!reduced_rows(st, rows)) return false;
+  const int d = st.free_dim();
+  MatrixXd M = st.full ? level.JE : MatrixXd(level.JE * st.N);
+  VectorXd e = level.bE - level.JE * st.z;
+  if (opt.damping != 0.0) {  // damping ||z + N y||^2 as extra least-squares rows
+    const double sl = std::sqrt(opt.damping);
+    MatrixXd Ma(M.rows() + d, d);
+    Ma.topRows(M.rows()) = M;
+    Ma.bottomRows(d) = sl * MatrixXd::Identity(d, d);
+    VectorXd ea(e.size() + d);
+    ea.head(e.size()) = e;
+    ea.tail(d) = -sl * (st.full ? st.z : VectorXd(st.N.transpose() * st.z));
+    M.swap(Ma);
+    e.swap(ea);
+  }
+  (void)dec;
+  VectorXd y;
+  if (!held_rows_step(M, e, rows, y)) return false;
+  zc = st.full ? VectorXd(st.z + y) : VectorXd(st.z + st.N * y);
+  clip(zc);
+  return certify_all(st, zc);
+}
+
 int Cascade::verdict(const LevelQP& qp, const VectorXd& x, int status) const {
   if (!std::isfinite(x.squaredNorm())) return -1;
   const QPInfo in = qp.info();
@@ -583,6 +705,13 @@ void Cascade::push(CascadeState& st, const LevelRows& level, const std::string& 
       const VectorXd w = slack(level.JI * zc, level.lI, level.uI);
       append_rows(st, level.JI, VectorXd((level.lI + w).array() - tol), VectorXd((level.uI + w).array() + tol));
     }
+  } else if (opt.closed_form && dec != nullptr && held_rows_level(st, level, *dec, zc)) {
+    // closed form with the binding rows above held (the level has equality rows only)
+    st.z = zc;
+    st.methods.push_back(METHOD_CLOSED_FORM);
+    st.statuses.push_back(LEVEL_SOLVED);
+    st.iters.push_back(0);
+    ++held_;
   } else {
     int status = 0;
     long iters = 0;
@@ -633,10 +762,20 @@ void Cascade::finish(CascadeState& st, const std::string& branch) {
     z = st.z;  // nothing left free
   } else {
     const VectorXd zc = st.full ? VectorXd(VectorXd::Zero(n)) : VectorXd(st.z - st.N * (st.N.transpose() * st.z));
-    if (opt.closed_form && certify_all(st, zc))
+    Rows rows;
+    VectorXd y;
+    if (opt.closed_form && certify_all(st, zc)) {
       z = zc;
-    else
+    } else if (opt.closed_form && reduced_rows(st, rows) &&
+               held_rows_step(MatrixXd::Identity(st.free_dim(), st.free_dim()),
+                              st.full ? VectorXd(-st.z) : VectorXd(-(st.N.transpose() * st.z)), rows, y) &&
+               certify_all(st, st.full ? VectorXd(st.z + y) : VectorXd(st.z + st.N * y))) {
+      // the minimum-norm point with the binding rows held
+      z = st.full ? VectorXd(st.z + y) : VectorXd(st.z + st.N * y);
+      ++held_;
+    } else {
       z = final_qp(st, branch);
+    }
   }
   clip(z);
   st.z = z;
@@ -656,6 +795,7 @@ CascadeState Cascade::advance(const CascadeState& st, const std::vector<LevelRow
   }
   CascadeState nw = st;
   const long qps = nw.qp_count;
+  held_ = 0;
   try {
     // the chain's SVDs hold while the level pass keeps the chain's free subspace
     bool on_chain = have_cache;
@@ -677,7 +817,8 @@ CascadeState Cascade::advance(const CascadeState& st, const std::vector<LevelRow
   }
   // While inequality rows bind, the whole-chain attempt fails every step: skip it until a level-by-level
   // pass gets through without a QP again (each level is still certified).
-  chain_failed_[ck] = nw.qp_count > qps;
+  chain_failed_[ck] = nw.qp_count > qps || held_ > 0;
+  held_rows_accepted += held_;
   return nw;
 }
 

@@ -97,6 +97,7 @@ class Cascade {
   void reset();
   int workspace_count() const { return static_cast<int>(ws_.size()); }
   long workspaces_built = 0;
+  long held_rows_accepted = 0;  // levels solved in closed form with binding rows held, since construction
   std::vector<LevelRows> buffers;  // the levels of the current call (the bindings fill them in place)
 
   const int n;
@@ -116,6 +117,8 @@ class Cascade {
   void append_rows(CascadeState& st, const Eigen::MatrixXd& J, const Eigen::VectorXd& lo,
                    const Eigen::VectorXd& hi) const;
   bool reduced_rows(const CascadeState& st, Rows& out) const;
+  bool held_rows_step(const Eigen::MatrixXd& M, const Eigen::VectorXd& e, const Rows& rows, Eigen::VectorXd& y) const;
+  bool held_rows_level(const CascadeState& st, const LevelRows& level, const Svd& dec, Eigen::VectorXd& zc) const;
   Eigen::VectorXd level_qp(CascadeState& st, const LevelRows& level, const Key& key, const Svd* dec, int& status,
                            long& iters);
   Eigen::VectorXd final_qp(CascadeState& st, const std::string& branch);
@@ -131,6 +134,7 @@ class Cascade {
   std::vector<int> bounded_;
   std::map<Key, std::unique_ptr<LevelQP>> ws_;
   std::map<Key, bool> chain_failed_;
+  long held_ = 0;  // levels (and final levels) certified with held rows in this call
 };
 
 }  // namespace uvms_wbc

@@ -140,13 +140,14 @@ class PythonHierarchicalSolver(HierarchicalSolver):
                 return out
         new = st.copy()
         qps = new.qp_count
+        self._held = 0
         for k, lev in enumerate(levels):
             self._push(new, lev, branch, None if cache is None else cache[k])
         if minimum_norm:
             self._finish(new, branch)
         # While inequality rows bind, the whole-chain attempt fails every step: skip it until a
         # level-by-level pass gets through without a QP again (each level is still certified).
-        self._chain_failed[(branch, st.depth)] = new.qp_count > qps
+        self._chain_failed[(branch, st.depth)] = new.qp_count > qps or self._held > 0
         return new
 
     # ------------------------------------------------------------------ internals
@@ -241,6 +242,16 @@ class PythonHierarchicalSolver(HierarchicalSolver):
                 tol = self.feasibility_tol
                 self._append_rows(st, JI, level.lower_ineq + w - tol, level.upper_ineq + w + tol)  # type: ignore[operator]
         else:
+            zh = self._held_rows_level(st, level) if self.closed_form and dec is not None else None
+            if zh is not None:  # closed form with the binding rows above held
+                st.z = zh
+                st.methods.append(CLOSED_FORM)
+                st.statuses.append(SOLVED)
+                st.iters.append(0)
+                self._held += 1
+                if rank > 0:
+                    st.N = N_out
+                return
             zq, status, iters = self._level_qp(st, level, key, dec)
             st.z = zq
             st.methods.append(QP)
@@ -269,6 +280,83 @@ class PythonHierarchicalSolver(HierarchicalSolver):
         if rank > 0:
             st.N = N_out
 
+    def _held_rows_step(self, M: np.ndarray, e: np.ndarray, rows: tuple) -> np.ndarray | None:
+        """min ||M y - e||^2 over lo <= G y <= hi with the binding rows held (as the compiled cascade)."""
+        G, lo, hi = rows
+        m, d = G.shape
+        tol = self.feasibility_tol
+        U, sv, Vt = svd(M)
+        r = self._rank(sv)
+        y0 = np.zeros(d) if r == 0 else Vt[:r].T @ ((U[:, :r].T @ e) / sv[:r])
+        v = G @ y0
+        held = np.where(v > hi + tol, 1, np.where(v < lo - tol, -1, 0))
+        for _ in range(4):
+            idx = np.flatnonzero(held)
+            k = idx.shape[0]
+            if k == 0 or k > d:
+                return None
+            A = G[idx]
+            b = np.where(held[idx] > 0, hi[idx], lo[idx])
+            UA, sA, VAt = svd(A)
+            rA = self._rank(sA)
+            if rA == 0:
+                return None
+            yp = VAt[:rA].T @ ((UA[:, :rA].T @ b) / sA[:rA])
+            if np.any(np.abs(A @ yp - b) > tol):
+                return None
+            y = yp
+            if rA < d:
+                Z = VAt[rA:].T
+                U2, s2, V2t = svd(M @ Z)
+                r2 = self._rank(s2)
+                if r2 > 0:
+                    y = y + Z @ (V2t[:r2].T @ ((U2[:, :r2].T @ (e - M @ yp)) / s2[:r2]))
+            g = M.T @ (M @ y - e)
+            lam = -(UA[:, :rA] @ ((VAt[:rA] @ g) / sA[:rA]))
+            gscale = 1.0 + np.abs(g).max() + np.abs(e).max()
+            if np.abs(g + A.T @ lam).max() > 1e-9 * gscale:
+                return None
+            signed = np.where(held[idx] > 0, lam, -lam)
+            lam_tol = 1e-10 * (1.0 + np.abs(lam).max())
+            worst_sign = int(idx[np.argmin(signed)]) if signed.min() < -lam_tol else -1
+            v = G @ y
+            over, under = v - hi - tol, lo - tol - v
+            worst_row, worst_side, worst = -1, 0, 0.0
+            for i in range(m):  # the first largest violation, as the compiled loop picks it
+                if over[i] > worst:
+                    worst, worst_row, worst_side = over[i], i, 1
+                if under[i] > worst:
+                    worst, worst_row, worst_side = under[i], i, -1
+            if worst_sign < 0 and worst_row < 0:
+                return y
+            if worst_sign >= 0:
+                held[worst_sign] = 0
+            if worst_row >= 0:
+                held[worst_row] = worst_side
+        return None
+
+    def _held_rows_level(self, st: CascadeState, level: Level) -> np.ndarray | None:
+        """An equality level in closed form with the binding rows above held, certified; None if not."""
+        if level.J_ineq is not None:
+            return None
+        rows = self._reduced_rows(st)
+        if rows is None:
+            return None
+        N, z = st.N, st.z
+        JE = level.J_eq
+        M = JE if N is None else JE @ N
+        e = level.b_eq - JE @ z
+        if self.damping:
+            d = M.shape[1]
+            sl = np.sqrt(self.damping)
+            M = np.vstack((M, sl * np.eye(d)))
+            e = np.concatenate((e, -sl * (z if N is None else N.T @ z)))
+        y = self._held_rows_step(M, e, rows)
+        if y is None:
+            return None
+        zc = self._clip(z + (y if N is None else N @ y))
+        return zc if self._certify_all(st, zc) else None
+
     def _finish(self, st: CascadeState, branch: str) -> None:
         """The final minimum-norm level: the least-norm point of ``S_N``, clipped to the bounds."""
         N = st.N
@@ -276,8 +364,16 @@ class PythonHierarchicalSolver(HierarchicalSolver):
             z = st.z  # nothing left free
         else:
             zc = np.zeros(self.n) if N is None else st.z - N @ (N.T @ st.z)
-            if self.closed_form and self._certify_all(st, zc):
+            rows = self._reduced_rows(st) if self.closed_form and not self._certify_all(st, zc) else None
+            y = None
+            if rows is not None:
+                d = st.free_dim
+                y = self._held_rows_step(np.eye(d), -(st.z if N is None else N.T @ st.z), rows)
+            if self.closed_form and rows is None:
                 z = zc
+            elif y is not None and self._certify_all(st, st.z + (y if N is None else N @ y)):
+                z = st.z + (y if N is None else N @ y)
+                self._held += 1
             else:
                 z = self._final_qp(st, branch)
         st.z = self._clip(z)
