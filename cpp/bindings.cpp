@@ -141,6 +141,8 @@ NB_MODULE(_core, m) {
       .def_ro("iters", &CascadeState::iters)
       .def_ro("total_iterations", &CascadeState::total_iterations)
       .def_ro("qp_count", &CascadeState::qp_count)
+      .def_ro("top_residual", &CascadeState::top_residual,
+              "||w|| of the first level of the advance that made this state, at its z (-1: none).")
       .def_prop_ro("failed", [](const CascadeState& s) { return s.failure.failed; })
       .def_prop_ro("failure", [](const CascadeState& s) {
         const auto& f = s.failure;

@@ -781,8 +781,27 @@ void Cascade::finish(CascadeState& st, const std::string& branch) {
   st.z = z;
 }
 
+namespace {
+
+// ||w|| of a level at z: the equality rows' residual and the inequality rows' slack.
+double residual_norm(const LevelRows& lev, const VectorXd& z) {
+  double sq = 0.0;
+  if (lev.has_eq()) sq += (lev.JE * z - lev.bE).squaredNorm();
+  if (lev.has_ineq()) sq += slack(lev.JI * z, lev.lI, lev.uI).squaredNorm();
+  return std::sqrt(sq);
+}
+
+}  // namespace
+
 CascadeState Cascade::advance(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count,
                               const std::string& branch, bool minimum_norm) {
+  CascadeState out = advance_levels(st, levels, count, branch, minimum_norm);
+  out.top_residual = count > 0 && !out.failure.failed ? residual_norm(levels[0], out.z) : -1.0;
+  return out;
+}
+
+CascadeState Cascade::advance_levels(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count,
+                                     const std::string& branch, bool minimum_norm) {
   std::vector<Svd> cache;
   const Key ck(branch, st.depth);
   auto it = chain_failed_.find(ck);

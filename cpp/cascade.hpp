@@ -64,6 +64,7 @@ struct CascadeState {
   std::vector<long> iters;
   long total_iterations = 0;
   long qp_count = 0;
+  double top_residual = -1.0;  // ||w|| of the first level of the last advance at the returned z (-1: no level)
   Failure failure;
   int free_dim() const { return full ? static_cast<int>(z.size()) : static_cast<int>(N.cols()); }
 };
@@ -108,6 +109,8 @@ class Cascade {
   struct Rows;
   using Key = std::pair<std::string, int>;  // (branch, level position); -1 the final level
 
+  CascadeState advance_levels(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count,
+                              const std::string& branch, bool minimum_norm);
   bool chain(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count, bool minimum_norm,
              std::vector<Svd>& cache, CascadeState& out) const;
   void push(CascadeState& st, const LevelRows& level, const std::string& branch, const Svd* entry);

@@ -45,6 +45,8 @@ class CascadeState:
         "z",
     )
 
+    top_residual = None  # the package's solve then computes the top level's residual itself
+
     def __init__(self, z: np.ndarray) -> None:
         self.z = z
         self.N: np.ndarray | None = None

@@ -219,17 +219,19 @@ class HierarchicalSolver:
             total_iterations=st.total_iterations,
             qp_count=st.qp_count,
         )
-        self.flag_infeasible(diag, levels[0] if levels else None)
+        self.flag_infeasible(diag, levels[0] if levels else None, st.top_residual)
         return SolveResult(z, diag)
 
-    def flag_infeasible(self, diag: Diagnostics, top: Level | None) -> None:
+    def flag_infeasible(self, diag: Diagnostics, top: Level | None, residual: float | None = None) -> None:
         """Flag ``top`` in ``diag.infeasible`` if the answer leaves it with a residual above ``accept_tol``:
         only the hard bounds are above the top level, so no zeta meets it (e.g. ``zeta_0 = 5`` against
         ``|zeta_0| <= 1``: the answer is 1, residual 4). Warns once per solver (:class:`InfeasibleStackWarning`).
-        Off with ``damping > 0``: a damped solve leaves a residual on purpose."""
+        Off with ``damping > 0``: a damped solve leaves a residual on purpose. ``residual``: ``top``'s
+        ``||w||`` at the answer if already known (the compiled cascade computes it)."""
         if top is None or top.rows == 0 or self.damping > 0.0:
             return
-        residual = top.residual_norm(diag._zeta)
+        if residual is None:
+            residual = top.residual_norm(diag._zeta)
         if not residual > self.accept_tol:
             return
         diag.infeasible = (top.name,)
