@@ -17,6 +17,9 @@ namespace {
 
 constexpr double kDeadRow = 1e-18;             // a row with |G_i|^2 below this times |J_i|^2 is constant
 constexpr double kParallelCos = 1.0 - 1e-13;  // rows with |cos| above this are one constraint
+// Rounding allowance on the relaxed rows above (already widened by feasibility_tol): a row held at its bound
+// by a closed-form step sits there to rounding, and the next step must not read that as a violation.
+constexpr double kRound = 1e-12;
 
 // Rows of M selected by a mask.
 MatrixXd select_rows(const MatrixXd& M, const std::vector<char>& mask) {
@@ -219,7 +222,7 @@ bool Cascade::certify_all(const CascadeState& st, const VectorXd& zc) const {
   if (st.C.rows() > 0) {
     const VectorXd v = st.C * zc;
     for (Eigen::Index i = 0; i < v.size(); ++i)
-      if (v[i] < st.cl[i] || v[i] > st.cu[i]) return false;
+      if (v[i] < st.cl[i] - kRound || v[i] > st.cu[i] + kRound) return false;
   }
   if (has_bounds_) {
     for (int i = 0; i < n; ++i)
@@ -334,7 +337,8 @@ bool Cascade::held_rows_step(const MatrixXd& M, const VectorXd& e, const Rows& r
   const int d = static_cast<int>(M.cols());
   const int m = static_cast<int>(rows.G.rows());
   const double tol = opt.feasibility_tol;
-  constexpr int kPasses = 4;  // our choice: the prototype's add/drop budget; more passes rarely certify more
+  // our choice: 8 add/drop passes (4 left some of the paper's stacks one pass short of a certificate)
+  constexpr int kPasses = 8;
   std::vector<signed char> held(m, 0);  // +1 held at hi, -1 held at lo
   // start from the rows the unconstrained minimiser crosses
   {
@@ -346,8 +350,9 @@ bool Cascade::held_rows_step(const MatrixXd& M, const VectorXd& e, const Rows& r
     if (r > 0) y0 = V.leftCols(r) * ((U.leftCols(r).transpose() * e).array() / sv.head(r).array()).matrix();
     const VectorXd v = rows.G * y0;
     for (int i = 0; i < m; ++i) {
-      if (v[i] > rows.hi[i] + tol) held[i] = 1;
-      else if (v[i] < rows.lo[i] - tol) held[i] = -1;
+      // crossed at all (the certificate that failed before this step has no extra tolerance on these rows)
+      if (v[i] > rows.hi[i]) held[i] = 1;
+      else if (v[i] < rows.lo[i]) held[i] = -1;
     }
   }
   for (int pass = 0; pass < kPasses; ++pass) {
@@ -403,7 +408,7 @@ bool Cascade::held_rows_step(const MatrixXd& M, const VectorXd& e, const Rows& r
     double worst_viol = 0.0;
     signed char worst_side = 0;
     for (int i = 0; i < m; ++i) {
-      const double over = v[i] - rows.hi[i] - tol, under = rows.lo[i] - tol - v[i];
+      const double over = v[i] - rows.hi[i] - kRound, under = rows.lo[i] - kRound - v[i];
       if (over > worst_viol) {
         worst_viol = over;
         worst_row = i;
@@ -762,17 +767,8 @@ void Cascade::finish(CascadeState& st, const std::string& branch) {
     z = st.z;  // nothing left free
   } else {
     const VectorXd zc = st.full ? VectorXd(VectorXd::Zero(n)) : VectorXd(st.z - st.N * (st.N.transpose() * st.z));
-    Rows rows;
-    VectorXd y;
     if (opt.closed_form && certify_all(st, zc)) {
       z = zc;
-    } else if (opt.closed_form && reduced_rows(st, rows) &&
-               held_rows_step(MatrixXd::Identity(st.free_dim(), st.free_dim()),
-                              st.full ? VectorXd(-st.z) : VectorXd(-(st.N.transpose() * st.z)), rows, y) &&
-               certify_all(st, st.full ? VectorXd(st.z + y) : VectorXd(st.z + st.N * y))) {
-      // the minimum-norm point with the binding rows held
-      z = st.full ? VectorXd(st.z + y) : VectorXd(st.z + st.N * y);
-      ++held_;
     } else {
       z = final_qp(st, branch);
     }

@@ -21,6 +21,9 @@ from uvms_wbc.solvers.level import Level
 from uvms_wbc.solvers.qp_pool import QPPool, Workspace
 from uvms_wbc.solvers.transitions import ContinuousSolver
 
+ROUND = 1e-12
+"""Rounding allowance on the relaxed rows above (as the compiled cascade's)."""
+
 
 class CascadeState:
     """What the levels solved so far leave: the current point and the rows that bind the rest.
@@ -291,8 +294,8 @@ class PythonHierarchicalSolver(HierarchicalSolver):
         r = self._rank(sv)
         y0 = np.zeros(d) if r == 0 else Vt[:r].T @ ((U[:, :r].T @ e) / sv[:r])
         v = G @ y0
-        held = np.where(v > hi + tol, 1, np.where(v < lo - tol, -1, 0))
-        for _ in range(4):
+        held = np.where(v > hi, 1, np.where(v < lo, -1, 0))
+        for _ in range(8):
             idx = np.flatnonzero(held)
             k = idx.shape[0]
             if k == 0 or k > d:
@@ -322,7 +325,7 @@ class PythonHierarchicalSolver(HierarchicalSolver):
             lam_tol = 1e-10 * (1.0 + np.abs(lam).max())
             worst_sign = int(idx[np.argmin(signed)]) if signed.min() < -lam_tol else -1
             v = G @ y
-            over, under = v - hi - tol, lo - tol - v
+            over, under = v - hi - ROUND, lo - ROUND - v
             worst_row, worst_side, worst = -1, 0, 0.0
             for i in range(m):  # the first largest violation, as the compiled loop picks it
                 if over[i] > worst:
@@ -366,16 +369,8 @@ class PythonHierarchicalSolver(HierarchicalSolver):
             z = st.z  # nothing left free
         else:
             zc = np.zeros(self.n) if N is None else st.z - N @ (N.T @ st.z)
-            rows = self._reduced_rows(st) if self.closed_form and not self._certify_all(st, zc) else None
-            y = None
-            if rows is not None:
-                d = st.free_dim
-                y = self._held_rows_step(np.eye(d), -(st.z if N is None else N.T @ st.z), rows)
-            if self.closed_form and rows is None:
+            if self.closed_form and self._certify_all(st, zc):
                 z = zc
-            elif y is not None and self._certify_all(st, st.z + (y if N is None else N @ y)):
-                z = st.z + (y if N is None else N @ y)
-                self._held += 1
             else:
                 z = self._final_qp(st, branch)
         st.z = self._clip(z)
@@ -401,7 +396,7 @@ class PythonHierarchicalSolver(HierarchicalSolver):
     def _certify_all(self, st: CascadeState, zc: np.ndarray) -> bool:
         if st.C is not None:
             v = st.C @ zc
-            if (v < st.cl).any() or (v > st.cu).any():  # type: ignore[operator]
+            if (v < st.cl - ROUND).any() or (v > st.cu + ROUND).any():  # type: ignore[operator]
                 return False
         if self._lbt is not None and ((zc < self._lbt).any() or (zc > self._ubt).any()):  # type: ignore[operator]
             return False

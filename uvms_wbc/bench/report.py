@@ -190,9 +190,9 @@ def evaluate_goals(report: dict[str, Any]) -> list[dict[str, Any]]:
         nq = len(report["paper_stack"]["inputs"]["stack_s2"]) + 1
         why = (f"{peer} solves {nq} QPs per step ({t[peer]['median_us'] / nq:.0f} us each, in compiled code), "
                f"while HWBC certified {100 * cf_share:.0f} % of the steps in closed form (no QP) and still "
-               f"spends {hw:.0f} us: its per-level work is Python (an SVD through LAPACK of a few us per level, "
-               "the rest numpy calls on 12-column arrays and interpreter overhead), about as much as a small "
-               "compiled QP costs.")
+               f"spends {hw:.0f} us: the compiled cascade's per-level work (a full LAPACK SVD of a few us per "
+               "equality level, the certificates, the held-row passes where rows bind) plus the Python wrapper "
+               "(stack check, diagnostics), and the steps that still need a QP.")
         goals.append(_goal(f"HWBC >= {factor:g}x faster than {label}", f">= {factor:g}x", ratio, met,
                            f"{ratio:.2f}x instead of {factor:g}x ({factor / ratio:.2f}x short)",
                            f"vs {peer} (fastest agreeing {label}): {t[peer]['median_us']:.0f} us vs HWBC {hw:.0f} us, "

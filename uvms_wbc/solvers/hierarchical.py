@@ -25,9 +25,14 @@ Formulation (our choice; exact up to the tolerances below):
   it lies in every level's relaxed optimal set, which certifies every level at once (a
   relaxation's minimiser that is feasible is a minimiser), and no QP is solved. Otherwise the
   levels are taken one by one: a level whose closed-form point is feasible (or an inequality-only
-  level whose rows the current point satisfies, ``w* = 0``) is certified; the others go to
-  ProxSuite. (While rows keep binding, the whole-chain attempt is skipped for that stack until a
-  level-by-level pass needs no QP again.) With ``closed_form=False`` every level and the final
+  level whose rows the current point satisfies, ``w* = 0``) is certified. An equality-only level
+  whose closed-form point crosses rows above (or bounds) is solved in closed form with those rows
+  held at the bound they cross, a few add/drop passes of an active set (our choice: 8), and
+  certified only if its KKT conditions hold (every row within tolerance, stationarity, every held
+  row's multiplier of the right sign). The others go to ProxSuite. (The final minimum-norm level
+  gets the plain certificate only: our choice, it keeps a QP where the rows above bind there.)
+  While rows keep binding, the whole-chain attempt is skipped for that stack until a level-by-level
+  pass needs neither a QP nor held rows again. With ``closed_form=False`` every level and the final
   minimum-norm level are QPs. Both modes give the same answer (the tests check it).
 - The level QP is posed in the free coordinates, ``zeta = zeta_cur + N y``, over ``x = (y, w_I)``::
 
