@@ -82,6 +82,44 @@ def _paths(hw: HierarchicalSolver, stacks: list) -> dict[str, Any]:
             "qps_per_step_mean": float(np.mean(qps)), "qps_per_step_max": int(max(qps))}
 
 
+BIND_TOL = 1e-6
+"""An inequality row or variable bound within this of a finite bound at HWBC's answer binds there."""
+
+
+def _binds(stack: list, z: np.ndarray, bounds: Any) -> bool:
+    """Does any inequality row of the stack, or any variable bound, hold at HWBC's answer ``z``?"""
+    for lev in stack:
+        if lev.J_ineq is None:
+            continue
+        v = lev.J_ineq @ z
+        if np.any(np.abs(v - lev.lower_ineq) <= BIND_TOL) or np.any(np.abs(v - lev.upper_ineq) <= BIND_TOL):
+            return True
+    if bounds is not None:
+        lb, ub = (np.asarray(b, dtype=float) for b in bounds)
+        return bool(np.any(np.abs(z - lb) <= BIND_TOL) or np.any(np.abs(z - ub) <= BIND_TOL))
+    return False
+
+
+def _split_by_binding(pi: PaperInputs, methods: dict[str, Any], ctx: dict, rounds: int,
+                      budget_s: float | None) -> dict[str, Any]:
+    """The cascade methods timed again, separately on the inputs where rows bind at the answer and on the
+    ones where nothing binds (each group interleaved on its own)."""
+    hw = ctx["hwbc"]
+    binding = [_binds(st, hw.solve(st).zeta, pi.bounds) for st in ctx["stacks"]]
+    out: dict[str, Any] = {}
+    for key, want in (("binding", True), ("nothing_binds", False)):
+        idx = [i for i, b in enumerate(binding) if b == want]
+        if not idx:
+            out[key] = {"inputs": 0}
+            continue
+        timing = interleaved(methods, idx, rounds, seed=3, budget_s=budget_s)
+        out[key] = {"inputs": len(idx),
+                    "timing": {name: timing.stats(name).as_dict() for name in methods},
+                    "ratios_to_hwbc": {name: _ratio(timing, name, "hwbc") for name in methods if name != "hwbc"},
+                    "hwbc_paths": _paths(hw, [ctx["stacks"][i] for i in idx])}
+    return out
+
+
 def _ik_methods(pi: PaperInputs, availability: dict[str, dict[str, Any]]) -> tuple[dict[str, Any], dict]:
     sim = pi.sim
     sc, scene, tasks = sim.scenario, sim.scene, sim.tasks
@@ -127,6 +165,7 @@ def run_paper_stack(pi: PaperInputs, availability: dict[str, dict[str, Any]], ro
         "casadi_cold_recoveries": {name: s.recoveries for name, s in ctx["solvers"].items()
                                    if hasattr(s, "recoveries")},
         "hwbc_paths": _paths(ctx["hwbc"], ctx["stacks"]),
+        "by_binding": _split_by_binding(pi, methods, ctx, rounds, budget_s),
     }
     ik_methods, iks = _ik_methods(pi, availability)
     ik_timing = interleaved(ik_methods, idx, rounds, seed=2, budget_s=budget_s)

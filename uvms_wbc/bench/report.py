@@ -315,6 +315,26 @@ def format_markdown(report: dict[str, Any]) -> str:
         fails = cas["failures"].get(name, 0)
         L.append(f"| {_name(name)} | {_us(st['median_us'])} | {_us(st['iqr_us'])} | {ratio} | {agree} | {fails} |")
     L.append("")
+    split = cas.get("by_binding")
+    if split:
+        L.append("Split by whether an inequality row or a velocity bound holds at HWBC's answer (within "
+                 "1e-6), each group timed on its own:\n")
+        L.append("| method | rows bind: median [us] | x HWBC | nothing binds: median [us] | x HWBC |")
+        L.append("|---|---|---|---|---|")
+        groups = [split["binding"], split["nothing_binds"]]
+        for name in cas["timing"]:
+            cells = []
+            for g in groups:
+                if not g.get("inputs"):
+                    cells += ["-", "-"]
+                    continue
+                r = g["ratios_to_hwbc"].get(name)
+                cells += [_us(g["timing"][name]["median_us"]),
+                          "1" if name == "hwbc" else (_x(r["median"]) if r else "-")]
+            L.append(f"| {_name(name)} | " + " | ".join(cells) + " |")
+        info = [f"{g.get('inputs', 0)} inputs" + (f", HWBC {g['hwbc_paths']['qps_per_step_mean']:.2f} QPs per step"
+                                                  if g.get("inputs") else "") for g in groups]
+        L.append(f"\nRows bind: {info[0]}; nothing binds: {info[1]}.\n")
     ik = ps["ik"]
     L.append("## Weighted IK: OWBC against Pink\n")
     L.append("From the state: observation, task levels and one weighted QP (ours) vs `pink.solve_ik` with "
