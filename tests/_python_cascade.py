@@ -124,19 +124,7 @@ class PythonHierarchicalSolver(HierarchicalSolver):
         *,
         minimum_norm: bool = False,
     ) -> CascadeState:
-        """Solve ``levels`` below the state ``st`` and return the new state (``st`` is left as is).
-
-        With ``minimum_norm`` the final minimum-norm level is solved too, and the new state's ``z``
-        is the answer (clipped to the bounds). ``branch`` names the sequence of stacks these levels
-        belong to; with the level's depth it selects the ProxSuite workspace, so each branch
-        warm-starts from its own past. Used by :mod:`~uvms_wbc.solvers.transitions` to share a
-        solved prefix between the stacks of one transition step.
-
-        Closed-form first: the whole chain of equality relaxations is solved and its end point
-        checked once against every inequality row and bound; a feasible end point certifies every
-        level at once (it lies in every level's relaxed optimal set). Otherwise the levels are
-        solved one by one, each certified or handed to ProxSuite.
-        """
+        """The package's ``advance`` (see its docstring), in Python."""
         cache: list[Any] | None = None
         skip = self._chain_failed.get((branch, st.depth), False)
         if self.closed_form and not skip:
