@@ -46,6 +46,20 @@ if(UVMS_WBC_NATIVE AND UVMS_WBC_HAS_MARCH_NATIVE)
   target_compile_options(_core PRIVATE -march=native)
 endif()
 install(TARGETS _core LIBRARY DESTINATION uvms_wbc)
+
+# The compiled plant uvms_wbc._sim: dynamics on Pinocchio's C++ API (the `pin` wheel's headers and its
+# precompiled library), plant step, velocity controller, thrust allocation, the 1 kHz inner loop. Pinocchio's
+# algorithm headers are in cpp/sim/dynamics.cpp only and its serialization in cpp/sim/model_io.cpp (the two
+# heavy translation units). No -march=native here: the module shares Eigen objects with the wheel's library,
+# which was built without it, and mixed SIMD flags can change their memory layout.
+find_package(pinocchio 4.1.0 EXACT CONFIG REQUIRED)
+nanobind_add_module(_sim NB_STATIC NOMINSIZE cpp/sim/bindings_sim.cpp cpp/sim/dynamics.cpp cpp/sim/model_io.cpp
+  cpp/sim/plant.cpp cpp/sim/velocity_controller.cpp cpp/sim/allocation.cpp cpp/sim/inner_loop.cpp)
+target_link_libraries(_sim PRIVATE pinocchio::pinocchio_default Eigen3::Eigen)
+# Pinocchio's libraries from the environment the module is installed in (site-packages/cmeel.prefix/lib),
+# without importing `pinocchio` first.
+set_target_properties(_sim PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib" BUILD_RPATH_USE_ORIGIN ON)
+install(TARGETS _sim LIBRARY DESTINATION uvms_wbc)
 # The robot models and the example scripts ship inside the package (found as uvms_wbc/_models by
 # uvms_wbc.package_data and as uvms_wbc/_examples by `uvms-wbc examples`).
 install(DIRECTORY models/ DESTINATION uvms_wbc/_models)

@@ -46,6 +46,9 @@ cannot make (the ``M_qv e_v`` coupling), and the integral cannot wind up on the 
 (With the vehicle gains equal on its six components, the default; a Euclidean projection of the velocity
 error would instead mix the roll rate into the sway request through ``U``'s force components.) A fully
 actuated vehicle skips the projection: its arithmetic is unchanged.
+
+The law runs compiled (:mod:`uvms_wbc._sim`: the model terms on Pinocchio's C++ API, the allocation of
+:meth:`~uvms_wbc.model.ThrusterSet.allocate`); this class holds its settings and wraps it.
 """
 
 from __future__ import annotations
@@ -54,9 +57,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uvms_wbc.exceptions import ParameterError
+from uvms_wbc import _sim
+from uvms_wbc.exceptions import ParameterError, ThrusterAllocationError
 from uvms_wbc.model.robot import UVMS
 from uvms_wbc.model.thrusters import Allocation
+from uvms_wbc.sim.compiled import compiled_dynamics, joint_friction
 
 
 @dataclass(frozen=True)
@@ -78,14 +83,8 @@ class VelocityController:
         if model.thrusters is None:
             raise ParameterError("the velocity controller needs thrusters: give [thrusters] in the parameter file")
         nv = model.nv
-        # None on a fully actuated vehicle: no projection, the rank-6 arithmetic as it always was
-        self._unactuated = None if model.thrusters.fully_actuated else model.thrusters.unactuated_basis
-        self._reach: np.ndarray | None = None      # M_vv^-1 U at the last model evaluation
         w = np.concatenate([np.full(6, omega), np.full(nv - 6, omega_joints)])
-        self._omega_q = float(omega_joints)
         self.model = model
-        self._model0 = model.with_options(friction=False)
-        self._friction = model.joint_friction if model.friction_enabled else np.zeros(model.n_joints)
         self.kp = np.broadcast_to(np.asarray(2.0 * w if kp is None else kp, float), (nv,)).copy()
         self.ki = np.broadcast_to(np.asarray(w**2 if ki is None else ki, float), (nv,)).copy()
         if np.any(self.kp < 0) or np.any(self.ki < 0):
@@ -93,40 +92,34 @@ class VelocityController:
         if int(model_every) < 1:
             raise ParameterError(f"model_every must be >= 1, got {model_every}")
         self.model_every = int(model_every)   # evaluate M^, n^_0 every this many steps, hold them between
-        self._calls = 0
-        self._terms: tuple[np.ndarray, np.ndarray] | None = None
-        self.integral = np.zeros(nv)
-        self._eff_lo = model.bounds.effort_lower[6:]
-        self._eff_hi = model.bounds.effort_upper[6:]
+        thrusters = model.thrusters
+        # no columns on a fully actuated vehicle: no projection, the rank-6 arithmetic as it always was
+        unactuated = np.zeros((6, 0)) if thrusters.fully_actuated else thrusters.unactuated_basis
+        self.dynamics = compiled_dynamics(model, friction=False)    # M^, n^_0; its friction vector is F^
+        self.core = _sim.VelocityController(self.dynamics, thrusters.compiled, self.kp, self.ki, float(omega_joints),
+                                            joint_friction(model), np.ascontiguousarray(unactuated),
+                                            model.bounds.effort_lower[6:], model.bounds.effort_upper[6:],
+                                            self.model_every)
+
+    @property
+    def integral(self) -> np.ndarray:
+        """(nv,) the integral of the velocity error (a copy)."""
+        return self.core.integral
+
+    @integral.setter
+    def integral(self, value: np.ndarray) -> None:
+        self.core.integral = np.asarray(value, float)
 
     def reset(self) -> None:
         """Forget the integral and the cached model terms (a new run)."""
-        self.integral[:] = 0.0
-        self._calls, self._terms = 0, None
-
-    def _actuated_part(self, M: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """``x - M_vv^-1 U U^T M_vv x``: the vehicle velocity ``x`` (6,) without the directions that only the
-        unactuated wrenches could change."""
-        return x - self._reach @ (self._unactuated.T @ (M[:6, :6] @ x))
+        self.core.reset()
 
     def step(self, q: np.ndarray, v: np.ndarray, zeta_ref: np.ndarray, dt: float) -> ControlOutput:
         """The generalized forces for one control period ``dt`` [s]."""
-        e = zeta_ref - v
-        if self._calls % self.model_every == 0 or self._terms is None:
-            self._terms = self._model0._dynamics(q, v)   # q, v come from the plant: valid by construction
-            if self._unactuated is not None:
-                self._reach = np.linalg.solve(self._terms[0][:6, :6], self._unactuated)
-        self._calls += 1
-        M, n0 = self._terms
-        trial = self.integral + e * dt
-        if self._unactuated is not None:
-            e[:6] = self._actuated_part(M, e[:6])
-            trial[:6] = self._actuated_part(M, trial[:6])
-        tau_req = M @ (self.kp * e + self.ki * trial) + n0
-        tau_req[6:] += self._friction * (zeta_ref[6:] + self._omega_q * trial[6:])
-        alloc = self.model.thrusters.allocate(tau_req[:6])
-        tau_q = np.clip(tau_req[6:], self._eff_lo, self._eff_hi)
-        saturated = np.concatenate([np.full(6, alloc.any_saturated), tau_q != tau_req[6:]])
-        self.integral = np.where(saturated, self.integral, trial)
-        tau = np.concatenate([alloc.wrench, tau_q])
-        return ControlOutput(tau, tau_req, alloc.thrust, alloc, saturated)
+        ok, tau, tau_req, thrust, thrust_sat, saturated = self.core.step(q, v, zeta_ref, float(dt))
+        if not ok:
+            raise ThrusterAllocationError("thrust allocation did not converge")
+        wrench = tau[:6].copy()
+        alloc = Allocation(thrust, wrench, tau_req[:6].copy(), thrust_sat,
+                           float(np.linalg.norm(wrench - tau_req[:6])))
+        return ControlOutput(tau, tau_req, thrust, alloc, saturated)

@@ -11,7 +11,8 @@ Allocation is the bounded least-squares problem
 solved exactly. First the cheap path: ``u = B^+ tau`` (``B^-1`` when B is square and invertible, else the
 minimum-norm pseudo-inverse), the unconstrained optimum, is the answer when it respects the limits. Otherwise
 the bounded problem goes to an active-set solver (bounded-variable least squares, Stark and Parker 1995:
-exact after finitely many active-set changes, no iteration cap reached on these few-variable problems); the
+exact after finitely many active-set changes, no iteration cap reached on these few-variable problems; compiled,
+with the initialisation and stopping rules of scipy's ``lsq_linear(method="bvls")``); the
 ``eps`` term picks the least-effort answer when thrusters are redundant. The result reports which
 thrusters saturated; its ``wrench`` is what the thrusts deliver, ``B u``, never the request.
 """
@@ -21,8 +22,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linprog, lsq_linear
+from scipy.optimize import linprog
 
+from uvms_wbc import _sim
 from uvms_wbc.exceptions import ThrusterAllocationError
 from uvms_wbc.model.parameters import ThrusterLayout
 from uvms_wbc.validation import as_vector
@@ -30,7 +32,7 @@ from uvms_wbc.validation import as_vector
 _EPS = 1e-9           # regularisation of the bounded least squares (a unique, least-effort answer)
 _SAT_TOL = 1e-6       # [N] a command this close to a limit counts as saturated
 _RANK_TOL = 1e-9      # a singular value of B below this times the largest counts as zero
-_BVLS_TOL = 1e-12     # KKT tolerance of the active-set solver (relative, scipy's definition)
+_BVLS_TOL = 1e-12     # optimality tolerance of the active-set solver (scipy's definition)
 _BVLS_MAX_ITER = 1000  # far above what k <= ~20 variables need: active-set changes are finite
 
 
@@ -80,7 +82,9 @@ class ThrusterSet:
         self._square = self.count == 6 and self.rank == 6
         self._inverse = (np.linalg.inv(self.matrix) if self._square
                          else np.linalg.pinv(self.matrix, rcond=_RANK_TOL))
-        self._augmented = np.vstack([self.matrix, np.sqrt(_EPS) * np.eye(self.count)])
+        # the allocation, compiled: B^+ within the limits, else the bounded least squares (C++ BVLS)
+        self.compiled = _sim.Allocator(self.matrix, self._inverse, self.min_thrust, self.max_thrust, _EPS, _SAT_TOL,
+                                       _BVLS_TOL, _BVLS_MAX_ITER)
 
     @property
     def fully_actuated(self) -> bool:
@@ -137,22 +141,11 @@ class ThrusterSet:
         return float(res.x[-1])
 
     def allocate(self, wrench: np.ndarray) -> Allocation:
-        """Thruster commands for the requested body wrench (6,) in B, within the limits."""
+        """Thruster commands for the requested body wrench (6,) in B, within the limits (compiled:
+        :attr:`compiled`)."""
         tau = as_vector(wrench, 6, "wrench")
-        u = self._inverse @ tau
-        if np.all(u <= self.max_thrust) and np.all(u >= self.min_thrust):
-            achieved = self.matrix @ u
-            return Allocation(u, achieved, tau, np.zeros(self.count, bool), float(np.linalg.norm(achieved - tau)))
-        u = self._bounded_least_squares(tau)
+        u, sat, converged = self.compiled.allocate(tau)
+        if not converged:
+            raise ThrusterAllocationError(f"thrust allocation did not converge in {_BVLS_MAX_ITER} active-set changes")
         achieved = self.matrix @ u
-        sat = (u >= self.max_thrust - _SAT_TOL) | (u <= self.min_thrust + _SAT_TOL)
         return Allocation(u, achieved, tau, sat, float(np.linalg.norm(achieved - tau)))
-
-    def _bounded_least_squares(self, tau: np.ndarray) -> np.ndarray:
-        """The exact optimum of the regularised bounded least squares (active-set BVLS)."""
-        b = np.concatenate([tau, np.zeros(self.count)])
-        res = lsq_linear(self._augmented, b, bounds=(self.min_thrust, self.max_thrust), method="bvls",
-                         tol=_BVLS_TOL, max_iter=_BVLS_MAX_ITER)
-        if res.status < 1:
-            raise ThrusterAllocationError(f"thrust allocation did not converge: {res.message}")
-        return np.clip(res.x, self.min_thrust, self.max_thrust)

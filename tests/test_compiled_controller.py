@@ -1,0 +1,93 @@
+"""The compiled velocity controller and thrust allocation against the Python they replaced
+(tests/_python_velocity_controller.py, tests/_python_allocation.py: scipy's BVLS): allocations of saturated
+requests equal to ~1e-12 and meeting the optimality conditions, and closed-loop control sequences equal to
+1e-12 step by step, for the paper's thrusters (rank 6) and the Falcon's (rank 4)."""
+
+import numpy as np
+import pytest
+from _python_allocation import python_allocate
+from _python_plant import PythonPlant
+from _python_velocity_controller import PythonVelocityController
+from scipy.optimize import lsq_linear
+from test_allocation import FALCON_URDF, assert_bounded_least_squares_optimum
+
+from uvms_wbc import _sim
+from uvms_wbc.control import VelocityController, perturbed_model
+from uvms_wbc.model import load_uvms, model_dir
+
+
+@pytest.fixture(scope="module")
+def falcon():
+    return load_uvms(FALCON_URDF, model_dir() / "falcon_bravo7.toml")
+
+
+def test_bounded_least_squares_equals_scipy_on_random_boxes():
+    rng = np.random.default_rng(5)
+    active = 0
+    for _ in range(200):
+        m, n = int(rng.integers(3, 12)), int(rng.integers(2, 9))
+        A = rng.normal(size=(m + n, n))
+        A[m:] = 1e-3 * np.eye(n)              # full column rank, like the allocation's regularised map
+        b = rng.normal(size=m + n) * 10.0
+        lo, hi = -rng.uniform(0.1, 2.0, n), rng.uniform(0.1, 2.0, n)
+        ref = lsq_linear(A, b, bounds=(lo, hi), method="bvls", tol=1e-12, max_iter=1000)
+        x, status, _, optimality = _sim.bounded_least_squares(A, b, lo, hi, 1e-12, 1000)
+        assert status >= 1 and status == ref.status
+        assert status != 1 or optimality < 1e-12
+        np.testing.assert_allclose(x, ref.x, rtol=0, atol=1e-11)
+        active += int(np.sum((x <= lo) | (x >= hi)))
+    assert active > 100            # the bounds did bind
+
+
+@pytest.mark.parametrize("which", ["paper", "falcon"])
+def test_saturated_allocations_equal_scipy_s_and_are_optimal(robot, falcon, which):
+    t = (robot if which == "paper" else falcon).thrusters
+    rng = np.random.default_rng(11)
+    scale = float(np.abs(np.concatenate([t.min_thrust, t.max_thrust])).max())
+    # rank < 6: the regularisation eps = 1e-9 alone fixes the thrust along B's null space, a condition number
+    # of ~1e9 there, so any solver's thrust is determined only to ~1e-8 of its scale (scipy's and this one are
+    # then both ~1e-8 off the exact optimum, computed in rational arithmetic while writing this test); the
+    # wrench they deliver is not affected
+    tol = 1e-12 if t.rank == 6 else 1e-8
+    saturated = 0
+    for _ in range(100):
+        tau = rng.normal(size=6) * rng.uniform(0.5, 4.0) * np.abs(t.axis_capability()).clip(1.0)
+        got, ref = t.allocate(tau), python_allocate(t, tau)
+        np.testing.assert_allclose(got.thrust, ref.thrust, rtol=0, atol=tol * scale)
+        np.testing.assert_array_equal(got.saturated, ref.saturated)
+        np.testing.assert_allclose(got.wrench, ref.wrench, rtol=0, atol=1e-11 * scale)
+        assert_bounded_least_squares_optimum(t, tau, got.thrust)
+        saturated += got.any_saturated
+    assert saturated > 50
+
+
+def _compare_closed_loop(model, plant_robot, steps, model_every, ref_scale):
+    new = VelocityController(model, model_every=model_every)
+    old = PythonVelocityController(model, model_every=model_every)
+    plant = PythonPlant(plant_robot, plant_robot.configuration(position=[0, 0, 2.0]), np.zeros(plant_robot.nv))
+    rng = np.random.default_rng(2)
+    ref0 = rng.normal(size=model.nv) * ref_scale
+    saturated = 0
+    for k in range(steps):
+        ref = ref0 * np.sin(2e-3 * k + 0.3)
+        a = new.step(plant.q, plant.v, ref, 1e-3)
+        b = old.step(plant.q, plant.v, ref, 1e-3)
+        scale = max(1.0, float(np.abs(b.tau_requested).max()))
+        np.testing.assert_allclose(a.tau_requested, b.tau_requested, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(a.tau, b.tau, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(a.thrust, b.thrust, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_array_equal(a.saturated, b.saturated)
+        np.testing.assert_allclose(new.integral, old.integral, rtol=0, atol=1e-13)
+        saturated += bool(a.saturated[:6].any())
+        plant.step(b.tau, lambda r, vv: np.zeros(6), 1e-3)
+    return saturated
+
+
+@pytest.mark.parametrize("model_every", [1, 4])
+def test_controller_equals_the_python_law_on_the_paper_robot(robot, model_every):
+    model = perturbed_model(robot, 0.1, seed=3)
+    assert _compare_closed_loop(model, robot, 600, model_every, 0.6) > 50       # saturation and anti-windup hit
+
+
+def test_controller_equals_the_python_law_on_a_rank_4_vehicle(falcon):
+    assert _compare_closed_loop(falcon, falcon, 600, 1, 0.4) > 20
