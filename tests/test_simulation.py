@@ -156,15 +156,15 @@ def test_the_contact_change_of_sec_5_2_acts_during_the_run(tmp_path):
 def test_an_unexpected_error_still_leaves_a_run_file_marked_incomplete(tmp_path, monkeypatch):
     sim = Simulation(load_scenario("transition"), "hwbc", duration=2.0)
     calls = {"n": 0}
-    original = sim.velocity.step
+    original = sim.wbc.step       # the 1 kHz steps run compiled: interrupt the 100 Hz stack step after 0.5 s
 
     def failing(*args, **kwargs):
         calls["n"] += 1
-        if calls["n"] > 500:
+        if calls["n"] > 50:
             raise KeyboardInterrupt
         return original(*args, **kwargs)
 
-    monkeypatch.setattr(sim.velocity, "step", failing)
+    monkeypatch.setattr(sim.wbc, "step", failing)
     with pytest.raises(KeyboardInterrupt):
         sim.run(tmp_path)
     run = load_run(tmp_path)

@@ -126,6 +126,15 @@ class ForceSensor:
             y = self._state.copy()
         return float(y) if y.ndim == 0 else y
 
+    def standard_normals(self, count: int) -> np.ndarray:
+        """The next ``count`` draws of the noise generator, as :meth:`measure` would take them one per scalar
+        sample (none, and the generator untouched, when the sensor has no noise): for a caller that applies
+        ``y = f + sigma w`` itself (the compiled inner loop). One block draw gives the numbers of ``count``
+        scalar draws."""
+        if self._sigma == 0.0:
+            return np.zeros(0)
+        return self._rng.standard_normal(int(count))
+
     def reset(self) -> None:
         """Forget the filter state and restart the noise sequence from the seed."""
         self._rng = np.random.default_rng(self._seed)

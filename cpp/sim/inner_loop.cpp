@@ -105,12 +105,14 @@ LoopReport InnerLoop::advance(long k0, long k1, long total, const Eigen::VectorX
     f_d[1] = amplitude_ * std::sin(frequency_ * t);
     f_d[2] = amplitude_ * std::cos(frequency_ * t);
     plant_.step(last.tau, f_d, dt_);
-    rep.plant_s += seconds(a, Clock::now());
     if (!plant_.finite()) {
+      rep.plant_s += seconds(a, Clock::now());
       rep.status = 1;
       rep.next_step = k + 1;
       break;
     }
+    if (k + 1 < total) plant_.prepare();   // the next step's dynamics (its sensor sample reads their frames)
+    rep.plant_s += seconds(a, Clock::now());
     if (k + 1 < total) {
       const auto b = Clock::now();
       if (begin_step(k + 1, noise, count, used)) rep.contact_change = k + 1;

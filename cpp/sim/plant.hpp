@@ -39,9 +39,10 @@ class Plant {
   ContactPlane contact;
   Integrator method;
   double thruster_lag;
+  // The dynamics and frames at the current state (once per state: the next step and contact_force reuse them).
+  void prepare();
 
  private:
-  void prepare();                                  // dynamics and frames at the current state
   void evaluate(const Eigen::VectorXd& q, const Eigen::VectorXd& v);   // the same at any state
   Vector6 contact_wrench(const Eigen::VectorXd& v) const;   // on E's origin, in I, from the frames
   Eigen::VectorXd accel(const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Eigen::VectorXd& tau,

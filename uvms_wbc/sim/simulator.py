@@ -25,6 +25,7 @@ lost from view, or a failed solve; the run file keeps every row recorded until t
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,16 +33,16 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from uvms_wbc import __version__
+from uvms_wbc import __version__, _sim
+from uvms_wbc.contact import ContactPlane
 from uvms_wbc.control import VelocityController, perturbed_model
 from uvms_wbc.control.modes import mode as as_mode
 from uvms_wbc.control.whole_body import ACTUATION, WholeBodyController
-from uvms_wbc.exceptions import ParameterError, UvmsWbcError
+from uvms_wbc.exceptions import ParameterError, ThrusterAllocationError, UvmsWbcError
 from uvms_wbc.force_sensor import ForceSensor
 from uvms_wbc.model import UVMS, load_uvms
 from uvms_wbc.observation import KinematicObservation, KinematicObserver
 from uvms_wbc.scene import Scene
-from uvms_wbc.sim.disturbance import paper_disturbance
 from uvms_wbc.sim.metrics import force_metrics, rmse
 from uvms_wbc.sim.plant import Plant
 from uvms_wbc.sim.recorder import RunRecorder
@@ -52,6 +53,7 @@ from uvms_wbc.vision import TargetNotVisibleError
 ZETA_DECIMALS = 10
 PHASES = ("steady", "insert", "remove", "swap", "direct")
 STATUS = {"solved": 0, "inaccurate": 1, "fallback": 2}
+_NO_DRAWS = np.zeros(0)
 
 
 class SimulationError(UvmsWbcError):
@@ -146,8 +148,10 @@ class Simulation:
             lag = thrusters.layout.time_constant if thrusters is not None else 0.0
         self.plant = Plant(self.robot, q0, np.zeros(self.robot.nv), rates.integrator, thruster_lag=lag)
         # wall time by stage [s]: observation (kinematics, vision), solver (task levels + whole-body solve),
-        # controller (velocity controller + allocation), integration (plant dynamics, contact, step)
-        self.timing = {"model": 0.0, "solver": 0.0, "controller": 0.0, "integration": 0.0}
+        # controller (velocity controller + allocation), integration (plant dynamics, contact, step), sensor
+        # (true contact force + noise + filter), record (the rows, the bounds check)
+        self.timing = {"model": 0.0, "solver": 0.0, "controller": 0.0, "integration": 0.0, "sensor": 0.0,
+                       "record": 0.0}
 
     # ------------------------------------------------------------------ set-up
     def _make_scene(self) -> Scene:
@@ -270,9 +274,44 @@ class Simulation:
             self.wbc.swap(event.tasks[0], event.tasks[1], t, event.duration)
 
     # ------------------------------------------------------------------ the loop
+    def _inner_loop(self) -> _sim.InnerLoop:
+        """The compiled steps between two stack updates, on the plant's and the velocity controller's cores."""
+        A, w = self.scenario.plant.disturbance
+        loop = _sim.InnerLoop(self.plant.core, self.velocity.core, self.dt, self.every_control, self.every_record,
+                              float(A), float(w))
+        if self.scene is not None:
+            c = self.scene.contact
+            self.plant.core.set_contact(True, c.point_I, c.normal_I, c.stiffness, c.damping)
+            s = self.sensor
+            loop.set_sensor(True, s.noise_std, s.alpha is not None, s.alpha or 0.0)
+        return loop
+
+    def _contact_change_step(self, steps: int) -> int:
+        """The first step ``k`` with ``k dt >= `` the contact change's time (-1: none within the run)."""
+        time_ = self.scenario.contact_change.time
+        k = max(0, math.ceil(time_ / self.dt) - 1)
+        while k > 0 and (k - 1) * self.dt >= time_:
+            k -= 1
+        while k < steps and k * self.dt < time_:
+            k += 1
+        return k if k < steps else -1
+
+    def _noise(self, first: int, last: int) -> np.ndarray:
+        """The sensor's noise draws for its samples at the control steps ``first`` .. ``last`` (inclusive)."""
+        if self.sensor is None or last < first:
+            return _NO_DRAWS
+        ec = self.every_control
+        count = last // ec - (first - 1) // ec if first > 0 else last // ec + 1
+        return self.sensor.standard_normals(count)
+
     def run(self, out_dir: str | Path | None = None, progress: bool = False) -> RunResult:
         """Run; with ``out_dir``, write ``run.h5`` and ``metrics.json`` there (incrementally). The result holds
-        every recorded channel as arrays either way."""
+        every recorded channel as arrays either way.
+
+        Between two stack updates the plant steps run compiled, as one call (:class:`uvms_wbc._sim.InnerLoop`:
+        force sensor samples, velocity controller with allocation, plant steps with the contact and ``f_d(t)``,
+        the finiteness check, the rows to record); the stack step, the events, the bounds check and the recording
+        are Python's, at the stack rate."""
         sc, scene, plant, robot = self.scenario, self.scene, self.plant, self.robot
         steps = round(self.duration / self.dt)
         out = Path(out_dir) if out_dir is not None else None
@@ -281,71 +320,76 @@ class Simulation:
         self._memory: dict[str, list] = {k: [] for k in ("t", "force", "errors", "residual")}
         events: list[dict] = []
         pending = list(sc.stack.events)
-        changed = sc.contact_change is None or scene is None
         t_insert = 0.0 if self._force_task in sc.stack.initial else float("nan")
         zeta_ref = np.zeros(robot.nv)
-        f_meas = f_true = 0.0
         wbc_out = None
-        ctrl = None
-        A, w = sc.plant.disturbance
+        loop = self._inner_loop()
+        change = sc.contact_change if scene is not None else None
+        if change is not None:
+            after = ContactPlane(scene.contact.point_I, scene.contact.normal_I, scene.contact.stiffness,
+                                 scene.contact.damping)
+            change.apply(after)
+            loop.schedule_contact_change(self._contact_change_step(steps), after.point_I, after.stiffness,
+                                         after.damping)
         bar = _progress(steps, f"{sc.name}/{self.controller}") if progress else None
         wall_start = time.perf_counter()
         reason, complete = "finished", True
+        k = 0
         try:
-            for k in range(steps):
-                t = k * self.dt
+            if steps > 0 and loop.begin_step(0, self._noise(0, 0)):
+                self._contact_changed(0, events)
+            for k0 in range(0, steps, self.every_stack):
+                k = k0
+                t = k0 * self.dt
                 q, v = plant.q, plant.v
-                if not changed and t >= sc.contact_change.time:
-                    c = sc.contact_change
-                    c.apply(scene.contact)
-                    events.append({"t": t, "what": f"contact change: x_e = {c.x_e} m, k_e = {c.stiffness} N/m"})
-                    changed = True
-                if scene is not None and k % self.every_control == 0:
-                    f_true = scene.contact_force(q, v)
-                    f_meas = float(self.sensor.measure(f_true))
-                fresh = None                      # this step's observation, if the stack ran
-                if k % self.every_stack == 0:
-                    t0 = time.perf_counter()
-                    try:
-                        obs = self.observe(q, v, f_meas)
-                    except TargetNotVisibleError as exc:
-                        raise SimulationError(f"t = {t:.3f} s: target lost from view: {exc}") from exc
-                    t1 = time.perf_counter()
-                    while pending:
-                        due, detail = self._due(pending[0], obs, t)
-                        if not due:
-                            break
-                        event = pending.pop(0)
-                        self._apply(event, t)
-                        if event.action == "add" and event.tasks[0] == self._force_task and np.isnan(t_insert):
-                            t_insert = t
-                        events.append({"t": t, "what": event.label + detail})
-                    fresh = obs
-                    wbc_out = self.wbc.step(t, obs)
-                    # quantized to 1e-10 (far below the solver's tolerance): vectorised kernels leave
-                    # last-bit differences that depend on memory alignment, and a chaotic closed loop
-                    # grows them; on this grid a seed reproduces its run file bit for bit
-                    zeta_ref = np.round(wbc_out.zeta, ZETA_DECIMALS)
-                    t2 = time.perf_counter()
-                    self.timing["model"] += t1 - t0
-                    self.timing["solver"] += t2 - t1
-                if k % self.every_control == 0:
-                    t0 = time.perf_counter()
-                    ctrl = self.velocity.step(q, v, zeta_ref, self.every_control * self.dt)
-                    self.timing["controller"] += time.perf_counter() - t0
-                if k % self.every_record == 0:
-                    self._record(recorder, t, q, v, zeta_ref, ctrl, f_true, f_meas, wbc_out, fresh)
+                f_meas = loop.force[1]
                 t0 = time.perf_counter()
-                f_d = paper_disturbance(t, A, w)
-                if scene is not None:
-                    plant.step(ctrl.tau, lambda robot, vv, f_d=f_d: scene.contact_wrench_from_data(robot, vv) + f_d,
-                               self.dt)
-                else:
-                    plant.step(ctrl.tau, lambda robot, vv, f_d=f_d: f_d, self.dt)
-                self.timing["integration"] += time.perf_counter() - t0
-                self._check(t + self.dt, full=(k + 1) % self.every_stack == 0)
-                if bar is not None and k % 100 == 0:
-                    bar.update(min(100, steps - k))
+                try:
+                    obs = self.observe(q, v, f_meas)
+                except TargetNotVisibleError as exc:
+                    raise SimulationError(f"t = {t:.3f} s: target lost from view: {exc}") from exc
+                t1 = time.perf_counter()
+                while pending:
+                    due, detail = self._due(pending[0], obs, t)
+                    if not due:
+                        break
+                    event = pending.pop(0)
+                    self._apply(event, t)
+                    if event.action == "add" and event.tasks[0] == self._force_task and np.isnan(t_insert):
+                        t_insert = t
+                    events.append({"t": t, "what": event.label + detail})
+                wbc_out = self.wbc.step(t, obs)
+                # quantized to 1e-10 (far below the solver's tolerance): vectorised kernels leave
+                # last-bit differences that depend on memory alignment, and a chaotic closed loop
+                # grows them; on this grid a seed reproduces its run file bit for bit
+                zeta_ref = np.round(wbc_out.zeta, ZETA_DECIMALS)
+                t2 = time.perf_counter()
+                self.timing["model"] += t1 - t0
+                self.timing["solver"] += t2 - t1
+                k1 = min(k0 + self.every_stack, steps)
+                block = loop.advance(k0, k1, steps, zeta_ref, self._noise(k0 + 1, min(k1, steps - 1)))
+                t3 = time.perf_counter()
+                self.timing["controller"] += block["controller_s"]
+                self.timing["integration"] += block["plant_s"]
+                self.timing["sensor"] += block["sensor_s"]
+                for i, kr in enumerate(block["steps"]):
+                    self._record(recorder, int(kr) * self.dt, block["q"][i], block["v"][i], zeta_ref,
+                                 block["tau"][i], block["thrust"][i], float(block["force_true"][i]),
+                                 float(block["force_measured"][i]), float(block["force_raw"][i]), wbc_out,
+                                 obs if kr == k0 else None)
+                if block["contact_change"] >= 0:
+                    self._contact_changed(int(block["contact_change"]), events)
+                if block["status"] == 1:
+                    k = int(block["next_step"]) - 1
+                    raise SimulationError(f"t = {k * self.dt + self.dt:.3f} s: the state is not finite (diverged)")
+                if block["status"] == 2:
+                    k = int(block["next_step"])
+                    raise ThrusterAllocationError("thrust allocation did not converge")
+                if k1 % self.every_stack == 0:
+                    self._check((k1 - 1) * self.dt + self.dt)
+                self.timing["record"] += time.perf_counter() - t3
+                if bar is not None:
+                    bar.update(k1 - k0)
         except UvmsWbcError as exc:     # a named failure: stop, keep the rows, say why
             complete, reason = False, str(exc)
             if isinstance(exc, SimulationError):
@@ -368,6 +412,12 @@ class Simulation:
             self.arrays = {name: np.asarray(rows) for name, rows in self._rows.items()}
         return RunResult(out, metrics, complete, reason, self.arrays)
 
+    def _contact_changed(self, k: int, events: list[dict]) -> None:
+        """The compiled loop changed the contact at the start of step ``k``: the scene's wall follows."""
+        c = self.scenario.contact_change
+        c.apply(self.scene.contact)
+        events.append({"t": k * self.dt, "what": f"contact change: x_e = {c.x_e} m, k_e = {c.stiffness} N/m"})
+
     def _check(self, t: float, full: bool = True) -> None:
         """Divergence every step; the bounds (which need Euler angles) when ``full`` (at the stack rate)."""
         q, v = self.plant.q, self.plant.v
@@ -382,7 +432,7 @@ class Simulation:
         if bad:
             raise SimulationError(f"t = {t:.3f} s: bounds exceeded: {', '.join(bad)}")
 
-    def _record(self, recorder, t, q, v, zeta_ref, ctrl, f_true, f_meas, wbc_out, obs=None) -> None:
+    def _record(self, recorder, t, q, v, zeta_ref, tau, thrust, f_true, f_meas, f_raw, wbc_out, obs=None) -> None:
         """One row; ``obs`` is this step's observation when the stack ran (its kinematics are reused)."""
         robot = self.robot
         if obs is None:
@@ -412,14 +462,14 @@ class Simulation:
         self._memory["force"].append(f_true)
         self._memory["errors"].append(errors)
         self._memory["residual"].append(residual)
-        row = dict(t=t, q=q, v=v, zeta_ref=zeta_ref, tau=ctrl.tau, thrust=ctrl.thrust,
+        row = dict(t=t, q=q, v=v, zeta_ref=zeta_ref, tau=tau, thrust=thrust,
                    alpha=wbc_out.alpha if wbc_out is not None else np.nan, quat_ee=[quat.w, quat.x, quat.y, quat.z],
                    p_ee=ee.translation, level_residual=residual, level_status=status, level_position=position,
                    phase=PHASES.index(wbc_out.phase) if wbc_out is not None and wbc_out.phase in PHASES else 0)
         if self.scene is not None:
             s_ref = self._features_reference(t)
             quat_ref = self._ee_quaternion_reference(t)
-            row.update(s=obs.s, s_ref=s_ref, force_true=f_true, force_measured=f_meas, force_raw=self.sensor.raw,
+            row.update(s=obs.s, s_ref=s_ref, force_true=f_true, force_measured=f_meas, force_raw=f_raw,
                        force_ref=self.force_ref,
                        quat_ee_ref=quat_ref, p_tool=obs.position(robot.tool_frame_id),
                        p_tool_ref=self._tool_reference(s_ref, quat_ref))
