@@ -104,3 +104,14 @@ def test_interleaved_timing_and_fit():
     assert "bad" in t.failures and "boom" in t.failures["bad"]
     fit = fit_power_law([1, 2, 4, 8], [3.0, 6.0, 12.0, 24.0])
     assert fit["exponent"] == pytest.approx(1.0)
+
+
+def test_closed_loop_stage_times_per_simulated_ms_add_up_to_the_wall_time():
+    from uvms_wbc.bench.closed_loop import stage_split, stage_us_per_ms
+
+    metrics = {"duration": 2.0, "wall_time": 0.5, "timing": {"solver": 0.2, "integration": 0.1, "controller": 0.05}}
+    per_ms = stage_us_per_ms(metrics)
+    assert per_ms["solver"] == pytest.approx(100.0)          # 0.2 s over 2000 simulated ms
+    assert sum(per_ms.values()) == pytest.approx(1e6 * 0.5 / 2000.0)
+    assert stage_split(metrics)["other"] == pytest.approx(0.3)
+    assert stage_us_per_ms({"duration": 0.0, "wall_time": 1.0}) == {}

@@ -18,6 +18,10 @@ from typing import Any
 from uvms_wbc.bench.memory import own_peak_rss_bytes, run_measured
 
 SCENARIOS = ("fixed-contact", "moving-contact", "gain-study", "transition")
+STAGES = ("model", "solver", "controller", "integration", "sensor", "record")
+"""The simulator's timers (:attr:`uvms_wbc.sim.simulator.Simulation.timing`): observation, task levels and
+whole-body solve (100 Hz, Python); velocity controller with allocation, plant dynamics with contact and step,
+force sensor (1 kHz, compiled); the rows and the bounds check (100 Hz, Python). ``other``: the rest of the loop."""
 """The paper's scenarios (Secs. 5.1 to 5.4); ``moving-contact`` is Sec. 5.2."""
 SEC_5_2 = "moving-contact"
 
@@ -54,6 +58,18 @@ def stage_split(metrics: dict[str, Any]) -> dict[str, float]:
     return split
 
 
+def stage_us_per_ms(metrics: dict[str, Any]) -> dict[str, float]:
+    """Wall time per simulated millisecond [us] by stage (``other``: the loop's time outside the timers)."""
+    simulated_ms = 1e3 * float(metrics.get("duration") or 0.0)
+    wall = float(metrics.get("wall_time") or 0.0)
+    if simulated_ms <= 0.0 or wall <= 0.0:
+        return {}
+    timing = {k: float(v) for k, v in (metrics.get("timing") or {}).items()}
+    out = {k: 1e6 * v / simulated_ms for k, v in timing.items()}
+    out["other"] = max(0.0, 1e6 * (wall - sum(timing.values())) / simulated_ms)
+    return out
+
+
 def run_closed_loop(quick: bool, quick_duration: float = 3.0) -> dict[str, Any]:
     """Every paper scenario once (``quick``: ``quick_duration`` s each), and the setup-only memory baseline."""
     runs = {}
@@ -61,6 +77,7 @@ def run_closed_loop(quick: bool, quick_duration: float = 3.0) -> dict[str, Any]:
         m = run_scenario(name, quick_duration if quick else None)
         if "wall_time" in m:
             m["stage_split"] = stage_split(m)
+            m["stage_us_per_ms"] = stage_us_per_ms(m)
         runs[name] = m
     baseline = run_scenario(SEC_5_2, setup_only=True)
     return {"quick": quick, "duration_note": f"{quick_duration:g} s of each scenario (quick run)" if quick

@@ -228,12 +228,11 @@ def evaluate_goals(report: dict[str, Any]) -> list[dict[str, Any]]:
         run = cl["runs"].get("moving-contact", {})
         rtf = run.get("real_time_factor")
         if rtf is not None:
-            split = run.get("stage_split", {})
-            top = sorted(split.items(), key=lambda kv: -kv[1])
-            why = ("the plant (1 kHz, hydrodynamics on every body) and the velocity controller (1 kHz) run "
-                   "step by step in Python with Pinocchio calls: " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top)
-                   + " of the loop's wall time; the whole-body solver runs at 100 Hz. 20x real time leaves 50 us "
-                   "per 1 ms plant step for everything.")
+            per_ms = run.get("stage_us_per_ms", {})
+            top = sorted(per_ms.items(), key=lambda kv: -kv[1])
+            why = ("wall time per simulated ms by stage: " + ", ".join(f"{k} {v:.0f} us" for k, v in top)
+                   + " (controller, integration and sensor are the compiled 1 kHz loop; model, solver and record "
+                   "the 100 Hz Python side). 20x real time leaves 50 us per simulated ms for everything.")
             note = " (quick run: " + cl["duration_note"] + ")" if cl.get("quick") else ""
             goals.append(_goal("Sec. 5.2 run >= 20x faster than real time", ">= 20x", rtf, rtf >= 20.0,
                                f"{rtf:.1f}x instead of 20x ({20.0 / rtf:.2f}x short)",
@@ -254,6 +253,9 @@ def evaluate_goals(report: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 # ---------------------------------------------------------------------- Markdown
+STAGE_COLUMNS = ("model", "solver", "controller", "integration", "sensor", "record", "other")
+
+
 def _us(x: float | None) -> str:
     if x is None or x != x:
         return "-"
@@ -384,20 +386,21 @@ def format_markdown(report: dict[str, Any]) -> str:
     if cl:
         L.append("## Closed loop\n")
         L.append(f"Each paper scenario once ({cl['duration_note']}), its default controller, writing its run file, "
-                 "in a child process. Stage shares of the loop's wall time (`solver` includes building the task "
-                 "levels).\n")
-        L.append("| scenario | controller | simulated [s] | wall [s] | x real time | model | solver | controller | "
-                 "integration | other | complete | peak RSS [MiB] |")
-        L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+                 "in a child process. Wall time per simulated millisecond by stage [us] (`solver` includes building "
+                 "the task levels; `controller` (with the allocation), `integration` (plant dynamics, contact, step) "
+                 "and `sensor` are the compiled 1 kHz loop; `record`: the rows and the bounds check).\n")
+        L.append("| scenario | controller | simulated [s] | wall [s] | x real time | " + " | ".join(STAGE_COLUMNS)
+                 + " | complete | peak RSS [MiB] |")
+        L.append("|---|---|---|---|---|" + "---|" * len(STAGE_COLUMNS) + "---|---|")
         for name, r in cl["runs"].items():
             if "wall_time" not in r:
-                L.append(f"| {name} | - | - | - | - | | | | | | error: {r.get('error', '?')} | "
+                L.append(f"| {name} | - | - | - | - | " + "| " * len(STAGE_COLUMNS) + f"error: {r.get('error', '?')} | "
                          f"{_x(r.get('peak_rss_mib'))} |")
                 continue
-            s = r.get("stage_split", {})
-            pct = [f"{100 * s.get(k, 0.0):.0f} %" for k in ("model", "solver", "controller", "integration", "other")]
+            s = r.get("stage_us_per_ms", {})
+            cells = [_us(s.get(k)) for k in STAGE_COLUMNS]
             L.append(f"| {name} | {r.get('controller')} | {r.get('duration', 0):.1f} | {r['wall_time']:.1f} | "
-                     f"{r.get('real_time_factor', 0):.1f} | " + " | ".join(pct) +
+                     f"{r.get('real_time_factor', 0):.1f} | " + " | ".join(cells) +
                      f" | {'yes' if r.get('complete') else 'no: ' + str(r.get('stop_reason'))} | "
                      f"{r.get('peak_rss_mib', 0):.0f} |")
         mem = cl["memory"]
