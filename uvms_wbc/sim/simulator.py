@@ -427,8 +427,12 @@ class Simulation:
             return
         b = self.robot.bounds
         eta = self.robot.pose_vector(q)
-        bad = [f"pose[{i}] = {eta[i]:.3f}" for i in np.flatnonzero((eta < b.pose_lower) | (eta > b.pose_upper))]
-        bad += [f"velocity[{i}] = {v[i]:.3f}" for i in np.flatnonzero(np.abs(v) > 2.0 * b.velocity_upper)]
+        out = (eta < b.pose_lower) | (eta > b.pose_upper)
+        fast = np.abs(v) > 2.0 * b.velocity_upper
+        if not (out.any() or fast.any()):
+            return
+        bad = [f"pose[{i}] = {eta[i]:.3f}" for i in np.flatnonzero(out)]
+        bad += [f"velocity[{i}] = {v[i]:.3f}" for i in np.flatnonzero(fast)]
         if bad:
             raise SimulationError(f"t = {t:.3f} s: bounds exceeded: {', '.join(bad)}")
 
