@@ -115,3 +115,20 @@ def test_closed_loop_stage_times_per_simulated_ms_add_up_to_the_wall_time():
     assert sum(per_ms.values()) == pytest.approx(1e6 * 0.5 / 2000.0)
     assert stage_split(metrics)["other"] == pytest.approx(0.3)
     assert stage_us_per_ms({"duration": 0.0, "wall_time": 1.0}) == {}
+
+
+@pytest.mark.slow
+def test_closed_loop_table_and_goal_show_the_stage_times(report):
+    from uvms_wbc.bench.closed_loop import stage_us_per_ms
+    from uvms_wbc.bench.report import evaluate_goals
+
+    run = {"scenario": "moving-contact", "controller": "cwbc", "duration": 2.0, "wall_time": 0.25, "complete": True,
+           "real_time_factor": 8.0, "peak_rss_mib": 300.0,
+           "timing": {"solver": 0.1, "integration": 0.04, "controller": 0.01, "record": 0.05}}
+    run["stage_us_per_ms"] = stage_us_per_ms(run)
+    with_loop = dict(report, closed_loop={"quick": False, "duration_note": "full", "runs": {"moving-contact": run},
+                                          "memory": {"scenario": "moving-contact", "peak_rss_mib": 300.0}})
+    md = format_markdown(with_loop)
+    assert "| moving-contact | cwbc | 2.0 | 0.2 | 8.0 | - | 50 | 5.0 | 20 | - | 25 | 25 | yes | 300 |" in md
+    goal = next(g for g in evaluate_goals(with_loop) if g["goal"].startswith("Sec. 5.2"))
+    assert goal["met"] is False and "solver 50 us" in goal["why"]
