@@ -105,7 +105,7 @@ class KinematicObservation:
     def eta(self) -> np.ndarray:
         """The paper's pose ``[x, y, z, roll, pitch, yaw, q_1..q_n]`` (Euler ZYX) [m, rad]."""
         if self._eta is None:
-            self._eta = self.robot.pose_vector(self.q)
+            self._eta = self.robot._pose_vector(self.q)      # q was checked at construction
         return self._eta
 
     @property

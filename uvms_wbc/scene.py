@@ -20,16 +20,17 @@ from uvms_wbc.contact import ContactPlane
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.model import UVMS, load_uvms
 from uvms_wbc.observation import KinematicObserver, VisionForceObservation
+from uvms_wbc.validation import as_vector
 from uvms_wbc.vision import (
     Target,
     VisionSetup,
     feature_jacobian_camera,
     features,
-    image_point_jacobian,
-    image_points,
     load_vision_config,
     plane_axes,
 )
+from uvms_wbc.vision.features import seen_features
+from uvms_wbc.vision.image_points import point_interaction
 
 #: The paper's initial joint angles, q0 = (0, -60, -60, 0, 0, 0) deg (Sec. 5.1, minus signs restored).
 PAPER_Q0 = np.deg2rad([0.0, -60.0, -60.0, 0.0, 0.0, 0.0])
@@ -68,6 +69,9 @@ class Scene:
         self.a_star = setup.a_star(target)
         self.offset = setup.tangential_offset
         self._Jc = self.mount.twist_matrix
+        self._R_E_C, self._l_c_E = self.mount.R_E_C, self.mount.l_c_E      # constant: read once
+        self._offset_of: object = None                                     # what _offset_array was made from
+        self._offset_array: np.ndarray | None = None
         self._q0 = None if start is None else robot.check_configuration(start).copy()   # see initial_configuration
 
     @classmethod
@@ -140,20 +144,37 @@ class Scene:
         return self.extend(self._observer.observe(q, v), force)
 
     def extend(self, base, force: float | None = None) -> VisionForceObservation:
-        """The vision/force observation on top of a kinematic one (its frames are reused)."""
+        """The vision/force observation on top of a kinematic one (its frames are reused).
+
+        One pass: the camera pose, the target points in C and their image are computed once and shared by
+        the features, their Jacobian (paper (14)) and the image-point Jacobian (the same formulas as
+        :func:`~uvms_wbc.vision.features`, :func:`~uvms_wbc.vision.feature_jacobian_camera` and
+        :func:`~uvms_wbc.vision.image_point_jacobian`)."""
         r = self.robot
-        T_I_E = base.T_I_E
-        T_I_C = self.mount.camera_pose(T_I_E)
+        T_I_E = base.T_I_E                       # a Pinocchio placement of the checked state: finite
+        R_I_E = T_I_E.rotation
+        R_I_C = R_I_E @ self._R_E_C              # as CameraMount.camera_pose
+        p_I_C = T_I_E.translation + R_I_E @ self._l_c_E
+        T_I_C = pin.SE3(R_I_C, p_I_C)
         J_c = self._Jc @ base.J_m_E
-        s = features(T_I_C, self.target, self.camera, self.a_star, self.z_star, self.offset)
-        J_sa = feature_jacobian_camera(T_I_C, self.target) @ J_c
-        xy = image_points(T_I_C, self.target, self.camera)
-        J_image = image_point_jacobian(T_I_C, self.target, self.camera) @ J_c
+        s, xy, P_C, R_A_C = seen_features(R_I_C, p_I_C, self.target, self.camera, self.a_star, self.z_star,
+                                          self._offset())
+        L = np.zeros((3, 6))                     # L_a J_c^a = [-R_A_C, 0]
+        L[:, :3] = -R_A_C
+        J_sa = L @ J_c
+        J_image = point_interaction(xy, P_C[:, 2]) @ J_c
         J_tool_n = (self.contact.normal_I @ base.jacobian(r.tool_frame_id)[:3])[None, :]
         if force is None:
             force = self.contact_force(base.q, base.v)
         return VisionForceObservation(base, T_I_C=T_I_C, s=s, J_sa=J_sa, image_xy=xy, J_image=J_image,
                                       force=force, J_tool_n=J_tool_n)
+
+    def _offset(self) -> np.ndarray | None:
+        """``offset`` as a checked (2,) array, made again only when the attribute is replaced."""
+        if self.offset is not self._offset_of:
+            self._offset_array = None if self.offset is None else as_vector(self.offset, 2, "offset").copy()
+            self._offset_of = self.offset
+        return self._offset_array
 
 
 def _start_configuration(robot: UVMS, setup: VisionSetup, a_n0: float, joints=PAPER_Q0) -> np.ndarray:

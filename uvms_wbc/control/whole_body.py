@@ -7,7 +7,7 @@ The controller owns the tasks and the order of the stack; the transition schedul
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,14 +30,42 @@ ACTUATION_WEIGHT_FACTOR = 1e3
 
 @dataclass(frozen=True)
 class WholeBodyOutput:
-    """zeta* (nv,) with the solve's diagnostics, the active stack (highest first) and alpha (NaN if none)."""
+    """zeta* (nv,) with the solve's diagnostics, the active stack (highest first) and alpha (NaN if none);
+    ``levels``: every task's level at this step, by name (a task's level is built when first read)."""
 
     zeta: np.ndarray
     diagnostics: object
     active: tuple[str, ...]
     alpha: float
     phase: str
-    levels: dict[str, Level]
+    levels: Mapping[str, Level]
+
+
+class StepLevels(Mapping[str, Level]):
+    """The levels of one step by name, each built on first use by ``make(name)`` and kept: a solve reads only
+    the levels of its stack (and of a task it is inserting), so a task outside the stack costs nothing."""
+
+    def __init__(self, names: Sequence[str], make: Callable[[str], Level]):
+        self._names = tuple(names)
+        self._make = make
+        self._built: dict[str, Level] = {}
+
+    def __getitem__(self, name: str) -> Level:
+        level = self._built.get(name)
+        if level is None:
+            if name not in self._names:
+                raise KeyError(name)
+            level = self._built[name] = self._make(name)
+        return level
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._names
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
 
 
 class WholeBodyController:
@@ -80,6 +108,7 @@ class WholeBodyController:
             J[:, :6] = U.T
             self._actuation = Level.equality(J, np.zeros(U.shape[1]), ACTUATION)
         top = [ACTUATION] if self._actuation is not None else []
+        self._level_names = (*self.tasks, *top)
         if velocity_cost is not None:
             cost = np.asarray(velocity_cost, float)
             if cost.shape != (n,) or np.any(~(cost > 0)):
@@ -155,11 +184,9 @@ class WholeBodyController:
 
     def step(self, t: float, obs: KinematicObservation) -> WholeBodyOutput:
         """zeta* at time ``t`` [s] for the observation ``obs``."""
-        levels = {name: task.level(obs, t) for name, task in self.tasks.items()}
-        if self._actuation is not None:
-            levels[ACTUATION] = self._actuation
-        solved = levels if self._scale is None else {
-            name: Level(lv.J * self._scale, lv.lower, lv.upper, name) for name, lv in levels.items()}
+        levels = StepLevels(self._level_names, lambda name: self._level(name, obs, t))
+        solved = levels if self._scale is None else StepLevels(self._level_names, lambda name: Level(
+            levels[name].J * self._scale, levels[name].lower, levels[name].upper, name))
         if self._stack is None:
             active = [solved[name] for name in self._active]
             result = self._weighted.solve(active, [self.weights[name] for name in self._active])
@@ -170,6 +197,9 @@ class WholeBodyController:
         alpha = d.alpha if d.alpha is not None else float("nan")
         return WholeBodyOutput(self._unscale(result.zeta), d, tuple(self._stack.active_names), alpha, d.phase,
                                levels)
+
+    def _level(self, name: str, obs: KinematicObservation, t: float) -> Level:
+        return self._actuation if name == ACTUATION else self.tasks[name].level(obs, t)
 
     def _unscale(self, z: np.ndarray) -> np.ndarray:
         return z if self._scale is None else z * self._scale

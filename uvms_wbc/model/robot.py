@@ -11,6 +11,7 @@ Dynamics (paper (5)): ``M(q) zeta_dot + n(q, zeta) = tau + J_m^I(q)^T f_ee`` wit
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -61,6 +62,7 @@ class UVMS:
         self._water = hydro.displaced_water_model(model, elements, params.water_density)
         self._water_data = self._water.createData()
         self._zero = np.zeros(self.nv)
+        self._neutral = pin.neutral(model)
         self._lower = np.tril_indices(self.nv, -1)
 
     # ------------------------------------------------------------------ construction helpers
@@ -111,15 +113,19 @@ class UVMS:
     # ------------------------------------------------------------------ configurations
     def check_configuration(self, q) -> np.ndarray:
         """Validate ``q`` (shape, finite, unit base quaternion) and return it as a float array."""
-        q = as_vector(q, self.nq, "q")
-        norm = float(np.linalg.norm(q[3:7]))
+        if _plain_vector(q, self.nq):       # the per-step case: the checks below on a float64 array, cheaper
+            x, y, z, w = q[3:7].tolist()
+            norm = math.sqrt(x * x + y * y + z * z + w * w)
+        else:
+            q = as_vector(q, self.nq, "q")
+            norm = float(np.linalg.norm(q[3:7]))
         if abs(norm - 1.0) > QUAT_TOL:
             raise QuaternionNormError(f"q[3:7] (base quaternion x, y, z, w) has norm {norm:.9g}, not 1")
         return q
 
     def check_velocity(self, v, name: str = "v") -> np.ndarray:
         """``v`` as a float vector of length nv; anything else raises, naming ``name``."""
-        return as_vector(v, self.nv, name)
+        return v if _plain_vector(v, self.nv) else as_vector(v, self.nv, name)
 
     def neutral(self) -> np.ndarray:
         """Vehicle at the origin, level, joints at zero."""
@@ -146,16 +152,22 @@ class UVMS:
 
     def joint_angles(self, q) -> np.ndarray:
         """The joint angles [rad] (n,) of ``q`` (continuous joints unwrapped to (-pi, pi])."""
-        q = self.check_configuration(q)
-        ref = self.neutral()
+        return self._joint_angles(self.check_configuration(q))
+
+    def _joint_angles(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`joint_angles` of a checked ``q``."""
+        ref = self._neutral.copy()
         ref[:7] = q[:7]
         return pin.difference(self.model, ref, q)[6:]
 
     def pose_vector(self, q) -> np.ndarray:
         """``eta = [x, y, z, roll, pitch, yaw, q_1..q_n]`` (the paper's pose, Euler ZYX)."""
-        q = self.check_configuration(q)
+        return self._pose_vector(self.check_configuration(q))
+
+    def _pose_vector(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`pose_vector` of a checked ``q``."""
         R = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
-        return np.concatenate([q[:3], pin.rpy.matrixToRpy(R), self.joint_angles(q)])
+        return np.concatenate([q[:3], pin.rpy.matrixToRpy(R), self._joint_angles(q)])
 
     def integrate(self, q, v, dt: float) -> np.ndarray:
         """``q (+) v dt`` on the configuration manifold (SE(3) x R^n)."""
@@ -301,3 +313,10 @@ class UVMS:
             "thrust_map_rank": self.thrusters.rank if self.thrusters else 0,
         }
 
+
+def _plain_vector(x: object, size: int) -> bool:
+    """``x`` is a finite float64 vector of length ``size``: what :func:`~uvms_wbc.validation.as_vector` accepts
+    unchanged, tested by one sum (finite iff every entry is, barring an overflow, which falls back to the full
+    check)."""
+    return (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (size,)
+            and math.isfinite(float(x.sum())))

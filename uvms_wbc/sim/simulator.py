@@ -229,7 +229,8 @@ class Simulation:
     def _ee_quaternion_reference(self, t: float) -> np.ndarray:
         for task in self.tasks.values():
             if type(task).type_name == "ee_orientation":
-                return task.reference(t) / np.linalg.norm(task.reference(t))
+                ref = task.reference(t)
+                return ref / np.linalg.norm(ref)
         return np.full(4, np.nan)
 
     def _tool_reference(self, s_ref: np.ndarray, quat_ref: np.ndarray) -> np.ndarray:
@@ -406,7 +407,7 @@ class Simulation:
                 position[i] = wbc_out.active.index(name)
                 rep = reports.get(name)
                 status[i] = STATUS["fallback"] if fallback else STATUS.get(rep.status if rep else "solved", 0)
-        errors = {name: float(np.linalg.norm(task.compute_error(obs, t))) for name, task in self.tasks.items()
+        errors = {name: float(np.linalg.norm(task.error(obs, t))) for name, task in self.tasks.items()
                   if type(task).compute_error is not Task.compute_error and name != self._force_task}
         self._memory["t"].append(t)
         self._memory["force"].append(f_true)

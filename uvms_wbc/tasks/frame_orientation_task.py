@@ -20,9 +20,18 @@ def quaternion_error(q_ref_wxyz: np.ndarray, R_I_F: np.ndarray) -> np.ndarray:
     """``qerr(eta*, eta)``: twice the vector part of ``q* (x) q^-1`` (in I), sign chosen so the scalar part
     is >= 0 (``q`` and ``-q`` are the same attitude). Near the reference it is the rotation vector that
     takes the frame to the reference; its norm is ``2 sin(angle / 2)``."""
-    w, x, y, z = q_ref_wxyz / np.linalg.norm(q_ref_wxyz)
+    return _quaternion_error(_unit_pin_quaternion(q_ref_wxyz), R_I_F)
+
+
+def _unit_pin_quaternion(q_wxyz: np.ndarray) -> pin.Quaternion:
+    """``q / |q|`` as a Pinocchio quaternion (built from (w, x, y, z))."""
+    w, x, y, z = q_wxyz / np.linalg.norm(q_wxyz)
+    return pin.Quaternion(w, x, y, z)
+
+
+def _quaternion_error(ref: pin.Quaternion, R_I_F: np.ndarray) -> np.ndarray:
+    """:func:`quaternion_error` for a unit reference already made a Pinocchio quaternion."""
     q = pin.Quaternion(R_I_F)
-    ref = pin.Quaternion(w, x, y, z)
     err = ref * q.conjugate()
     vec = np.array([err.x, err.y, err.z])
     return 2.0 * vec if err.w >= 0.0 else -2.0 * vec
@@ -51,6 +60,7 @@ class FrameOrientationTask(Task):
         super().__init__(name, gain, max_rate)
         self.frame = frame
         self.reference = Reference(quaternion, 4, f"{name} quaternion")
+        self._unit: tuple[np.ndarray, pin.Quaternion] | None = None     # the last reference, normalised
 
     @classmethod
     def build(cls, context: TaskContext, **values: Any) -> Task:
@@ -62,7 +72,10 @@ class FrameOrientationTask(Task):
         return self.frame if self.frame is not None else obs.robot.ee_frame_id
 
     def compute_error(self, obs: KinematicObservation, t: float) -> np.ndarray:
-        return quaternion_error(self.reference(t), obs.placement(self._frame(obs)).rotation)
+        ref = self.reference(t)        # the same array while the reference stays (constant, or the same t)
+        if self._unit is None or self._unit[0] is not ref:
+            self._unit = (ref, _unit_pin_quaternion(ref))
+        return _quaternion_error(self._unit[1], obs.placement(self._frame(obs)).rotation)
 
     def compute_jacobian(self, obs: KinematicObservation) -> np.ndarray:
         return obs.jacobian(self._frame(obs))[3:6]

@@ -56,7 +56,7 @@ class NormalForceTask(Task):
         return self.reference(t) - np.array([obs.force])
 
     def bounds(self, obs: VisionForceObservation, t: float) -> tuple[np.ndarray, np.ndarray]:
-        target = self.saturate(-self.gain * self.compute_error(obs, t))
+        target = self.saturate(-self.gain * self.error(obs, t))
         return target, target
 
     def compute_jacobian(self, obs: VisionForceObservation) -> np.ndarray:

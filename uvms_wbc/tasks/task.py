@@ -15,6 +15,7 @@ under a type name (:func:`uvms_wbc.tasks.register_task`); its keys in the file a
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -37,21 +38,32 @@ ReferenceLike = ArrayLike | Callable[[float], ArrayLike]
 
 class Reference:
     """A reference that is a constant or a function of time [s], with an optional rate function for
-    feed-forward. ``size`` is checked at every evaluation."""
+    feed-forward. ``size`` is checked at every evaluation; a function's last value is kept (read-only) and
+    returned again for the same ``t``."""
 
     def __init__(self, value: ReferenceLike, size: int, name: str,
                  rate: Callable[[float], ArrayLike] | None = None):
         self.size, self.name = size, name
         self._value, self._rate = value, rate
+        self._last: tuple[float, np.ndarray] | None = None
         if not callable(value):
             self._const = as_vector(np.atleast_1d(value), size, name)
         if rate is not None and not callable(rate):
             raise ParameterError(f"{name}: the rate must be a function of time")
 
     def __call__(self, t: float) -> np.ndarray:
-        if callable(self._value):
-            return as_vector(np.atleast_1d(self._value(t)), self.size, f"{self.name}({t:g})")
-        return self._const
+        if not callable(self._value):
+            return self._const
+        last = self._last
+        if last is not None and last[0] == t:
+            return last[1]
+        value = self._value(t)
+        if not _finite_vector(value, self.size):
+            value = as_vector(np.atleast_1d(value), self.size, f"{self.name}({t:g})")
+        value = np.array(value, dtype=float)       # our own copy, so that the kept value cannot change
+        value.setflags(write=False)
+        self._last = (t, value)
+        return value
 
     def rate(self, t: float) -> np.ndarray:
         """d/dt of the reference (zeros if no rate was given)."""
@@ -101,6 +113,7 @@ class Task(ABC):
         self.name = name
         self.gain = float(gain)
         self.max_rate = None if max_rate is None else float(max_rate)
+        self._last_error: tuple[KinematicObservation, float, np.ndarray] | None = None
 
     @abstractmethod
     def compute_jacobian(self, obs: KinematicObservation) -> np.ndarray:
@@ -114,9 +127,19 @@ class Task(ABC):
         """The reference's rate, added to ``lambda e`` (zero unless the task's reference has one)."""
         return 0.0
 
+    def error(self, obs: KinematicObservation, t: float) -> np.ndarray:
+        """:meth:`compute_error`, computed once per observation and time: the level, the stack's events and
+        the run's record read the same array."""
+        last = getattr(self, "_last_error", None)      # (a subclass may not have called Task.__init__)
+        if last is not None and last[0] is obs and last[1] == t:
+            return last[2]
+        e = self.compute_error(obs, t)
+        self._last_error = (obs, t, e)
+        return e
+
     def bounds(self, obs: KinematicObservation, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) of ``J zeta``; equality tasks: both ``lambda e + feedforward``."""
-        target = self.saturate(self.gain * self.compute_error(obs, t)) + self.feedforward(t)
+        target = self.saturate(self.gain * self.error(obs, t)) + self.feedforward(t)
         return target, target
 
     def saturate(self, rate: np.ndarray) -> np.ndarray:
@@ -129,7 +152,38 @@ class Task(ABC):
     def level(self, obs: KinematicObservation, t: float) -> Level:
         """The task as a solver level at time ``t`` [s]."""
         lower, upper = self.bounds(obs, t)
-        return Level(self.compute_jacobian(obs), lower, upper, self.name)
+        return task_level(self.compute_jacobian(obs), lower, upper, self.name)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r}, gain={self.gain:g})"
+
+
+def task_level(J: object, lower: object, upper: object, name: str) -> Level:
+    """``Level(J, lower, upper, name)``, with the checks made cheaper for the per-step case: float64 arrays of
+    matching shapes, finite (one sum each: finite iff every entry is, barring an overflow), and for distinct
+    bounds ``lower <= upper``. What passes is exactly what :class:`Level` would accept, copied and made
+    read-only as :class:`Level` does; anything else (infinite bounds included) goes through :class:`Level`'s own
+    checks and errors."""
+    if (type(J) is np.ndarray and type(lower) is np.ndarray and J.dtype == np.float64
+            and lower.dtype == np.float64 and J.ndim == 2 and lower.shape == (J.shape[0],)):
+        if lower is upper:
+            if math.isfinite(float(J.sum()) + float(lower.sum())):
+                b = _frozen(lower)
+                return Level._trusted(_frozen(J), b, b, name)
+        elif (type(upper) is np.ndarray and upper.dtype == np.float64 and upper.shape == lower.shape
+              and math.isfinite(float(J.sum()) + float(lower.sum()) + float(upper.sum()))
+              and bool((lower <= upper).all())):
+            return Level._trusted(_frozen(J), _frozen(lower), _frozen(upper), name)
+    return Level(J, lower, upper, name)
+
+
+def _frozen(x: np.ndarray) -> np.ndarray:
+    out = x.copy()
+    out.setflags(write=False)
+    return out
+
+
+def _finite_vector(x: object, size: int) -> bool:
+    """``x`` is a float64 vector of length ``size`` with finite entries (one sum; an overflow says no)."""
+    return (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (size,)
+            and math.isfinite(float(x.sum())))

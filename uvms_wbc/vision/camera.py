@@ -167,10 +167,9 @@ class PinholeCamera:
         """As :meth:`check_visible`, for a float ``(N, 3)`` array already validated."""
         if P.shape[0] and P[:, 2].min() > self.z_min:
             xy = P[:, :2] / P[:, 2:3]
-            lo = xy.min(axis=0)
-            hi = xy.max(axis=0)
             x_lo, x_hi, y_lo, y_hi = self._bounds  # type: ignore[attr-defined]
-            if lo[0] >= x_lo and hi[0] <= x_hi and lo[1] >= y_lo and hi[1] <= y_hi:
+            # the few points of a target compared as Python floats (a NaN fails, as in the masks below)
+            if all(x_lo <= x <= x_hi and y_lo <= y <= y_hi for x, y in xy.tolist()):
                 return xy
         in_front, in_fov = self._masks(P)
         behind = np.flatnonzero(~in_front)

@@ -76,6 +76,23 @@ def features(
             lists which), or the camera is on the far side of the target plane.
     """
     R_I_C, p_I_C = pose_arrays(T_I_C, "T_I_C")
+    off = None if offset is None else as_vector(offset, 2, "offset")
+    return seen_features(R_I_C, p_I_C, target, camera, a_star, z_star, off)[0]
+
+
+def seen_features(
+    R_I_C: np.ndarray,
+    p_I_C: np.ndarray,
+    target: Target,
+    camera: PinholeCamera,
+    a_star: float,
+    z_star: float,
+    offset: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`features` from an already checked camera pose (float arrays ``R_I_C`` (3, 3), ``p_I_C`` (3,)) and
+    ``offset`` (a float (2,) array or ``None``), with what it computes on the way: ``(s, xy_C, P_C, R_A_C)``, the
+    features (3,), the normalized image points (N, 2) in C, the target points (N, 3) in C [m] and ``R_A_C``.
+    Raises as :func:`features`."""
     a_star = check_positive(a_star, "a_star")
     z_star = check_positive(z_star, "z_star")
     depth = float(target.normal_I @ (target.centroid_I - p_I_C))
@@ -88,8 +105,8 @@ def features(
     R_A_C = target.R_I_A.T @ R_I_C
     s = normalized_moments_unchecked(reproject_unchecked(xy_C, R_A_C), a_star, z_star)
     if offset is not None:
-        s[:2] += as_vector(offset, 2, "offset")
-    return s
+        s[:2] += offset
+    return s, xy_C, P_C, R_A_C
 
 
 def features_from_image(

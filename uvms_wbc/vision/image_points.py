@@ -53,7 +53,7 @@ def image_point_jacobian(T_I_C: Pose, target: Target, camera: PinholeCamera) -> 
     """
     P_C = points_in_camera(T_I_C, target)
     xy = camera.normalized(P_C)
-    return _interaction(xy, P_C[:, 2])
+    return point_interaction(xy, P_C[:, 2])
 
 
 def image_centroid(
@@ -80,20 +80,13 @@ def image_jacobian(
     return (image_point_jacobian(T_I_C, target, camera) @ mount.twist_matrix) @ J
 
 
-def _interaction(xy: np.ndarray, z: np.ndarray) -> np.ndarray:
-    x, y = xy[:, 0], xy[:, 1]
-    inv_z = 1.0 / z
-    n = xy.shape[0]
-    L = np.zeros((2 * n, 6))
-    Lx, Ly = L[0::2], L[1::2]
-    Lx[:, 0] = -inv_z
-    Lx[:, 2] = x * inv_z
-    Lx[:, 3] = x * y
-    Lx[:, 4] = -(1.0 + x * x)
-    Lx[:, 5] = y
-    Ly[:, 1] = -inv_z
-    Ly[:, 2] = y * inv_z
-    Ly[:, 3] = 1.0 + y * y
-    Ly[:, 4] = -x * y
-    Ly[:, 5] = -x
-    return L
+def point_interaction(xy: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """The stacked interaction matrices (2N, 6) (module doc) of normalized points ``xy`` (N, 2) at depths ``z``
+    (N,) [m] in C (float arrays, depths > 0: not checked). Built from Python floats: for the few points of a
+    target, a handful of numpy calls per column would cost more than the arithmetic."""
+    rows = []
+    for (x, y), depth in zip(xy.tolist(), z.tolist(), strict=True):
+        inv_z = 1.0 / depth
+        rows.append((-inv_z, 0.0, x * inv_z, x * y, -(1.0 + x * x), y))
+        rows.append((0.0, -inv_z, y * inv_z, 1.0 + y * y, -x * y, -x))
+    return np.array(rows, dtype=float).reshape(-1, 6)

@@ -72,13 +72,14 @@ def normalized_moments(points_a: ArrayLike, a_star: float, z_star: float) -> np.
 
 def normalized_moments_unchecked(P: np.ndarray, a_star: float, z_star: float) -> np.ndarray:
     """:func:`normalized_moments` without the argument checks."""
-    g = P.mean(axis=0)
+    g = P.sum(axis=0) / P.shape[0]         # = P.mean(axis=0), bit for bit, without mean's overhead
     d = P - g
     a = float(np.einsum("ij,ij->", d, d))  # mu_20 + mu_02
     if a < _MIN_AREA:
         raise DegenerateTargetError(f"the image points coincide (a = {a:.3g}): no moments")
     a_n = z_star * math.sqrt(a_star / a)
-    return np.array([a_n * g[0], a_n * g[1], a_n])
+    g_x, g_y = g.tolist()
+    return np.array([a_n * g_x, a_n * g_y, a_n])
 
 
 def check_positive(value: float, name: str) -> float:

@@ -48,7 +48,7 @@ def reproject_unchecked(xy: np.ndarray, R_A_C: np.ndarray) -> np.ndarray:
     # r_i = R_A_C @ [x_i, y_i, 1]  for every row i, written as one product.
     r = xy @ R_A_C[:, :2].T + R_A_C[:, 2]
     rz = r[:, 2]
-    if not np.all(rz > _MIN_RZ):
+    if rz.size and not rz.min() > _MIN_RZ:        # (a NaN fails too)
         bad = np.flatnonzero(~(rz > _MIN_RZ))
         raise TargetNotVisibleError(
             f"points {bad.tolist()} do not reproject in front of the virtual camera "
