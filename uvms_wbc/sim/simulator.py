@@ -24,6 +24,7 @@ lost from view, or a failed solve; the run file keeps every row recorded until t
 
 from __future__ import annotations
 
+import functools
 import json
 import time
 from dataclasses import dataclass, field
@@ -46,6 +47,7 @@ from uvms_wbc.sim.metrics import force_metrics, rmse
 from uvms_wbc.sim.plant import Plant
 from uvms_wbc.sim.recorder import RunRecorder
 from uvms_wbc.sim.scenario import Event, Scenario
+from uvms_wbc.small_arrays import norm
 from uvms_wbc.tasks import Task, TaskContext
 from uvms_wbc.vision import TargetNotVisibleError
 
@@ -230,7 +232,7 @@ class Simulation:
         for task in self.tasks.values():
             if type(task).type_name == "ee_orientation":
                 ref = task.reference(t)
-                return ref / np.linalg.norm(ref)
+                return ref / norm(ref)
         return np.full(4, np.nan)
 
     def _tool_reference(self, s_ref: np.ndarray, quat_ref: np.ndarray) -> np.ndarray:
@@ -248,7 +250,7 @@ class Simulation:
     def _signal(self, event: Event, obs: KinematicObservation, t: float) -> float:
         name = event.when.signal
         if name.endswith(".error"):
-            return float(np.linalg.norm(self.tasks[name[: -len(".error")]].compute_error(obs, t)))
+            return norm(self.tasks[name[: -len(".error")]].error(obs, t))
         if name == "force":
             return float(obs.force)
         return float(obs.s[("x_n", "y_n", "a_n").index(name)])
@@ -259,8 +261,10 @@ class Simulation:
         if event.when is None:
             return True, ""
         value = self._signal(event, obs, t)
+        if not event.when.holds(value):
+            return False, ""                # (the detail is only read for an event that is due)
         unit = {"a_n": " m", "x_n": " m", "y_n": " m", "force": " N"}.get(event.when.signal, "")
-        return event.when.holds(value), f" ({event.when.signal} = {value:.4f}{unit})"
+        return True, f" ({event.when.signal} = {value:.4f}{unit})"
 
     def _apply(self, event: Event, t: float) -> None:
         if event.action == "add":
@@ -383,6 +387,12 @@ class Simulation:
         if bad:
             raise SimulationError(f"t = {t:.3f} s: bounds exceeded: {', '.join(bad)}")
 
+    @functools.cached_property
+    def _recorded_errors(self) -> tuple[tuple[str, Task], ...]:
+        """The tasks whose error norm the record keeps (every equality task but the force task), by name."""
+        return tuple((name, task) for name, task in self.tasks.items()
+                     if type(task).compute_error is not Task.compute_error and name != self._force_task)
+
     def _record(self, recorder, t, q, v, zeta_ref, ctrl, f_true, f_meas, wbc_out, obs=None) -> None:
         """One row; ``obs`` is this step's observation when the stack ran (its kinematics are reused)."""
         robot = self.robot
@@ -394,21 +404,18 @@ class Simulation:
         status = np.full(len(self.level_names), -1, dtype=np.int8)
         position = np.full(len(self.level_names), -1, dtype=np.int8)
         if wbc_out is not None:
-            reports = {}
-            if wbc_out.diagnostics is not None:
-                reports = {lv.name: lv for lv in wbc_out.diagnostics.levels}
+            statuses = _level_statuses(wbc_out.diagnostics)
             fallback = bool(getattr(wbc_out.diagnostics, "fallback", False))
             for i, name in enumerate(self.level_names):
                 if name not in wbc_out.active:
                     continue
                 level = wbc_out.levels[name]
                 w = (level.J * zeta_ref).sum(axis=1)      # not BLAS: bit-identical from run to run
-                residual[i] = float(np.linalg.norm(w - np.clip(w, level.lower, level.upper)))
+                residual[i] = norm(w - w.clip(level.lower, level.upper))
                 position[i] = wbc_out.active.index(name)
-                rep = reports.get(name)
-                status[i] = STATUS["fallback"] if fallback else STATUS.get(rep.status if rep else "solved", 0)
-        errors = {name: float(np.linalg.norm(task.error(obs, t))) for name, task in self.tasks.items()
-                  if type(task).compute_error is not Task.compute_error and name != self._force_task}
+                status[i] = STATUS["fallback"] if fallback else STATUS.get(statuses.get(name, "solved"), 0)
+        # the task errors the levels of this step were built from (Task.error keeps them), else computed now
+        errors = {name: norm(task.error(obs, t)) for name, task in self._recorded_errors}
         self._memory["t"].append(t)
         self._memory["force"].append(f_true)
         self._memory["errors"].append(errors)
@@ -424,8 +431,9 @@ class Simulation:
                        force_ref=self.force_ref,
                        quat_ee_ref=quat_ref, p_tool=obs.position(robot.tool_frame_id),
                        p_tool_ref=self._tool_reference(s_ref, quat_ref))
+        row = {name: np.array(value, copy=True) for name, value in row.items()}
         for name, value in row.items():
-            self._rows[name].append(np.array(value, copy=True))
+            self._rows[name].append(value)
         if recorder is not None:
             recorder.append(**row)
 
@@ -466,6 +474,15 @@ class Simulation:
         out["max_residual"] = {name: float(np.nanmax(res[:, i])) if np.any(np.isfinite(res[:, i])) else None
                                for i, name in enumerate(self.level_names)}
         return out
+
+
+def _level_statuses(diagnostics) -> dict[str, str]:
+    """Each level's solve status by name. The cascade's diagnostics hold them beside the level names; reading
+    them there spares the per-level reports, which compute every residual again (the record has its own)."""
+    names, statuses = getattr(diagnostics, "names", None), getattr(diagnostics, "_statuses", None)
+    if names is None or statuses is None:
+        return {r.name: r.status for r in diagnostics.levels} if diagnostics is not None else {}
+    return {name: statuses[i] if i < len(statuses) else "" for i, name in enumerate(names)}
 
 
 def _json_default(x):

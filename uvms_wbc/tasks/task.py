@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike
 from uvms_wbc.config_reader import Key
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.observation import KinematicObservation
+from uvms_wbc.small_arrays import norm
 from uvms_wbc.solvers import Level
 from uvms_wbc.validation import as_vector
 
@@ -146,8 +147,8 @@ class Task(ABC):
         """``rate`` scaled down to norm ``max_rate`` if it is longer (unchanged without a cap)."""
         if self.max_rate is None:
             return rate
-        norm = float(np.linalg.norm(rate))
-        return rate if norm <= self.max_rate else rate * (self.max_rate / norm)
+        length = norm(rate)
+        return rate if length <= self.max_rate else rate * (self.max_rate / length)
 
     def level(self, obs: KinematicObservation, t: float) -> Level:
         """The task as a solver level at time ``t`` [s]."""
