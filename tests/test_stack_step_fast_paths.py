@@ -23,16 +23,12 @@ def scene(robot):
     return Scene.default(robot)
 
 
-def _state(scene, seed):
-    rng = np.random.default_rng(seed)
-    q = scene.robot.integrate(scene.initial_configuration(), rng.normal(size=12), 0.03)
-    return q, rng.normal(size=12)
-
-
 # ---------------------------------------------------------------- the observation in one pass
 @pytest.mark.parametrize("seed", range(4))
 def test_the_one_pass_observation_equals_the_separate_vision_calls(scene, seed):
-    q, v = _state(scene, seed)
+    rng = np.random.default_rng(seed)                 # a state near the start, where the target is seen
+    q = scene.robot.integrate(scene.initial_configuration(), rng.normal(size=12), 0.03)
+    v = rng.normal(size=12)
     obs = scene.observe(q, v, force=3.0)
     T_I_C = scene.camera_pose(q)
     J_E = scene.robot.ee_jacobian_local(q)
