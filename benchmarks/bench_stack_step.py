@@ -14,7 +14,10 @@ repetitions) and each stage's share of the whole loop's time:
 - events: the stack events' checks (``Simulation._due``);
 - record: the 100 Hz row (``Simulation._record``).
 
-"observation + levels" is the figure the 100 Hz Python side is held to (<= 350 us on the paper's stack). The
+"observation + levels" is the figure the 100 Hz Python side is held to (<= 350 us on the paper's stack). Between
+two stack steps the run's 1 kHz loop (ten plant steps) evicts much of what the caches held; the script also
+replays the run's observed states without it ("replayed": the observation and every task's level, the force task
+included, state after state), which is the 100 Hz side's cost on its own. The
 stages are timed in this process's CPU time (``time.process_time``: on a shared machine other processes' load
 does not count; ``--clock wall`` for ``time.perf_counter``); the cost of the timers themselves (measured on an
 empty function, about a microsecond per timed call) is taken off each stage.
@@ -30,6 +33,8 @@ import platform
 import statistics
 import time
 from collections.abc import Callable
+
+import numpy as np
 
 from uvms_wbc.control.whole_body import WholeBodyController
 from uvms_wbc.sim.scenario import load_scenario
@@ -86,6 +91,14 @@ def measure(scenario: str, controller: str, duration: float | None, clock: str =
     tick = time.process_time if clock == "cpu" else time.perf_counter
     timer = StageTimer(tick)
     saved = _patch(timer)
+    states: list[tuple[np.ndarray, np.ndarray, float | None]] = []     # every observed (q, v, force), for replay
+    observe = Simulation.observe
+
+    def observing(self, q, v, force=None):
+        states.append((q.copy(), v.copy(), force))
+        return observe(self, q, v, force)
+
+    Simulation.observe = observing
     try:
         start = tick()
         sim.run()
@@ -101,7 +114,21 @@ def measure(scenario: str, controller: str, duration: float | None, clock: str =
     out = {stage: 1e6 * max(0.0, timer.total[stage] - cost * timer.calls[stage]) / steps for stage in STAGES}
     out["wall_per_stack_step"] = 1e6 * wall / steps
     out["stack_steps"] = steps
+    out["replayed"] = 1e6 * replay(sim, states, tick)
     return out
+
+
+def replay(sim: Simulation, states: list, tick: Callable[[], float]) -> float:
+    """Seconds per state for the observation and every task's level, the states replayed one after the other
+    (times: one stack period apart from 0)."""
+    dt = 1.0 / sim.scenario.rates.stack
+    tasks = list(sim.tasks.values())
+    start = tick()
+    for k, (q, v, force) in enumerate(states):
+        obs = sim.observe(q, v, force)
+        for task in tasks:
+            task.level(obs, k * dt)
+    return (tick() - start) / max(1, len(states))
 
 
 def timer_cost(tick: Callable[[], float], rounds: int = 20000) -> float:
@@ -146,6 +173,8 @@ def main() -> None:
     side = med["observation"] + med["levels"]
     print(f"{'observation+levels':<18s} {side:16.1f} {100 * side / wall:13.1f} %   (goal <= {GOAL_US:g} us: "
           + ("met)" if side <= GOAL_US else "missed)"))
+    print(f"{'replayed':<18s} {med['replayed']:16.1f} {'':>14s}   (observation + every task's level, without the "
+          "1 kHz loop in between)")
     print(f"{'whole loop':<18s} {wall:16.1f} {100.0:13.1f} %   (per 10 plant steps: plant, controller, ...)")
 
 

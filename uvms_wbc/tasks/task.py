@@ -165,17 +165,24 @@ def task_level(J: object, lower: object, upper: object, name: str) -> Level:
     bounds ``lower <= upper``. What passes is exactly what :class:`Level` would accept, copied and made
     read-only as :class:`Level` does; anything else (infinite bounds included) goes through :class:`Level`'s own
     checks and errors."""
-    if (type(J) is np.ndarray and type(lower) is np.ndarray and J.dtype == np.float64
-            and lower.dtype == np.float64 and J.ndim == 2 and lower.shape == (J.shape[0],)):
+    if (type(J) is np.ndarray and type(lower) is np.ndarray and J.dtype is _F64 and lower.dtype is _F64
+            and J.ndim == 2 and lower.shape == (J.shape[0],) and math.isfinite(_sum(J, None))
+            and math.isfinite(sum(lower.tolist()))):
         if lower is upper:
-            if math.isfinite(float(J.sum()) + float(lower.sum())):
-                b = _frozen(lower)
-                return Level._trusted(_frozen(J), b, b, name)
-        elif (type(upper) is np.ndarray and upper.dtype == np.float64 and upper.shape == lower.shape
-              and math.isfinite(float(J.sum()) + float(lower.sum()) + float(upper.sum()))
-              and bool((lower <= upper).all())):
+            b = _frozen(lower)
+            return Level._trusted(_frozen(J), b, b, name)
+        if (type(upper) is np.ndarray and upper.dtype is _F64 and upper.shape == lower.shape
+                and math.isfinite(sum(upper.tolist())) and _all(lower <= upper)):
             return Level._trusted(_frozen(J), _frozen(lower), _frozen(upper), name)
     return Level(J, lower, upper, name)
+
+
+#: the checks above test the dtype by identity (numpy's float64 dtype is one object; another object that equals
+#: it only takes the general path), call the reductions without ndarray.sum's and .all's Python wrappers and sum
+#: the few bounds of a level as Python floats (inf + -inf is NaN there too)
+_F64 = np.dtype(np.float64)
+_sum = np.add.reduce
+_all = np.logical_and.reduce
 
 
 def _frozen(x: np.ndarray) -> np.ndarray:
