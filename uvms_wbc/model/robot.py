@@ -11,7 +11,7 @@ Dynamics (paper (5)): ``M(q) zeta_dot + n(q, zeta) = tau + J_m^I(q)^T f_ee`` wit
 
 from __future__ import annotations
 
-from dataclasses import replace
+from copy import deepcopy
 
 import numpy as np
 import pinocchio as pin
@@ -104,8 +104,8 @@ class UVMS:
                     friction=self.friction_enabled if friction is None else friction)
 
     def copy(self) -> UVMS:
-        """An independent copy (deep-copied Pinocchio model and parameters)."""
-        return UVMS(self.model.copy(), self.visual_model, replace(self.hydro), self.params, self.urdf_text,
+        """An independent copy (deep-copied Pinocchio model and hydrodynamic elements)."""
+        return UVMS(self.model.copy(), self.visual_model, deepcopy(self.hydro), self.params, self.urdf_text,
                     damping=self.damping_enabled, friction=self.friction_enabled)
 
     # ------------------------------------------------------------------ configurations
