@@ -95,6 +95,7 @@ def test_the_level_arrays_are_read_only_copies():
 def test_a_name_that_is_not_a_string_becomes_its_text():
     assert Level(np.eye(2), np.zeros(2), np.ones(2), name=7).name == "7"
     assert "equality" in repr(Level.equality(np.eye(2), [1.0, 2.0], "E"))
+    assert "inequality" not in repr(Level.equality(np.eye(2), [1.0, 2.0], "E"))
     assert "inequality" in repr(Level(np.eye(2), np.zeros(2), np.ones(2), "I"))
 
 

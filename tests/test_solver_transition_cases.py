@@ -43,8 +43,11 @@ def _swap_by_hand(alpha: float, open_scale: float) -> float:
 @pytest.mark.parametrize("alpha", [0.25, 0.5, 0.8])
 @pytest.mark.parametrize("open_scale", [1.0, 2.0, 0.3])
 def test_a_swap_opens_the_infinite_side_by_its_formula(alpha, open_scale):
-    z = ContinuousSolver(1, open_scale=open_scale).swap([LI, LJ], 0, alpha).zeta
+    res = ContinuousSolver(1, open_scale=open_scale).swap([LI, LJ], 0, alpha)
+    z = res.zeta
     assert z[0] == pytest.approx(_swap_by_hand(alpha, open_scale), abs=1e-7)
+    # L_cj asks for more than L_ci allows: a QP decides, and the step reports it
+    assert res.diagnostics.qp_count >= 1 and res.diagnostics.total_iterations >= 1
     assert solve_swap([LI, LJ], 0, alpha, open_scale=open_scale)[0] == pytest.approx(z[0], abs=1e-9)
 
 
@@ -113,6 +116,11 @@ def test_a_level_entering_at_the_top_is_not_flagged_while_it_blends_in():
         for res in (solver.insert([rest], 0, far, 0.5), solver.remove([far, rest], 0, 0.5),
                     solver.swap([far, rest], 0, 0.5)):
             assert res.diagnostics.infeasible == ()
+    # the same when the level swapping down from the top is one no zeta meets: it is in transition
+    top, _ = _top_and_target()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", InfeasibleStackWarning)
+        assert ContinuousSolver(2, ([-1.0, -10.0], [1.0, 10.0])).swap([top, far], 0, 0.5).diagnostics.infeasible == ()
 
 
 @pytest.mark.parametrize("kind", ["insert", "remove", "swap"])
@@ -125,7 +133,7 @@ def test_a_transition_step_reports_its_alpha_text_and_time(kind):
     d = res.diagnostics
     assert d.alpha == 0.3 and d.phase == kind
     assert "'i'" in d.transition
-    assert 0.0 <= d.solve_time <= elapsed
+    assert 0.0 < d.solve_time <= elapsed
     assert d.qp_count >= 0 and d.total_iterations >= 0
 
 
@@ -196,7 +204,8 @@ def test_every_missing_level_is_named():
     stack = TransitionStack(["A", "B", "C"], n=3)
     with pytest.raises(UnknownLevelError) as info:
         stack.step(0.0, {"B": _three()["B"]})
-    assert "'A'" in str(info.value) and "'C'" in str(info.value)
+    listed = str(info.value).split("needed")[0]          # the missing ones, before the list of needed ones
+    assert "'A'" in listed and "'C'" in listed and "'B'" not in listed
 
 
 def test_direct_mode_applies_removals_and_swaps_whose_time_has_come():

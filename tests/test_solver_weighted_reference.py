@@ -92,7 +92,7 @@ def test_a_feasible_least_squares_point_needs_no_qp(lower, upper, bounds):
     assert d.qp_count == 0 and d.total_iterations == 0
     assert [lv.iterations for lv in d.levels] == [0, 0]
     assert [lv.residual_norm for lv in d.levels] == [0.0, 0.0]
-    assert 0.0 <= d.solve_time <= elapsed
+    assert 0.0 < d.solve_time <= elapsed
 
 
 def test_the_qp_path_reports_its_residuals_and_time():

@@ -204,3 +204,67 @@ def test_solver_options_reach_the_solver():
     for mode in ("hwbc", "cwbc", "owbc"):
         with pytest.raises(SolverOptionError, match="eps_abs"):
             WholeBodyController(_tasks(), ["a"], mode, n=N, weights={"a": 1.0, "b": 1.0, "c": 1.0}, eps_abs=-1.0)
+
+
+# ---------------------------------------------------------------------- times, durations and what is passed on
+class _FromObservation:
+    """A task whose target is read from the observation: ``zeta_0 = obs["x"]``."""
+
+    name = "obs"
+
+    def level(self, obs, t):
+        return Level.equality([_e(0)], [obs["x"]], self.name)
+
+
+def test_the_observation_reaches_the_tasks_and_the_output_carries_the_diagnostics():
+    for mode in ("hwbc", "cwbc", "owbc"):
+        wbc = WholeBodyController([_FromObservation()], ["obs"], mode, n=N, weights={"obs": 1.0})
+        out = wbc.step(0.0, {"x": 0.7})
+        assert out.zeta[0] == pytest.approx(0.7, abs=1e-6)
+        assert out.diagnostics.levels[0].name == "obs"
+
+
+def test_changes_wait_for_their_time_and_take_their_duration():
+    for change in ("add", "remove", "swap"):
+        tasks = _tasks()
+        wbc = WholeBodyController(tasks, ["a", "b"], "cwbc", n=N, transition_duration=10.0, activation="linear")
+        if change == "add":
+            wbc.add("c", 0, t=1.0, duration=0.5)
+        elif change == "remove":
+            wbc.remove("b", t=1.0, duration=0.5)
+        else:
+            wbc.swap("a", "b", t=1.0, duration=0.5)
+        for t in (0.0, 0.5, 0.9):
+            assert wbc.step(t, None).phase == "steady"
+        assert wbc.step(1.0, None).alpha == 0.0
+        assert wbc.step(1.25, None).alpha == pytest.approx(0.5)
+        wbc.step(1.5, None)
+        assert wbc.active == {"add": ("c", "a", "b"), "remove": ("a",), "swap": ("b", "a")}[change]
+
+
+def test_the_default_transition_lasts_one_second():
+    wbc = WholeBodyController(_tasks(), ["a", "b"], "cwbc", n=N, activation="linear")
+    wbc.step(0.0, None)
+    wbc.add("c", 0, t=0.0)
+    assert wbc.step(0.0, None).alpha == 0.0
+    assert wbc.step(0.5, None).alpha == pytest.approx(0.5)
+    wbc.step(1.0, None)
+    assert wbc.active == ("c", "a", "b")
+
+
+def test_owbc_inserts_below_the_actuation_level_at_the_given_index():
+    U = np.zeros((6, 1))
+    U[3, 0] = 1.0
+    wbc = WholeBodyController(_tasks(), ["a", "b"], "owbc", n=N, actuation=U, weights={"a": 1.0, "b": 1.0, "c": 1.0})
+    wbc.add("c", 1, t=0.0)
+    assert wbc.active == (ACTUATION, "a", "c", "b")
+    assert ACTUATION in wbc.step(0.0, None).diagnostics.names
+
+
+def test_a_lower_bound_applies_to_zeta_under_a_velocity_cost():
+    small = _Fixed("small", np.eye(N), np.full(N, -5.0))
+    bounds = (np.full(N, -2.0), np.full(N, 3.0))
+    for mode in ("hwbc", "owbc"):
+        wbc = WholeBodyController([small], ["small"], mode, n=N, bounds=bounds, velocity_cost=np.full(N, 9.0),
+                                  weights={"small": 1.0})
+        np.testing.assert_allclose(wbc.step(0.0, None).zeta, -2.0, atol=1e-6)
