@@ -33,12 +33,23 @@ _INERTIAL = ('<inertial><origin xyz="0.15 0 0"/><mass value="2"/>'
 
 
 @pytest.fixture(scope="module")
-def arm(tmp_path_factory):
+def arm_files(tmp_path_factory):
     d = tmp_path_factory.mktemp("arm")
     (d / "arm.urdf").write_text(_ARM.format(inertial=_INERTIAL))
     (d / "arm.toml").write_text('[environment]\nwater_density = 1025.0\ngravity = 9.81\n[frames]\nee = "E"\n'
                                 'tool = ""\n')
-    return load_uvms(d / "arm.urdf", d / "arm.toml")
+    return d / "arm.urdf", d / "arm.toml"
+
+
+# Each test builds its own UVMS (cheap) rather than sharing a fixture's: what the constructor computes is then
+# computed inside the test, where the mutation tool sees which tests reach it.
+@pytest.fixture
+def arm(arm_files):
+    return load_uvms(*arm_files)
+
+
+def _fresh(robot: UVMS) -> UVMS:
+    return UVMS(robot.model, robot.visual_model, robot.hydro, robot.params, robot.urdf_text)
 
 
 def _urdf_limits(text: str) -> list[dict]:
@@ -52,7 +63,7 @@ def _urdf_limits(text: str) -> list[dict]:
 
 @pytest.mark.parametrize("which", ["arm", "robot"])
 def test_joint_bounds_are_the_urdf_limits(which, arm, robot):
-    r = arm if which == "arm" else robot
+    r = arm if which == "arm" else _fresh(robot)
     limits = _urdf_limits(r.urdf_text)
     n = r.n_joints
     assert len(limits) == n
@@ -74,6 +85,7 @@ def test_joint_bounds_are_the_urdf_limits(which, arm, robot):
 
 
 def test_the_vehicle_effort_bound_is_what_the_thrusters_deliver(arm, robot):
+    robot = _fresh(robot)
     cap = robot.thrusters.axis_capability()
     assert np.all(np.isfinite(cap)) and np.all(cap > 0)
     np.testing.assert_array_equal(robot.bounds.effort_upper[:6], cap)
@@ -83,7 +95,7 @@ def test_the_vehicle_effort_bound_is_what_the_thrusters_deliver(arm, robot):
 
 @pytest.mark.parametrize("which", ["arm", "robot"])
 def test_the_summary_against_pinocchio_and_the_volumes(which, arm, robot):
-    r = arm if which == "arm" else robot
+    r = arm if which == "arm" else _fresh(robot)
     s = r.summary()
     g = 9.81 if which == "arm" else float(np.linalg.norm(r.model.gravity.linear))
     total = pin.computeTotalMass(r.model)
@@ -104,6 +116,8 @@ def test_the_summary_against_pinocchio_and_the_volumes(which, arm, robot):
 
 def test_a_copy_is_independent_and_keeps_everything_else(robot, arm):
     rng = np.random.default_rng(5)
+    on = _fresh(robot).copy()
+    assert on.damping_enabled and on.friction_enabled
     base = robot.with_options(damping=False, friction=False)
     c = base.copy()
     assert not c.damping_enabled and not c.friction_enabled
@@ -129,6 +143,8 @@ def test_with_options_switches_only_what_it_is_told(robot):
     assert off.urdf_text == robot.urdf_text and off.visual_model is robot.visual_model
     back = off.with_options(damping=False)
     assert not back.damping_enabled and not back.friction_enabled
+    undamped = robot.with_options(damping=False)
+    assert not undamped.damping_enabled and undamped.friction_enabled
     q, v = robot.neutral(), np.full(robot.nv, 0.2)
     friction = robot.nonlinear_effects(q, v) - off.nonlinear_effects(q, v)
     np.testing.assert_allclose(friction[6:], robot.joint_friction * v[6:], rtol=1e-12, atol=1e-12)
@@ -136,6 +152,7 @@ def test_with_options_switches_only_what_it_is_told(robot):
 
 
 def test_the_named_frames_are_the_parameters_frames(robot, arm):
+    robot = _fresh(robot)
     for r in (robot, arm):
         assert r.ee_frame == r.params.ee_frame and r.model.frames[r.ee_frame_id].name == r.ee_frame
         root = ET.fromstring(r.urdf_text)
