@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 from copy import deepcopy
-from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
