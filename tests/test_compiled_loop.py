@@ -63,3 +63,28 @@ def test_compiled_loop_equals_the_python_loop_through_contact_and_its_change():
 def test_compiled_loop_equals_the_python_loop_over_the_full_transition_scenario():
     run = _assert_same_run(load_scenario("transition"), None)
     assert run.arrays["force_true"].max() > 5.0
+
+
+def test_a_bound_exceeded_stops_both_loops_at_the_same_step_with_the_same_message():
+    from dataclasses import replace
+
+    from uvms_wbc.model import load_uvms
+    from uvms_wbc.sim.simulator import SimulationError
+
+    sc = load_scenario("transition")
+    messages, rows = [], []
+    for cls in (Simulation, OracleSimulation):
+        robot = load_uvms()
+        sim = cls(sc, duration=2.0, robot=robot)
+        q0 = sim.plant.q
+        b = robot.bounds
+        lo, hi = b.pose_lower.copy(), b.pose_upper.copy()
+        lo[2], hi[2] = q0[2] - 2e-3, q0[2] + 2e-3         # depth within 2 mm of the start
+        robot.bounds = replace(b, pose_lower=lo, pose_upper=hi)
+        with pytest.raises(SimulationError, match="bounds exceeded: pose") as err:
+            sim.run()
+        messages.append(str(err.value))
+        rows.append(sim.arrays["q"])
+    assert messages[0] == messages[1]
+    assert 1 < len(rows[0]) < 200 and rows[0].shape == rows[1].shape
+    np.testing.assert_allclose(rows[0], rows[1], rtol=0, atol=1e-12)

@@ -51,6 +51,17 @@ def test_compiled_frame_is_pinocchio_s(robots):
     np.testing.assert_allclose(J, robot.ee_jacobian(q), atol=1e-13)
 
 
+@pytest.mark.parametrize("name", ["paper", "falcon", "box_arm"])
+def test_compiled_pose_is_the_python_pose_vector(robots, name):
+    robot = robots[name]
+    dyn = compiled_dynamics(robot)
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        q, _ = random_state(robot, rng)
+        q[7:] = robot.configuration(joints=rng.uniform(-3.1, 3.1, robot.n_joints))[7:]
+        np.testing.assert_allclose(dyn.pose(q), robot.pose_vector(q), rtol=0, atol=1e-14)
+
+
 def _drive(k: int, robot, rng_tau: np.ndarray) -> np.ndarray:
     """A rich, slowly varying command (N, N m) that pushes the tool into the wall."""
     return rng_tau * np.cos(3e-3 * k) + np.concatenate([[100.0], np.zeros(robot.nv - 1)])

@@ -82,7 +82,14 @@ NB_MODULE(_sim, m) {
             d.frame(id, s);
             return nb::make_tuple(Eigen::Vector3d(s.position), Eigen::MatrixXd(s.jacobian));
           },
-          nb::arg("q"), nb::arg("frame"), "(origin in I, LOCAL_WORLD_ALIGNED Jacobian (6, nv)) of a frame at q.");
+          nb::arg("q"), nb::arg("frame"), "(origin in I, LOCAL_WORLD_ALIGNED Jacobian (6, nv)) of a frame at q.")
+      .def(
+          "pose",
+          [](const Dynamics& d, const Eigen::VectorXd& q) {
+            if (q.size() != d.nq()) throw std::invalid_argument("q (nq,)");
+            return d.pose(q);
+          },
+          nb::arg("q"), "eta = [position, roll, pitch, yaw, joint angles] (nv,) of q.");
 
   nb::class_<Allocator>(m, "Allocator", "Thrust allocation within limits (pseudo-inverse, else BVLS).")
       .def(nb::init<Eigen::MatrixXd, Eigen::MatrixXd, Eigen::VectorXd, Eigen::VectorXd, double, double, double, int>(),
@@ -197,12 +204,14 @@ NB_MODULE(_sim, m) {
       }, "(true, measured, raw) force of the last sample [N].")
       .def(
           "advance",
-          [](InnerLoop& l, long k0, long k1, long total, const Eigen::VectorXd& zeta_ref, Doubles noise) {
+          [](InnerLoop& l, long k0, long k1, long total, const Eigen::VectorXd& zeta_ref, Doubles noise,
+             bool check_bounds) {
             RowBlock rows;
             LoopReport rep;
             {
               nb::gil_scoped_release release;
-              rep = l.advance(k0, k1, total, zeta_ref, noise.data(), static_cast<int>(noise.shape(0)), rows);
+              rep = l.advance(k0, k1, total, zeta_ref, noise.data(), static_cast<int>(noise.shape(0)), check_bounds,
+                              rows);
             }
             Eigen::Matrix<int64_t, Eigen::Dynamic, 1> steps(static_cast<Eigen::Index>(rows.steps.size()));
             for (size_t i = 0; i < rows.steps.size(); ++i) steps[static_cast<Eigen::Index>(i)] = rows.steps[i];
@@ -224,5 +233,8 @@ NB_MODULE(_sim, m) {
             return out;
           },
           nb::arg("k0"), nb::arg("k1"), nb::arg("total"), nb::arg("zeta_ref"), nb::arg("noise"),
-          "Steps k0 .. k1 - 1, then the start of k1: a dict of the report and the recorded rows.");
+          nb::arg("check_bounds") = false,
+          "Steps k0 .. k1 - 1, then the start of k1: a dict of the report and the recorded rows.")
+      .def("set_bounds", &InnerLoop::set_bounds, nb::arg("pose_lower"), nb::arg("pose_upper"),
+           nb::arg("speed_limit"));
 }

@@ -110,6 +110,20 @@ void Dynamics::frame(int id, FrameState& out) {
                               pinocchio::LOCAL_WORLD_ALIGNED, out.jacobian);
 }
 
+Eigen::VectorXd Dynamics::pose(const Eigen::VectorXd& q) const {
+  const pinocchio::Model& model = impl_->model;
+  Eigen::VectorXd ref = pinocchio::neutral(model);
+  ref.head<7>() = q.head<7>();
+  Eigen::VectorXd dq(model.nv);
+  pinocchio::difference(model, ref, q, dq);
+  const Eigen::Matrix3d R = Eigen::Quaterniond(q[6], q[3], q[4], q[5]).toRotationMatrix();
+  Eigen::VectorXd eta(model.nv);
+  eta.head<3>() = q.head<3>();
+  eta.segment<3>(3) = pinocchio::rpy::matrixToRpy(R);
+  eta.tail(model.nv - 6) = dq.tail(model.nv - 6);
+  return eta;
+}
+
 Eigen::VectorXd Dynamics::integrate(const Eigen::VectorXd& q, const Eigen::VectorXd& dv) const {
   Eigen::VectorXd out(q.size());
   pinocchio::integrate(impl_->model, q, dv, out);

@@ -52,6 +52,9 @@ class Dynamics {
   void kinematics(const Eigen::VectorXd& q);
   // Frame `id` from the kinematics the last compute() or kinematics() left.
   void frame(int id, FrameState& out);
+  // eta = [x, y, z, roll, pitch, yaw, joint angles] (uvms_wbc.model.robot.UVMS.pose_vector): Euler ZYX of the
+  // base quaternion, the joints relative to zero (continuous joints unwrapped to (-pi, pi]).
+  Eigen::VectorXd pose(const Eigen::VectorXd& q) const;
   // q (+) dv on the configuration manifold.
   Eigen::VectorXd integrate(const Eigen::VectorXd& q, const Eigen::VectorXd& dv) const;
 

@@ -59,8 +59,17 @@ bool InnerLoop::begin_step(long k, const double* noise, int count, int& used) {
   return changed;
 }
 
+void InnerLoop::set_bounds(Eigen::VectorXd pose_lower, Eigen::VectorXd pose_upper, Eigen::VectorXd speed_limit) {
+  const Eigen::Index nv = plant_.v().size();
+  if (pose_lower.size() != nv || pose_upper.size() != nv || speed_limit.size() != nv)
+    throw std::invalid_argument("bounds: pose lower, upper and speed limits (nv,)");
+  pose_lo_ = std::move(pose_lower);
+  pose_hi_ = std::move(pose_upper);
+  speed_ = std::move(speed_limit);
+}
+
 LoopReport InnerLoop::advance(long k0, long k1, long total, const Eigen::VectorXd& zeta_ref, const double* noise,
-                              int count, RowBlock& rows) {
+                              int count, bool check_bounds, RowBlock& rows) {
   const int nq = static_cast<int>(plant_.q().size()), nv = static_cast<int>(plant_.v().size());
   if (zeta_ref.size() != nv) throw std::invalid_argument("zeta_ref must have nv entries");
   long n_rows = 0;
@@ -127,6 +136,12 @@ LoopReport InnerLoop::advance(long k0, long k1, long total, const Eigen::VectorX
   rows.force_measured.conservativeResize(r);
   rows.force_raw.conservativeResize(r);
   if (rep.status == 0 && used != count) throw std::invalid_argument("force sensor: more noise draws than samples");
+  if (rep.status == 0 && check_bounds && pose_lo_.size() > 0) {
+    const Eigen::VectorXd eta = plant_.pose();
+    const bool out = (eta.array() < pose_lo_.array()).any() || (eta.array() > pose_hi_.array()).any() ||
+                     (plant_.v().array().abs() > speed_.array()).any();
+    if (out) rep.status = 3;
+  }
   return rep;
 }
 

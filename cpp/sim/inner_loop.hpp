@@ -32,7 +32,8 @@ struct RowBlock {
 
 struct LoopReport {
   long next_step;          // the step the call stopped at (k1, or the failed step + 1)
-  int status;              // 0 ok, 1 state not finite after step next_step - 1, 2 allocation did not converge
+  int status;              // 0 ok, 1 state not finite after step next_step - 1, 2 allocation did not converge,
+                           // 3 a pose or velocity bound exceeded at the end (checked on request)
   long contact_change = -1;   // the step the contact change was applied at, -1 if not in this call
   double controller_s = 0.0, plant_s = 0.0, sensor_s = 0.0;   // wall time by stage [s]
 };
@@ -48,10 +49,12 @@ class InnerLoop {
   // The start of step k before the stack: the contact change if due, the sensor sample on a control step
   // (consuming one noise draw when sigma > 0). Returns whether the contact changed.
   bool begin_step(long k, const double* noise, int count, int& used);
-  // Steps k0 .. k1 - 1 after the stack step at k0 under zeta_ref, then begin_step(k1) when k1 < total.
-  // noise: the draws for the samples in (k0, min(k1, total - 1)], in order.
+  // The bounds of uvms_wbc.sim.simulator.Simulation._check: pose (nv,) and |v| limits (nv,).
+  void set_bounds(Eigen::VectorXd pose_lower, Eigen::VectorXd pose_upper, Eigen::VectorXd speed_limit);
+  // Steps k0 .. k1 - 1 after the stack step at k0 under zeta_ref, then begin_step(k1) when k1 < total, then the
+  // bounds at the state reached when check_bounds. noise: the draws for the samples in (k0, min(k1, total - 1)].
   LoopReport advance(long k0, long k1, long total, const Eigen::VectorXd& zeta_ref, const double* noise, int count,
-                     RowBlock& rows);
+                     bool check_bounds, RowBlock& rows);
   ControlStep last;        // the last control step
 
  private:
@@ -60,6 +63,7 @@ class InnerLoop {
   VelocityController& controller_;
   double dt_, amplitude_, frequency_;
   int every_control_, every_record_;
+  Eigen::VectorXd pose_lo_, pose_hi_, speed_;
   long change_step_ = -1;
   Eigen::Vector3d change_point_;
   double change_stiffness_ = 0.0, change_damping_ = 0.0;

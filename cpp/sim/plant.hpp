@@ -35,6 +35,7 @@ class Plant {
   const Eigen::VectorXd& q() const { return q_; }
   const Eigen::VectorXd& v() const { return v_; }
   bool finite() const { return q_.allFinite() && v_.allFinite(); }
+  Eigen::VectorXd pose() const { return model_.pose(q_); }
   Vector6 tau_v = Vector6::Zero();   // wrench the thrusters deliver now, in B
   ContactPlane contact;
   Integrator method;

@@ -279,6 +279,8 @@ class Simulation:
         A, w = self.scenario.plant.disturbance
         loop = _sim.InnerLoop(self.plant.core, self.velocity.core, self.dt, self.every_control, self.every_record,
                               float(A), float(w))
+        b = self.robot.bounds
+        loop.set_bounds(b.pose_lower, b.pose_upper, 2.0 * b.velocity_upper)      # what _check tests
         if self.scene is not None:
             c = self.scene.contact
             self.plant.core.set_contact(True, c.point_I, c.normal_I, c.stiffness, c.damping)
@@ -311,7 +313,7 @@ class Simulation:
         Between two stack updates the plant steps run compiled, as one call (:class:`uvms_wbc._sim.InnerLoop`:
         force sensor samples, velocity controller with allocation, plant steps with the contact and ``f_d(t)``,
         the finiteness check, the rows to record); the stack step, the events, the bounds check and the recording
-        are Python's, at the stack rate."""
+        are Python's, at the stack rate (the bounds are tested in the call, :meth:`_check` names a bound exceeded)."""
         sc, scene, plant, robot = self.scenario, self.scene, self.plant, self.robot
         steps = round(self.duration / self.dt)
         out = Path(out_dir) if out_dir is not None else None
@@ -367,7 +369,8 @@ class Simulation:
                 self.timing["model"] += t1 - t0
                 self.timing["solver"] += t2 - t1
                 k1 = min(k0 + self.every_stack, steps)
-                block = loop.advance(k0, k1, steps, zeta_ref, self._noise(k0 + 1, min(k1, steps - 1)))
+                full = k1 % self.every_stack == 0          # the bounds at the stack rate, as _check
+                block = loop.advance(k0, k1, steps, zeta_ref, self._noise(k0 + 1, min(k1, steps - 1)), full)
                 t3 = time.perf_counter()
                 self.timing["controller"] += block["controller_s"]
                 self.timing["integration"] += block["plant_s"]
@@ -385,7 +388,7 @@ class Simulation:
                 if block["status"] == 2:
                     k = int(block["next_step"])
                     raise ThrusterAllocationError("thrust allocation did not converge")
-                if k1 % self.every_stack == 0:
+                if block["status"] == 3:               # a bound exceeded: _check names it
                     self._check((k1 - 1) * self.dt + self.dt)
                 self.timing["record"] += time.perf_counter() - t3
                 if bar is not None:
