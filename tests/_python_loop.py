@@ -20,10 +20,17 @@ from uvms_wbc.vision import TargetNotVisibleError
 
 
 class OracleSimulation(Simulation):
-    """The same run with the former per-step Python loop."""
+    """The same run with the former per-step Python loop.
 
-    def __init__(self, *args, **kwargs):
+    ``zeta_replay``: the whole-body references of another run, one row per stack step, used in place of this
+    run's own solves (which still run, so the stack's events and transitions advance as they did there). The
+    compiled cascade warm-starts ProxSuite, whose answer can move by its tolerance (~1e-8) when its input moves
+    by a last bit; replaying the references compares the 1 kHz loops alone, to rounding.
+    """
+
+    def __init__(self, *args, zeta_replay: np.ndarray | None = None, **kwargs):
         super().__init__(*args, **kwargs)
+        self._zeta_replay = zeta_replay
         p, vc = self.plant, self.scenario.velocity_controller
         self.plant = PythonPlant(self.robot, p.q, p.v, p.method, thruster_lag=p.thruster_lag)
         self.velocity = PythonVelocityController(self.model, omega=vc.omega, omega_joints=vc.omega_joints,
@@ -85,6 +92,8 @@ class OracleSimulation(Simulation):
                     # last-bit differences that depend on memory alignment, and a chaotic closed loop
                     # grows them; on this grid a seed reproduces its run file bit for bit
                     zeta_ref = np.round(wbc_out.zeta, ZETA_DECIMALS)
+                    if self._zeta_replay is not None:
+                        zeta_ref = np.array(self._zeta_replay[k // self.every_stack])
                     t2 = time.perf_counter()
                     self.timing["model"] += t1 - t0
                     self.timing["solver"] += t2 - t1

@@ -21,8 +21,12 @@ def test_a_block_of_noise_draws_is_the_stream_of_scalar_samples():
 
 
 def _assert_same_run(scenario, duration, controller=None):
-    new = Simulation(scenario, controller, duration=duration).run()
-    old = OracleSimulation(scenario, controller, duration=duration).run()
+    sim = Simulation(scenario, controller, duration=duration)
+    # the oracle replays the compiled run's references: the 1 kHz loops are compared, not the warm-started
+    # cascade's tolerance (the cascade has its own oracle test, tests/test_core_cascade.py)
+    assert sim.every_record == sim.every_stack
+    new = sim.run()
+    old = OracleSimulation(scenario, controller, duration=duration, zeta_replay=new.arrays["zeta_ref"]).run()
     assert new.complete and old.complete
     assert new.metrics["events"] == old.metrics["events"]
     assert new.arrays.keys() == old.arrays.keys()
