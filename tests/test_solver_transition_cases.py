@@ -228,7 +228,7 @@ def test_direct_mode_applies_removals_and_swaps_whose_time_has_come():
 # ---------------------------------------------------------------------- the failure policy
 def _failing():
     eq = Level.equality([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], [1.0, 2.0], "E")
-    tight = Level([[1.0, 1.0, 1.0]], [-0.1], [0.1], "T")      # active: needs a QP, fails with max_iter = 1
+    tight = Level([[1.0, 1.0, 1.0]], [0.5], [0.6], "T")        # not met at zero: needs a QP, fails with max_iter = 1
     loose = Level([[1.0, 1.0, 1.0]], [-10.0], [10.0], "T")    # inactive: closed form
     return eq, tight, loose
 
