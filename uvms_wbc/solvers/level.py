@@ -55,15 +55,9 @@ class Level:
     lower: np.ndarray
     upper: np.ndarray
     name: str = ""
-    is_equality: bool = field(init=False)
-    """True when every row is an equality (``lower == upper``)."""
-    equality_rows: np.ndarray = field(init=False)
-    """Boolean mask of the equality rows."""
-    _JE: np.ndarray | None = field(init=False)
-    _bE: np.ndarray | None = field(init=False)
-    _JI: np.ndarray | None = field(init=False)
-    _lI: np.ndarray | None = field(init=False)
-    _uI: np.ndarray | None = field(init=False)
+    _blocks: tuple | None = field(init=False, default=None)
+    """(equality mask, J_E, b_E, J_I, l_I, u_I), split on first use: the compiled cascade reads J and the
+    bounds alone, so a level built per step and handed to it is never split."""
 
     def __post_init__(self) -> None:
         J, lower, upper = self.J, self.lower, self.upper
@@ -94,33 +88,27 @@ class Level:
         put(self, "upper", upper)
         if type(self.name) is not str:
             put(self, "name", str(self.name))
-        self._split()
 
-    def _split(self) -> None:
-        """Pre-split the rows into the equality block (J_E, b_E) and the inequality block."""
+    def _split(self) -> tuple:
+        """The rows split into the equality block (J_E, b_E) and the inequality block, made once."""
+        if self._blocks is not None:
+            return self._blocks
         eq = self.lower == self.upper
-        put = object.__setattr__
-        put(self, "equality_rows", eq)
-        put(self, "is_equality", bool(eq.all()))
+        eq.setflags(write=False)
         if eq.all():
-            put(self, "_JE", self.J if self.J.shape[0] else None)
-            put(self, "_bE", self.lower if self.J.shape[0] else None)
-            put(self, "_JI", None)
-            put(self, "_lI", None)
-            put(self, "_uI", None)
-            return
-        ineq = ~eq
-        blocks = {
-            "_JE": self.J[eq] if eq.any() else None,
-            "_bE": self.lower[eq] if eq.any() else None,
-            "_JI": self.J[ineq],
-            "_lI": self.lower[ineq],
-            "_uI": self.upper[ineq],
-        }
-        for key, block in blocks.items():
-            if block is not None:
-                block.setflags(write=False)
-            put(self, key, block)
+            rows = self.J.shape[0] > 0
+            blocks = (eq, self.J if rows else None, self.lower if rows else None, None, None, None)
+        else:
+            ineq = ~eq
+            some = bool(eq.any())
+            parts = [self.J[eq] if some else None, self.lower[eq] if some else None,
+                     self.J[ineq], self.lower[ineq], self.upper[ineq]]
+            for block in parts:
+                if block is not None:
+                    block.setflags(write=False)
+            blocks = (eq, *parts)
+        object.__setattr__(self, "_blocks", blocks)
+        return blocks
 
     @classmethod
     def _trusted(cls, J: np.ndarray, lower: np.ndarray, upper: np.ndarray, name: str) -> Level:
@@ -131,7 +119,7 @@ class Level:
         put(self, "lower", lower)
         put(self, "upper", upper)
         put(self, "name", name)
-        self._split()
+        put(self, "_blocks", None)
         return self
 
     @classmethod
@@ -150,29 +138,39 @@ class Level:
         return Level._trusted(self.J, self.lower, self.upper, name)
 
     @property
+    def equality_rows(self) -> np.ndarray:
+        """Boolean mask of the equality rows (``lower == upper``), read-only."""
+        return self._split()[0]
+
+    @property
+    def is_equality(self) -> bool:
+        """True when every row is an equality (``lower == upper``)."""
+        return bool(self._split()[0].all())
+
+    @property
     def J_eq(self) -> np.ndarray | None:
         """The equality rows' Jacobian ``J_E`` (read-only view), ``None`` if the level has none."""
-        return self._JE
+        return self._split()[1]
 
     @property
     def b_eq(self) -> np.ndarray | None:
         """The equality rows' targets ``b_E`` (``J_E zeta = b_E``), ``None`` if the level has none."""
-        return self._bE
+        return self._split()[2]
 
     @property
     def J_ineq(self) -> np.ndarray | None:
         """The inequality rows' Jacobian ``J_I`` (read-only view), ``None`` if the level has none."""
-        return self._JI
+        return self._split()[3]
 
     @property
     def lower_ineq(self) -> np.ndarray | None:
         """The inequality rows' lower bounds ``l_I``, ``None`` if the level has none."""
-        return self._lI
+        return self._split()[4]
 
     @property
     def upper_ineq(self) -> np.ndarray | None:
         """The inequality rows' upper bounds ``u_I``, ``None`` if the level has none."""
-        return self._uI
+        return self._split()[5]
 
     @property
     def rows(self) -> int:
