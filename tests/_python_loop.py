@@ -43,7 +43,7 @@ class OracleSimulation(Simulation):
         steps = round(self.duration / self.dt)
         out = Path(out_dir) if out_dir is not None else None
         recorder = RunRecorder(out / "run.h5", self._channels(), self._attrs()) if out else None
-        self._rows: dict[str, list] = {name: [] for name in self._channels()}
+        self._start_rows(steps)
         self._memory: dict[str, list] = {k: [] for k in ("t", "force", "errors", "residual")}
         events: list[dict] = []
         pending = list(sc.stack.events)
@@ -134,6 +134,6 @@ class OracleSimulation(Simulation):
                 recorder.close(complete, reason)
                 (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
             self.metrics = metrics
-            self.arrays = {name: np.asarray(rows) for name, rows in self._rows.items()}
+            self.arrays = self._recorded_arrays()
         return RunResult(out, metrics, complete, reason, self.arrays)
 

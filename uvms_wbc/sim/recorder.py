@@ -78,14 +78,16 @@ class RunRecorder:
         self._file.attrs["stop_reason"] = "running"
         for key, value in (attrs or {}).items():
             self._file.attrs[key] = _encode(value)
-        self._shapes = {name: tuple(shape) for name, (shape, _) in channels.items()}
         self._dsets = {}
         for name, (shape, dtype) in channels.items():
             chunk = (max(1, min(flush_every, 4096)), *shape)
             self._dsets[name] = self._file.create_dataset(
                 name, shape=(0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=chunk, fletcher32=True)
-        self._buffer: dict[str, list] = {name: [] for name in channels}
-        self._flush_every = flush_every
+        # the rows since the last flush, in arrays of one flush's rows (a row is copied in, converted to the
+        # channel's dtype as the dataset would convert it)
+        self._buffer: dict[str, np.ndarray] = {name: np.empty((max(1, flush_every), *shape), dtype)
+                                               for name, (shape, dtype) in channels.items()}
+        self._flush_every = max(1, flush_every)
         self._pending = 0
         self.rows = 0
 
@@ -99,8 +101,10 @@ class RunRecorder:
             missing = sorted(set(self._buffer) - set(row))
             extra = sorted(set(row) - set(self._buffer))
             raise RunFileError(f"recorder row: missing channels {missing}, unknown channels {extra}")
+        i = self._pending
+        buffer = self._buffer
         for name, value in row.items():
-            self._buffer[name].append(value)
+            buffer[name][i] = value
         self.rows += 1
         self._pending += 1
         if self._pending >= self._flush_every:
@@ -112,11 +116,12 @@ class RunRecorder:
         if self.failure is not None:
             raise RunFileWriteError(self.failure)
         kept = {name: ds.shape[0] for name, ds in self._dsets.items()}
+        count = self._pending
         try:
             for name, rows in self._buffer.items():
-                if not rows:
+                if not count:
                     continue
-                block = np.asarray(rows, dtype=self._dsets[name].dtype).reshape(len(rows), *self._shapes[name])
+                block = rows[:count]
                 ds = self._dsets[name]
                 start = ds.shape[0]
                 ds.resize(start + block.shape[0], axis=0)
@@ -124,8 +129,6 @@ class RunRecorder:
             self._file.flush()
         except (OSError, RuntimeError) as exc:      # h5py: OSError from a write, RuntimeError from a flush
             self._fail(exc, kept)
-        for rows in self._buffer.values():
-            rows.clear()
         self._pending = 0
 
     def _fail(self, exc: Exception, kept: dict[str, int]) -> None:
@@ -141,8 +144,7 @@ class RunRecorder:
         for ds in self._dsets.values():
             with contextlib.suppress(OSError, RuntimeError, ValueError):
                 ds.resize(rows, axis=0)
-        for rows_ in self._buffer.values():
-            rows_.clear()
+        self._pending = 0
         raise RunFileWriteError(self.failure) from None
 
     def _release_reserve(self) -> None:

@@ -323,7 +323,7 @@ class Simulation:
         steps = round(self.duration / self.dt)
         out = Path(out_dir) if out_dir is not None else None
         recorder = RunRecorder(out / "run.h5", self._channels(), self._attrs()) if out else None
-        self._rows: dict[str, list] = {name: [] for name in self._channels()}
+        self._start_rows(steps)
         self._memory: dict[str, list] = {k: [] for k in ("t", "force", "errors", "residual")}
         events: list[dict] = []
         pending = list(sc.stack.events)
@@ -417,7 +417,7 @@ class Simulation:
                 recorder.close(complete, reason)
                 (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
             self.metrics = metrics
-            self.arrays = {name: np.asarray(rows) for name, rows in self._rows.items()}
+            self.arrays = self._recorded_arrays()
         return RunResult(out, metrics, complete, reason, self.arrays)
 
     def _contact_changed(self, k: int, events: list[dict]) -> None:
@@ -443,6 +443,17 @@ class Simulation:
         bad += [f"velocity[{i}] = {v[i]:.3f}" for i in np.flatnonzero(fast)]
         if bad:
             raise SimulationError(f"t = {t:.3f} s: bounds exceeded: {', '.join(bad)}")
+
+    def _start_rows(self, steps: int) -> None:
+        """Room for every row a run of ``steps`` plant steps records (one per ``every_record`` steps)."""
+        rows = -(-steps // self.every_record)
+        self._rows: dict[str, np.ndarray] = {name: np.empty((rows, *shape), dtype)
+                                             for name, (shape, dtype) in self._channels().items()}
+        self._row_count = 0
+
+    def _recorded_arrays(self) -> dict[str, np.ndarray]:
+        """The rows recorded so far, by channel (copies: the result outlives the next run's rows)."""
+        return {name: rows[: self._row_count].copy() for name, rows in self._rows.items()}
 
     @functools.cached_property
     def _recorded_errors(self) -> tuple[tuple[str, Task], ...]:
@@ -488,9 +499,10 @@ class Simulation:
                        force_ref=self.force_ref,
                        quat_ee_ref=quat_ref, p_tool=obs.position(robot.tool_frame_id),
                        p_tool_ref=self._tool_reference(s_ref, quat_ref))
-        row = {name: np.array(value, copy=True) for name, value in row.items()}
+        i = self._row_count
         for name, value in row.items():
-            self._rows[name].append(value)
+            self._rows[name][i] = value           # copied in (q, v, ... are views of the compiled loop's block)
+        self._row_count = i + 1
         if recorder is not None:
             recorder.append(**row)
 
@@ -524,7 +536,7 @@ class Simulation:
         names = list(m["errors"][0]) if m["errors"] else []
         out["task_rmse"] = {name: rmse(np.array([e[name] for e in m["errors"]])) for name in names}
         out["task_error_final"] = {name: m["errors"][-1][name] for name in names}
-        rp = np.degrees(np.array([self.robot.pose_vector(q)[3:5] for q in self._rows["q"]]))
+        rp = np.degrees(np.array([self.robot.pose_vector(q)[3:5] for q in self._rows["q"][: self._row_count]]))
         out["roll_pitch_range_deg"] = {"roll": [float(rp[:, 0].min()), float(rp[:, 0].max())],
                                        "pitch": [float(rp[:, 1].min()), float(rp[:, 1].max())]}
         res = np.array(m["residual"])
