@@ -44,7 +44,6 @@ class OracleSimulation(Simulation):
         out = Path(out_dir) if out_dir is not None else None
         recorder = RunRecorder(out / "run.h5", self._channels(), self._attrs()) if out else None
         self._start_rows(steps)
-        self._memory: dict[str, list] = {k: [] for k in ("t", "force", "errors", "residual")}
         events: list[dict] = []
         pending = list(sc.stack.events)
         changed = sc.contact_change is None or scene is None

@@ -324,7 +324,6 @@ class Simulation:
         out = Path(out_dir) if out_dir is not None else None
         recorder = RunRecorder(out / "run.h5", self._channels(), self._attrs()) if out else None
         self._start_rows(steps)
-        self._memory: dict[str, list] = {k: [] for k in ("t", "force", "errors", "residual")}
         events: list[dict] = []
         pending = list(sc.stack.events)
         t_insert = 0.0 if self._force_task in sc.stack.initial else float("nan")
@@ -450,6 +449,7 @@ class Simulation:
         self._rows: dict[str, np.ndarray] = {name: np.empty((rows, *shape), dtype)
                                              for name, (shape, dtype) in self._channels().items()}
         self._row_count = 0
+        self._errors: list[dict[str, float]] = []       # each row's task error norms, by task
 
     def _recorded_arrays(self) -> dict[str, np.ndarray]:
         """The rows recorded so far, by channel (copies: the result outlives the next run's rows)."""
@@ -466,11 +466,13 @@ class Simulation:
         robot = self.robot
         if obs is None:
             obs = self.observe(q, v, f_meas)
+        k, rows = self._row_count, self._rows
         ee = obs.T_I_E
         quat = pin.Quaternion(ee.rotation)
-        residual = np.full(len(self.level_names), np.nan)
-        status = np.full(len(self.level_names), -1, dtype=np.int8)
-        position = np.full(len(self.level_names), -1, dtype=np.int8)
+        residual, status, position = rows["level_residual"][k], rows["level_status"][k], rows["level_position"][k]
+        residual.fill(np.nan)
+        status.fill(-1)
+        position.fill(-1)
         if wbc_out is not None:
             statuses = _level_statuses(wbc_out.diagnostics)
             fallback = bool(getattr(wbc_out.diagnostics, "fallback", False))
@@ -484,10 +486,6 @@ class Simulation:
                 status[i] = STATUS["fallback"] if fallback else STATUS.get(statuses.get(name, "solved"), 0)
         # the task errors the levels of this step were built from (Task.error keeps them), else computed now
         errors = {name: norm(task.error(obs, t)) for name, task in self._recorded_errors}
-        self._memory["t"].append(t)
-        self._memory["force"].append(f_true)
-        self._memory["errors"].append(errors)
-        self._memory["residual"].append(residual)
         row = dict(t=t, q=q, v=v, zeta_ref=zeta_ref, tau=tau, thrust=thrust,
                    alpha=wbc_out.alpha if wbc_out is not None else np.nan, quat_ee=[quat.w, quat.x, quat.y, quat.z],
                    p_ee=ee.translation, level_residual=residual, level_status=status, level_position=position,
@@ -499,16 +497,16 @@ class Simulation:
                        force_ref=self.force_ref,
                        quat_ee_ref=quat_ref, p_tool=obs.position(robot.tool_frame_id),
                        p_tool_ref=self._tool_reference(s_ref, quat_ref))
-        i = self._row_count
         for name, value in row.items():
-            self._rows[name][i] = value           # copied in (q, v, ... are views of the compiled loop's block)
-        self._row_count = i + 1
+            rows[name][k] = value           # copied in (q, v, ... are views of the compiled loop's block)
+        self._errors.append(errors)
+        self._row_count = k + 1
         if recorder is not None:
             recorder.append(**row)
 
     def _metrics(self, t_insert: float, wall: float, events: list, complete: bool, reason: str) -> dict:
-        sc, m = self.scenario, self._memory
-        t = np.array(m["t"])
+        sc, n, errors = self.scenario, self._row_count, self._errors
+        t = self._rows["t"][:n]
         out: dict = {"scenario": sc.name, "overrides": dict(sc.overrides),
                      "controller": self.controller, "seed": self.seed,
                      "complete": complete, "stop_reason": reason, "duration": float(t[-1]) if t.size else 0.0,
@@ -517,7 +515,7 @@ class Simulation:
         if t.size == 0:
             return out
         if self.scene is not None:
-            force = np.array(m["force"])
+            force = self._rows["force_true"][:n]
             if self._force_task is not None and np.isfinite(t_insert):
                 t_end = sc.contact_change.time if sc.contact_change is not None else None
                 out["force"] = force_metrics(t, force, self.force_ref, t_insert, t_end=t_end)
@@ -533,13 +531,13 @@ class Simulation:
                     "peak_force": float(force[t >= tc].max()) if np.any(t >= tc) else float("nan"),
                     "rmse_after": after["rmse"],
                 }
-        names = list(m["errors"][0]) if m["errors"] else []
-        out["task_rmse"] = {name: rmse(np.array([e[name] for e in m["errors"]])) for name in names}
-        out["task_error_final"] = {name: m["errors"][-1][name] for name in names}
+        names = list(errors[0]) if errors else []
+        out["task_rmse"] = {name: rmse(np.array([e[name] for e in errors])) for name in names}
+        out["task_error_final"] = {name: errors[-1][name] for name in names}
         rp = np.degrees(np.array([self.robot.pose_vector(q)[3:5] for q in self._rows["q"][: self._row_count]]))
         out["roll_pitch_range_deg"] = {"roll": [float(rp[:, 0].min()), float(rp[:, 0].max())],
                                        "pitch": [float(rp[:, 1].min()), float(rp[:, 1].max())]}
-        res = np.array(m["residual"])
+        res = self._rows["level_residual"][:n]
         out["max_residual"] = {name: float(np.nanmax(res[:, i])) if np.any(np.isfinite(res[:, i])) else None
                                for i, name in enumerate(self.level_names)}
         return out
