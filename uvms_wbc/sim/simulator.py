@@ -221,34 +221,47 @@ class Simulation:
             })
         return out
 
+    @functools.cached_property
+    def _reference_tasks(self) -> tuple[Task | None, Task | None, Task | None]:
+        """The first tangential-moments, normal-moment and end-effector orientation tasks (``None`` where the
+        stack has none): the record's references come from them."""
+        def first(kind: str) -> Task | None:
+            return next((task for task in self.tasks.values() if type(task).type_name == kind), None)
+
+        return first("tangential_moments"), first("normal_moment"), first("ee_orientation")
+
     def _features_reference(self, t: float) -> np.ndarray:
         """``s*(t)``: the tangential task's reference and the normal-moment task's a_n* (NaN where absent)."""
         out = np.full(3, np.nan)
-        for task in self.tasks.values():
-            kind = type(task).type_name
-            if kind == "tangential_moments" and np.isnan(out[0]):
-                out[:2] = task.reference(t)
-            elif kind == "normal_moment" and np.isnan(out[2]):
-                out[2] = task.reference(t)[0]
+        tangential, normal, _ = self._reference_tasks
+        if tangential is not None:
+            out[:2] = tangential.reference(t)
+        if normal is not None:
+            out[2] = normal.reference(t)[0]
         return out
 
     def _ee_quaternion_reference(self, t: float) -> np.ndarray:
-        for task in self.tasks.values():
-            if type(task).type_name == "ee_orientation":
-                ref = task.reference(t)
-                return ref / norm(ref)
-        return np.full(4, np.nan)
+        task = self._reference_tasks[2]
+        if task is None:
+            return np.full(4, np.nan)
+        ref = task.reference(t)
+        return ref / norm(ref)
+
+    @functools.cached_property
+    def _tool_lever_E(self) -> np.ndarray:
+        """The tool tip seen from the camera's origin, in E [m] (both fixed on E)."""
+        return self.scene.tool_tip_E - self.scene.mount.l_c_E
 
     def _tool_reference(self, s_ref: np.ndarray, quat_ref: np.ndarray) -> np.ndarray:
         """Tool-tip position in I at which the camera would see ``s_ref`` with E at its reference attitude."""
-        scene = self.scene
-        offset = np.array([*scene.offset, 0.0])
-        p_C = scene.target.centroid_I - scene.target.R_I_A @ (s_ref - offset)
-        if not np.all(np.isfinite(quat_ref)):
+        w, x, y, z = quat_ref.tolist()
+        if not math.isfinite(w + x + y + z):      # a NaN or an infinity in the quaternion (no task sets it)
             return np.full(3, np.nan)
-        w, x, y, z = quat_ref
+        scene = self.scene
+        offset = scene.offset
+        p_C = scene.target.centroid_I - scene.target.R_I_A @ (s_ref - np.array([offset[0], offset[1], 0.0]))
         R_I_E = pin.Quaternion(w, x, y, z).toRotationMatrix()
-        return p_C + R_I_E @ (scene.tool_tip_E - scene.mount.l_c_E)
+        return p_C + R_I_E @ self._tool_lever_E
 
     # ------------------------------------------------------------------ events
     def _signal(self, event: Event, obs: KinematicObservation, t: float) -> float:
