@@ -174,3 +174,30 @@ def test_an_overflowing_velocity_is_reported(robot):
     v[0] = 1e200                   # the mass matrix does not depend on v: only n overflows
     with pytest.raises(NonFiniteError, match="overflows"):
         robot.dynamics(robot.neutral(), v)
+
+
+def test_damping_adds_an_odd_force_to_the_other_terms(robot):
+    # the damping wrench D(nu) nu is odd in the velocity, the added-mass Coriolis and rigid-body terms are even:
+    # so n(q, v) with damping minus n(q, v) without is odd in v, and not zero
+    robot = _fresh(robot)
+    off = robot.with_options(damping=False)
+    rng = np.random.default_rng(8)
+    q = robot.configuration(rpy=(0.2, -0.1, 0.4), joints=rng.uniform(-1.0, 1.0, robot.n_joints))
+    v = 0.5 * rng.normal(size=robot.nv)
+    d_plus = robot.nonlinear_effects(q, v) - off.nonlinear_effects(q, v)
+    d_minus = robot.nonlinear_effects(q, -v) - off.nonlinear_effects(q, -v)
+    assert np.linalg.norm(d_plus) > 1.0
+    np.testing.assert_allclose(d_minus, -d_plus, rtol=0, atol=1e-9 * np.linalg.norm(d_plus))
+
+
+@pytest.mark.parametrize("call, name", [
+    (lambda r: r.configuration(position=[0.0, 0.0]), "position"),
+    (lambda r: r.configuration(rpy=[0.0, 0.0]), "rpy"),
+    (lambda r: r.configuration(quaternion=[1.0, 0.0, 0.0]), "quaternion"),
+    (lambda r: r.configuration(joints=[0.0]), "joints"),
+    (lambda r: r.dynamics(r.neutral(), np.zeros(3)), "v"),
+])
+def test_a_wrong_length_is_named(robot, call, name):
+    from uvms_wbc.exceptions import ShapeError
+    with pytest.raises(ShapeError, match=rf"^{name} "):
+        call(_fresh(robot))
