@@ -28,6 +28,13 @@ def test_a_lower_bound_alone_is_respected():
     np.testing.assert_allclose(res.zeta, [-1.0], atol=1e-6)
 
 
+def test_a_lower_bound_in_a_coupled_task_is_not_a_clip():
+    # min (z1 + 3)^2 + (z1 + z2)^2 with z1 >= -1: z = (-1, 1); clipping the free optimum (-3, 3) would give (-1, 3)
+    eq = Level.equality([[1.0, 0.0], [1.0, 1.0]], [-3.0, 0.0], "E")
+    z = solve_weighted([eq], [1.0], bounds=([-1.0, -10.0], [10.0, 10.0]))
+    np.testing.assert_allclose(z, [-1.0, 1.0], atol=1e-5)
+
+
 def test_a_one_sided_bound_with_a_rank_deficient_task():
     # min (z1 + z2 - 2)^2 + r |z|^2 with z1 <= 0.5: z1 = 0.5, z2 = 1.5 / (1 + r)
     eq = Level.equality([[1.0, 1.0]], [2.0], "E")
@@ -102,5 +109,5 @@ def test_the_qp_path_reports_its_residuals_and_time():
     elapsed = time.perf_counter() - t0
     d = res.diagnostics
     assert d.qp_count >= 1 and d.total_iterations >= 1
-    assert 0.0 <= d.solve_time <= elapsed
+    assert 0.0 < d.solve_time <= elapsed
     assert d.levels[0].residual_norm == pytest.approx(2.0, abs=1e-5)
