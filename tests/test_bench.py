@@ -132,3 +132,27 @@ def test_closed_loop_table_and_goal_show_the_stage_times(report):
     assert "| moving-contact | cwbc | 2.0 | 0.2 | 8.0 | - | 50 | 5.0 | 20 | - | 25 | 25 | yes | 300 |" in md
     goal = next(g for g in evaluate_goals(with_loop) if g["goal"].startswith("Sec. 5.2"))
     assert goal["met"] is False and "solver 50 us" in goal["why"]
+
+
+@pytest.mark.slow
+def test_a_less_accurate_daqp_is_timed_all_the_same_and_the_goal_says_so(report):
+    """DAQP's hierarchical answer can be worse than ours on a level: the goal still compares the times (leaving
+    the faster peer out would flatter us) and names the worse answer; without DAQP the goal is not measured."""
+    import copy
+
+    from uvms_wbc.bench.report import evaluate_goals
+
+    cas = report["paper_stack"]["cascade"]
+    if "daqp_hierarchy" not in cas["agreement"]:
+        pytest.skip("daqp is not installed here")
+    worse = copy.deepcopy(report)
+    ag = worse["paper_stack"]["cascade"]["agreement"]["daqp_hierarchy"]
+    ag.update(agrees=False, worst_level_residual_excess=0.045)
+    goal = next(g for g in evaluate_goals(worse) if g["goal"].startswith("HWBC within 2x of DAQP"))
+    ratio = cas["ratios_to_hwbc"]["daqp_hierarchy"]["median"]
+    assert goal["measured"] == pytest.approx(1.0 / ratio)
+    assert goal["met"] is (1.0 / ratio <= 2.0)
+    assert "worse than HWBC's on some level by up to 0.045" in goal["detail"]
+    del worse["paper_stack"]["cascade"]["agreement"]["daqp_hierarchy"]
+    goal = next(g for g in evaluate_goals(worse) if g["goal"].startswith("HWBC within 2x of DAQP"))
+    assert goal["measured"] is None and goal["met"] is None

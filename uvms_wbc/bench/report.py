@@ -197,23 +197,28 @@ def evaluate_goals(report: dict[str, Any]) -> list[dict[str, Any]]:
                            f"{ratio:.2f}x instead of {factor:g}x ({factor / ratio:.2f}x short)",
                            f"vs {peer} (fastest agreeing {label}): {t[peer]['median_us']:.0f} us vs HWBC {hw:.0f} us, "
                            f"paired ratio IQR {r['q25']:.2f}-{r['q75']:.2f}", why))
-    if "daqp_hierarchy" in cas["ratios_to_hwbc"] and cas["agreement"].get("daqp_hierarchy", {}).get("agrees"):
+    if "daqp_hierarchy" in cas["ratios_to_hwbc"] and "daqp_hierarchy" in cas["agreement"]:
         r = cas["ratios_to_hwbc"]["daqp_hierarchy"]
         slow = 1.0 / r["median"] if r["median"] > 0 else float("inf")  # HWBC / DAQP
         met = slow <= 2.0
         d_lvl = per_level.get("daqp_hierarchy")
         h_lvl = per_level.get("hwbc")
         why = ("DAQP runs the whole hierarchy in one C call (one active-set factorisation updated level to level); "
-               "HWBC runs one Python-level step per level (numpy SVDs and checks, and a ProxSuite QP where the "
-               "closed form fails)")
+               "HWBC's compiled cascade takes an SVD per equality level and checks each level's certificate, and "
+               "its Python wrapper checks the stack and builds the diagnostics")
         if d_lvl is not None and h_lvl is not None:
             why += f": per added level {h_lvl:.0f} us for HWBC vs {d_lvl:.1f} us for DAQP on the random stacks."
+        detail = f"DAQP {t['daqp_hierarchy']['median_us']:.0f} us vs HWBC {hw:.0f} us"
+        ag = cas["agreement"]["daqp_hierarchy"]
+        if not ag["agrees"]:
+            # timed all the same: a worse answer is no reason to leave out the faster peer
+            detail += (f"; DAQP's answer is worse than HWBC's on some level by up to "
+                       f"{ag['worst_level_residual_excess']:.2g} (level residual, see agreement)")
         goals.append(_goal("HWBC within 2x of DAQP's hierarchical solver", "HWBC / DAQP <= 2", slow, met,
-                           f"{slow:.2f}x DAQP's time instead of <= 2x ({slow / 2.0:.2f}x over)",
-                           f"DAQP {t['daqp_hierarchy']['median_us']:.0f} us vs HWBC {hw:.0f} us", why))
+                           f"{slow:.2f}x DAQP's time instead of <= 2x ({slow / 2.0:.2f}x over)", detail, why))
     else:
         goals.append(_goal("HWBC within 2x of DAQP's hierarchical solver", "HWBC / DAQP <= 2", None, None,
-                           "not measured", "DAQP did not run or did not agree (see peers and agreement)"))
+                           "not measured", "DAQP did not run here (see peers)"))
     r = cas["ratios_to_hwbc"].get("cwbc_insert")
     if r and r["samples"]:
         met = r["median"] <= 2.5
