@@ -17,8 +17,9 @@ from uvms_wbc.solvers.diagnostics import CLOSED_FORM, EMPTY, QP
 
 
 def _equal(a, b, tol: float = 1e-8) -> None:  # type: ignore[no-untyped-def]
-    """Same answer: every level's residual to tol, zeta to tol (relative to its size)."""
-    np.testing.assert_allclose(a.diagnostics.residual_norms, b.diagnostics.residual_norms, rtol=0, atol=tol)
+    """Same answer: every level's residual to tol (relative to its size: a relaxed level can be left tens of units
+    off, and the QPs stop at a tolerance relative to the data), zeta to tol (relative to its size)."""
+    np.testing.assert_allclose(a.diagnostics.residual_norms, b.diagnostics.residual_norms, rtol=tol, atol=tol)
     np.testing.assert_allclose(a.zeta, b.zeta, rtol=0, atol=tol * (1.0 + np.linalg.norm(b.zeta)))
 
 

@@ -103,7 +103,8 @@ def test_cascade_on_the_compiled_qps_equals_the_python_oracle_on_every_level(clo
     with pytest.MonkeyPatch.context() as mp:
         a, b = _both(mp, lambda: PythonHierarchicalSolver(n, bounds, closed_form=closed_form),
                      lambda s: s.solve(levels))
-    np.testing.assert_allclose(a.diagnostics.residual_norms, b.diagnostics.residual_norms, rtol=0, atol=1e-8)
+    # relative to the residual's size too: a relaxed level can be left tens of units off (seen: 64.02 off by 8.5e-8)
+    np.testing.assert_allclose(a.diagnostics.residual_norms, b.diagnostics.residual_norms, rtol=1e-8, atol=1e-8)
     np.testing.assert_allclose(a.zeta, b.zeta, rtol=0, atol=1e-8 * (1.0 + np.linalg.norm(b.zeta)))
     if not closed_form:  # (with certificates a decision at its tolerance can go either way on 1e-16 changes)
         assert [r.method for r in a.diagnostics.levels] == [r.method for r in b.diagnostics.levels]
