@@ -38,7 +38,7 @@ def _wait_for_rows(run_file, proc) -> None:
 
 def test_ctrl_c_stops_the_run_cleanly_and_marks_the_file_interrupted(tmp_path):
     out = tmp_path / "run"
-    proc = start_cli("run", "transition", "--duration", "30", "--out", str(out), "--quiet", cwd=tmp_path)
+    proc = start_cli("run", "transition", "--duration", "300", "--out", str(out), "--quiet", cwd=tmp_path)
     _wait_for_rows(out / "run.h5", proc)
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=WAIT)
@@ -48,14 +48,14 @@ def test_ctrl_c_stops_the_run_cleanly_and_marks_the_file_interrupted(tmp_path):
     assert match and match.group(2) == str(out), stderr
     run = load_run(out)
     assert not run.complete and run.attrs["stop_reason"] == "interrupted"
-    assert 0 < len(run) < 3000 and abs(run["t"][-1] - float(match.group(1))) < 0.006
+    assert 0 < len(run) < 30000 and abs(run["t"][-1] - float(match.group(1))) < 0.006
     assert np.isfinite(run["q"]).all()
     assert not (out / "replay.html").exists()       # an interrupted run writes no extras
 
 
 def test_a_second_run_into_a_folder_in_use_is_refused_and_the_first_is_intact(tmp_path):
     out = tmp_path / "run"
-    first = start_cli("run", "transition", "--duration", "30", "--out", str(out), "--quiet", "--no-plots",
+    first = start_cli("run", "transition", "--duration", "300", "--out", str(out), "--quiet", "--no-plots",
                       "--no-replay", cwd=tmp_path)
     try:
         _wait_for_rows(out / "run.h5", first)

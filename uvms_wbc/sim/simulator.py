@@ -44,6 +44,7 @@ from uvms_wbc.force_sensor import ForceSensor
 from uvms_wbc.model import UVMS, load_uvms
 from uvms_wbc.observation import KinematicObservation, KinematicObserver
 from uvms_wbc.scene import Scene
+from uvms_wbc.sim.interrupts import interrupts_deferred
 from uvms_wbc.sim.metrics import force_metrics, rmse
 from uvms_wbc.sim.plant import Plant
 from uvms_wbc.sim.recorder import RunRecorder
@@ -420,16 +421,17 @@ class Simulation:
             reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
             raise
         finally:
-            if bar is not None:
-                bar.close()
-            wall = time.perf_counter() - wall_start
-            metrics = self._metrics(t_insert, wall, events, complete, reason)
-            if recorder is not None:
-                recorder.set_attr("events", events)
-                recorder.close(complete, reason)
-                (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
-            self.metrics = metrics
-            self.arrays = self._recorded_arrays()
+            with interrupts_deferred():       # a Ctrl-C now waits until the run file and metrics are written
+                if bar is not None:
+                    bar.close()
+                wall = time.perf_counter() - wall_start
+                metrics = self._metrics(t_insert, wall, events, complete, reason)
+                if recorder is not None:
+                    recorder.set_attr("events", events)
+                    recorder.close(complete, reason)
+                    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
+                self.metrics = metrics
+                self.arrays = self._recorded_arrays()
         return RunResult(out, metrics, complete, reason, self.arrays)
 
     def _contact_changed(self, k: int, events: list[dict]) -> None:
