@@ -1,7 +1,7 @@
 """The benchmark report: every part run in one process (the closed loop in children), goals, JSON and Markdown.
 
 :func:`run_report` measures (paper stack head to head, scaling in levels and variables, closed loop,
-memory), :func:`evaluate_goals` turns the measurements into the issue's goals (met, or missed by how much,
+memory), :func:`evaluate_goals` turns the measurements into the project's performance goals (met, or missed by how much,
 with why), :func:`format_markdown` writes the table that ``benchmarks/RESULTS.md`` holds.
 """
 
@@ -167,7 +167,7 @@ def _goal(name: str, target: str, measured: float | None, met: bool | None, shor
 
 
 def evaluate_goals(report: dict[str, Any]) -> list[dict[str, Any]]:
-    """The issue's goals as ratios, each met or missed by how much (and why, where missed)."""
+    """The project's performance goals as ratios, each met or missed by how much (and why, where missed)."""
     goals = []
     cas = report["paper_stack"]["cascade"]
     paths = cas["hwbc_paths"]
