@@ -15,8 +15,7 @@ from _python_velocity_controller import PythonVelocityController
 from uvms_wbc.exceptions import UvmsWbcError
 from uvms_wbc.sim.disturbance import paper_disturbance
 from uvms_wbc.sim.recorder import RunRecorder
-from uvms_wbc.sim.simulator import ZETA_DECIMALS, RunResult, Simulation, SimulationError, _json_default, _progress
-from uvms_wbc.vision import TargetNotVisibleError
+from uvms_wbc.sim.simulator import RunResult, Simulation, SimulationError, _json_default, _progress
 
 
 class OracleSimulation(Simulation):
@@ -70,32 +69,12 @@ class OracleSimulation(Simulation):
                     f_meas = float(self.sensor.measure(f_true))
                 fresh = None                      # this step's observation, if the stack ran
                 if k % self.every_stack == 0:
-                    t0 = time.perf_counter()
-                    try:
-                        obs = self.observe(q, v, f_meas)
-                    except TargetNotVisibleError as exc:
-                        raise SimulationError(f"t = {t:.3f} s: target lost from view: {exc}") from exc
-                    t1 = time.perf_counter()
-                    while pending:
-                        due, detail = self._due(pending[0], obs, t)
-                        if not due:
-                            break
-                        event = pending.pop(0)
-                        self._apply(event, t)
-                        if event.action == "add" and event.tasks[0] == self._force_task and np.isnan(t_insert):
-                            t_insert = t
-                        events.append({"t": t, "what": event.label + detail})
+                    obs, wbc_out, zeta_ref, force_added = self._stack_step(t, q, v, f_meas, pending, events)
+                    if force_added and np.isnan(t_insert):
+                        t_insert = t
                     fresh = obs
-                    wbc_out = self.wbc.step(t, obs)
-                    # quantized to 1e-10 (far below the solver's tolerance): vectorised kernels leave
-                    # last-bit differences that depend on memory alignment, and a chaotic closed loop
-                    # grows them; on this grid a seed reproduces its run file bit for bit
-                    zeta_ref = np.round(wbc_out.zeta, ZETA_DECIMALS)
                     if self._zeta_replay is not None:
                         zeta_ref = np.array(self._zeta_replay[k // self.every_stack])
-                    t2 = time.perf_counter()
-                    self.timing["model"] += t1 - t0
-                    self.timing["solver"] += t2 - t1
                 if k % self.every_control == 0:
                     t0 = time.perf_counter()
                     ctrl = self.velocity.step(q, v, zeta_ref, self.every_control * self.dt)

@@ -363,29 +363,9 @@ class Simulation:
                 t = k0 * self.dt
                 q, v = plant.q, plant.v
                 f_meas = loop.force[1]
-                t0 = time.perf_counter()
-                try:
-                    obs = self.observe(q, v, f_meas)
-                except TargetNotVisibleError as exc:
-                    raise SimulationError(f"t = {t:.3f} s: target lost from view: {exc}") from exc
-                t1 = time.perf_counter()
-                while pending:
-                    due, detail = self._due(pending[0], obs, t)
-                    if not due:
-                        break
-                    event = pending.pop(0)
-                    self._apply(event, t)
-                    if event.action == "add" and event.tasks[0] == self._force_task and np.isnan(t_insert):
-                        t_insert = t
-                    events.append({"t": t, "what": event.label + detail})
-                wbc_out = self.wbc.step(t, obs)
-                # quantized to 1e-10 (far below the solver's tolerance): vectorised kernels leave
-                # last-bit differences that depend on memory alignment, and a chaotic closed loop
-                # grows them; on this grid a seed reproduces its run file bit for bit
-                zeta_ref = np.round(wbc_out.zeta, ZETA_DECIMALS)
-                t2 = time.perf_counter()
-                self.timing["model"] += t1 - t0
-                self.timing["solver"] += t2 - t1
+                obs, wbc_out, zeta_ref, force_added = self._stack_step(t, q, v, f_meas, pending, events)
+                if force_added and np.isnan(t_insert):
+                    t_insert = t
                 k1 = min(k0 + self.every_stack, steps)
                 full = k1 % self.every_stack == 0          # the bounds at the stack rate, as _check
                 block = loop.advance(k0, k1, steps, zeta_ref, self._noise(k0 + 1, min(k1, steps - 1)), full)
@@ -433,6 +413,36 @@ class Simulation:
                 self.metrics = metrics
                 self.arrays = self._recorded_arrays()
         return RunResult(out, metrics, complete, reason, self.arrays)
+
+    def _stack_step(self, t: float, q: np.ndarray, v: np.ndarray, f_meas: float, pending: list[Event],
+                    events: list[dict]) -> tuple[KinematicObservation, object, np.ndarray, bool]:
+        """The stack-rate work at ``t``: observe, apply the scheduled events that are due (popped from
+        ``pending``, logged in ``events``), solve. Returns the observation, the whole-body output, ``zeta*``
+        quantized and whether the force task was added now."""
+        t0 = time.perf_counter()
+        try:
+            obs = self.observe(q, v, f_meas)
+        except TargetNotVisibleError as exc:
+            raise SimulationError(f"t = {t:.3f} s: target lost from view: {exc}") from exc
+        t1 = time.perf_counter()
+        force_added = False
+        while pending:
+            due, detail = self._due(pending[0], obs, t)
+            if not due:
+                break
+            event = pending.pop(0)
+            self._apply(event, t)
+            force_added |= event.action == "add" and event.tasks[0] == self._force_task
+            events.append({"t": t, "what": event.label + detail})
+        wbc_out = self.wbc.step(t, obs)
+        # quantized to 1e-10 (far below the solver's tolerance): vectorised kernels leave last-bit differences
+        # that depend on memory alignment, and a chaotic closed loop grows them; on this grid a seed reproduces
+        # its run file bit for bit
+        zeta_ref = np.round(wbc_out.zeta, ZETA_DECIMALS)
+        t2 = time.perf_counter()
+        self.timing["model"] += t1 - t0
+        self.timing["solver"] += t2 - t1
+        return obs, wbc_out, zeta_ref, force_added
 
     def _contact_changed(self, k: int, events: list[dict]) -> None:
         """The compiled loop changed the contact at the start of step ``k``: the scene's wall follows."""
