@@ -108,8 +108,7 @@ class OracleSimulation(Simulation):
             wall = time.perf_counter() - wall_start
             metrics = self._metrics(t_insert, wall, events, complete, reason)
             if recorder is not None:
-                recorder.set_attr("events", events)
-                recorder.close(complete, reason)
+                self._close_run_file(recorder, events, complete, reason)
                 (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
             self.metrics = metrics
             self.arrays = self._recorded_arrays()

@@ -48,3 +48,32 @@ def test_bad_rows_and_bad_files_are_named(tmp_path):
     (tmp_path / "junk.h5").write_bytes(b"not hdf5")
     with pytest.raises(RunFileError, match="unreadable"):
         load_run(tmp_path / "junk.h5")
+
+
+def test_rows_written_by_channel_read_back_as_rows_appended_one_by_one(tmp_path):
+    """``append_rows`` (a block per channel, the simulator's path) and ``append`` (row by row) give the same
+    file: the same datasets, dtypes and values, rows buffered by ``append`` kept in order before the block."""
+    rng = np.random.default_rng(4)
+    t, q, status = rng.normal(size=9), rng.normal(size=(9, 3)), rng.integers(-3, 3, size=(9, 2))
+    with RunRecorder(tmp_path / "a" / "run.h5", CHANNELS, flush_every=4) as rec:
+        for k in range(9):
+            rec.append(t=t[k], q=q[k], status=status[k])
+    with RunRecorder(tmp_path / "b" / "run.h5", CHANNELS, flush_every=4) as rec:
+        rec.append(t=t[0], q=q[0], status=status[0])
+        rec.append_rows({"t": t[1:5], "q": q[1:5], "status": status[1:5]})
+        rec.append_rows({"t": t[5:], "q": q[5:], "status": status[5:]})
+        assert rec.rows == 9
+    a, b = load_run(tmp_path / "a"), load_run(tmp_path / "b")
+    for name in CHANNELS:
+        assert a[name].dtype == b[name].dtype
+        np.testing.assert_array_equal(a[name], b[name])
+
+
+def test_blocks_of_rows_with_missing_channels_or_unequal_lengths_are_refused(tmp_path):
+    rec = RunRecorder(tmp_path / "run.h5", CHANNELS)
+    with pytest.raises(RunFileError, match=r"missing channels \['status'\]"):
+        rec.append_rows({"t": np.zeros(2), "q": np.zeros((2, 3))})
+    with pytest.raises(RunFileError, match=r"different row counts \[2, 3\]"):
+        rec.append_rows({"t": np.zeros(2), "q": np.zeros((3, 3)), "status": np.zeros((2, 2))})
+    rec.close(True, "finished")
+    assert len(load_run(tmp_path)) == 0

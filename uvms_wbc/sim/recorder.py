@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -91,6 +92,11 @@ class RunRecorder:
         self._pending = 0
         self.rows = 0
 
+    @property
+    def flush_every(self) -> int:
+        """Rows per write to disk."""
+        return self._flush_every
+
     def set_attr(self, key: str, value: Any) -> None:
         """Set the file attribute ``key`` (non-scalar values stored as JSON)."""
         self._file.attrs[key] = _encode(value)
@@ -110,15 +116,37 @@ class RunRecorder:
         if self._pending >= self._flush_every:
             self.flush()
 
+    def append_rows(self, columns: Mapping[str, np.ndarray]) -> None:
+        """Rows already laid out by channel (each ``(count, *shape)``, ``count`` the same for every channel),
+        written and flushed to disk at once: what :meth:`append` row by row and a :meth:`flush` do, without
+        copying each row into the buffer first (the simulator keeps every row of a run anyway)."""
+        if columns.keys() != self._buffer.keys():
+            missing = sorted(set(self._buffer) - set(columns))
+            extra = sorted(set(columns) - set(self._buffer))
+            raise RunFileError(f"recorder rows: missing channels {missing}, unknown channels {extra}")
+        counts = {len(block) for block in columns.values()}
+        if len(counts) > 1:
+            raise RunFileError(f"recorder rows: the channels have different row counts {sorted(counts)}")
+        if self._pending:
+            self.flush()
+        count = counts.pop() if counts else 0
+        self._write(columns, count)
+        self.rows += count
+
     def flush(self) -> None:
         """Write the buffered rows and flush the file to disk; on a failed write, cut every dataset back to
         the last good flush and raise :class:`RunFileWriteError` (the file stays open for :meth:`close`)."""
+        self._write(self._buffer, self._pending)
+        self._pending = 0
+
+    def _write(self, columns: Mapping[str, np.ndarray], count: int) -> None:
+        """The first ``count`` rows of every channel in ``columns`` written at the datasets' ends, the file
+        flushed to disk; a failed write as :meth:`flush` says."""
         if self.failure is not None:
             raise RunFileWriteError(self.failure)
         kept = {name: ds.shape[0] for name, ds in self._dsets.items()}
-        count = self._pending
         try:
-            for name, rows in self._buffer.items():
+            for name, rows in columns.items():
                 if not count:
                     continue
                 block = rows[:count]
@@ -129,7 +157,6 @@ class RunRecorder:
             self._file.flush()
         except (OSError, RuntimeError) as exc:      # h5py: OSError from a write, RuntimeError from a flush
             self._fail(exc, kept)
-        self._pending = 0
 
     def _fail(self, exc: Exception, kept: dict[str, int]) -> None:
         """After a failed write: free the reserve, drop the rows that did not make it, raise the cause."""

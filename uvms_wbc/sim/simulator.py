@@ -24,6 +24,7 @@ lost from view, or a failed solve; the run file keeps every row recorded until t
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import math
@@ -47,7 +48,7 @@ from uvms_wbc.scene import Scene
 from uvms_wbc.sim.interrupts import interrupts_deferred
 from uvms_wbc.sim.metrics import force_metrics, rmse
 from uvms_wbc.sim.plant import Plant
-from uvms_wbc.sim.recorder import RunRecorder
+from uvms_wbc.sim.recorder import RunFileWriteError, RunRecorder
 from uvms_wbc.sim.scenario import Event, Scenario
 from uvms_wbc.small_arrays import norm
 from uvms_wbc.tasks import Task, TaskContext
@@ -407,8 +408,7 @@ class Simulation:
                 wall = time.perf_counter() - wall_start
                 metrics = self._metrics(t_insert, wall, events, complete, reason)
                 if recorder is not None:
-                    recorder.set_attr("events", events)
-                    recorder.close(complete, reason)
+                    self._close_run_file(recorder, events, complete, reason)
                     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
                 self.metrics = metrics
                 self.arrays = self._recorded_arrays()
@@ -474,6 +474,7 @@ class Simulation:
         self._rows: dict[str, np.ndarray] = {name: np.empty((rows, *shape), dtype)
                                              for name, (shape, dtype) in self._channels().items()}
         self._row_count = 0
+        self._rows_written = 0                          # how many of them are in the run file
         self._errors: list[dict[str, float]] = []       # each row's task error norms, by task
 
     def _recorded_arrays(self) -> dict[str, np.ndarray]:
@@ -487,7 +488,8 @@ class Simulation:
                      if type(task).compute_error is not Task.compute_error and name != self._force_task)
 
     def _record(self, recorder, t, q, v, zeta_ref, tau, thrust, f_true, f_meas, f_raw, wbc_out, obs=None) -> None:
-        """One row; ``obs`` is this step's observation when the stack ran (its kinematics are reused)."""
+        """One row; ``obs`` is this step's observation when the stack ran (its kinematics are reused). The rows
+        go to the run file ``recorder`` (if any) a flush's worth at a time (:meth:`_write_rows`)."""
         robot = self.robot
         if obs is None:
             obs = self.observe(q, v, f_meas)
@@ -499,21 +501,12 @@ class Simulation:
         status.fill(-1)
         position.fill(-1)
         if wbc_out is not None:
-            statuses = _level_statuses(wbc_out.diagnostics)
-            fallback = bool(getattr(wbc_out.diagnostics, "fallback", False))
-            for i, name in enumerate(self.level_names):
-                if name not in wbc_out.active:
-                    continue
-                level = wbc_out.levels[name]
-                w = (level.J * zeta_ref).sum(axis=1)      # not BLAS: bit-identical from run to run
-                residual[i] = norm(w - w.clip(level.lower, level.upper))
-                position[i] = wbc_out.active.index(name)
-                status[i] = STATUS["fallback"] if fallback else STATUS.get(statuses.get(name, "solved"), 0)
+            self._level_rows(wbc_out, zeta_ref, residual, status, position)
         # the task errors the levels of this step were built from (Task.error keeps them), else computed now
         errors = {name: norm(task.error(obs, t)) for name, task in self._recorded_errors}
         row = dict(t=t, q=q, v=v, zeta_ref=zeta_ref, tau=tau, thrust=thrust,
                    alpha=wbc_out.alpha if wbc_out is not None else np.nan, quat_ee=[quat.w, quat.x, quat.y, quat.z],
-                   p_ee=ee.translation, level_residual=residual, level_status=status, level_position=position,
+                   p_ee=ee.translation,
                    phase=PHASES.index(wbc_out.phase) if wbc_out is not None and wbc_out.phase in PHASES else 0)
         if self.scene is not None:
             s_ref = self._features_reference(t)
@@ -526,8 +519,60 @@ class Simulation:
             rows[name][k] = value           # copied in (q, v, ... are views of the compiled loop's block)
         self._errors.append(errors)
         self._row_count = k + 1
-        if recorder is not None:
-            recorder.append(**row)
+        if recorder is not None and self._row_count - self._rows_written >= recorder.flush_every:
+            self._write_rows(recorder)
+
+    @functools.cached_property
+    def _level_index(self) -> dict[str, int]:
+        """Each level's column in the per-level channels, by name."""
+        return {name: i for i, name in enumerate(self.level_names)}
+
+    def _level_rows(self, wbc_out, zeta_ref: np.ndarray, residual: np.ndarray, status: np.ndarray,
+                    position: np.ndarray) -> None:
+        """The per-level channels of one row: every active level's residual ``||w||`` at ``zeta_ref``, solve
+        status and place in the stack. The active levels' rows are stacked, so that the products, the sums and
+        the clip are one numpy call each; each row's sum is the same reduction as level by level (not BLAS:
+        bit-identical from run to run)."""
+        index = self._level_index
+        active = [(j, name) for j, name in enumerate(wbc_out.active) if name in index]
+        if not active:
+            return
+        statuses = _level_statuses(wbc_out.diagnostics)
+        fallback = bool(getattr(wbc_out.diagnostics, "fallback", False))
+        levels = [wbc_out.levels[name] for _, name in active]
+        if len(levels) == 1:
+            J, lower, upper = levels[0].J, levels[0].lower, levels[0].upper
+        else:
+            J = np.concatenate([level.J for level in levels])
+            lower = np.concatenate([level.lower for level in levels])
+            upper = np.concatenate([level.upper for level in levels])
+        w = (J * zeta_ref).sum(axis=1)
+        slack = w - w.clip(lower, upper)
+        end = 0
+        for (j, name), level in zip(active, levels, strict=True):
+            i = index[name]
+            start, end = end, end + level.J.shape[0]
+            part = slack[start:end]
+            residual[i] = math.sqrt(part.dot(part))        # = norm(part): a contiguous float64 vector
+            position[i] = j
+            status[i] = STATUS["fallback"] if fallback else STATUS.get(statuses.get(name, "solved"), 0)
+
+    def _write_rows(self, recorder: RunRecorder) -> None:
+        """The rows recorded since the last write, to the run file (and to disk)."""
+        start, stop = self._rows_written, self._row_count
+        self._rows_written = stop
+        if stop > start:
+            recorder.append_rows({name: rows[start:stop] for name, rows in self._rows.items()})
+
+    def _close_run_file(self, recorder: RunRecorder, events: list[dict], complete: bool, reason: str) -> None:
+        """The rows not yet written, the events and the run's end, to the run file; then it is closed (a write
+        that fails now marks the run incomplete with that failure as its reason, as :meth:`RunRecorder.close`
+        says)."""
+        if recorder.failure is None:
+            with contextlib.suppress(RunFileWriteError):
+                self._write_rows(recorder)
+        recorder.set_attr("events", events)
+        recorder.close(complete, reason)
 
     def _metrics(self, t_insert: float, wall: float, events: list, complete: bool, reason: str) -> dict:
         sc, n, errors = self.scenario, self._row_count, self._errors

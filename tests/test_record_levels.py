@@ -1,0 +1,59 @@
+"""The record's per-level channels: residual ``||J zeta - clip(J zeta, lower, upper)||``, status and place in
+the stack of every active level, computed on the stacked rows of all of them at once."""
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from uvms_wbc.sim.simulator import STATUS, Simulation
+from uvms_wbc.solvers import Level
+
+
+def _levels(rng, n):
+    out = {}
+    for name, m in (("a", 3), ("b", 1), ("c", 5), ("d", 2), ("e", 4)):
+        J = rng.normal(size=(m, n))
+        lower = rng.normal(size=m)
+        upper = lower + np.where(rng.random(m) < 0.5, 0.0, rng.random(m))     # equalities and inequalities
+        out[name] = Level(J, lower, upper, name)
+    return out
+
+
+def test_each_levels_residual_is_its_own_rows_slack_bit_for_bit_and_unlisted_levels_stay_empty():
+    rng = np.random.default_rng(11)
+    names = ("a", "b", "c", "d", "e", "f")
+    stub = SimpleNamespace(_level_index={name: i for i, name in enumerate(names)})
+    for trial in range(50):
+        n = int(rng.integers(1, 40))
+        levels = _levels(rng, n)
+        active = tuple(rng.permutation(list(levels))[: int(rng.integers(1, 6))])
+        zeta = np.round(rng.normal(size=n), 10)
+        diagnostics = SimpleNamespace(names=active, _statuses=("solved", "inaccurate") * 3, fallback=False)
+        out = SimpleNamespace(active=active, levels=levels, diagnostics=diagnostics)
+        residual, status, position = np.full(6, np.nan), np.full(6, -1, np.int8), np.full(6, -1, np.int8)
+        Simulation._level_rows(stub, out, zeta, residual, status, position)
+        for i, name in enumerate(names):
+            if name not in active:
+                assert np.isnan(residual[i]) and status[i] == -1 and position[i] == -1
+                continue
+            level, j = levels[name], active.index(name)
+            w = (level.J * zeta).sum(axis=1)                   # one level on its own, as numpy computes it
+            assert residual[i] == np.linalg.norm(w - w.clip(level.lower, level.upper)), (trial, name)
+            w_exact = level.J @ zeta
+            slack = w_exact - np.clip(w_exact, level.lower, level.upper)
+            assert abs(residual[i] - np.sqrt(slack @ slack)) <= 1e-12 * (1 + np.abs(level.J).sum())
+            assert position[i] == j
+            assert status[i] == STATUS[("solved", "inaccurate")[j % 2]]
+
+
+def test_a_fallback_marks_every_active_level():
+    rng = np.random.default_rng(2)
+    levels = _levels(rng, 7)
+    stub = SimpleNamespace(_level_index={"a": 0, "b": 1})
+    out = SimpleNamespace(active=("b", "a"), levels=levels,
+                          diagnostics=SimpleNamespace(names=("b", "a"), _statuses=("solved", "solved"),
+                                                      fallback=True))
+    residual, status, position = np.full(2, np.nan), np.full(2, -1, np.int8), np.full(2, -1, np.int8)
+    Simulation._level_rows(stub, out, np.zeros(7), residual, status, position)
+    assert status.tolist() == [STATUS["fallback"]] * 2 and position.tolist() == [1, 0]
+    assert np.all(residual >= 0.0)
