@@ -142,10 +142,36 @@ class VisionForceObservation(KinematicObservation):
     def __init__(self, base: KinematicObservation, *, T_I_C: pin.SE3, s: np.ndarray, J_sa: np.ndarray,
                  image_xy: np.ndarray, J_image: np.ndarray, force: float, J_tool_n: np.ndarray):
         self.__dict__.update(base.__dict__)
-        self.T_I_C = T_I_C
+        self._T_I_C = T_I_C
+        self._J_tool_n = J_tool_n
         self.s = s
         self.J_sa = J_sa
         self.image_xy = image_xy
         self.J_image = J_image
         self.force = float(force)
-        self.J_tool_n = J_tool_n
+
+    @classmethod
+    def _of_camera(cls, base: KinematicObservation, *, R_I_C: np.ndarray, p_I_C: np.ndarray, s: np.ndarray,
+                   J_sa: np.ndarray, image_xy: np.ndarray, J_image: np.ndarray, force: float,
+                   wall_normal_I: np.ndarray) -> VisionForceObservation:
+        """The observation with ``T_I_C`` (from ``R_I_C``, ``p_I_C``) and ``J_tool_n`` (from the wall's normal
+        in I, a copy) made on first use: the paper's stack reads neither."""
+        obs = cls(base, T_I_C=None, s=s, J_sa=J_sa, image_xy=image_xy, J_image=J_image, force=force,
+                  J_tool_n=None)
+        obs._camera = (R_I_C, p_I_C)
+        obs._wall_normal_I = wall_normal_I
+        return obs
+
+    @property
+    def T_I_C(self) -> pin.SE3:
+        """The camera C in I."""
+        if self._T_I_C is None:
+            self._T_I_C = pin.SE3(*self._camera)
+        return self._T_I_C
+
+    @property
+    def J_tool_n(self) -> np.ndarray:
+        """(1, nv) ``n_I . p_dot_tip = J_tool_n zeta`` [m/s]."""
+        if self._J_tool_n is None:
+            self._J_tool_n = (self._wall_normal_I @ self.jacobian(self.robot.tool_frame_id)[:3])[None, :]
+        return self._J_tool_n

@@ -150,12 +150,10 @@ class Scene:
         the features, their Jacobian (paper (14)) and the image-point Jacobian (the same formulas as
         :func:`~uvms_wbc.vision.features`, :func:`~uvms_wbc.vision.feature_jacobian_camera` and
         :func:`~uvms_wbc.vision.image_point_jacobian`)."""
-        r = self.robot
         T_I_E = base.T_I_E                       # a Pinocchio placement of the checked state: finite
         R_I_E = T_I_E.rotation
         R_I_C = R_I_E @ self._R_E_C              # as CameraMount.camera_pose
         p_I_C = T_I_E.translation + R_I_E @ self._l_c_E
-        T_I_C = pin.SE3(R_I_C, p_I_C)
         J_c = self._Jc @ base.J_m_E
         s, xy, P_C, R_A_C = seen_features(R_I_C, p_I_C, self.target, self.camera, self.a_star, self.z_star,
                                           self._offset())
@@ -163,11 +161,10 @@ class Scene:
         L[:, :3] = -R_A_C
         J_sa = L @ J_c
         J_image = point_interaction(xy, P_C[:, 2]) @ J_c
-        J_tool_n = (self.contact.normal_I @ base.jacobian(r.tool_frame_id)[:3])[None, :]
         if force is None:
             force = self.contact_force(base.q, base.v)
-        return VisionForceObservation(base, T_I_C=T_I_C, s=s, J_sa=J_sa, image_xy=xy, J_image=J_image,
-                                      force=force, J_tool_n=J_tool_n)
+        return VisionForceObservation._of_camera(base, R_I_C=R_I_C, p_I_C=p_I_C, s=s, J_sa=J_sa, image_xy=xy,
+                                                 J_image=J_image, force=force, wall_normal_I=self.contact.normal_I)
 
     def _offset(self) -> np.ndarray | None:
         """``offset`` as a checked (2,) array, made again only when the attribute is replaced."""

@@ -154,6 +154,8 @@ class Simulation:
         # wall time by stage [s]: observation (kinematics, vision), solver (task levels + whole-body solve),
         # controller (velocity controller + allocation), integration (plant dynamics, contact, step), sensor
         # (true contact force + noise + filter), record (the rows, the bounds check)
+        self._unit_reference: tuple[np.ndarray, np.ndarray] | None = None   # (E's reference, normalised)
+        self._tool_lever_I: tuple[np.ndarray, np.ndarray] | None = None     # (that, the tool lever in I)
         self.timing = {"model": 0.0, "solver": 0.0, "controller": 0.0, "integration": 0.0, "sensor": 0.0,
                        "record": 0.0}
 
@@ -243,11 +245,18 @@ class Simulation:
         return out
 
     def _ee_quaternion_reference(self, t: float) -> np.ndarray:
+        """The end-effector orientation task's reference at ``t``, normalised (NaN without the task); the same
+        array again while the task's reference is the same array (a constant one)."""
         task = self._reference_tasks[2]
         if task is None:
             return np.full(4, np.nan)
         ref = task.reference(t)
-        return ref / norm(ref)
+        kept = self._unit_reference
+        if kept is None or kept[0] is not ref:
+            unit = ref / norm(ref)
+            unit.setflags(write=False)
+            kept = self._unit_reference = (ref, unit)
+        return kept[1]
 
     @functools.cached_property
     def _tool_lever_E(self) -> np.ndarray:
@@ -262,8 +271,11 @@ class Simulation:
         scene = self.scene
         offset = scene.offset
         p_C = scene.target.centroid_I - scene.target.R_I_A @ (s_ref - np.array([offset[0], offset[1], 0.0]))
-        R_I_E = pin.Quaternion(w, x, y, z).toRotationMatrix()
-        return p_C + R_I_E @ self._tool_lever_E
+        kept = self._tool_lever_I
+        if kept is None or kept[0] is not quat_ref:       # the lever in I, again while the reference stays
+            R_I_E = pin.Quaternion(w, x, y, z).toRotationMatrix()
+            kept = self._tool_lever_I = (quat_ref, R_I_E @ self._tool_lever_E)
+        return p_C + kept[1]
 
     # ------------------------------------------------------------------ events
     def _signal(self, event: Event, obs: KinematicObservation, t: float) -> float:
