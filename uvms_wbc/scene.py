@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from uvms_wbc import _sim
 from uvms_wbc.contact import ContactPlane
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.model import UVMS, load_uvms
@@ -23,6 +24,7 @@ from uvms_wbc.observation import KinematicObserver, VisionForceObservation
 from uvms_wbc.validation import as_vector
 from uvms_wbc.vision import (
     Target,
+    TargetNotVisibleError,
     VisionSetup,
     feature_jacobian_camera,
     features,
@@ -30,7 +32,8 @@ from uvms_wbc.vision import (
     plane_axes,
 )
 from uvms_wbc.vision.features import seen_features
-from uvms_wbc.vision.image_points import point_interaction
+from uvms_wbc.vision.moments import MIN_AREA, check_positive
+from uvms_wbc.vision.reprojection import MIN_RAY_Z
 
 #: The paper's initial joint angles, q0 = (0, -60, -60, 0, 0, 0) deg (Sec. 5.1, minus signs restored).
 PAPER_Q0 = np.deg2rad([0.0, -60.0, -60.0, 0.0, 0.0, 0.0])
@@ -40,6 +43,12 @@ PAPER_S0 = np.array([0.263, 0.530, 0.502])
 #: camera starts at a_n = 0.502 m from the wall (our choice: the paper gives no vehicle position).
 DEFAULT_DEPTH = 2.0
 
+
+_NO_OFFSET = np.zeros(2)
+#: what the compiled observation's statuses mean
+_REFUSED = {1: "the camera is on the far side of the target plane",
+            2: "a point is behind the camera or outside the field of view",
+            3: "a point does not reproject in front of the virtual camera", 4: "the image points coincide"}
 
 #: the paper's observation under its former name
 Observation = VisionForceObservation
@@ -72,6 +81,7 @@ class Scene:
         self._R_E_C, self._l_c_E = self.mount.R_E_C, self.mount.l_c_E      # constant: read once
         self._offset_of: object = None                                     # what _offset_array was made from
         self._offset_array: np.ndarray | None = None
+        self._camera_core_of: tuple | None = None      # (target, camera, their compiled observation)
         self._q0 = None if start is None else robot.check_configuration(start).copy()   # see initial_configuration
 
     @classmethod
@@ -146,25 +156,35 @@ class Scene:
     def extend(self, base, force: float | None = None) -> VisionForceObservation:
         """The vision/force observation on top of a kinematic one (its frames are reused).
 
-        One pass: the camera pose, the target points in C and their image are computed once and shared by
-        the features, their Jacobian (paper (14)) and the image-point Jacobian (the same formulas as
-        :func:`~uvms_wbc.vision.features`, :func:`~uvms_wbc.vision.feature_jacobian_camera` and
-        :func:`~uvms_wbc.vision.image_point_jacobian`)."""
+        One compiled pass (:class:`uvms_wbc._sim.CameraObserver`): the camera pose, the target points in C and
+        their image, computed once and shared by the features, their Jacobian (paper (14)) and the image-point
+        Jacobian (the formulas of :func:`~uvms_wbc.vision.features`, :func:`~uvms_wbc.vision.feature_jacobian_camera`
+        and :func:`~uvms_wbc.vision.image_point_jacobian`). A state it does not see through goes to
+        :func:`~uvms_wbc.vision.features.seen_features`, which names the problem."""
         T_I_E = base.T_I_E                       # a Pinocchio placement of the checked state: finite
-        R_I_E = T_I_E.rotation
-        R_I_C = R_I_E @ self._R_E_C              # as CameraMount.camera_pose
-        p_I_C = T_I_E.translation + R_I_E @ self._l_c_E
-        J_c = self._Jc @ base.J_m_E
-        s, xy, P_C, R_A_C = seen_features(R_I_C, p_I_C, self.target, self.camera, self.a_star, self.z_star,
-                                          self._offset())
-        L = np.zeros((3, 6))                     # L_a J_c^a = [-R_A_C, 0]
-        L[:, :3] = -R_A_C
-        J_sa = L @ J_c
-        J_image = point_interaction(xy, P_C[:, 2]) @ J_c
+        a_star, z_star = check_positive(self.a_star, "a_star"), check_positive(self.z_star, "z_star")
+        offset = self._offset()
+        status, R_I_C, p_I_C, s, xy, J_sa, J_image = self._camera_core().observe(
+            T_I_E.rotation, T_I_E.translation, base.J_m_E, a_star, z_star, offset is not None,
+            _NO_OFFSET if offset is None else offset)
+        if status:
+            seen_features(R_I_C, p_I_C, self.target, self.camera, a_star, z_star, offset)      # raises, naming it
+            raise TargetNotVisibleError(f"target not visible: {_REFUSED[status]} (at the edge, within rounding)")
         if force is None:
             force = self.contact_force(base.q, base.v)
         return VisionForceObservation._of_camera(base, R_I_C=R_I_C, p_I_C=p_I_C, s=s, J_sa=J_sa, image_xy=xy,
                                                  J_image=J_image, force=force, wall_normal_I=self.contact.normal_I)
+
+    def _camera_core(self) -> _sim.CameraObserver:
+        """The compiled observation of this camera and target, made again when either attribute is replaced."""
+        target, camera = self.target, self.camera
+        kept = self._camera_core_of
+        if kept is None or kept[0] is not target or kept[1] is not camera:
+            core = _sim.CameraObserver(self._R_E_C, self._l_c_E, self._Jc, target.points_I, target.normal_I,
+                                       target.centroid_I, target.R_I_A, np.array(camera.normalized_bounds),
+                                       camera.z_min, MIN_RAY_Z, MIN_AREA)
+            kept = self._camera_core_of = (target, camera, core)
+        return kept[2]
 
     def _offset(self) -> np.ndarray | None:
         """``offset`` as a checked (2,) array, made again only when the attribute is replaced."""

@@ -3,8 +3,12 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+
+#include <tuple>
 
 #include "allocation.hpp"
+#include "camera.hpp"
 #include "dynamics.hpp"
 #include "inner_loop.hpp"
 #include "plant.hpp"
@@ -237,4 +241,28 @@ NB_MODULE(_sim, m) {
           "Steps k0 .. k1 - 1, then the start of k1: a dict of the report and the recorded rows.")
       .def("set_bounds", &InnerLoop::set_bounds, nb::arg("pose_lower"), nb::arg("pose_upper"),
            nb::arg("speed_limit"));
+
+  nb::class_<CameraObserver>(m, "CameraObserver",
+                             "The paper's camera observation (uvms_wbc.scene.Scene.extend) for one camera and target.")
+      .def(nb::init<const Eigen::Matrix3d&, const Eigen::Vector3d&, const Eigen::Matrix<double, 6, 6>&,
+                    const RowMatrix&, const Eigen::Vector3d&, const Eigen::Vector3d&, const Eigen::Matrix3d&,
+                    const Eigen::Vector4d&, double, double, double>(),
+           nb::arg("R_E_C"), nb::arg("l_c_E"), nb::arg("twist"), nb::arg("points_I"), nb::arg("normal_I"),
+           nb::arg("centroid_I"), nb::arg("R_I_A"), nb::arg("bounds"), nb::arg("z_min"), nb::arg("min_rz"),
+           nb::arg("min_area"))
+      .def(
+          "observe",
+          [](const CameraObserver& c, const Eigen::Matrix3d& R_I_E, const Eigen::Vector3d& p_I_E,
+             const Eigen::MatrixXd& J_m_E, double a_star, double z_star, bool has_offset,
+             const Eigen::Vector2d& offset) {
+            if (J_m_E.rows() != 6) throw std::invalid_argument("J_m_E must have 6 rows");
+            CameraView v = c.observe(R_I_E, p_I_E, J_m_E, a_star, z_star, has_offset, offset);
+            return std::make_tuple(v.status, std::move(v.R_I_C), std::move(v.p_I_C), std::move(v.s),
+                                   std::move(v.xy), std::move(v.J_sa), std::move(v.J_image));
+          },
+          nb::arg("R_I_E"), nb::arg("p_I_E"), nb::arg("J_m_E"), nb::arg("a_star"), nb::arg("z_star"),
+          nb::arg("has_offset"), nb::arg("offset"),
+          "(status, R_I_C, p_I_C, s, xy, J_sa, J_image); status 0: seen, else what the Python code refuses "
+          "(1 far side of the target plane, 2 a point behind the camera or outside the image, 3 a ray behind A, "
+          "4 coinciding points), the arrays then unset.");
 }

@@ -44,6 +44,7 @@ class FieldOfViewTask(Task):
         self.buffer = float(buffer)
         self._lo = np.array([x_lo, y_lo]) + buffer
         self._hi = np.array([x_hi, y_hi]) - buffer
+        self._tiled: tuple[np.ndarray, np.ndarray] | None = None
 
     @classmethod
     def build(cls, context: TaskContext, *, buffer: float, **values: Any) -> Task:
@@ -53,7 +54,16 @@ class FieldOfViewTask(Task):
         return obs.J_image
 
     def bounds(self, obs: VisionForceObservation, t: float) -> tuple[np.ndarray, np.ndarray]:
-        xy = obs.image_xy
-        lower = self.gain * (self._lo[None, :] - xy)
-        upper = self.gain * (self._hi[None, :] - xy)
-        return lower.reshape(-1), upper.reshape(-1)
+        xy = obs.image_xy.reshape(-1)            # (x_1, y_1, x_2, ...): the rows of J_image
+        lo, hi = self._rows(xy.size)
+        return self.gain * (lo - xy), self.gain * (hi - xy)
+
+    def _rows(self, size: int) -> tuple[np.ndarray, np.ndarray]:
+        """The image bounds repeated for ``size / 2`` points, (x_lo + d, y_lo + d, ...) and the upper ones."""
+        kept = self._tiled
+        if kept is None or kept[0].size != size:
+            kept = (np.tile(self._lo, size // 2), np.tile(self._hi, size // 2))
+            for rows in kept:
+                rows.setflags(write=False)
+            self._tiled = kept
+        return kept

@@ -47,6 +47,8 @@ class Reference:
         self.size, self.name = size, name
         self._value, self._rate = value, rate
         self._last: tuple[float, np.ndarray] | None = None
+        self._zeros = np.zeros(size)
+        self._zeros.setflags(write=False)
         if not callable(value):
             self._const = as_vector(np.atleast_1d(value), size, name)
         if rate is not None and not callable(rate):
@@ -67,9 +69,9 @@ class Reference:
         return value
 
     def rate(self, t: float) -> np.ndarray:
-        """d/dt of the reference (zeros if no rate was given)."""
+        """d/dt of the reference (zeros, read-only, if no rate was given)."""
         if self._rate is None:
-            return np.zeros(self.size)
+            return self._zeros
         return as_vector(np.atleast_1d(self._rate(t)), self.size, f"d/dt {self.name}({t:g})")
 
 

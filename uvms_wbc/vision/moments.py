@@ -30,7 +30,7 @@ from uvms_wbc.validation import as_matrix
 from uvms_wbc.vision.exceptions import DegenerateTargetError
 from uvms_wbc.vision.target import Target
 
-_MIN_AREA = 1e-18  # a below this: the points coincide
+MIN_AREA = 1e-18  # a below this: the points coincide
 
 
 def centred_moments(points: ArrayLike) -> tuple[float, float, float, float, float]:
@@ -75,7 +75,7 @@ def normalized_moments_unchecked(P: np.ndarray, a_star: float, z_star: float) ->
     g = P.sum(axis=0) / P.shape[0]         # = P.mean(axis=0), bit for bit, without mean's overhead
     d = P - g
     a = float(np.einsum("ij,ij->", d, d))  # mu_20 + mu_02
-    if a < _MIN_AREA:
+    if a < MIN_AREA:
         raise DegenerateTargetError(f"the image points coincide (a = {a:.3g}): no moments")
     a_n = z_star * math.sqrt(a_star / a)
     g_x, g_y = g.tolist()

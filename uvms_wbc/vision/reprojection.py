@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 from uvms_wbc.validation import as_matrix
 from uvms_wbc.vision.exceptions import TargetNotVisibleError
 
-_MIN_RZ = 1e-9  # rays with r_z below this do not reach A's image plane in front
+MIN_RAY_Z = 1e-9  # rays with r_z below this do not reach A's image plane in front
 
 
 def rotation_camera_to_virtual(R_I_A: ArrayLike, R_I_C: ArrayLike) -> np.ndarray:
@@ -48,8 +48,8 @@ def reproject_unchecked(xy: np.ndarray, R_A_C: np.ndarray) -> np.ndarray:
     # r_i = R_A_C @ [x_i, y_i, 1]  for every row i, written as one product.
     r = xy @ R_A_C[:, :2].T + R_A_C[:, 2]
     rz = r[:, 2]
-    if rz.size and not rz.min() > _MIN_RZ:        # (a NaN fails too)
-        bad = np.flatnonzero(~(rz > _MIN_RZ))
+    if rz.size and not rz.min() > MIN_RAY_Z:        # (a NaN fails too)
+        bad = np.flatnonzero(~(rz > MIN_RAY_Z))
         raise TargetNotVisibleError(
             f"points {bad.tolist()} do not reproject in front of the virtual camera "
             "(the camera is on the far side of the target plane)",

@@ -1,0 +1,82 @@
+"""The compiled camera observation (:class:`uvms_wbc._sim.CameraObserver`, behind :meth:`Scene.extend`)
+against the numpy code it replaced (tests/_python_observation.py): the same features, image points and
+Jacobians to 1e-12 where the target is seen, and the same named refusal where it is not."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from _python_observation import python_extend
+
+from uvms_wbc.observation import KinematicObserver
+from uvms_wbc.scene import Scene
+from uvms_wbc.sim.scenario import load_scenario
+from uvms_wbc.sim.simulator import Simulation
+from uvms_wbc.vision import TargetNotVisibleError
+
+
+@pytest.fixture(scope="module")
+def scene(robot):
+    return Scene.default(robot)
+
+
+def _agree(a, b) -> None:
+    for name in ("s", "image_xy", "J_sa", "J_image", "J_tool_n"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == y.shape, name
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-12, err_msg=name)
+        assert x.flags.c_contiguous, name
+    np.testing.assert_allclose(a.T_I_C.homogeneous, b.T_I_C.homogeneous, rtol=0, atol=1e-12)
+    assert a.force == b.force
+
+
+def _outcome(fn):
+    try:
+        return fn(), None
+    except TargetNotVisibleError as exc:       # DegenerateTargetError included
+        return None, exc
+
+
+def test_seen_and_refused_states_alike_from_near_the_start_to_far_away(scene):
+    """Random states, from small moves off the start to large ones where the target leaves the image, falls
+    behind the camera or the camera passes the target plane: each gives the numpy code's answer or its error."""
+    rng = np.random.default_rng(7)
+    robot = scene.robot
+    observer = KinematicObserver(robot)
+    q0 = scene.initial_configuration()
+    seen, refused = 0, set()
+    for k in range(400):
+        spread = (0.02, 0.2, 0.6, 2.0)[k % 4]
+        q = robot.integrate(q0, spread * rng.normal(size=robot.nv), 1.0)
+        base = observer.observe(q, rng.normal(size=robot.nv))
+        got, error = _outcome(lambda base=base: scene.extend(base, force=2.5))
+        want, want_error = _outcome(lambda base=base: python_extend(scene, base, force=2.5))
+        if want_error is not None:
+            assert error is not None and type(error) is type(want_error) and str(error) == str(want_error), k
+            refused.add(str(want_error).split(":")[0][:40])
+            continue
+        assert error is None, (k, error)
+        _agree(got, want)
+        seen += 1
+    assert seen >= 100 and len(refused) >= 2, (seen, refused)
+
+
+def test_a_closed_loop_run_observes_as_the_numpy_code_would(scene):
+    """The states of a short Sec. 5.2 run (contact, the circle): the observation at each, both ways."""
+    sim = Simulation(load_scenario("moving-contact"), controller="cwbc", duration=1.0)
+    run = sim.run()
+    for q, v, f in zip(run.arrays["q"][::7], run.arrays["v"][::7], run.arrays["force_measured"][::7], strict=True):
+        base = sim._observer.observe(q, v)
+        _agree(sim.scene.extend(base, float(f)), python_extend(sim.scene, base, float(f)))
+
+
+def test_a_replaced_target_is_observed_with_its_own_points(scene):
+    q = scene.initial_configuration()
+    base = KinematicObserver(scene.robot).observe(q, np.zeros(scene.robot.nv))
+    kept = scene.target
+    try:
+        scene.target = scene.setup.make_target(kept.centroid_I + 0.01 * kept.R_I_A[:, 0])
+        _agree(scene.extend(base, 0.0), python_extend(scene, base, 0.0))
+    finally:
+        scene.target = kept
+    _agree(scene.extend(base, 0.0), python_extend(scene, base, 0.0))
