@@ -1,9 +1,10 @@
-"""The record's per-level channels: residual ``||J zeta - clip(J zeta, lower, upper)||``, status and place in
-the stack of every active level, computed on the stacked rows of all of them at once."""
+"""The record's per-level channels: residual ``||J zeta - clip(J zeta, lower, upper)||`` (compiled), status
+and place in the stack of every active level."""
 
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from uvms_wbc.sim.simulator import STATUS, Simulation
 from uvms_wbc.solvers import Level
@@ -19,7 +20,7 @@ def _levels(rng, n):
     return out
 
 
-def test_each_levels_residual_is_its_own_rows_slack_bit_for_bit_and_unlisted_levels_stay_empty():
+def test_each_levels_residual_is_its_own_rows_slack_and_unlisted_levels_stay_empty():
     rng = np.random.default_rng(11)
     names = ("a", "b", "c", "d", "e", "f")
     stub = SimpleNamespace(_level_index={name: i for i, name in enumerate(names)})
@@ -37,11 +38,12 @@ def test_each_levels_residual_is_its_own_rows_slack_bit_for_bit_and_unlisted_lev
                 assert np.isnan(residual[i]) and status[i] == -1 and position[i] == -1
                 continue
             level, j = levels[name], active.index(name)
-            w = (level.J * zeta).sum(axis=1)                   # one level on its own, as numpy computes it
-            assert residual[i] == np.linalg.norm(w - w.clip(level.lower, level.upper)), (trial, name)
-            w_exact = level.J @ zeta
-            slack = w_exact - np.clip(w_exact, level.lower, level.upper)
-            assert abs(residual[i] - np.sqrt(slack @ slack)) <= 1e-12 * (1 + np.abs(level.J).sum())
+            w = (level.J * zeta).sum(axis=1)                   # one level on its own, in numpy
+            want = np.linalg.norm(w - w.clip(level.lower, level.upper))
+            scale = 1.0 + np.abs(level.J).sum() * np.abs(zeta).max() + np.abs(level.lower).max()
+            assert abs(residual[i] - want) <= 1e-13 * scale, (trial, name)
+            outside = (w < level.lower - 1e-9) | (w > level.upper + 1e-9)
+            assert (residual[i] > 0.0) == bool(outside.any()) or abs(residual[i]) < 1e-9, (trial, name)
             assert position[i] == j
             assert status[i] == STATUS[("solved", "inaccurate")[j % 2]]
 
@@ -57,3 +59,11 @@ def test_a_fallback_marks_every_active_level():
     Simulation._level_rows(stub, out, np.zeros(7), residual, status, position)
     assert status.tolist() == [STATUS["fallback"]] * 2 and position.tolist() == [1, 0]
     assert np.all(residual >= 0.0)
+
+
+def test_residuals_refuse_a_level_whose_columns_do_not_match_zeta():
+    from uvms_wbc import _sim
+
+    level = Level(np.ones((2, 3)), np.zeros(2), np.ones(2), "a")
+    with pytest.raises(ValueError, match="not \\(m, len\\(zeta\\)\\)"):
+        _sim.level_residuals([level], np.zeros(4))

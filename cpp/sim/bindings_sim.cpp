@@ -5,6 +5,8 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 
+#include <algorithm>
+#include <cmath>
 #include <tuple>
 
 #include "allocation.hpp"
@@ -265,4 +267,34 @@ NB_MODULE(_sim, m) {
           "(status, R_I_C, p_I_C, s, xy, J_sa, J_image); status 0: seen, else what the Python code refuses "
           "(1 far side of the target plane, 2 a point behind the camera or outside the image, 3 a ray behind A, "
           "4 coinciding points), the arrays then unset.");
+
+  m.def(
+      "level_residuals",
+      [](nb::sequence levels, Doubles zeta) {
+        // each level's ||J zeta - clip(J zeta, lower, upper)|| (uvms_wbc.solvers.Level: J (m, n), lower, upper (m,))
+        using Matrix = nb::ndarray<const double, nb::ndim<2>, nb::device::cpu>;
+        using Vector = nb::ndarray<const double, nb::ndim<1>, nb::device::cpu>;
+        const size_t count = nb::len(levels), n = zeta.shape(0);
+        Eigen::VectorXd out(static_cast<Eigen::Index>(count));
+        size_t k = 0;
+        for (nb::handle level : levels) {
+          const auto J = nb::cast<Matrix>(level.attr("J"));
+          const auto lower = nb::cast<Vector>(level.attr("lower"));
+          const auto upper = nb::cast<Vector>(level.attr("upper"));
+          const size_t m = J.shape(0);
+          if (J.shape(1) != n || lower.shape(0) != m || upper.shape(0) != m)
+            throw std::invalid_argument("level_residuals: a level's J is not (m, len(zeta)) or its bounds not (m,)");
+          double sum = 0.0;
+          for (size_t i = 0; i < m; ++i) {
+            double w = 0.0;
+            for (size_t j = 0; j < n; ++j) w += J(i, j) * zeta(j);
+            const double slack = w - std::min(std::max(w, lower(i)), upper(i));
+            sum += slack * slack;
+          }
+          out[static_cast<Eigen::Index>(k++)] = std::sqrt(sum);
+        }
+        return out;
+      },
+      nb::arg("levels"), nb::arg("zeta"),
+      "Each level's residual ||w||, w = J zeta - clip(J zeta, lower, upper), as the record keeps it.");
 }

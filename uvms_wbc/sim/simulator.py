@@ -58,6 +58,7 @@ ZETA_DECIMALS = 10
 PHASES = ("steady", "insert", "remove", "swap", "direct")
 STATUS = {"solved": 0, "inaccurate": 1, "fallback": 2}
 _NO_DRAWS = np.zeros(0)
+_NAN3 = np.full(3, np.nan)
 
 
 class SimulationError(UvmsWbcError):
@@ -156,6 +157,7 @@ class Simulation:
         # (true contact force + noise + filter), record (the rows, the bounds check)
         self._unit_reference: tuple[np.ndarray, np.ndarray] | None = None   # (E's reference, normalised)
         self._tool_lever_I: tuple[np.ndarray, np.ndarray] | None = None     # (that, the tool lever in I)
+        self._offset3: tuple[object, np.ndarray] | None = None              # (scene.offset, as a 3-vector)
         self.timing = {"model": 0.0, "solver": 0.0, "controller": 0.0, "integration": 0.0, "sensor": 0.0,
                        "record": 0.0}
 
@@ -236,7 +238,7 @@ class Simulation:
 
     def _features_reference(self, t: float) -> np.ndarray:
         """``s*(t)``: the tangential task's reference and the normal-moment task's a_n* (NaN where absent)."""
-        out = np.full(3, np.nan)
+        out = _NAN3.copy()
         tangential, normal, _ = self._reference_tasks
         if tangential is not None:
             out[:2] = tangential.reference(t)
@@ -270,7 +272,10 @@ class Simulation:
             return np.full(3, np.nan)
         scene = self.scene
         offset = scene.offset
-        p_C = scene.target.centroid_I - scene.target.R_I_A @ (s_ref - np.array([offset[0], offset[1], 0.0]))
+        kept = self._offset3
+        if kept is None or kept[0] is not offset:          # (x_n, y_n) offset as a 3-vector, made once per offset
+            kept = self._offset3 = (offset, np.array([offset[0], offset[1], 0.0]))
+        p_C = scene.target.centroid_I - scene.target.R_I_A @ (s_ref - kept[1])
         kept = self._tool_lever_I
         if kept is None or kept[0] is not quat_ref:       # the lever in I, again while the reference stays
             R_I_E = pin.Quaternion(w, x, y, z).toRotationMatrix()
@@ -541,31 +546,21 @@ class Simulation:
 
     def _level_rows(self, wbc_out, zeta_ref: np.ndarray, residual: np.ndarray, status: np.ndarray,
                     position: np.ndarray) -> None:
-        """The per-level channels of one row: every active level's residual ``||w||`` at ``zeta_ref``, solve
-        status and place in the stack. The active levels' rows are stacked, so that the products, the sums and
-        the clip are one numpy call each; each row's sum is the same reduction as level by level (not BLAS:
-        bit-identical from run to run)."""
+        """The per-level channels of one row: every active level's residual ``||w||``,
+        ``w = J zeta_ref - clip(J zeta_ref, lower, upper)`` (compiled: :func:`uvms_wbc._sim.level_residuals`),
+        solve status and place in the stack."""
         index = self._level_index
         active = [(j, name) for j, name in enumerate(wbc_out.active) if name in index]
         if not active:
             return
-        statuses = _level_statuses(wbc_out.diagnostics)
-        fallback = bool(getattr(wbc_out.diagnostics, "fallback", False))
-        levels = [wbc_out.levels[name] for _, name in active]
-        if len(levels) == 1:
-            J, lower, upper = levels[0].J, levels[0].lower, levels[0].upper
-        else:
-            J = np.concatenate([level.J for level in levels])
-            lower = np.concatenate([level.lower for level in levels])
-            upper = np.concatenate([level.upper for level in levels])
-        w = (J * zeta_ref).sum(axis=1)
-        slack = w - w.clip(lower, upper)
-        end = 0
-        for (j, name), level in zip(active, levels, strict=True):
+        diagnostics = wbc_out.diagnostics
+        fallback = bool(getattr(diagnostics, "fallback", False))
+        statuses = {} if fallback else _level_statuses(diagnostics)
+        levels = wbc_out.levels
+        norms = _sim.level_residuals([levels[name] for _, name in active], zeta_ref).tolist()
+        for (j, name), r in zip(active, norms, strict=True):
             i = index[name]
-            start, end = end, end + level.J.shape[0]
-            part = slack[start:end]
-            residual[i] = math.sqrt(part.dot(part))        # = norm(part): a contiguous float64 vector
+            residual[i] = r
             position[i] = j
             status[i] = STATUS["fallback"] if fallback else STATUS.get(statuses.get(name, "solved"), 0)
 
