@@ -253,3 +253,40 @@ def test_the_tangential_task_reads_its_circle_once_per_step(scene):
     level = task.level(obs, 2.0)
     np.testing.assert_array_equal(task.reference(2.0), [0.86, 0.74])
     assert calls == [2.0] and level.rows == 2
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered")      # (the "overflowing sum" case)
+@pytest.mark.parametrize("case", [name for name, (_, lower, upper) in _CASES.items() if upper is None
+                                  or upper is lower or isinstance(lower, list)])
+def test_an_equality_tasks_own_target_gives_what_level_makes_or_the_same_refusal(case):
+    """The target :meth:`Task.level` made itself is frozen in place, not copied: the same level, the same
+    refusals."""
+    from uvms_wbc.tasks.task import _equality_level
+
+    J, lower, _ = _CASES[case]
+    target = np.array(lower) if isinstance(lower, np.ndarray) else lower
+    try:
+        want = Level(J, target, target, "L")
+    except (ShapeError, NonFiniteError, BoundsOrderError) as exc:
+        with pytest.raises(type(exc)):
+            _equality_level(J, target, "L")
+        return
+    got = _equality_level(J, np.array(target) if isinstance(target, np.ndarray) else target, "L")
+    for name in ("J", "lower", "upper"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+        assert not getattr(got, name).flags.writeable
+
+
+def test_an_equality_level_holds_the_reference_law_and_leaves_the_kept_error_alone(robot):
+    """``J zeta = lambda e`` with the task's error as Task.error keeps it, that error still writable-free of
+    the level (the level's target is its own array), and a non-finite error refused by name."""
+    task = PostureTask(np.zeros(robot.n_joints), gain=0.7)
+    obs = KinematicObserver(robot).observe(robot.neutral(), np.zeros(robot.nv))
+    level = task.level(obs, 0.0)
+    e = task.error(obs, 0.0)
+    np.testing.assert_array_equal(level.lower, 0.7 * e)
+    assert level.lower is level.upper and level.lower is not e and not level.lower.flags.writeable
+    np.testing.assert_array_equal(level.J, task.compute_jacobian(obs))
+    task._last_error = (obs, 1.0, np.full(robot.n_joints, np.nan))
+    with pytest.raises(NonFiniteError):
+        task.level(obs, 1.0)

@@ -154,6 +154,14 @@ class Task(ABC):
 
     def level(self, obs: KinematicObservation, t: float) -> Level:
         """The task as a solver level at time ``t`` [s]."""
+        cls = type(self)
+        if cls.bounds is Task.bounds and cls.saturate is Task.saturate:
+            # an equality task under the reference law: its target is an array made here (no copy needed), and
+            # without a feed-forward none is added (x + 0.0 would only turn a -0.0 into 0.0)
+            target = self.saturate(self.gain * self.error(obs, t))
+            if cls.feedforward is not Task.feedforward:
+                target = target + self.feedforward(t)
+            return _equality_level(self.compute_jacobian(obs), target, self.name)
         lower, upper = self.bounds(obs, t)
         return task_level(self.compute_jacobian(obs), lower, upper, self.name)
 
@@ -177,6 +185,17 @@ def task_level(J: object, lower: object, upper: object, name: str) -> Level:
                 and math.isfinite(sum(upper.tolist())) and _all(lower <= upper)):
             return Level._trusted(_frozen(J), _frozen(lower), _frozen(upper), name)
     return Level(J, lower, upper, name)
+
+
+def _equality_level(J: object, target: object, name: str) -> Level:
+    """:func:`task_level` ``(J, target, target, name)`` for a ``target`` that nothing else holds (made by
+    :meth:`Task.level`): the same checks, and ``target`` made read-only in place instead of copied."""
+    if (type(J) is np.ndarray and type(target) is np.ndarray and J.dtype is _F64 and target.dtype is _F64
+            and J.ndim == 2 and target.shape == (J.shape[0],) and target.flags.owndata
+            and math.isfinite(_sum(J, None)) and math.isfinite(sum(target.tolist()))):
+        target.setflags(write=False)
+        return Level._trusted(_frozen(J), target, target, name)
+    return task_level(J, target, target, name)
 
 
 #: the checks above test the dtype by identity (numpy's float64 dtype is one object; another object that equals
