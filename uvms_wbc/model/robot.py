@@ -318,5 +318,11 @@ def _plain_vector(x: object, size: int) -> bool:
     """``x`` is a finite float64 vector of length ``size``: what :func:`~uvms_wbc.validation.as_vector` accepts
     unchanged, tested by one sum (finite iff every entry is, barring an overflow, which falls back to the full
     check)."""
-    return (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (size,)
-            and math.isfinite(float(x.sum())))
+    return (type(x) is np.ndarray and x.dtype is _F64 and x.shape == (size,)
+            and math.isfinite(_sum(x)))
+
+
+#: the dtype tested by identity (numpy's float64 dtype is one object; another that equals it takes the general
+#: path) and the sum without ndarray.sum's Python wrapper
+_F64 = np.dtype(np.float64)
+_sum = np.add.reduce
