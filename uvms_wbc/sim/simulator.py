@@ -455,7 +455,7 @@ class Simulation:
         # quantized to 1e-10 (far below the solver's tolerance): vectorised kernels leave last-bit differences
         # that depend on memory alignment, and a chaotic closed loop grows them; on this grid a seed reproduces
         # its run file bit for bit
-        zeta_ref = np.round(wbc_out.zeta, ZETA_DECIMALS)
+        zeta_ref = wbc_out.zeta.round(ZETA_DECIMALS)      # (np.round without its Python wrapper)
         t2 = time.perf_counter()
         self.timing["model"] += t1 - t0
         self.timing["solver"] += t2 - t1
