@@ -48,7 +48,8 @@ endif()
 install(TARGETS _core LIBRARY DESTINATION uvms_wbc)
 
 # The compiled plant uvms_wbc._sim: dynamics on Pinocchio's C++ API (the `pin` wheel's headers and its
-# precompiled library), plant step, velocity controller, thrust allocation, the 1 kHz inner loop. Pinocchio's
+# precompiled library), plant step, velocity controller, thrust allocation, the 1 kHz inner loop, the paper's
+# camera observation (cpp/sim/camera.cpp, Eigen only) and the record's level residuals. Pinocchio's
 # algorithm headers are in cpp/sim/dynamics.cpp only and its serialization in cpp/sim/model_io.cpp (the two
 # heavy translation units). No -march=native here: the module shares Eigen objects with the wheel's library,
 # which was built without it, and mixed SIMD flags can change their memory layout.
