@@ -69,7 +69,10 @@ def _drive(k: int, robot, rng_tau: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("lag", [0.0, 0.05])
 @pytest.mark.parametrize("method", ["semi-implicit-euler", "rk4"])
-def test_plant_trajectory_with_contact_and_disturbance_equals_the_python_step(robot, lag, method):
+@pytest.mark.parametrize("length", ["short", pytest.param("full", marks=pytest.mark.slow)])
+def test_plant_trajectory_with_contact_and_disturbance_equals_the_python_step(robot, lag, method, length):
+    """The fast subset runs 1/10 of the trajectory (a wrong term shows in its first steps); the full suite
+    the whole 2 s (1 s with RK4), through the slow build-up of the disturbance and the lag."""
     scene = Scene.default(robot)
     c = scene.contact
     q0 = scene.initial_configuration()
@@ -80,7 +83,7 @@ def test_plant_trajectory_with_contact_and_disturbance_equals_the_python_step(ro
     wrapped = Plant(robot, q0, np.zeros(robot.nv), method, thruster_lag=lag)    # Python `external`
     inner = Plant(robot, q0, np.zeros(robot.nv), method, thruster_lag=lag)      # the compiled contact
     inner.core.set_contact(True, c.point_I, c.normal_I, c.stiffness, c.damping)
-    steps = 2000 if method == "semi-implicit-euler" else 1000
+    steps = (2000 if method == "semi-implicit-euler" else 1000) // (10 if length == "short" else 1)
     in_contact = 0
     for k in range(steps):
         tau, f_d = _drive(k, robot, tau0), paper_disturbance(k * 1e-3, 10.0, 0.6)

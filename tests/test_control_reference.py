@@ -127,7 +127,11 @@ def test_with_friction_the_step_response_is_the_compensated_closed_form(robot, i
     nv = robot.nv
     A = np.block([[-W, np.eye(nv)], [np.zeros((nv, nv)), -(W + np.linalg.solve(M, F))]])
     z0 = np.concatenate([np.zeros(nv), ref])                   # int e = 0, y = e0
-    closed = np.array([(lambda z: z[nv:] - W @ z[:nv])(expm(A * tk) @ z0) for tk in t])
+    step = expm(A * (t[1] - t[0]))                             # exact over one uniform sample interval
+    z = [z0]
+    for _ in t[1:]:
+        z.append(step @ z[-1])
+    closed = np.array([zk[nv:] - W @ zk[:nv] for zk in z])
     assert np.max(np.abs(e - closed)) <= 0.03 * 0.1
     assert abs(e[250, index]) < 0.05 * 0.1                     # within 5 % of the step by t = 0.25 s
 

@@ -120,17 +120,24 @@ def _energy_trace(robot, q, v, torque, energy, steps=1000, dt=1e-3):
     return np.array(out)
 
 
+# the fast subset follows the energy over 0.2 s (a term that does work shows at once), the full suite 1 s
+_HORIZON = ["short", pytest.param("full", marks=pytest.mark.slow)]
+_STEPS = {"short": 200, "full": 1000}
+
+
+@pytest.mark.parametrize("length", _HORIZON)
 @pytest.mark.parametrize("seed", range(3))
-def test_kinetic_energy_is_conserved_without_dissipation(robot, seed):
+def test_kinetic_energy_is_conserved_without_dissipation(robot, seed, length):
     """tau = g(q) cancels the restoring forces; with no damping or friction only C v remains, which does
     no work iff the added-mass Coriolis terms are right."""
     ideal = robot.with_options(damping=False, friction=False)
     q, v = random_state(ideal, np.random.default_rng(seed), speed=0.5)
-    ke = _energy_trace(ideal, q, v, ideal.restoring_forces, ideal.kinetic_energy)
+    ke = _energy_trace(ideal, q, v, ideal.restoring_forces, ideal.kinetic_energy, steps=_STEPS[length])
     assert np.abs(ke - ke[0]).max() < 1e-9 * ke[0]
 
 
-def test_total_energy_is_conserved_with_restoring_forces(robot):
+@pytest.mark.parametrize("length", _HORIZON)
+def test_total_energy_is_conserved_with_restoring_forces(robot, length):
     ideal = robot.with_options(damping=False, friction=False)
     q, v = random_state(ideal, np.random.default_rng(7), speed=0.5)
     total = _energy_trace(
@@ -139,11 +146,12 @@ def test_total_energy_is_conserved_with_restoring_forces(robot):
         v,
         lambda qq: np.zeros(ideal.nv),
         lambda qq, vv: ideal.kinetic_energy(qq, vv) + ideal.potential_energy(qq),
+        steps=_STEPS[length],
     )
     assert np.abs(total - total[0]).max() < 1e-8 * ideal.kinetic_energy(q, v)
 
 
-@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=pytest.mark.slow), pytest.param(2, marks=pytest.mark.slow)])
 def test_damping_and_friction_only_remove_energy(robot, seed):
     q, v = random_state(robot, np.random.default_rng(seed), speed=0.5)
     ke = _energy_trace(robot, q, v, robot.restoring_forces, robot.kinetic_energy, steps=500)
