@@ -39,8 +39,9 @@ def test_bounded_least_squares_equals_scipy_on_random_boxes():
     assert active > 100            # the bounds did bind
 
 
+@pytest.mark.parametrize("count", [30, pytest.param(100, marks=pytest.mark.slow)])
 @pytest.mark.parametrize("which", ["paper", "falcon"])
-def test_saturated_allocations_equal_scipy_s_and_are_optimal(robot, falcon, which):
+def test_saturated_allocations_equal_scipy_s_and_are_optimal(robot, falcon, which, count):
     t = (robot if which == "paper" else falcon).thrusters
     rng = np.random.default_rng(11)
     scale = float(np.abs(np.concatenate([t.min_thrust, t.max_thrust])).max())
@@ -50,7 +51,7 @@ def test_saturated_allocations_equal_scipy_s_and_are_optimal(robot, falcon, whic
     # wrench they deliver is not affected
     tol = 1e-12 if t.rank == 6 else 1e-8
     saturated = 0
-    for _ in range(100):
+    for _ in range(count):
         tau = rng.normal(size=6) * rng.uniform(0.5, 4.0) * np.abs(t.axis_capability()).clip(1.0)
         got, ref = t.allocate(tau), python_allocate(t, tau)
         np.testing.assert_allclose(got.thrust, ref.thrust, rtol=0, atol=tol * scale)
@@ -58,7 +59,7 @@ def test_saturated_allocations_equal_scipy_s_and_are_optimal(robot, falcon, whic
         np.testing.assert_allclose(got.wrench, ref.wrench, rtol=0, atol=1e-11 * scale)
         assert_bounded_least_squares_optimum(t, tau, got.thrust)
         saturated += got.any_saturated
-    assert saturated > 50
+    assert saturated > count // 2
 
 
 def _compare_closed_loop(model, plant_robot, steps, model_every, ref_scale):
@@ -83,11 +84,17 @@ def _compare_closed_loop(model, plant_robot, steps, model_every, ref_scale):
     return saturated
 
 
+# the fast subset compares a quarter of each sequence (saturated from its first steps), the full suite all 0.6 s
+_STEPS = [150, pytest.param(600, marks=pytest.mark.slow)]
+
+
+@pytest.mark.parametrize("steps", _STEPS)
 @pytest.mark.parametrize("model_every", [1, 4])
-def test_controller_equals_the_python_law_on_the_paper_robot(robot, model_every):
+def test_controller_equals_the_python_law_on_the_paper_robot(robot, model_every, steps):
     model = perturbed_model(robot, 0.1, seed=3)
-    assert _compare_closed_loop(model, robot, 600, model_every, 0.6) > 50       # saturation and anti-windup hit
+    assert _compare_closed_loop(model, robot, steps, model_every, 0.6) > steps // 12   # saturation, anti-windup
 
 
-def test_controller_equals_the_python_law_on_a_rank_4_vehicle(falcon):
-    assert _compare_closed_loop(falcon, falcon, 600, 1, 0.4) > 20
+@pytest.mark.parametrize("steps", _STEPS)
+def test_controller_equals_the_python_law_on_a_rank_4_vehicle(falcon, steps):
+    assert _compare_closed_loop(falcon, falcon, steps, 1, 0.4) > steps // 30

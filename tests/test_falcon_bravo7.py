@@ -52,13 +52,15 @@ def test_falcon_restoring_forces_are_the_gradient_of_potential_energy(falcon):
     np.testing.assert_allclose(falcon.restoring_forces(q), grad, atol=1e-5)
 
 
-def test_falcon_energy_conserved_without_dissipation_and_decays_with_it(falcon):
+@pytest.mark.parametrize("steps", [100, pytest.param(300, marks=pytest.mark.slow)])
+def test_falcon_energy_conserved_without_dissipation_and_decays_with_it(falcon, steps):
+    """0.1 s in the fast subset (a term that does work shows at once), 0.3 s in the full suite."""
     ideal = falcon.with_options(damping=False, friction=False)
     q, v = random_state(ideal, np.random.default_rng(6), speed=0.3)
 
     def trace(robot):
         qq, vv, out = q.copy(), v.copy(), [robot.kinetic_energy(q, v)]
-        for _ in range(300):
+        for _ in range(steps):
             qq, vv = rk4_step(robot.model, qq, vv,
                               lambda a, b: robot.forward_dynamics(a, b, robot.restoring_forces(a)), 1e-3)
             out.append(robot.kinetic_energy(qq, vv))
