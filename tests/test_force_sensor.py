@@ -23,10 +23,10 @@ def test_noise_std_definition() -> None:
 
 def test_requested_snr_is_met_statistically() -> None:
     sensor = ForceSensor(snr_db=10.0, reference_force=10.0, seed=1)
-    y = _run(sensor, 0.0, 100_000)  # the true force is 0 at the start of a run: noise is still 3.16 N
+    y = _run(sensor, 0.0, 20_000)  # the true force is 0 at the start of a run: noise is still 3.16 N
     assert np.std(y) == pytest.approx(3.1623, rel=0.02)
     assert abs(np.mean(y)) < 4 * 3.1623 / math.sqrt(y.size)
-    y10 = _run(sensor, 10.0, 100_000)
+    y10 = _run(sensor, 10.0, 20_000)   # 20,000 samples: the standard deviation to ~0.5 %, the SNR to ~0.04 dB
     snr = 10 * math.log10(10.0**2 / np.var(y10 - 10.0))
     assert snr == pytest.approx(10.0, abs=0.2)
 
