@@ -5,6 +5,7 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -31,8 +32,6 @@ Array1 view(Eigen::VectorXd& v) {
   return Array1(v.data(), 1, shape, nb::handle());
 }
 
-using CArray2 = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
-using CArray1 = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 
 // The method tags of uvms_wbc.solvers.diagnostics.
 const char* method_name(int c) {
@@ -46,6 +45,32 @@ const char* method_name(int c) {
   }
 }
 
+// A C-contiguous float64 buffer of a given rank (the buffer protocol: cheaper per call than a DLPack import).
+struct DoubleBuffer {
+  Py_buffer view{};
+  bool held = false;
+  DoubleBuffer() = default;
+  DoubleBuffer(const DoubleBuffer&) = delete;
+  DoubleBuffer& operator=(const DoubleBuffer&) = delete;
+  ~DoubleBuffer() {
+    if (held) PyBuffer_Release(&view);
+  }
+  bool get(PyObject* obj, int ndim) {
+    if (PyObject_GetBuffer(obj, &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
+      PyErr_Clear();
+      return false;
+    }
+    held = true;
+    const char* f = view.format;
+    const bool is_double = f != nullptr && view.itemsize == 8 &&
+                           (std::strcmp(f, "d") == 0 || std::strcmp(f, "<d") == 0 || std::strcmp(f, "=d") == 0 ||
+                            std::strcmp(f, "@d") == 0);
+    return is_double && view.ndim == ndim;
+  }
+  const double* data() const { return static_cast<const double*>(view.buf); }
+  Py_ssize_t shape(int i) const { return view.shape[i]; }
+};
+
 // Copy each Level's J, lower, upper (float64, C-contiguous) into the cascade's own level buffers.
 void load_levels(uvms_wbc::Cascade& c, const nb::sequence& levels) {
   const size_t k = nb::len(levels);
@@ -53,12 +78,12 @@ void load_levels(uvms_wbc::Cascade& c, const nb::sequence& levels) {
   static const nb::str sJ("J"), slo("lower"), shi("upper");
   for (size_t i = 0; i < k; ++i) {
     nb::handle lev = levels[i];
-    CArray2 J;
-    CArray1 lo, hi;
-    if (!nb::try_cast(lev.attr(sJ), J) || !nb::try_cast(lev.attr(slo), lo) || !nb::try_cast(lev.attr(shi), hi))
+    nb::object oJ = lev.attr(sJ), olo = lev.attr(slo), ohi = lev.attr(shi);
+    DoubleBuffer J, lo, hi;
+    if (!J.get(oJ.ptr(), 2) || !lo.get(olo.ptr(), 1) || !hi.get(ohi.ptr(), 1))
       throw nb::type_error("cascade: a level's J, lower, upper must be C-contiguous float64 arrays");
-    const size_t m = J.shape(0);
-    if (static_cast<int>(J.shape(1)) != c.n || lo.shape(0) != m || hi.shape(0) != m)
+    const Py_ssize_t m = J.shape(0);
+    if (J.shape(1) != c.n || lo.shape(0) != m || hi.shape(0) != m)
       throw nb::value_error("cascade: a level's J must have n columns and its bounds one entry per row");
     c.buffers[i].assign(J.data(), lo.data(), hi.data(), static_cast<int>(m), c.n);
   }

@@ -2,6 +2,7 @@
 // docstring explains the choices); this file holds no ProxSuite header (the QPs are LevelQP objects).
 #include "cascade.hpp"
 
+#include <Eigen/QR>
 #include <Eigen/SVD>
 
 #include <algorithm>
@@ -612,13 +613,131 @@ VectorXd Cascade::final_qp(CascadeState& st, const std::string& branch) {
   return st.full ? VectorXd(z + x) : VectorXd(z + st.N * x);
 }
 
+namespace {
+
+// An orthonormal basis (n x (n - k)) of the complement of the k orthonormal columns of W (n x k).
+MatrixXd complement(const MatrixXd& W) {
+  const Eigen::Index n = W.rows(), k = W.cols();
+  if (k == 0) return MatrixXd::Identity(n, n);
+  Eigen::HouseholderQR<MatrixXd> qr(W);
+  return MatrixXd(qr.householderQ()).rightCols(n - k);
+}
+
+}  // namespace
+
+namespace {
+
+// One-sided Jacobi SVD of B (n x m, columns b_j): rotations of column pairs until every pair is orthogonal to
+// rounding, B V = U diag(s). On return B holds U diag(s) (columns sorted by s, descending), V the rotations.
+// Its singular values are accurate to rounding relative to ||B|| (as LAPACK's), so a rank decision on them is the
+// SVD path's; a few sweeps suffice for the few rows of a level.
+void jacobi_columns(MatrixXd& B, MatrixXd& V, VectorXd& s) {
+  const Eigen::Index m = B.cols();
+  V.setIdentity(m, m);
+  constexpr double kEps = std::numeric_limits<double>::epsilon();
+  for (int sweep = 0; sweep < 60; ++sweep) {
+    bool rotated = false;
+    for (Eigen::Index i = 0; i + 1 < m; ++i) {
+      for (Eigen::Index j = i + 1; j < m; ++j) {
+        const double a = B.col(i).squaredNorm(), b = B.col(j).squaredNorm(), c = B.col(i).dot(B.col(j));
+        if (!(std::abs(c) > kEps * std::sqrt(a * b)) || a * b == 0.0) continue;
+        rotated = true;
+        const double zeta = (b - a) / (2.0 * c);
+        const double t = (zeta >= 0.0 ? 1.0 : -1.0) / (std::abs(zeta) + std::sqrt(1.0 + zeta * zeta));
+        const double cs = 1.0 / std::sqrt(1.0 + t * t), sn = cs * t;
+        for (Eigen::Index k = 0; k < B.rows(); ++k) {
+          const double x = B(k, i), y = B(k, j);
+          B(k, i) = cs * x - sn * y;
+          B(k, j) = sn * x + cs * y;
+        }
+        for (Eigen::Index k = 0; k < m; ++k) {
+          const double x = V(k, i), y = V(k, j);
+          V(k, i) = cs * x - sn * y;
+          V(k, j) = sn * x + cs * y;
+        }
+      }
+    }
+    if (!rotated) break;
+  }
+  s = B.colwise().norm().transpose();
+  for (Eigen::Index i = 0; i + 1 < m; ++i) {  // selection sort, descending (m is a level's row count)
+    Eigen::Index best = i;
+    for (Eigen::Index j = i + 1; j < m; ++j)
+      if (s[j] > s[best]) best = j;
+    if (best != i) {
+      std::swap(s[i], s[best]);
+      B.col(i).swap(B.col(best));
+      V.col(i).swap(V.col(best));
+    }
+  }
+}
+
+// The part of v orthogonal to the first k columns of W (orthonormal), twice (for orthogonality to rounding).
+void project_out(const MatrixXd& W, Eigen::Index k, Eigen::Ref<VectorXd> v) {
+  if (k == 0) return;
+  for (int pass = 0; pass < 2; ++pass) v.noalias() -= W.leftCols(k) * (W.leftCols(k).transpose() * v);
+}
+
+}  // namespace
+
+// The chain of equality relaxations ending in the minimum-norm point, undamped, without a full SVD per level:
+// the frozen directions are kept as orthonormal columns W (the complement of N); a level's rows projected on
+// the free space, P J^T = J^T - W W^T J^T (twice, for orthogonality), get a one-sided Jacobi SVD. Its singular
+// values are those of J N (the SVD path's) to rounding, so the rank decisions are the same; the step is the same
+// minimum-norm least-squares step and the end point the same minimum-norm point, to rounding. The new frozen
+// directions are orthogonalised against W once more. What stays free is left as W (st.W, basis_pending): a
+// minimum-norm advance's state hands no basis to a QP, and one is built from W if the state is advanced again.
+// A chain that fails hands nothing to the level pass (which factors its levels itself, as the SVD path's cache
+// would have).
+void Cascade::chain_fast(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count, VectorXd& z,
+                         MatrixXd& W) const {
+  z = st.z;
+  Eigen::Index k = 0;
+  W.resize(n, n);
+  if (!st.full) {
+    const MatrixXd F = complement(st.N);
+    k = F.cols();
+    W.leftCols(k) = F;
+  }
+  MatrixXd B, V;
+  VectorXd s;
+  for (size_t lv = 0; lv < count; ++lv) {
+    const LevelRows& lev = levels[lv];
+    if (!lev.has_eq() || k == n) continue;
+    B = lev.JE.transpose();
+    for (Eigen::Index j = 0; j < B.cols(); ++j) project_out(W, k, B.col(j));
+    jacobi_columns(B, V, s);
+    const int r = rank(s);
+    if (r == 0) continue;
+    const VectorXd e = lev.bE - lev.JE * z;
+    for (int j = 0; j < r; ++j) {
+      // left singular vector u_j = B v_j / s_j: the step's component along it is (v_j . e) / s_j
+      VectorXd u = B.col(j) / s[j];
+      z.noalias() += u * (V.col(j).dot(e) / s[j]);
+      if (k < n) {
+        project_out(W, k, u);
+        W.col(k++) = u / u.norm();
+      }
+    }
+  }
+  W.conservativeResize(n, k);
+  z = W * (W.transpose() * z);  // the minimum-norm point of z + span(N): its frozen part
+}
+
 bool Cascade::chain(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count, bool minimum_norm,
                     std::vector<Svd>& cache, CascadeState& out) const {
   VectorXd z = st.z;
   bool full = st.full;
   MatrixXd N = st.N;
-  cache.assign(count, Svd());
-  for (size_t k = 0; k < count; ++k) {
+  const bool fast = minimum_norm && opt.damping == 0.0;
+  MatrixXd W;
+  if (fast) {
+    chain_fast(st, levels, count, z, W);
+    full = W.cols() == 0;
+  } else {
+    cache.assign(count, Svd());
+  }
+  for (size_t k = 0; k < count && !fast; ++k) {
     const LevelRows& lev = levels[k];
     if (lev.has_eq() && (full || N.cols() > 0)) {
       Svd& e = cache[k];
@@ -633,7 +752,7 @@ bool Cascade::chain(const CascadeState& st, const std::vector<LevelRows>& levels
       }
     }
   }
-  if (minimum_norm) {
+  if (minimum_norm && !fast) {
     if (full)
       z.setZero();
     else if (N.cols() > 0)
@@ -652,7 +771,13 @@ bool Cascade::chain(const CascadeState& st, const std::vector<LevelRows>& levels
   if (minimum_norm) clip(z);
   out.z = z;
   out.full = full;
-  out.N = N;
+  if (fast && !full) {
+    out.W.swap(W);
+    out.N.resize(0, 0);
+    out.basis_pending = true;
+  } else {
+    out.N = N;
+  }
   out.depth += static_cast<int>(count);
   for (size_t k = 0; k < count; ++k) {
     const LevelRows& lev = levels[k];
@@ -789,8 +914,21 @@ double residual_norm(const LevelRows& lev, const VectorXd& z) {
 
 }  // namespace
 
-CascadeState Cascade::advance(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count,
+void CascadeState::resolve_basis() {
+  if (!basis_pending) return;
+  N = complement(W);
+  W.resize(0, 0);
+  basis_pending = false;
+}
+
+CascadeState Cascade::advance(const CascadeState& st_in, const std::vector<LevelRows>& levels, size_t count,
                               const std::string& branch, bool minimum_norm) {
+  CascadeState resolved;
+  if (st_in.basis_pending) {
+    resolved = st_in;
+    resolved.resolve_basis();
+  }
+  const CascadeState& st = st_in.basis_pending ? resolved : st_in;
   CascadeState out = advance_levels(st, levels, count, branch, minimum_norm);
   out.top_residual = count > 0 && !out.failure.failed ? residual_norm(levels[0], out.z) : -1.0;
   return out;
@@ -806,7 +944,7 @@ CascadeState Cascade::advance_levels(const CascadeState& st, const std::vector<L
   if (opt.closed_form && !skip) {
     CascadeState out;
     if (chain(st, levels, count, minimum_norm, cache, out)) return out;
-    have_cache = true;
+    have_cache = !cache.empty();
   }
   CascadeState nw = st;
   const long qps = nw.qp_count;

@@ -66,7 +66,15 @@ struct CascadeState {
   long qp_count = 0;
   double top_residual = -1.0;  // ||w|| of the first level of the last advance at the returned z (-1: no level)
   Failure failure;
-  int free_dim() const { return full ? static_cast<int>(z.size()) : static_cast<int>(N.cols()); }
+  // A minimum-norm chain leaves the frozen directions W (n x k, orthonormal) instead of N; N = their complement
+  // is built from W (resolve_basis) only if the state is advanced again.
+  Eigen::MatrixXd W;
+  bool basis_pending = false;
+  void resolve_basis();
+  int free_dim() const {
+    if (full) return static_cast<int>(z.size());
+    return basis_pending ? static_cast<int>(z.size() - W.cols()) : static_cast<int>(N.cols());
+  }
 };
 
 struct CascadeOptions {
@@ -111,6 +119,8 @@ class Cascade {
 
   CascadeState advance_levels(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count,
                               const std::string& branch, bool minimum_norm);
+  void chain_fast(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count, Eigen::VectorXd& z,
+                  Eigen::MatrixXd& W) const;
   bool chain(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count, bool minimum_norm,
              std::vector<Svd>& cache, CascadeState& out) const;
   void push(CascadeState& st, const LevelRows& level, const std::string& branch, const Svd* entry);
