@@ -330,100 +330,228 @@ bool Cascade::reduced_rows(const CascadeState& st, Rows& out) const {
   return true;
 }
 
-// The closed form with binding rows held: min ||M y - e||^2 over lo <= G y <= hi, by a few passes of an
-// active set (rows held at the bound they cross, as equalities), accepted only when its KKT conditions hold:
-// every row within feasibility_tol, stationarity M^T (M y - e) + A^T lambda = 0 on the held rows A, and every
-// multiplier of the right sign. Returns false (the caller solves the QP) when no pass certifies.
-bool Cascade::held_rows_step(const MatrixXd& M, const VectorXd& e, const Rows& rows, VectorXd& y) const {
+namespace {
+
+// An orthonormal basis (n x (n - k)) of the complement of the k orthonormal columns of W (n x k).
+MatrixXd complement(const MatrixXd& W) {
+  const Eigen::Index n = W.rows(), k = W.cols();
+  if (k == 0) return MatrixXd::Identity(n, n);
+  Eigen::HouseholderQR<MatrixXd> qr(W);
+  return MatrixXd(qr.householderQ()).rightCols(n - k);
+}
+
+}  // namespace
+
+namespace {
+
+// One-sided Jacobi SVD of B (n x m, columns b_j): rotations of column pairs until every pair is orthogonal to
+// rounding, B V = U diag(s). On return B holds U diag(s) (columns sorted by s, descending), V the rotations.
+// Its singular values are accurate to rounding relative to ||B|| (as LAPACK's), so a rank decision on them is the
+// SVD path's; a few sweeps suffice for the few rows of a level.
+void jacobi_columns(MatrixXd& B, MatrixXd& V, VectorXd& s) {
+  const Eigen::Index m = B.cols();
+  V.setIdentity(m, m);
+  constexpr double kEps = std::numeric_limits<double>::epsilon();
+  for (int sweep = 0; sweep < 60; ++sweep) {
+    bool rotated = false;
+    for (Eigen::Index i = 0; i + 1 < m; ++i) {
+      for (Eigen::Index j = i + 1; j < m; ++j) {
+        const double a = B.col(i).squaredNorm(), b = B.col(j).squaredNorm(), c = B.col(i).dot(B.col(j));
+        if (!(std::abs(c) > kEps * std::sqrt(a * b)) || a * b == 0.0) continue;
+        rotated = true;
+        const double zeta = (b - a) / (2.0 * c);
+        const double t = (zeta >= 0.0 ? 1.0 : -1.0) / (std::abs(zeta) + std::sqrt(1.0 + zeta * zeta));
+        const double cs = 1.0 / std::sqrt(1.0 + t * t), sn = cs * t;
+        for (Eigen::Index k = 0; k < B.rows(); ++k) {
+          const double x = B(k, i), y = B(k, j);
+          B(k, i) = cs * x - sn * y;
+          B(k, j) = sn * x + cs * y;
+        }
+        for (Eigen::Index k = 0; k < m; ++k) {
+          const double x = V(k, i), y = V(k, j);
+          V(k, i) = cs * x - sn * y;
+          V(k, j) = sn * x + cs * y;
+        }
+      }
+    }
+    if (!rotated) break;
+  }
+  s = B.colwise().norm().transpose();
+  for (Eigen::Index i = 0; i + 1 < m; ++i) {  // selection sort, descending (m is a level's row count)
+    Eigen::Index best = i;
+    for (Eigen::Index j = i + 1; j < m; ++j)
+      if (s[j] > s[best]) best = j;
+    if (best != i) {
+      std::swap(s[i], s[best]);
+      B.col(i).swap(B.col(best));
+      V.col(i).swap(V.col(best));
+    }
+  }
+}
+
+// The part of v orthogonal to the first k columns of W (orthonormal), twice (for orthogonality to rounding).
+void project_out(const MatrixXd& W, Eigen::Index k, Eigen::Ref<VectorXd> v) {
+  if (k == 0) return;
+  for (int pass = 0; pass < 2; ++pass) v.noalias() -= W.leftCols(k) * (W.leftCols(k).transpose() * v);
+}
+
+}  // namespace
+
+// The point of a held set as the minimum-norm choice: the held rows A y = b (their bounds) by A^+ b, then the
+// least-squares step on the rest in null(A), minimum norm; true if its KKT conditions hold (every row within
+// rounding, stationarity, every held row's multiplier of the right sign). The active set below ends with this
+// point of its final held set when it is certified (it is the same point up to null(A) and null(M), and the
+// one the level QP's tolerance would also leave), its own otherwise.
+bool Cascade::held_set_point(const MatrixXd& M, const VectorXd& e, const Rows& rows,
+                             const std::vector<signed char>& held, VectorXd& y) const {
   const int d = static_cast<int>(M.cols());
   const int m = static_cast<int>(rows.G.rows());
   const double tol = opt.feasibility_tol;
-  // our choice: 8 add/drop passes (4 left some of the paper's stacks one pass short of a certificate)
-  constexpr int kPasses = 8;
-  std::vector<signed char> held(m, 0);  // +1 held at hi, -1 held at lo
-  // start from the rows the unconstrained minimiser crosses
-  {
+  int k = 0;
+  for (int i = 0; i < m; ++i) k += held[i] != 0;
+  if (k == 0 || k > d) return false;
+  MatrixXd A(k, d);
+  VectorXd b(k);
+  std::vector<int> idx(k);
+  for (int i = 0, j = 0; i < m; ++i)
+    if (held[i]) {
+      A.row(j) = rows.G.row(i);
+      b[j] = held[i] > 0 ? rows.hi[i] : rows.lo[i];
+      idx[j++] = i;
+    }
+  MatrixXd UA, VA;
+  VectorXd sA;
+  full_svd(A, UA, sA, VA);
+  const int rA = rank(sA);
+  if (rA == 0) return false;
+  const VectorXd yp = VA.leftCols(rA) * ((UA.leftCols(rA).transpose() * b).array() / sA.head(rA).array()).matrix();
+  if (((A * yp - b).cwiseAbs().array() > tol).any()) return false;  // held rows that contradict each other
+  y = yp;
+  if (rA < d) {
+    const MatrixXd Z = VA.rightCols(d - rA);
+    const MatrixXd MZ = M * Z;
     MatrixXd U, V;
     VectorXd sv;
-    full_svd(M, U, sv, V);
+    full_svd(MZ, U, sv, V);
     const int r = rank(sv);
-    VectorXd y0 = VectorXd::Zero(d);
-    if (r > 0) y0 = V.leftCols(r) * ((U.leftCols(r).transpose() * e).array() / sv.head(r).array()).matrix();
-    const VectorXd v = rows.G * y0;
-    for (int i = 0; i < m; ++i) {
-      // crossed at all (the certificate that failed before this step has no extra tolerance on these rows)
-      if (v[i] > rows.hi[i]) held[i] = 1;
-      else if (v[i] < rows.lo[i]) held[i] = -1;
+    if (r > 0) {
+      const VectorXd res = e - M * yp;
+      y += Z * (V.leftCols(r) * ((U.leftCols(r).transpose() * res).array() / sv.head(r).array()).matrix());
     }
   }
-  for (int pass = 0; pass < kPasses; ++pass) {
-    int k = 0;
-    for (int i = 0; i < m; ++i) k += held[i] != 0;
-    if (k == 0 || k > d) return false;
-    MatrixXd A(k, d);
-    VectorXd b(k);
-    std::vector<int> idx(k);
-    for (int i = 0, j = 0; i < m; ++i)
-      if (held[i]) {
-        A.row(j) = rows.G.row(i);
-        b[j] = held[i] > 0 ? rows.hi[i] : rows.lo[i];
-        idx[j++] = i;
+  const VectorXd g = M.transpose() * (M * y - e);
+  const VectorXd lam = -(UA.leftCols(rA) * ((VA.leftCols(rA).transpose() * g).array() / sA.head(rA).array()).matrix());
+  const double gscale = 1.0 + g.cwiseAbs().maxCoeff() + e.cwiseAbs().maxCoeff();
+  if ((g + A.transpose() * lam).cwiseAbs().maxCoeff() > 1e-9 * gscale) return false;
+  const double lam_tol = 1e-10 * (1.0 + lam.cwiseAbs().maxCoeff());
+  for (int j = 0; j < k; ++j) {
+    const double signed_lam = held[idx[j]] > 0 ? lam[j] : -lam[j];  // >= 0 at an optimum
+    if (signed_lam < -lam_tol) return false;
+  }
+  const VectorXd v = rows.G * y;
+  for (int i = 0; i < m; ++i)
+    if (v[i] - rows.hi[i] - kRound > 0.0 || rows.lo[i] - kRound - v[i] > 0.0) return false;
+  return true;
+}
+
+// The closed form with binding rows held: min ||M y - e||^2 over lo <= G y <= hi, by a primal active set from
+// y = 0 (feasible: the current point meets every row above): each step goes to the minimiser on the rows held so
+// far, shortened at the first row it would cross (which is then held at that bound); at a minimiser a held row
+// whose multiplier has the wrong sign is released. Accepted only when its KKT conditions hold: every row within
+// rounding of its bounds, stationarity M^T (M y - e) + A^T lambda = 0 on the held rows A, and every multiplier
+// of the right sign. Returns false (the caller solves the QP) when that does not happen within the iterations.
+// The factorisations are one-sided Jacobi SVDs (jacobi_columns): y and lambda are unique, whatever the basis.
+bool Cascade::held_rows_step(const MatrixXd& M, const VectorXd& e, const Rows& rows, VectorXd& y) const {
+  const int d = static_cast<int>(M.cols());
+  const int m = static_cast<int>(rows.G.rows());
+  // our choice: 4 + 2 m steps (every row held once and released once, and a margin); the paper's stacks need
+  // at most 8 and a QP is cheaper than many more
+  const int max_steps = 4 + 2 * m;
+  std::vector<signed char> held(m, 0);  // +1 held at hi, -1 held at lo
+  std::vector<int> order;                // the held rows, in the order they were taken
+  y = VectorXd::Zero(d);
+  MatrixXd AT, VA, B, V, Q;
+  VectorXd sA, s;
+  bool at_min = false;
+  for (int step = 0; step < max_steps; ++step) {
+    const int k = static_cast<int>(order.size());
+    AT.resize(d, k);
+    for (int j = 0; j < k; ++j) AT.col(j) = rows.G.row(order[j]).transpose();
+    Q = AT;
+    jacobi_columns(Q, VA, sA);  // A^T = Q diag(sA) VA^T after normalising Q's columns
+    if (rank(sA) < k) return false;  // held rows that depend on each other
+    for (int j = 0; j < k; ++j) {
+      Eigen::Ref<VectorXd> q = Q.col(j);
+      q /= sA[j];
+      project_out(Q, j, q);
+      q /= q.norm();
+    }
+    if (!at_min) {
+      // p = (M P)^+ (e - M y), P the projector on null(A): the minimiser on y + null(A), minimum norm
+      B = M.transpose();
+      for (Eigen::Index j = 0; j < B.cols(); ++j) project_out(Q, k, B.col(j));
+      jacobi_columns(B, V, s);
+      const int r = rank(s);
+      const VectorXd res = e - M * y;
+      VectorXd p = VectorXd::Zero(d);
+      for (int j = 0; j < r; ++j) p.noalias() += B.col(j) * (V.col(j).dot(res) / (s[j] * s[j]));
+      const VectorXd v = rows.G * y, dv = rows.G * p;
+      double alpha = 1.0;
+      int block = -1;
+      signed char side = 0;
+      for (int i = 0; i < m; ++i) {
+        if (held[i]) continue;
+        double a = 2.0;
+        if (dv[i] > 0.0 && v[i] + dv[i] > rows.hi[i]) a = (rows.hi[i] - v[i]) / dv[i];
+        else if (dv[i] < 0.0 && v[i] + dv[i] < rows.lo[i]) a = (rows.lo[i] - v[i]) / dv[i];
+        else continue;
+        a = std::max(a, 0.0);
+        if (a < alpha) {
+          alpha = a;
+          block = i;
+          side = dv[i] > 0.0 ? 1 : -1;
+        }
       }
-    MatrixXd UA, VA;
-    VectorXd sA;
-    full_svd(A, UA, sA, VA);
-    const int rA = rank(sA);
-    if (rA == 0) return false;
-    VectorXd yp = VA.leftCols(rA) * ((UA.leftCols(rA).transpose() * b).array() / sA.head(rA).array()).matrix();
-    if (((A * yp - b).cwiseAbs().array() > tol).any()) return false;  // held rows that contradict each other
-    y = yp;
-    if (rA < d) {
-      const MatrixXd Z = VA.rightCols(d - rA);
-      const MatrixXd MZ = M * Z;
-      MatrixXd U, V;
-      VectorXd sv;
-      full_svd(MZ, U, sv, V);
-      const int r = rank(sv);
-      if (r > 0) {
-        const VectorXd res = e - M * yp;
-        y += Z * (V.leftCols(r) * ((U.leftCols(r).transpose() * res).array() / sv.head(r).array()).matrix());
+      y.noalias() += alpha * p;
+      if (block >= 0) {
+        held[block] = side;
+        order.push_back(block);
+        continue;
       }
+      at_min = true;
     }
     // multipliers of the held rows: M^T (M y - e) + A^T lambda = 0
     const VectorXd g = M.transpose() * (M * y - e);
-    const VectorXd lam = -(UA.leftCols(rA) * ((VA.leftCols(rA).transpose() * g).array() / sA.head(rA).array()).matrix());
+    VectorXd lam = VectorXd::Zero(k);
+    if (k > 0) lam = -(VA * ((Q.transpose() * g).array() / sA.array()).matrix());
     const double gscale = 1.0 + g.cwiseAbs().maxCoeff() + e.cwiseAbs().maxCoeff();
-    if ((g + A.transpose() * lam).cwiseAbs().maxCoeff() > 1e-9 * gscale) return false;
-    const double lam_tol = 1e-10 * (1.0 + lam.cwiseAbs().maxCoeff());
-    int worst_sign = -1;
-    double worst_sign_val = -lam_tol;
+    if (k > 0 && (g + AT * lam).cwiseAbs().maxCoeff() > 1e-9 * gscale) return false;
+    const double lam_tol = 1e-10 * (1.0 + (k > 0 ? lam.cwiseAbs().maxCoeff() : 0.0));
+    int worst = -1;
+    double worst_val = -lam_tol;
     for (int j = 0; j < k; ++j) {
-      const double signed_lam = held[idx[j]] > 0 ? lam[j] : -lam[j];  // >= 0 at an optimum
-      if (signed_lam < worst_sign_val) {
-        worst_sign_val = signed_lam;
-        worst_sign = idx[j];
+      const double signed_lam = held[order[j]] > 0 ? lam[j] : -lam[j];  // >= 0 at an optimum
+      if (signed_lam < worst_val) {
+        worst_val = signed_lam;
+        worst = j;
       }
     }
-    const VectorXd v = rows.G * y;
-    int worst_row = -1;
-    double worst_viol = 0.0;
-    signed char worst_side = 0;
-    for (int i = 0; i < m; ++i) {
-      const double over = v[i] - rows.hi[i] - kRound, under = rows.lo[i] - kRound - v[i];
-      if (over > worst_viol) {
-        worst_viol = over;
-        worst_row = i;
-        worst_side = 1;
+    if (worst < 0) {
+      // signs right: the held set's own point if certified (its held rows sit at their bounds to rounding, where
+      // long steps leave y's a little off), else y if every row holds to rounding
+      VectorXd yh;
+      if (k > 0 && held_set_point(M, e, rows, held, yh)) {
+        y = yh;
+        return true;
       }
-      if (under > worst_viol) {
-        worst_viol = under;
-        worst_row = i;
-        worst_side = -1;
-      }
+      const VectorXd v = rows.G * y;
+      for (int i = 0; i < m; ++i)
+        if (v[i] > rows.hi[i] + kRound || v[i] < rows.lo[i] - kRound) return false;
+      return true;
     }
-    if (worst_sign < 0 && worst_row < 0) return true;  // certified: feasible, stationary, signs right
-    if (worst_sign >= 0) held[worst_sign] = 0;
-    if (worst_row >= 0) held[worst_row] = worst_side;
+    held[order[worst]] = 0;
+    order.erase(order.begin() + worst);
+    at_min = false;
   }
   return false;
 }
@@ -612,73 +740,6 @@ VectorXd Cascade::final_qp(CascadeState& st, const std::string& branch) {
   const VectorXd x = run(Key(branch, -1), d, 0, m, fill, st, -1, status, iters);
   return st.full ? VectorXd(z + x) : VectorXd(z + st.N * x);
 }
-
-namespace {
-
-// An orthonormal basis (n x (n - k)) of the complement of the k orthonormal columns of W (n x k).
-MatrixXd complement(const MatrixXd& W) {
-  const Eigen::Index n = W.rows(), k = W.cols();
-  if (k == 0) return MatrixXd::Identity(n, n);
-  Eigen::HouseholderQR<MatrixXd> qr(W);
-  return MatrixXd(qr.householderQ()).rightCols(n - k);
-}
-
-}  // namespace
-
-namespace {
-
-// One-sided Jacobi SVD of B (n x m, columns b_j): rotations of column pairs until every pair is orthogonal to
-// rounding, B V = U diag(s). On return B holds U diag(s) (columns sorted by s, descending), V the rotations.
-// Its singular values are accurate to rounding relative to ||B|| (as LAPACK's), so a rank decision on them is the
-// SVD path's; a few sweeps suffice for the few rows of a level.
-void jacobi_columns(MatrixXd& B, MatrixXd& V, VectorXd& s) {
-  const Eigen::Index m = B.cols();
-  V.setIdentity(m, m);
-  constexpr double kEps = std::numeric_limits<double>::epsilon();
-  for (int sweep = 0; sweep < 60; ++sweep) {
-    bool rotated = false;
-    for (Eigen::Index i = 0; i + 1 < m; ++i) {
-      for (Eigen::Index j = i + 1; j < m; ++j) {
-        const double a = B.col(i).squaredNorm(), b = B.col(j).squaredNorm(), c = B.col(i).dot(B.col(j));
-        if (!(std::abs(c) > kEps * std::sqrt(a * b)) || a * b == 0.0) continue;
-        rotated = true;
-        const double zeta = (b - a) / (2.0 * c);
-        const double t = (zeta >= 0.0 ? 1.0 : -1.0) / (std::abs(zeta) + std::sqrt(1.0 + zeta * zeta));
-        const double cs = 1.0 / std::sqrt(1.0 + t * t), sn = cs * t;
-        for (Eigen::Index k = 0; k < B.rows(); ++k) {
-          const double x = B(k, i), y = B(k, j);
-          B(k, i) = cs * x - sn * y;
-          B(k, j) = sn * x + cs * y;
-        }
-        for (Eigen::Index k = 0; k < m; ++k) {
-          const double x = V(k, i), y = V(k, j);
-          V(k, i) = cs * x - sn * y;
-          V(k, j) = sn * x + cs * y;
-        }
-      }
-    }
-    if (!rotated) break;
-  }
-  s = B.colwise().norm().transpose();
-  for (Eigen::Index i = 0; i + 1 < m; ++i) {  // selection sort, descending (m is a level's row count)
-    Eigen::Index best = i;
-    for (Eigen::Index j = i + 1; j < m; ++j)
-      if (s[j] > s[best]) best = j;
-    if (best != i) {
-      std::swap(s[i], s[best]);
-      B.col(i).swap(B.col(best));
-      V.col(i).swap(V.col(best));
-    }
-  }
-}
-
-// The part of v orthogonal to the first k columns of W (orthonormal), twice (for orthogonality to rounding).
-void project_out(const MatrixXd& W, Eigen::Index k, Eigen::Ref<VectorXd> v) {
-  if (k == 0) return;
-  for (int pass = 0; pass < 2; ++pass) v.noalias() -= W.leftCols(k) * (W.leftCols(k).transpose() * v);
-}
-
-}  // namespace
 
 // The chain of equality relaxations ending in the minimum-norm point, undamped, without a full SVD per level:
 // the frozen directions are kept as orthonormal columns W (the complement of N); a level's rows projected on

@@ -130,6 +130,8 @@ class Cascade {
   void append_rows(CascadeState& st, const Eigen::MatrixXd& J, const Eigen::VectorXd& lo,
                    const Eigen::VectorXd& hi) const;
   bool reduced_rows(const CascadeState& st, Rows& out) const;
+  bool held_set_point(const Eigen::MatrixXd& M, const Eigen::VectorXd& e, const Rows& rows,
+                      const std::vector<signed char>& held, Eigen::VectorXd& y) const;
   bool held_rows_step(const Eigen::MatrixXd& M, const Eigen::VectorXd& e, const Rows& rows, Eigen::VectorXd& y) const;
   bool held_rows_level(const CascadeState& st, const LevelRows& level, const Svd& dec, Eigen::VectorXd& zc) const;
   Eigen::VectorXd level_qp(CascadeState& st, const LevelRows& level, const Key& key, const Svd* dec, int& status,

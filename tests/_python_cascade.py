@@ -273,59 +273,109 @@ class PythonHierarchicalSolver(HierarchicalSolver):
         if rank > 0:
             st.N = N_out
 
-    def _held_rows_step(self, M: np.ndarray, e: np.ndarray, rows: tuple) -> np.ndarray | None:
-        """min ||M y - e||^2 over lo <= G y <= hi with the binding rows held (as the compiled cascade)."""
+    def _held_set_point(self, M: np.ndarray, e: np.ndarray, rows: tuple, held: np.ndarray) -> np.ndarray | None:
+        """The minimum-norm point of a held set (as the compiled cascade's), None unless its KKT conditions hold."""
         G, lo, hi = rows
         m, d = G.shape
-        tol = self.feasibility_tol
-        U, sv, Vt = svd(M)
-        r = self._rank(sv)
-        y0 = np.zeros(d) if r == 0 else Vt[:r].T @ ((U[:, :r].T @ e) / sv[:r])
-        v = G @ y0
-        held = np.where(v > hi, 1, np.where(v < lo, -1, 0))
-        for _ in range(8):
-            idx = np.flatnonzero(held)
-            k = idx.shape[0]
-            if k == 0 or k > d:
-                return None
-            A = G[idx]
-            b = np.where(held[idx] > 0, hi[idx], lo[idx])
-            UA, sA, VAt = svd(A)
-            rA = self._rank(sA)
-            if rA == 0:
-                return None
-            yp = VAt[:rA].T @ ((UA[:, :rA].T @ b) / sA[:rA])
-            if np.any(np.abs(A @ yp - b) > tol):
-                return None
-            y = yp
-            if rA < d:
-                Z = VAt[rA:].T
-                U2, s2, V2t = svd(M @ Z)
+        idx = np.flatnonzero(held)
+        k = idx.shape[0]
+        if k == 0 or k > d:
+            return None
+        A = G[idx]
+        b = np.where(held[idx] > 0, hi[idx], lo[idx])
+        UA, sA, VAt = svd(A)
+        rA = self._rank(sA)
+        if rA == 0:
+            return None
+        yp = VAt[:rA].T @ ((UA[:, :rA].T @ b) / sA[:rA])
+        if np.any(np.abs(A @ yp - b) > self.feasibility_tol):
+            return None
+        y = yp
+        if rA < d:
+            Z = VAt[rA:].T
+            U2, s2, V2t = svd(M @ Z)
+            r2 = self._rank(s2)
+            if r2 > 0:
+                y = y + Z @ (V2t[:r2].T @ ((U2[:, :r2].T @ (e - M @ yp)) / s2[:r2]))
+        g = M.T @ (M @ y - e)
+        lam = -(UA[:, :rA] @ ((VAt[:rA] @ g) / sA[:rA]))
+        gscale = 1.0 + np.abs(g).max() + np.abs(e).max()
+        if np.abs(g + A.T @ lam).max() > 1e-9 * gscale:
+            return None
+        signed = np.where(held[idx] > 0, lam, -lam)
+        if signed.min() < -1e-10 * (1.0 + np.abs(lam).max()):
+            return None
+        v = G @ y
+        if np.any(v - hi - ROUND > 0.0) or np.any(lo - ROUND - v > 0.0):
+            return None
+        return y
+
+    def _held_rows_step(self, M: np.ndarray, e: np.ndarray, rows: tuple) -> np.ndarray | None:
+        """min ||M y - e||^2 over lo <= G y <= hi by the compiled cascade's primal active set from y = 0 (steps to
+        the minimiser on the held rows, shortened at the first row crossed, which is then held; a held row whose
+        multiplier has the wrong sign released), accepted only when its KKT conditions hold; None if not."""
+        G, lo, hi = rows
+        m, d = G.shape
+        y = np.zeros(d)
+        held = np.zeros(m, dtype=int)
+        order: list[int] = []
+        at_min = False
+        for _ in range(4 + 2 * m):
+            k = len(order)
+            A = G[order]
+            if k:
+                Q, sA, VAt = np.linalg.svd(A.T, full_matrices=False)
+                if self._rank(sA) < k:
+                    return None
+            if not at_min:
+                if k:
+                    P = np.eye(d) - Q @ Q.T
+                    X = M @ P
+                else:
+                    X = M
+                U2, s2, V2t = np.linalg.svd(X, full_matrices=False)
                 r2 = self._rank(s2)
-                if r2 > 0:
-                    y = y + Z @ (V2t[:r2].T @ ((U2[:, :r2].T @ (e - M @ yp)) / s2[:r2]))
+                p = V2t[:r2].T @ ((U2[:, :r2].T @ (e - M @ y)) / s2[:r2])
+                v, dv = G @ y, G @ p
+                alpha, block, side = 1.0, -1, 0
+                for i in range(m):
+                    if held[i]:
+                        continue
+                    if dv[i] > 0.0 and v[i] + dv[i] > hi[i]:
+                        a = (hi[i] - v[i]) / dv[i]
+                    elif dv[i] < 0.0 and v[i] + dv[i] < lo[i]:
+                        a = (lo[i] - v[i]) / dv[i]
+                    else:
+                        continue
+                    a = max(a, 0.0)
+                    if a < alpha:
+                        alpha, block, side = a, i, (1 if dv[i] > 0.0 else -1)
+                y = y + alpha * p
+                if block >= 0:
+                    held[block] = side
+                    order.append(block)
+                    continue
+                at_min = True
             g = M.T @ (M @ y - e)
-            lam = -(UA[:, :rA] @ ((VAt[:rA] @ g) / sA[:rA]))
-            gscale = 1.0 + np.abs(g).max() + np.abs(e).max()
-            if np.abs(g + A.T @ lam).max() > 1e-9 * gscale:
-                return None
-            signed = np.where(held[idx] > 0, lam, -lam)
-            lam_tol = 1e-10 * (1.0 + np.abs(lam).max())
-            worst_sign = int(idx[np.argmin(signed)]) if signed.min() < -lam_tol else -1
-            v = G @ y
-            over, under = v - hi - ROUND, lo - ROUND - v
-            worst_row, worst_side, worst = -1, 0, 0.0
-            for i in range(m):  # the first largest violation, as the compiled loop picks it
-                if over[i] > worst:
-                    worst, worst_row, worst_side = over[i], i, 1
-                if under[i] > worst:
-                    worst, worst_row, worst_side = under[i], i, -1
-            if worst_sign < 0 and worst_row < 0:
-                return y
-            if worst_sign >= 0:
-                held[worst_sign] = 0
-            if worst_row >= 0:
-                held[worst_row] = worst_side
+            if k:
+                lam = -(VAt.T @ ((Q.T @ g) / sA))
+                gscale = 1.0 + np.abs(g).max() + np.abs(e).max()
+                if np.abs(g + A.T @ lam).max() > 1e-9 * gscale:
+                    return None
+                signed = np.where(held[order] > 0, lam, -lam)
+                lam_tol = 1e-10 * (1.0 + np.abs(lam).max())
+                worst = int(np.argmin(signed)) if signed.min() < -lam_tol else -1
+            else:
+                worst = -1
+            if worst < 0:
+                yh = self._held_set_point(M, e, rows, held) if k else None
+                if yh is not None:
+                    return yh
+                v = G @ y
+                return None if np.any(v > hi + ROUND) or np.any(v < lo - ROUND) else y
+            held[order[worst]] = 0
+            del order[worst]
+            at_min = False
         return None
 
     def _held_rows_level(self, st: CascadeState, level: Level) -> np.ndarray | None:
