@@ -276,7 +276,7 @@ class PythonHierarchicalSolver(HierarchicalSolver):
     def _held_set_point(self, M: np.ndarray, e: np.ndarray, rows: tuple, held: np.ndarray) -> np.ndarray | None:
         """The minimum-norm point of a held set (as the compiled cascade's), None unless its KKT conditions hold."""
         G, lo, hi = rows
-        m, d = G.shape
+        d = G.shape[1]
         idx = np.flatnonzero(held)
         k = idx.shape[0]
         if k == 0 or k > d:
