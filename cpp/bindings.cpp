@@ -5,6 +5,8 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -168,12 +170,43 @@ NB_MODULE(_core, m) {
       .def_ro("qp_count", &CascadeState::qp_count)
       .def_ro("top_residual", &CascadeState::top_residual,
               "||w|| of the first level of the advance that made this state, at its z (-1: none).")
+      .def_prop_ro("log", [](const CascadeState& s) {
+        std::vector<std::string> methods, statuses;
+        methods.reserve(s.methods.size());
+        statuses.reserve(s.statuses.size());
+        for (int c : s.methods) methods.emplace_back(method_name(c));
+        for (int c : s.statuses) statuses.emplace_back(c == uvms_wbc::LEVEL_INACCURATE ? "inaccurate" : "solved");
+        return nb::make_tuple(Eigen::VectorXd(s.z), methods, statuses, s.iters, s.total_iterations, s.qp_count,
+                              s.top_residual);
+      }, "(z, methods, statuses, iters, total_iterations, qp_count, top_residual) in one call.")
       .def_prop_ro("failed", [](const CascadeState& s) { return s.failure.failed; })
       .def_prop_ro("failure", [](const CascadeState& s) {
         const auto& f = s.failure;
         return nb::make_tuple(f.index, f.branch, f.status, f.iterations, f.attempts, f.primal_residual,
                               f.dual_residual);
       }, "(level index, branch, status, iterations, attempts, primal residual, dual residual) of a failed QP.");
+
+  m.def(
+      "level_residual_norm",
+      [](nb::handle level, nb::handle zeta) {
+        static const nb::str sJ("J"), slo("lower"), shi("upper");
+        nb::object oJ = level.attr(sJ), olo = level.attr(slo), ohi = level.attr(shi);
+        DoubleBuffer J, lo, hi, z;
+        if (!J.get(oJ.ptr(), 2) || !lo.get(olo.ptr(), 1) || !hi.get(ohi.ptr(), 1) || !z.get(zeta.ptr(), 1))
+          throw nb::type_error("level_residual_norm: J, lower, upper and zeta must be C-contiguous float64 arrays");
+        const Py_ssize_t rows = J.shape(0), n = J.shape(1);
+        if (z.shape(0) != n || lo.shape(0) != rows || hi.shape(0) != rows)
+          throw nb::value_error("level_residual_norm: zeta must have n entries and the bounds one per row");
+        double sq = 0.0;
+        for (Py_ssize_t i = 0; i < rows; ++i) {
+          double v = 0.0;
+          for (Py_ssize_t j = 0; j < n; ++j) v += J.data()[i * n + j] * z.data()[j];
+          const double w = v - std::min(std::max(v, lo.data()[i]), hi.data()[i]);
+          sq += w * w;
+        }
+        return std::sqrt(sq);
+      },
+      nb::arg("level"), nb::arg("zeta"), "||w|| of a level (J, lower, upper) at zeta, as Level.residual_norm.");
 
   nb::class_<Cascade>(m, "Cascade",
                       "The strict-priority cascade of a stack of levels, on warm-started ProxSuite level QPs.")

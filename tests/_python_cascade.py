@@ -78,6 +78,12 @@ class CascadeState:
         """Dimension d of the directions still free."""
         return self.z.shape[0] if self.N is None else self.N.shape[1]
 
+    @property
+    def log(self) -> tuple:
+        """(z, methods, statuses, iters, total_iterations, qp_count, top_residual) as the compiled state's
+        (no top residual here: None)."""
+        return self.z, self.methods, self.statuses, self.iters, self.total_iterations, self.qp_count, None
+
 
 class PythonHierarchicalSolver(HierarchicalSolver):
     """The package's HWBC cascade with ``begin`` / ``advance`` in Python (same arguments)."""

@@ -70,7 +70,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from uvms_wbc._core import STATUS_MAX_ITER as _STATUS_MAX_ITER
-from uvms_wbc._core import Cascade, CascadeState, status_name
+from uvms_wbc._core import Cascade, CascadeState, level_residual_norm, status_name
 from uvms_wbc.exceptions import ShapeError
 from uvms_wbc.solvers.diagnostics import Diagnostics, SolveResult
 from uvms_wbc.solvers.exceptions import (
@@ -213,18 +213,19 @@ class HierarchicalSolver:
         t0 = time.perf_counter()
         self.check(levels)
         st = self.advance(self.begin(), levels, "main", minimum_norm=True)
-        z = st.z
+        z, methods, statuses, iters, total_iterations, qp_count, top_residual = st.log
         diag = Diagnostics(
             levels,
             z,
-            st.methods,
-            st.statuses,
-            st.iters,
+            methods,
+            statuses,
+            iters,
             solve_time=time.perf_counter() - t0,
-            total_iterations=st.total_iterations,
-            qp_count=st.qp_count,
+            total_iterations=total_iterations,
+            qp_count=qp_count,
         )
-        self.flag_infeasible(diag, levels[0] if levels else None, st.top_residual)
+        if levels:
+            self.flag_infeasible(diag, levels[0], top_residual)
         return SolveResult(z, diag)
 
     def flag_infeasible(self, diag: Diagnostics, top: Level | None, residual: float | None = None) -> None:
@@ -236,7 +237,7 @@ class HierarchicalSolver:
         if top is None or top.rows == 0 or self.damping > 0.0:
             return
         if residual is None:
-            residual = top.residual_norm(diag._zeta)
+            residual = level_residual_norm(top, np.ascontiguousarray(diag._zeta, dtype=float))
         if not residual > self.accept_tol:
             return
         diag.infeasible = (top.name,)

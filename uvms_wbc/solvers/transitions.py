@@ -63,6 +63,14 @@ def _blended(level: Level, anchor: np.ndarray, beta: float, open_scale: float) -
     if beta <= 0.0:
         a = anchor.copy()
         return Level._trusted(level.J, a, a.copy(), level.name)
+    if math.isfinite(float(level.lower.sum())) and math.isfinite(float(level.upper.sum())):
+        # every bound finite (the common case): the same arithmetic as below, without its masks
+        hi = beta * level.upper + (1.0 - beta) * anchor
+        eq = level.equality_rows
+        if eq.all():  # an equality row stays an exact equality
+            return Level._trusted(level.J, hi.copy(), hi, level.name)
+        lo = beta * level.lower + (1.0 - beta) * anchor
+        return Level._trusted(level.J, np.where(eq, hi, lo) if eq.any() else lo, hi, level.name)
     lo_fin = np.isfinite(level.lower)
     hi_fin = np.isfinite(level.upper)
     with np.errstate(invalid="ignore"):
@@ -177,14 +185,15 @@ class ContinuousSolver(HierarchicalSolver):
         top_is_steady: bool,
     ) -> SolveResult:
         final, others, prefix = res
-        iters = final.total_iterations + sum(o.total_iterations - prefix.total_iterations for o in others)
-        qps = final.qp_count + sum(o.qp_count - prefix.qp_count for o in others)
+        z, methods, statuses, level_iters, total, qp_count, _ = final.log
+        iters = total + sum(o.total_iterations - prefix.total_iterations for o in others)
+        qps = qp_count + sum(o.qp_count - prefix.qp_count for o in others)
         diag = Diagnostics(
             shown,
-            final.z,
-            final.methods,
-            final.statuses,
-            final.iters,
+            z,
+            methods,
+            statuses,
+            level_iters,
             solve_time=time.perf_counter() - t0,
             total_iterations=iters,
             qp_count=qps,
@@ -194,7 +203,7 @@ class ContinuousSolver(HierarchicalSolver):
         )
         if top_is_steady:   # the top level is not the one in transition (whose blended bounds it follows)
             self.flag_infeasible(diag, shown[0])
-        return SolveResult(final.z, diag)
+        return SolveResult(z, diag)
 
 
 # ---------------------------------------------------------------------- functional forms
