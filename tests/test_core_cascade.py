@@ -120,3 +120,62 @@ def test_the_compiled_log_speaks_the_diagnostics_tags_and_uses_lapack():
     assert res.diagnostics.qp_count == 0
     np.testing.assert_allclose(res.zeta, [1.0, 1.0, 1.0], atol=1e-12)
     assert _core.has_lapack_svd()  # SciPy's dgesdd, as the Python cascade (same null-space bases)
+
+
+@SETTINGS
+@given(case=stacks(max_levels=4))
+def test_a_state_left_by_a_minimum_norm_advance_advances_again_as_the_python_cascade(case):
+    """The minimum-norm chain leaves the frozen directions instead of a null-space basis; advancing such a state
+    builds the basis first. Its free dimension (the rank decisions of the one-sided Jacobi SVDs) and what the next
+    levels make of it must be the Python cascade's (LAPACK SVDs)."""
+    n, levels, bounds = case
+    a, b = HierarchicalSolver(n, bounds), PythonHierarchicalSolver(n, bounds)
+    head, tail = levels[: len(levels) // 2 + 1], levels[len(levels) // 2 + 1 :]
+    sa, sb = a.advance(a.begin(), head, minimum_norm=True), b.advance(b.begin(), head, minimum_norm=True)
+    assert sa.free_dim == sb.free_dim
+    np.testing.assert_allclose(sa.z, sb.z, rtol=0, atol=1e-8 * (1.0 + np.linalg.norm(sb.z)))
+    ta, tb = a.advance(sa, tail, "next", minimum_norm=True), b.advance(sb, tail, "next", minimum_norm=True)
+    assert ta.free_dim == tb.free_dim
+    np.testing.assert_allclose(ta.z, tb.z, rtol=0, atol=1e-8 * (1.0 + np.linalg.norm(tb.z)))
+
+
+def test_rank_decisions_near_the_tolerance_are_the_svds():
+    """Rows whose part in the free space is just above or just below rank_tol: the chain's Jacobi SVD keeps or
+    drops the same directions as LAPACK's SVD (free dimensions equal, and what the rank rule predicts)."""
+    rng = np.random.default_rng(5)
+    n = 6
+    for gap, frozen in ((1e-7, 3), (1e-11, 2)):
+        top = Level.equality(rng.normal(size=(2, n)), rng.normal(size=2), "top")
+        tilted = top.J[0] + gap * rng.normal(size=n)  # a copy of a frozen row, tilted by gap
+        low = Level.equality(tilted[None, :], [0.3], "low")
+        a, b = HierarchicalSolver(n), PythonHierarchicalSolver(n)
+        sa = a.advance(a.begin(), [top, low], minimum_norm=True)
+        sb = b.advance(b.begin(), [top, low], minimum_norm=True)
+        assert sa.free_dim == sb.free_dim == n - frozen
+
+
+def test_rows_that_bind_in_turn_are_held_in_closed_form_and_match_the_qps():
+    """An equality level whose least-squares point crosses a box row, then a second row on the way: the active
+    set steps to the first row, holds it, and ends on the rows the QP cascade finds (no QP, same answer)."""
+    box = Level(np.eye(3), -np.ones(3), np.ones(3), "box")
+    cap = Level([[1.0, 1.0, 0.0]], [-np.inf], [1.5], "cap")
+    far = Level.equality([[1.0, 2.0, 0.5]], [6.0], "far")
+    stack = [box, cap, far]
+    s = HierarchicalSolver(3)
+    res = s.solve(stack)
+    ref = HierarchicalSolver(3, closed_form=False).solve(stack)
+    assert res.diagnostics.levels[2].method == CLOSED_FORM and s._engine.held_rows_accepted >= 1
+    np.testing.assert_allclose(res.diagnostics.residual_norms, ref.diagnostics.residual_norms, atol=1e-7)
+    oracle = PythonHierarchicalSolver(3).solve(stack)
+    _equal(res, oracle)
+
+
+@SETTINGS
+@given(case=stacks(max_levels=3), seed=st.integers(0, 2**16))
+def test_the_compiled_residual_norm_is_the_levels(case, seed):
+    n, levels, _ = case
+    z = np.random.default_rng(seed).normal(size=n)
+    for lev in levels:
+        np.testing.assert_allclose(_core.level_residual_norm(lev, z), lev.residual_norm(z), rtol=1e-12, atol=1e-12)
+    with pytest.raises(TypeError, match="C-contiguous float64"):
+        _core.level_residual_norm(levels[0], np.zeros((n, 2))[:, 0])
