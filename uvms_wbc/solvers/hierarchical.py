@@ -21,15 +21,21 @@ Formulation (our choice; exact up to the tolerances below):
   accumulation of 1e-9 inconsistencies between "fixed" equalities can make a QP infeasible.
 - Closed-form certificate (``closed_form=True``, the default). The chain of equality relaxations
   (drop every inequality row; each level a least-squares step ``zeta + N y`` from an SVD, then the
-  minimum-norm point) is computed first. If its end point satisfies every inequality row and bound
+  minimum-norm point) is computed first. (Undamped and ending in the minimum-norm point, the chain
+  factors each level's rows projected on the free space by a one-sided Jacobi SVD: the same
+  singular values, so the same rank decisions, and the same point to rounding; the basis of what
+  stays free is built only if that state is advanced again.) If its end point satisfies every inequality row and bound
   it lies in every level's relaxed optimal set, which certifies every level at once (a
   relaxation's minimiser that is feasible is a minimiser), and no QP is solved. Otherwise the
   levels are taken one by one: a level whose closed-form point is feasible (or an inequality-only
   level whose rows the current point satisfies, ``w* = 0``) is certified. An equality-only level
-  whose closed-form point crosses rows above (or bounds) is solved in closed form with those rows
-  held at the bound they cross, a few add/drop passes of an active set (our choice: 8), and
-  certified only if its KKT conditions hold (every row within tolerance, stationarity, every held
-  row's multiplier of the right sign). The others go to ProxSuite. (The final minimum-norm level
+  whose closed-form point crosses rows above (or bounds) is solved in closed form by a primal
+  active set from the current point (which meets every row above): each step goes to the
+  least-squares minimiser on the rows held so far, shortened at the first row it would cross,
+  which is then held at that bound; a held row whose multiplier has the wrong sign is released
+  (our choice: at most 4 + 2 m steps for m rows). It ends on its held set's minimum-norm point
+  and is certified only if its KKT conditions hold (every row within tolerance, stationarity,
+  every held row's multiplier of the right sign). The others go to ProxSuite. (The final minimum-norm level
   gets the plain certificate only: our choice, it keeps a QP where the rows above bind there.)
   While rows keep binding, the whole-chain attempt is skipped for that stack until a level-by-level
   pass needs neither a QP nor held rows again. With ``closed_form=False`` every level and the final
