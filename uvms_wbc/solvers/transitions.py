@@ -63,12 +63,13 @@ def _blended(level: Level, anchor: np.ndarray, beta: float, open_scale: float) -
     if beta <= 0.0:
         a = anchor.copy()
         return Level._trusted(level.J, a, a.copy(), level.name)
-    if math.isfinite(float(level.lower.sum())) and math.isfinite(float(level.upper.sum())):
-        # every bound finite (the common case): the same arithmetic as below, without its masks
+    eq = level.equality_rows
+    if eq.all():  # equality rows (finite bounds): the arithmetic below without its masks; they stay equalities
         hi = beta * level.upper + (1.0 - beta) * anchor
-        eq = level.equality_rows
-        if eq.all():  # an equality row stays an exact equality
-            return Level._trusted(level.J, hi.copy(), hi, level.name)
+        return Level._trusted(level.J, hi.copy(), hi, level.name)
+    if math.isfinite(float(level.lower.sum())) and math.isfinite(float(level.upper.sum())):
+        # every bound finite: the same arithmetic as below, without its masks
+        hi = beta * level.upper + (1.0 - beta) * anchor
         lo = beta * level.lower + (1.0 - beta) * anchor
         return Level._trusted(level.J, np.where(eq, hi, lo) if eq.any() else lo, hi, level.name)
     lo_fin = np.isfinite(level.lower)
@@ -81,7 +82,6 @@ def _blended(level: Level, anchor: np.ndarray, beta: float, open_scale: float) -
         hi2 = np.where(hi_fin, hi, np.maximum(hi, lo) + opening)
         lo2 = np.where(lo_fin, lo, np.minimum(lo, hi) - opening)
         lo, hi = lo2, hi2
-    eq = level.equality_rows
     if eq.any():  # an equality row stays an exact equality (no rounding gap between its bounds)
         lo = np.where(eq, hi, lo)
     return Level._trusted(level.J, lo, hi, level.name)
