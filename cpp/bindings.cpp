@@ -5,6 +5,9 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -31,8 +34,6 @@ Array1 view(Eigen::VectorXd& v) {
   return Array1(v.data(), 1, shape, nb::handle());
 }
 
-using CArray2 = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
-using CArray1 = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 
 // The method tags of uvms_wbc.solvers.diagnostics.
 const char* method_name(int c) {
@@ -46,6 +47,32 @@ const char* method_name(int c) {
   }
 }
 
+// A C-contiguous float64 buffer of a given rank (the buffer protocol: cheaper per call than a DLPack import).
+struct DoubleBuffer {
+  Py_buffer view{};
+  bool held = false;
+  DoubleBuffer() = default;
+  DoubleBuffer(const DoubleBuffer&) = delete;
+  DoubleBuffer& operator=(const DoubleBuffer&) = delete;
+  ~DoubleBuffer() {
+    if (held) PyBuffer_Release(&view);
+  }
+  bool get(PyObject* obj, int ndim) {
+    if (PyObject_GetBuffer(obj, &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
+      PyErr_Clear();
+      return false;
+    }
+    held = true;
+    const char* f = view.format;
+    const bool is_double = f != nullptr && view.itemsize == 8 &&
+                           (std::strcmp(f, "d") == 0 || std::strcmp(f, "<d") == 0 || std::strcmp(f, "=d") == 0 ||
+                            std::strcmp(f, "@d") == 0);
+    return is_double && view.ndim == ndim;
+  }
+  const double* data() const { return static_cast<const double*>(view.buf); }
+  Py_ssize_t shape(int i) const { return view.shape[i]; }
+};
+
 // Copy each Level's J, lower, upper (float64, C-contiguous) into the cascade's own level buffers.
 void load_levels(uvms_wbc::Cascade& c, const nb::sequence& levels) {
   const size_t k = nb::len(levels);
@@ -53,12 +80,12 @@ void load_levels(uvms_wbc::Cascade& c, const nb::sequence& levels) {
   static const nb::str sJ("J"), slo("lower"), shi("upper");
   for (size_t i = 0; i < k; ++i) {
     nb::handle lev = levels[i];
-    CArray2 J;
-    CArray1 lo, hi;
-    if (!nb::try_cast(lev.attr(sJ), J) || !nb::try_cast(lev.attr(slo), lo) || !nb::try_cast(lev.attr(shi), hi))
+    nb::object oJ = lev.attr(sJ), olo = lev.attr(slo), ohi = lev.attr(shi);
+    DoubleBuffer J, lo, hi;
+    if (!J.get(oJ.ptr(), 2) || !lo.get(olo.ptr(), 1) || !hi.get(ohi.ptr(), 1))
       throw nb::type_error("cascade: a level's J, lower, upper must be C-contiguous float64 arrays");
-    const size_t m = J.shape(0);
-    if (static_cast<int>(J.shape(1)) != c.n || lo.shape(0) != m || hi.shape(0) != m)
+    const Py_ssize_t m = J.shape(0);
+    if (J.shape(1) != c.n || lo.shape(0) != m || hi.shape(0) != m)
       throw nb::value_error("cascade: a level's J must have n columns and its bounds one entry per row");
     c.buffers[i].assign(J.data(), lo.data(), hi.data(), static_cast<int>(m), c.n);
   }
@@ -143,12 +170,43 @@ NB_MODULE(_core, m) {
       .def_ro("qp_count", &CascadeState::qp_count)
       .def_ro("top_residual", &CascadeState::top_residual,
               "||w|| of the first level of the advance that made this state, at its z (-1: none).")
+      .def_prop_ro("log", [](const CascadeState& s) {
+        std::vector<std::string> methods, statuses;
+        methods.reserve(s.methods.size());
+        statuses.reserve(s.statuses.size());
+        for (int c : s.methods) methods.emplace_back(method_name(c));
+        for (int c : s.statuses) statuses.emplace_back(c == uvms_wbc::LEVEL_INACCURATE ? "inaccurate" : "solved");
+        return nb::make_tuple(Eigen::VectorXd(s.z), methods, statuses, s.iters, s.total_iterations, s.qp_count,
+                              s.top_residual);
+      }, "(z, methods, statuses, iters, total_iterations, qp_count, top_residual) in one call.")
       .def_prop_ro("failed", [](const CascadeState& s) { return s.failure.failed; })
       .def_prop_ro("failure", [](const CascadeState& s) {
         const auto& f = s.failure;
         return nb::make_tuple(f.index, f.branch, f.status, f.iterations, f.attempts, f.primal_residual,
                               f.dual_residual);
       }, "(level index, branch, status, iterations, attempts, primal residual, dual residual) of a failed QP.");
+
+  m.def(
+      "level_residual_norm",
+      [](nb::handle level, nb::handle zeta) {
+        static const nb::str sJ("J"), slo("lower"), shi("upper");
+        nb::object oJ = level.attr(sJ), olo = level.attr(slo), ohi = level.attr(shi);
+        DoubleBuffer J, lo, hi, z;
+        if (!J.get(oJ.ptr(), 2) || !lo.get(olo.ptr(), 1) || !hi.get(ohi.ptr(), 1) || !z.get(zeta.ptr(), 1))
+          throw nb::type_error("level_residual_norm: J, lower, upper and zeta must be C-contiguous float64 arrays");
+        const Py_ssize_t rows = J.shape(0), n = J.shape(1);
+        if (z.shape(0) != n || lo.shape(0) != rows || hi.shape(0) != rows)
+          throw nb::value_error("level_residual_norm: zeta must have n entries and the bounds one per row");
+        double sq = 0.0;
+        for (Py_ssize_t i = 0; i < rows; ++i) {
+          double v = 0.0;
+          for (Py_ssize_t j = 0; j < n; ++j) v += J.data()[i * n + j] * z.data()[j];
+          const double w = v - std::min(std::max(v, lo.data()[i]), hi.data()[i]);
+          sq += w * w;
+        }
+        return std::sqrt(sq);
+      },
+      nb::arg("level"), nb::arg("zeta"), "||w|| of a level (J, lower, upper) at zeta, as Level.residual_norm.");
 
   nb::class_<Cascade>(m, "Cascade",
                       "The strict-priority cascade of a stack of levels, on warm-started ProxSuite level QPs.")

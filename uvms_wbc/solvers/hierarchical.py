@@ -21,15 +21,21 @@ Formulation (our choice; exact up to the tolerances below):
   accumulation of 1e-9 inconsistencies between "fixed" equalities can make a QP infeasible.
 - Closed-form certificate (``closed_form=True``, the default). The chain of equality relaxations
   (drop every inequality row; each level a least-squares step ``zeta + N y`` from an SVD, then the
-  minimum-norm point) is computed first. If its end point satisfies every inequality row and bound
+  minimum-norm point) is computed first. (Undamped and ending in the minimum-norm point, the chain
+  factors each level's rows projected on the free space by a one-sided Jacobi SVD: the same
+  singular values, so the same rank decisions, and the same point to rounding; the basis of what
+  stays free is built only if that state is advanced again.) If its end point satisfies every inequality row and bound
   it lies in every level's relaxed optimal set, which certifies every level at once (a
   relaxation's minimiser that is feasible is a minimiser), and no QP is solved. Otherwise the
   levels are taken one by one: a level whose closed-form point is feasible (or an inequality-only
   level whose rows the current point satisfies, ``w* = 0``) is certified. An equality-only level
-  whose closed-form point crosses rows above (or bounds) is solved in closed form with those rows
-  held at the bound they cross, a few add/drop passes of an active set (our choice: 8), and
-  certified only if its KKT conditions hold (every row within tolerance, stationarity, every held
-  row's multiplier of the right sign). The others go to ProxSuite. (The final minimum-norm level
+  whose closed-form point crosses rows above (or bounds) is solved in closed form by a primal
+  active set from the current point (which meets every row above): each step goes to the
+  least-squares minimiser on the rows held so far, shortened at the first row it would cross,
+  which is then held at that bound; a held row whose multiplier has the wrong sign is released
+  (our choice: at most 4 + 2 m steps for m rows). It ends on its held set's minimum-norm point
+  and is certified only if its KKT conditions hold (every row within tolerance, stationarity,
+  every held row's multiplier of the right sign). The others go to ProxSuite. (The final minimum-norm level
   gets the plain certificate only: our choice, it keeps a QP where the rows above bind there.)
   While rows keep binding, the whole-chain attempt is skipped for that stack until a level-by-level
   pass needs neither a QP nor held rows again. With ``closed_form=False`` every level and the final
@@ -70,7 +76,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from uvms_wbc._core import STATUS_MAX_ITER as _STATUS_MAX_ITER
-from uvms_wbc._core import Cascade, CascadeState, status_name
+from uvms_wbc._core import Cascade, CascadeState, level_residual_norm, status_name
 from uvms_wbc.exceptions import ShapeError
 from uvms_wbc.solvers.diagnostics import Diagnostics, SolveResult
 from uvms_wbc.solvers.exceptions import (
@@ -213,18 +219,19 @@ class HierarchicalSolver:
         t0 = time.perf_counter()
         self.check(levels)
         st = self.advance(self.begin(), levels, "main", minimum_norm=True)
-        z = st.z
+        z, methods, statuses, iters, total_iterations, qp_count, top_residual = st.log
         diag = Diagnostics(
             levels,
             z,
-            st.methods,
-            st.statuses,
-            st.iters,
+            methods,
+            statuses,
+            iters,
             solve_time=time.perf_counter() - t0,
-            total_iterations=st.total_iterations,
-            qp_count=st.qp_count,
+            total_iterations=total_iterations,
+            qp_count=qp_count,
         )
-        self.flag_infeasible(diag, levels[0] if levels else None, st.top_residual)
+        if levels:
+            self.flag_infeasible(diag, levels[0], top_residual)
         return SolveResult(z, diag)
 
     def flag_infeasible(self, diag: Diagnostics, top: Level | None, residual: float | None = None) -> None:
@@ -236,7 +243,7 @@ class HierarchicalSolver:
         if top is None or top.rows == 0 or self.damping > 0.0:
             return
         if residual is None:
-            residual = top.residual_norm(diag._zeta)
+            residual = level_residual_norm(top, np.ascontiguousarray(diag._zeta, dtype=float))
         if not residual > self.accept_tol:
             return
         diag.infeasible = (top.name,)
