@@ -1,0 +1,57 @@
+"""The thrusters' axis capability on maps the closed form does not cover (redundant, rank 6): its scaling with
+the thrust limits and its unlimited case, checked against properties of the linear programme, not its output."""
+
+import numpy as np
+
+from uvms_wbc.model import ThrusterSet
+from uvms_wbc.model.parameters import ThrusterLayout
+
+
+def _redundant(limit: float, count: int = 8, seed: int = 11) -> ThrusterSet:
+    rng = np.random.default_rng(seed)
+    dirs = rng.normal(size=(count, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    return ThrusterSet(ThrusterLayout(tuple(f"t{i}" for i in range(count)), rng.uniform(-0.5, 0.5, (count, 3)), dirs,
+                                      -np.full(count, limit), np.full(count, limit)))
+
+
+def test_capability_scales_with_the_limits_also_below_one_newton():
+    """The feasible thrusts scale with symmetric limits, so the capability does: limits of 0.02 N give 1/2500 of
+    the capability of 50 N limits (every axis well below 1 N, so no lower bound of 1 on the LP's t may hold)."""
+    big, small = _redundant(50.0), _redundant(0.02)
+    assert big.rank == 6 and big.count == 8
+    caps_big, caps_small = big.axis_capability(), small.axis_capability()
+    assert np.all(caps_small < 1.0) and np.all(caps_small > 0.0)
+    np.testing.assert_allclose(caps_small, caps_big * (0.02 / 50.0), rtol=1e-7)
+    # and the small set delivers just under its capability along each axis alone, not just over it
+    for i in range(6):
+        e = np.eye(6)[i]
+        assert small.allocate(0.999 * caps_small[i] * e).error < 1e-6 * caps_small[i]
+        assert small.allocate(1.01 * caps_small[i] * e).error > 1e-4 * caps_small[i]
+
+
+def test_unlimited_redundant_thrusters_have_unlimited_capability():
+    """With infinite limits on a rank-6 map every body wrench is B u for some u: no axis has a finite limit."""
+    t = _redundant(np.inf)
+    assert t.rank == 6
+    caps = t.axis_capability()
+    assert np.all(np.isinf(caps)) and np.all(caps > 0)
+
+
+def test_pushing_only_thrusters_paired_with_their_opposites_match_a_symmetric_set():
+    """Each thruster of a set with limits [-L, L] replaced by two opposite ones that only push (limits [0, L]):
+    B u+ - B u- covers exactly B [-L, L]^k, so the capability is the same, and unlimited (L = inf) when the
+    pushing-only thrusters have no upper limit (one-sided limits, a map the closed form does not cover)."""
+    sym = _redundant(3.0)
+    layout = sym.layout
+    k = sym.count
+
+    def paired(upper: float) -> ThrusterSet:
+        return ThrusterSet(ThrusterLayout(tuple(f"p{i}" for i in range(2 * k)),
+                                          np.vstack([layout.positions, layout.positions]),
+                                          np.vstack([layout.directions, -layout.directions]),
+                                          np.zeros(2 * k), np.full(2 * k, upper)))
+
+    np.testing.assert_allclose(paired(3.0).axis_capability(), sym.axis_capability(), rtol=1e-7)
+    caps = paired(np.inf).axis_capability()
+    assert np.all(np.isinf(caps)) and np.all(caps > 0)
