@@ -55,7 +55,10 @@ void load_levels(uvms_wbc::Cascade& c, const nb::sequence& levels) {
     nb::handle lev = levels[i];
     CArray2 J;
     CArray1 lo, hi;
-    if (!nb::try_cast(lev.attr(sJ), J) || !nb::try_cast(lev.attr(slo), lo) || !nb::try_cast(lev.attr(shi), hi))
+    // getattr with a default: an entry without the attributes (not a Level) must raise the TypeError below;
+    // a failed lev.attr() throws nb::python_error, which ended the interpreter (std::terminate) here
+    if (!nb::try_cast(nb::getattr(lev, sJ, nb::none()), J) || !nb::try_cast(nb::getattr(lev, slo, nb::none()), lo) ||
+        !nb::try_cast(nb::getattr(lev, shi, nb::none()), hi))
       throw nb::type_error("cascade: a level's J, lower, upper must be C-contiguous float64 arrays");
     const size_t m = J.shape(0);
     if (static_cast<int>(J.shape(1)) != c.n || lo.shape(0) != m || hi.shape(0) != m)

@@ -294,7 +294,11 @@ class HierarchicalSolver:
         level at once (it lies in every level's relaxed optimal set). Otherwise the levels are
         solved one by one, each certified or handed to ProxSuite.
         """
-        out = self._engine.advance(st, levels, branch, minimum_norm)
+        try:
+            out = self._engine.advance(st, levels, branch, minimum_norm)
+        except (TypeError, ValueError):
+            check_levels(levels, self.n)   # names the entry that is not a Level of n columns
+            raise
         if out.failed:
             raise self._error(out, st, levels)
         return out
