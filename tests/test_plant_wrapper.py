@@ -36,3 +36,27 @@ def test_integer_forces_and_wrenches_act_as_floats(robot):
         b.step(tau.astype(float), lambda r, vv: wrench.astype(float), 1e-3)
     np.testing.assert_array_equal(a.v, b.v)
     np.testing.assert_array_equal(a.q, b.q)
+
+
+def test_a_robot_without_a_tool_frame_moves_as_with_one(tmp_path):
+    """The tool frame is only the contact point: without one (``tool = ""``) the plant steps exactly as the same
+    robot with its tool at E does, with no contact."""
+    from pathlib import Path
+
+    from uvms_wbc.model import load_uvms
+
+    data = Path(__file__).parent / "data"
+    text = (data / "box_arm.toml").read_text()
+    assert 'tool = "ee"' in text
+    (tmp_path / "no_tool.toml").write_text(text.replace('tool = "ee"', 'tool = ""'))
+    bare = load_uvms(data / "box_arm.urdf", tmp_path / "no_tool.toml")
+    tooled = load_uvms(data / "box_arm.urdf", data / "box_arm.toml")
+    assert bare.tool_frame_id is None and tooled.tool_frame_id is not None
+    q, v = _start(tooled)
+    tau = np.linspace(-5.0, 5.0, tooled.nv)
+    a, b = Plant(bare, q, v), Plant(tooled, q, v)
+    for _ in range(5):
+        a.step(tau, None, 1e-3)
+        b.step(tau, None, 1e-3)
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.v, b.v)

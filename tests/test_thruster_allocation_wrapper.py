@@ -2,6 +2,7 @@
 the thrust limits and its unlimited case, checked against properties of the linear programme, not its output."""
 
 import numpy as np
+import pytest
 
 from uvms_wbc.model import ThrusterSet
 from uvms_wbc.model.parameters import ThrusterLayout
@@ -55,3 +56,34 @@ def test_pushing_only_thrusters_paired_with_their_opposites_match_a_symmetric_se
     np.testing.assert_allclose(paired(3.0).axis_capability(), sym.axis_capability(), rtol=1e-7)
     caps = paired(np.inf).axis_capability()
     assert np.all(np.isinf(caps)) and np.all(caps > 0)
+
+
+def _lp_axis_limit(B: np.ndarray, lo: np.ndarray, hi: np.ndarray, i: int) -> float:
+    """max t such that B u = +t e_i and B u = -t e_i are both reachable within [lo, hi] (scipy's HiGHS)."""
+    from scipy.optimize import linprog
+
+    k = B.shape[1]
+    best = np.inf
+    for sign in (1.0, -1.0):
+        a_eq = np.hstack([B, -sign * np.eye(6)[:, [i]]])
+        res = linprog(np.r_[np.zeros(k), -1.0], A_eq=a_eq, b_eq=np.zeros(6),
+                      bounds=[*zip(lo, hi, strict=True), (0.0, None)], method="highs")
+        assert res.status == 0
+        best = min(best, res.x[-1])
+    return best
+
+
+@pytest.mark.parametrize("reverse", [(0.2, 0.9), (0.3, 1.7), (1.5, 3.0)])   # reverse / forward thrust
+def test_closed_form_capability_of_a_square_map_with_asymmetric_limits_is_the_lp_limit(reverse):
+    """Six thrusters (B invertible, the closed form) whose reverse thrust is weaker or stronger than the forward
+    one, by a different factor each: the capability is the linear programme's, axis by axis."""
+    rng = np.random.default_rng(8)
+    dirs = rng.normal(size=(6, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    hi = rng.uniform(20.0, 60.0, 6)
+    lo = -hi * rng.uniform(*reverse, 6)
+    t = ThrusterSet(ThrusterLayout(tuple(f"t{i}" for i in range(6)), rng.uniform(-0.5, 0.5, (6, 3)), dirs, lo, hi))
+    assert t.rank == 6 and t.count == 6
+    caps = t.axis_capability()
+    for i in range(6):
+        assert caps[i] == pytest.approx(_lp_axis_limit(t.matrix, lo, hi, i), rel=1e-7)
