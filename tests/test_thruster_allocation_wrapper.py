@@ -6,6 +6,7 @@ import pytest
 
 from uvms_wbc.model import ThrusterSet
 from uvms_wbc.model.parameters import ThrusterLayout
+from uvms_wbc.model.thrusters import unactuated_directions
 
 
 def _redundant(limit: float, count: int = 8, seed: int = 11) -> ThrusterSet:
@@ -87,3 +88,44 @@ def test_closed_form_capability_of_a_square_map_with_asymmetric_limits_is_the_lp
     caps = t.axis_capability()
     for i in range(6):
         assert caps[i] == pytest.approx(_lp_axis_limit(t.matrix, lo, hi, i), rel=1e-7)
+
+
+def test_planar_thrusters_reach_surge_sway_and_yaw_only():
+    """Four thrusters in the plane z = 0 pushing horizontally: B's heave, roll and pitch rows are zero, so those
+    axes get capability 0; surge, sway and yaw the linear programme's limit, with reverse thrust weaker."""
+    s = 1.0 / np.sqrt(2.0)
+    dirs = np.array([[s, s, 0.0], [s, -s, 0.0], [s, -s, 0.0], [s, s, 0.0]])
+    pos = np.array([[0.5, 0.3, 0.0], [0.5, -0.3, 0.0], [-0.5, 0.3, 0.0], [-0.5, -0.3, 0.0]])
+    hi = np.array([40.0, 30.0, 50.0, 35.0])
+    lo = -0.4 * hi
+    t = ThrusterSet(ThrusterLayout(("a", "b", "c", "d"), pos, dirs, lo, hi))
+    assert t.rank == 3 and not t.fully_actuated
+    caps = t.axis_capability()
+    np.testing.assert_array_equal(caps[[2, 3, 4]], 0.0)
+    for i in (0, 1, 5):
+        assert caps[i] == pytest.approx(_lp_axis_limit(t.matrix, lo, hi, i), rel=1e-7)
+
+
+def _map_with_singular_values(s: np.ndarray, seed: int = 2) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    U, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    V, _ = np.linalg.qr(rng.normal(size=(len(s), len(s))))
+    return U[:, : len(s)] @ np.diag(s) @ V.T
+
+
+@pytest.mark.parametrize("s, unactuated", [
+    ([0.5, 0.4, 0.3, 0.2, 0.1, 1.5e-9], 0),    # s_max < 1: the threshold is rank_tol itself, 1e-9
+    ([0.5, 0.4, 0.3, 0.2, 0.1, 0.5e-9], 1),
+    ([100.0, 0.5, 0.4, 0.3, 0.2, 1e-8], 1),    # s_max = 100: the threshold is 1e-7
+    ([100.0, 0.5, 0.4, 0.3, 0.2, 2e-7], 0),
+])
+def test_a_singular_value_counts_above_rank_tol_times_the_larger_of_one_and_the_largest(s, unactuated):
+    B = _map_with_singular_values(np.array(s))
+    U = unactuated_directions(B, 1e-9)
+    assert U.shape == (6, unactuated)
+    np.testing.assert_allclose(U.T @ U, np.eye(unactuated), atol=1e-12)
+
+
+def test_no_thrusters_leave_every_wrench_unactuated():
+    U = unactuated_directions(np.zeros((6, 0)))
+    np.testing.assert_allclose(U.T @ U, np.eye(6), atol=1e-12)
