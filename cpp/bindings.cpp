@@ -80,7 +80,10 @@ void load_levels(uvms_wbc::Cascade& c, const nb::sequence& levels) {
   static const nb::str sJ("J"), slo("lower"), shi("upper");
   for (size_t i = 0; i < k; ++i) {
     nb::handle lev = levels[i];
-    nb::object oJ = lev.attr(sJ), olo = lev.attr(slo), ohi = lev.attr(shi);
+    // getattr with a default: an entry without the attributes (not a Level) must raise the TypeError below;
+    // a failed lev.attr() throws nb::python_error, which ended the interpreter (std::terminate) here
+    nb::object oJ = nb::getattr(lev, sJ, nb::none()), olo = nb::getattr(lev, slo, nb::none()),
+               ohi = nb::getattr(lev, shi, nb::none());
     DoubleBuffer J, lo, hi;
     if (!J.get(oJ.ptr(), 2) || !lo.get(olo.ptr(), 1) || !hi.get(ohi.ptr(), 1))
       throw nb::type_error("cascade: a level's J, lower, upper must be C-contiguous float64 arrays");
