@@ -1030,8 +1030,10 @@ CascadeState Cascade::advance_levels(const CascadeState& st, const std::vector<L
     return nw;
   }
   // While inequality rows bind, the whole-chain attempt fails every step: skip it until a level-by-level
-  // pass gets through without a QP again (each level is still certified).
-  chain_failed_[ck] = nw.qp_count > qps || held_ > 0;
+  // pass gets through without a QP again (each level is still certified). Our choice: a pass that needed held
+  // rows only does not skip the next attempt: rows crossed by a level's own step often do not bind at the
+  // answer (the chain then certifies it at a quarter of the pass's cost), and a failed attempt costs ~2 us.
+  chain_failed_[ck] = nw.qp_count > qps;
   held_rows_accepted += held_;
   return nw;
 }

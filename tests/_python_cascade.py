@@ -145,8 +145,9 @@ class PythonHierarchicalSolver(HierarchicalSolver):
         if minimum_norm:
             self._finish(new, branch)
         # While inequality rows bind, the whole-chain attempt fails every step: skip it until a
-        # level-by-level pass gets through without a QP again (each level is still certified).
-        self._chain_failed[(branch, st.depth)] = new.qp_count > qps or self._held > 0
+        # level-by-level pass gets through without a QP again (each level is still certified); a pass
+        # that needed held rows only does not skip the next attempt.
+        self._chain_failed[(branch, st.depth)] = new.qp_count > qps
         return new
 
     # ------------------------------------------------------------------ internals
