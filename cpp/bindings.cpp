@@ -73,6 +73,10 @@ struct DoubleBuffer {
   Py_ssize_t shape(int i) const { return view.shape[i]; }
 };
 
+// The Python Level class (set_level_type): every entry of a stack must be one (nullptr: not set, any object with
+// J, lower, upper is read). Checked here so that the wrapper needs no per-call Python loop over the levels.
+PyObject* g_level_type = nullptr;
+
 // Copy each Level's J, lower, upper (float64, C-contiguous) into the cascade's own level buffers.
 void load_levels(uvms_wbc::Cascade& c, const nb::sequence& levels) {
   const size_t k = nb::len(levels);
@@ -80,6 +84,11 @@ void load_levels(uvms_wbc::Cascade& c, const nb::sequence& levels) {
   static const nb::str sJ("J"), slo("lower"), shi("upper");
   for (size_t i = 0; i < k; ++i) {
     nb::handle lev = levels[i];
+    if (g_level_type != nullptr && Py_TYPE(lev.ptr()) != reinterpret_cast<PyTypeObject*>(g_level_type)) {
+      const int is = PyObject_IsInstance(lev.ptr(), g_level_type);
+      if (is < 0) throw nb::python_error();
+      if (is == 0) throw nb::type_error("cascade: a stack entry is not a Level");
+    }
     // getattr with a default: an entry without the attributes (not a Level) must raise the TypeError below;
     // a failed lev.attr() throws nb::python_error, which ended the interpreter (std::terminate) here
     nb::object oJ = nb::getattr(lev, sJ, nb::none()), olo = nb::getattr(lev, slo, nb::none()),
@@ -98,6 +107,15 @@ void load_levels(uvms_wbc::Cascade& c, const nb::sequence& levels) {
 
 NB_MODULE(_core, m) {
   m.doc() = "uvms_wbc's compiled core: ProxSuite dense QPs kept and warm-started across calls.";
+  m.def(
+      "set_level_type",
+      [](nb::handle type) {
+        if (!PyType_Check(type.ptr())) throw nb::type_error("set_level_type: expected a class");
+        Py_XDECREF(g_level_type);
+        Py_INCREF(type.ptr());
+        g_level_type = type.ptr();
+      },
+      nb::arg("level_type"), "The class every entry of a stack given to Cascade.advance must be an instance of.");
   m.attr("STATUS_SOLVED") = uvms_wbc::status_solved();
   m.attr("STATUS_MAX_ITER") = uvms_wbc::status_max_iter();
   m.def("status_name", &uvms_wbc::status_name, nb::arg("status"), "Name of a ProxSuite status integer.");

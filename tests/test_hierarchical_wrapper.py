@@ -29,6 +29,36 @@ def test_advance_names_an_entry_that_is_not_a_level_of_n_columns(levels, error, 
     np.testing.assert_allclose(s.advance(s.begin(), [GOOD], "main", minimum_norm=True).z, [1.0, 0.0], atol=1e-9)
 
 
+class _LevelLookalike:
+    """J, lower, upper of the right shapes and dtype, but not a Level (none of its checks ran)."""
+
+    def __init__(self) -> None:
+        self.J = np.array([[1.0, 0.0]])
+        self.lower = self.upper = np.array([1.0])
+        self.name = "lookalike"
+
+
+@pytest.mark.parametrize("levels, named", [([_LevelLookalike()], "entry 0 is a _LevelLookalike"),
+                                           ([GOOD, _LevelLookalike()], "entry 1 is a _LevelLookalike"),
+                                           ("main", "entry 0 is a str")])
+def test_solve_refuses_an_entry_that_only_looks_like_a_level(levels, named):
+    # the compiled core checks the entries' class (solve has no Python loop over them): a duck-typed entry with
+    # readable arrays must not be solved
+    s = HierarchicalSolver(2)
+    with pytest.raises(StackError, match=named):
+        s.solve(levels)
+    np.testing.assert_allclose(s.solve([GOOD]).zeta, [1.0, 0.0], atol=1e-9)
+
+
+class _LevelSubclass(Level):
+    pass
+
+
+def test_a_subclass_of_level_is_a_level():
+    lev = _LevelSubclass(GOOD.J, GOOD.lower, GOOD.upper, "sub")
+    np.testing.assert_allclose(HierarchicalSolver(2).solve([lev]).zeta, [1.0, 0.0], atol=1e-9)
+
+
 # --------------------------------------------------------------------------- the variable bounds
 
 

@@ -76,7 +76,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from uvms_wbc._core import STATUS_MAX_ITER as _STATUS_MAX_ITER
-from uvms_wbc._core import Cascade, CascadeState, level_residual_norm, status_name
+from uvms_wbc._core import Cascade, CascadeState, level_residual_norm, set_level_type, status_name
 from uvms_wbc.exceptions import ShapeError
 from uvms_wbc.solvers.diagnostics import Diagnostics, SolveResult
 from uvms_wbc.solvers.exceptions import (
@@ -91,6 +91,10 @@ from uvms_wbc.solvers.level import Level
 from uvms_wbc.validation import as_vector
 
 Bounds = tuple[ArrayLike, ArrayLike] | None
+
+# The compiled cascade rejects a stack entry that is not a Level (a TypeError that ``advance`` turns into the
+# StackError naming it), so ``solve`` needs no Python loop over the levels; the column count it checks as well.
+set_level_type(Level)
 
 __all__ = ["Bounds", "CascadeState", "HierarchicalSolver", "check_bounds", "check_levels", "infer_n", "solve_hierarchy"]
 
@@ -217,7 +221,7 @@ class HierarchicalSolver:
     def solve(self, levels: Sequence[Level]) -> SolveResult:
         """Solve the strict cascade of ``levels`` (highest priority first); return zeta and diagnostics."""
         t0 = time.perf_counter()
-        self.check(levels)
+        # advance checks every entry (a Level of n columns) in the compiled core, naming a bad one
         st = self.advance(self.begin(), levels, "main", minimum_norm=True)
         z, methods, statuses, iters, total_iterations, qp_count, top_residual = st.log
         diag = Diagnostics(
@@ -230,7 +234,7 @@ class HierarchicalSolver:
             total_iterations=total_iterations,
             qp_count=qp_count,
         )
-        if levels:
+        if levels and (top_residual is None or top_residual > self.accept_tol):  # else flag_infeasible returns
             self.flag_infeasible(diag, levels[0], top_residual)
         return SolveResult(z, diag)
 
