@@ -38,8 +38,10 @@ Formulation (our choice; exact up to the tolerances below):
   every held row's multiplier of the right sign). The others go to ProxSuite. (The final minimum-norm level
   gets the plain certificate only: our choice, it keeps a QP where the rows above bind there.)
   While rows keep binding, the whole-chain attempt is skipped for that stack until a level-by-level
-  pass needs neither a QP nor held rows again. With ``closed_form=False`` every level and the final
-  minimum-norm level are QPs. Both modes give the same answer (the tests check it).
+  pass needs no QP again (a pass with held rows only does not skip it: rows that a level's own step
+  crosses often do not bind at the answer, which the chain then certifies). With
+  ``closed_form=False`` every level and the final minimum-norm level are QPs. Both modes give the
+  same answer (the tests check it).
 - The level QP is posed in the free coordinates, ``zeta = zeta_cur + N y``, over ``x = (y, w_I)``::
 
       min  ||J_E N y - e||^2 + ||w_I||^2 + damping ||zeta_cur + N y||^2      (e = b - J_E zeta_cur)
