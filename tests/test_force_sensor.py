@@ -168,3 +168,34 @@ def test_bad_filter_settings_are_refused_and_named():
         sensor.measure(np.zeros(2))
     with pytest.raises(NonFiniteError, match="true_force"):
         sensor.measure(math.nan)
+
+
+def test_a_block_of_standard_normals_is_the_seeded_stream_the_scalar_samples_draw():
+    # the documented stream: PCG64 seeded with `seed`, one standard normal per scalar sample
+    expected = np.random.default_rng(7).standard_normal(6)
+    block, one = ForceSensor(snr_db=20.0, seed=7), ForceSensor(snr_db=20.0, seed=7)   # sigma = 10/10 = 1 N
+    np.testing.assert_allclose(block.standard_normals(4), expected[:4], rtol=0, atol=1e-15)
+    np.testing.assert_allclose([one.measure(0.0) for _ in range(4)], one.noise_std * expected[:4], atol=1e-15)
+    # after the block, the scalar samples go on where the block stopped
+    np.testing.assert_allclose([block.measure(0.0) for _ in range(2)], expected[4:], atol=1e-15)
+    assert ForceSensor(snr_db=math.inf, seed=7).standard_normals(4).shape == (0,)      # no noise: no draws
+
+
+def test_raw_is_the_unfiltered_sample_nan_before_the_first_and_after_reset():
+    sensor = ForceSensor(snr_db=10.0, seed=3, cutoff_hz=1.0, dt=0.01)
+    assert isinstance(sensor.raw, float) and math.isnan(sensor.raw)
+    w = np.random.default_rng(3).standard_normal(2)
+    sigma = 10.0 / 10.0 ** 0.5
+    first, second = sensor.measure(4.0), sensor.measure(4.0)
+    assert isinstance(first, float) and isinstance(sensor.raw, float)
+    assert sensor.raw == pytest.approx(4.0 + sigma * w[1], abs=1e-12)       # before the low-pass
+    alpha = 1.0 - math.exp(-2.0 * math.pi * 0.01)
+    y0, y1 = 4.0 + sigma * w
+    assert second == pytest.approx(y0 + alpha * (y1 - y0), abs=1e-12)         # after it
+    sensor.reset()
+    assert math.isnan(sensor.raw)
+
+
+def test_a_sample_period_without_a_filter_is_accepted():
+    sensor = ForceSensor(snr_db=math.inf, dt=0.01)
+    assert sensor.measure(2.5) == 2.5 and sensor.alpha is None

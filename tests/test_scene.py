@@ -1,11 +1,14 @@
 """The assembled set-up: features, J_sa and the contact force on the real UVMS."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
-from uvms_wbc.exceptions import ParameterError
-from uvms_wbc.scene import PAPER_S0, Scene
-from uvms_wbc.vision import TargetNotVisibleError
+from uvms_wbc.exceptions import ParameterError, ShapeError
+from uvms_wbc.scene import DEFAULT_DEPTH, PAPER_Q0, PAPER_S0, Scene
+from uvms_wbc.vision import PinholeCamera, TargetNotVisibleError, features
+from uvms_wbc.vision.config import default_config_path
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +73,6 @@ def test_losing_the_target_is_reported_by_name(scene):
 
 def test_the_tool_tip_has_one_source_the_urdf(robot, tmp_path):
     """The scene's tool tip is the URDF's tool frame; a vision file that still carries one is refused."""
-    from uvms_wbc.vision.config import default_config_path
 
     scene = Scene.default(robot)
     tip_I = robot.tool_placement(scene.initial_configuration()).translation
@@ -80,3 +82,112 @@ def test_the_tool_tip_has_one_source_the_urdf(robot, tmp_path):
     path.write_text(default_config_path().read_text() + "\n[tool]\ntip = [0.0, 0.0, 0.30]\n")
     with pytest.raises(ParameterError, match=r"unknown key.*tool"):
         Scene.default(robot, vision=path)
+
+
+# ---------------------------------------------------------------- the start, the defaults, the cached pieces
+
+
+def _camera_gap(scene, q):
+    """Distance [m] of the camera from the wall along its normal, by hand from the wall plane."""
+    n = scene.setup.wall_normal_I
+    return scene.setup.wall_x_e - float(n @ scene.camera_pose(q).translation)
+
+
+def test_a_scene_built_without_start_starts_where_the_paper_does(robot, scene):
+    own = Scene(robot, scene.setup, scene.target)
+    q = own.initial_configuration()
+    np.testing.assert_allclose(robot.joint_angles(q), PAPER_Q0, atol=1e-15)
+    np.testing.assert_allclose(q[3:7], [0.0, 0.0, 0.0, 1.0], atol=1e-15)          # level (pinocchio x, y, z, w)
+    np.testing.assert_allclose(q[1:3], [0.0, DEFAULT_DEPTH], atol=1e-15)          # on the wall's normal (+x_I)
+    assert _camera_gap(own, q) == pytest.approx(PAPER_S0[2], abs=1e-12)
+    np.testing.assert_allclose(own.features(q), PAPER_S0, atol=1e-12)
+    q[0] += 1.0
+    assert own.initial_configuration()[0] == pytest.approx(q[0] - 1.0)            # a copy is returned
+
+
+def test_on_a_tilted_wall_the_vehicle_starts_on_the_walls_normal(robot, scene):
+    n = np.array([1.0, 0.3, 0.0]) / np.hypot(1.0, 0.3)
+    setup = replace(scene.setup, wall_normal_I=n)
+    own = Scene(robot, setup, setup.make_target(setup.wall_x_e * n))
+    q = own.initial_configuration()
+    moved = q[:3] - [0.0, 0.0, DEFAULT_DEPTH]                  # only along n from (0, 0, depth)
+    np.testing.assert_allclose(np.cross(moved, n), 0.0, atol=1e-12)
+    assert _camera_gap(own, q) == pytest.approx(PAPER_S0[2], abs=1e-12)
+
+
+def test_a_given_start_is_the_initial_configuration(robot, scene):
+    start = robot.configuration(position=[0.3, -0.2, 1.5], rpy=[0.1, 0.0, 0.2], joints=PAPER_Q0 + 0.05)
+    np.testing.assert_array_equal(Scene(robot, scene.setup, scene.target, start=start).initial_configuration(),
+                                  start)
+
+
+def test_the_default_scene_honours_its_features_joints_and_robot(robot):
+    s0, joints = np.array([0.80, 0.70, 0.6]), PAPER_Q0 + np.array([0.1, 0.05, -0.05, 0.0, 0.1, 0.0])
+    own = Scene.default(robot, initial_features=s0, initial_joints=joints)
+    assert own.robot is robot
+    q = own.initial_configuration()
+    np.testing.assert_allclose(robot.joint_angles(q), joints, atol=1e-15)
+    np.testing.assert_allclose(own.features(q), s0, atol=1e-10)
+    with pytest.raises(TypeError):
+        Scene.default(robot, start_joints=joints)                  # a misspelt keyword is not dropped
+
+
+def test_the_default_scene_follows_the_files_target_axis_hint(robot, tmp_path):
+    text = default_config_path().read_text()
+    assert "x_axis_hint = [0.0, 0.0, 1.0]" in text
+    path = tmp_path / "vision.toml"
+    path.write_text(text.replace("x_axis_hint = [0.0, 0.0, 1.0]", "x_axis_hint = [0.0, 1.0, 1.0]"))
+    own = Scene.default(robot, vision=path)
+    np.testing.assert_allclose(own.features(own.initial_configuration()), PAPER_S0, atol=1e-10)
+
+
+def _fresh(robot):
+    own = Scene.default(robot)
+    return own, own.initial_configuration(), np.zeros(robot.nv)
+
+
+def test_observation_without_offset_drops_exactly_the_offset(robot):
+    own, q, v = _fresh(robot)
+    offset = np.array(own.offset, float)
+    own.offset = None                                 # before the first observation
+    np.testing.assert_allclose(own.observe(q, v).s, PAPER_S0 - [offset[0], offset[1], 0.0], atol=1e-10)
+    own.offset = offset                               # and back
+    np.testing.assert_allclose(own.observe(q, v).s, PAPER_S0, atol=1e-10)
+
+
+def test_bad_offset_and_references_are_refused_by_name(robot):
+    own, q, v = _fresh(robot)
+    own.offset = [0.1, 0.2, 0.3]
+    with pytest.raises(ShapeError, match="offset"):
+        own.observe(q, v)
+    own, q, v = _fresh(robot)
+    own.a_star = -1.0
+    with pytest.raises(ParameterError, match="a_star"):
+        own.observe(q, v)
+    own, q, v = _fresh(robot)
+    own.z_star = 0.0
+    with pytest.raises(ParameterError, match="z_star"):
+        own.observe(q, v)
+
+
+def test_replacing_the_target_or_the_camera_changes_the_observation(robot):
+    own, q, v = _fresh(robot)
+    own.observe(q, v)                                 # the compiled observation of the first target is made
+    shifted = own.target.centroid_I + np.array([0.0, 0.03, -0.02])        # in the wall plane x = x_e
+    own.target = own.setup.make_target(shifted)
+    expected = features(own.camera_pose(q), own.target, own.camera, own.a_star, own.z_star, own.offset)
+    assert np.max(np.abs(expected - PAPER_S0)) > 0.01
+    np.testing.assert_allclose(own.observe(q, v).s, expected, atol=1e-10)
+    narrow = PinholeCamera.from_fov(np.radians(2.0), np.radians(2.0), 64, 64, own.camera.z_min)
+    own.camera = narrow                               # the target is now outside the field of view
+    with pytest.raises(TargetNotVisibleError):
+        own.observe(q, v)
+
+
+def test_a_lost_target_is_named_by_the_numpy_check_not_the_fallback(scene):
+    q = scene.initial_configuration()
+    q_away = scene.robot.configuration(position=q[:3], rpy=[0.0, 0.0, np.pi], joints=scene.robot.joint_angles(q))
+    base = scene._observer.observe(q_away, np.zeros(scene.robot.nv))
+    with pytest.raises(TargetNotVisibleError) as err:
+        scene.extend(base, force=0.0)
+    assert "within rounding" not in str(err.value) and "behind" in str(err.value)
