@@ -199,3 +199,4 @@ def test_raw_is_the_unfiltered_sample_nan_before_the_first_and_after_reset():
 def test_a_sample_period_without_a_filter_is_accepted():
     sensor = ForceSensor(snr_db=math.inf, dt=0.01)
     assert sensor.measure(2.5) == 2.5 and sensor.alpha is None
+    assert isinstance(sensor.raw, float) and sensor.raw == 2.5          # a scalar reads as a float, noise or not

@@ -153,6 +153,8 @@ def test_observation_without_offset_drops_exactly_the_offset(robot):
     np.testing.assert_allclose(own.observe(q, v).s, PAPER_S0 - [offset[0], offset[1], 0.0], atol=1e-10)
     own.offset = offset                               # and back
     np.testing.assert_allclose(own.observe(q, v).s, PAPER_S0, atol=1e-10)
+    own.offset = None                                 # and off again, after an observation with it
+    np.testing.assert_allclose(own.observe(q, v).s, PAPER_S0 - [offset[0], offset[1], 0.0], atol=1e-10)
 
 
 def test_bad_offset_and_references_are_refused_by_name(robot):
