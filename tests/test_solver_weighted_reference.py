@@ -111,3 +111,25 @@ def test_the_qp_path_reports_its_residuals_and_time():
     assert d.qp_count >= 1 and d.total_iterations >= 1
     assert 0.0 < d.solve_time <= elapsed
     assert d.levels[0].residual_norm == pytest.approx(2.0, abs=1e-5)
+
+
+@pytest.mark.parametrize("w1, w2", [(1.0, 1.0), (1.0, 3.0)])
+def test_a_violated_lower_inequality_bound_sends_the_step_to_the_qp(w1, w2):
+    # min w1 (z - 1)^2 + w2 s^2 with z + s >= 2: z = (w1 + 2 w2) / (w1 + w2); the least-squares point z = 1
+    # breaks the row's lower side, so the closed form must not be taken
+    eq = Level.equality([[1.0]], [1.0], "E")
+    ineq = Level([[1.0]], [2.0], [math.inf], "I")
+    res = WeightedSolver(1, regularization=0.0).solve([eq, ineq], [w1, w2])
+    np.testing.assert_allclose(res.zeta, [(w1 + 2.0 * w2) / (w1 + w2)], atol=1e-6)
+    assert res.diagnostics.qp_count == 1
+
+
+def test_the_counters_are_per_call():
+    # the same QP three times on one solver: each call reports its own QP and iterations, not the running sums
+    eq = Level.equality([[1.0]], [3.0], "E")
+    s = WeightedSolver(1, ([-1.0], [1.0]))
+    first, *later = (s.solve([eq], [1.0]).diagnostics for _ in range(3))
+    assert first.qp_count == 1 and first.total_iterations >= 1
+    for d in later:
+        assert d.qp_count == 1
+        assert 1 <= d.total_iterations <= first.total_iterations     # warm-started from the answer
