@@ -103,10 +103,7 @@ class RunRecorder:
 
     def append(self, **row: Any) -> None:
         """One row: a value for every declared channel (missing or extra names are an error)."""
-        if row.keys() != self._buffer.keys():
-            missing = sorted(set(self._buffer) - set(row))
-            extra = sorted(set(row) - set(self._buffer))
-            raise RunFileError(f"recorder row: missing channels {missing}, unknown channels {extra}")
+        self._check_channels(row, "row")
         i = self._pending
         buffer = self._buffer
         for name, value in row.items():
@@ -120,10 +117,7 @@ class RunRecorder:
         """Rows already laid out by channel (each ``(count, *shape)``, ``count`` the same for every channel),
         written and flushed to disk at once: what :meth:`append` row by row and a :meth:`flush` do, without
         copying each row into the buffer first (the simulator keeps every row of a run anyway)."""
-        if columns.keys() != self._buffer.keys():
-            missing = sorted(set(self._buffer) - set(columns))
-            extra = sorted(set(columns) - set(self._buffer))
-            raise RunFileError(f"recorder rows: missing channels {missing}, unknown channels {extra}")
+        self._check_channels(columns, "rows")
         counts = {len(block) for block in columns.values()}
         if len(counts) > 1:
             raise RunFileError(f"recorder rows: the channels have different row counts {sorted(counts)}")
@@ -132,6 +126,13 @@ class RunRecorder:
         count = counts.pop() if counts else 0
         self._write(columns, count)
         self.rows += count
+
+    def _check_channels(self, given: Mapping[str, Any], what: str) -> None:
+        """``given`` names every declared channel and no other (else :class:`RunFileError` naming both sides)."""
+        if given.keys() != self._buffer.keys():
+            missing = sorted(set(self._buffer) - set(given))
+            extra = sorted(set(given) - set(self._buffer))
+            raise RunFileError(f"recorder {what}: missing channels {missing}, unknown channels {extra}")
 
     def flush(self) -> None:
         """Write the buffered rows and flush the file to disk; on a failed write, cut every dataset back to
