@@ -175,9 +175,7 @@ def task_level(J: object, lower: object, upper: object, name: str) -> Level:
     bounds ``lower <= upper``. What passes is exactly what :class:`Level` would accept, copied and made
     read-only as :class:`Level` does; anything else (infinite bounds included) goes through :class:`Level`'s own
     checks and errors."""
-    if (type(J) is np.ndarray and type(lower) is np.ndarray and J.dtype is _F64 and lower.dtype is _F64
-            and J.ndim == 2 and lower.shape == (J.shape[0],) and math.isfinite(_sum(J, None))
-            and math.isfinite(sum(lower.tolist()))):
+    if _plain_rows(J, lower):
         if lower is upper:
             b = _frozen(lower)
             return Level._trusted(_frozen(J), b, b, name)
@@ -190,9 +188,7 @@ def task_level(J: object, lower: object, upper: object, name: str) -> Level:
 def _equality_level(J: object, target: object, name: str) -> Level:
     """:func:`task_level` ``(J, target, target, name)`` for a ``target`` that nothing else holds (made by
     :meth:`Task.level`): the same checks, and ``target`` made read-only in place instead of copied."""
-    if (type(J) is np.ndarray and type(target) is np.ndarray and J.dtype is _F64 and target.dtype is _F64
-            and J.ndim == 2 and target.shape == (J.shape[0],) and target.flags.owndata
-            and math.isfinite(_sum(J, None)) and math.isfinite(sum(target.tolist()))):
+    if _plain_rows(J, target) and target.flags.owndata:
         target.setflags(write=False)
         return Level._trusted(_frozen(J), target, target, name)
     return task_level(J, target, target, name)
@@ -204,6 +200,14 @@ def _equality_level(J: object, target: object, name: str) -> Level:
 _F64 = np.dtype(np.float64)
 _sum = np.add.reduce
 _all = np.logical_and.reduce
+
+
+def _plain_rows(J: object, b: object) -> bool:
+    """``J`` a finite (m, n) float64 array and ``b`` a finite (m,) float64 array: rows :class:`Level` takes as
+    they are."""
+    return (type(J) is np.ndarray and type(b) is np.ndarray and J.dtype is _F64 and b.dtype is _F64
+            and J.ndim == 2 and b.shape == (J.shape[0],) and math.isfinite(_sum(J, None))
+            and math.isfinite(sum(b.tolist())))
 
 
 def _frozen(x: np.ndarray) -> np.ndarray:
