@@ -8,9 +8,10 @@
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
-
+# First: a clear error if this folder has no compiled core (a source checkout found before the install).
+import uvms_wbc._installation  # noqa: F401
 from uvms_wbc import exceptions, vision
+from uvms_wbc._version import __version__
 from uvms_wbc.contact import ContactPlane
 from uvms_wbc.exceptions import UvmsWbcError
 from uvms_wbc.force_sensor import ForceSensor
