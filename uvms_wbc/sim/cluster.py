@@ -13,8 +13,9 @@ import os
 import socket
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 
-from uvms_wbc import __version__
+from uvms_wbc._version import __version__
 from uvms_wbc.exceptions import ParameterError, UvmsWbcError
 
 CONNECT_TIMEOUT_S = 10.0
@@ -60,26 +61,34 @@ def dashboard_link(client, local: bool = False) -> str | None:
         return None
 
 
-def worker_version() -> str:
-    """This package's version where it runs (a worker: sent by reference, so it fails where the package is not
-    installed)."""
-    from uvms_wbc import __version__ as version
+def worker_version() -> tuple[str, str]:
+    """This package's version and folder where it runs (a worker: sent by reference, so it fails where the
+    package is not installed)."""
+    import uvms_wbc._version as here
 
-    return version
+    return here.__version__, str(Path(here.__file__).resolve().parent)
 
 
-def check_workers(client) -> int:
+def check_workers(client, local: bool = False) -> int:
     """The number of workers connected now, after checking that each runs this package's version: a worker
-    without it, or with another, would fail or differ case by case. Workers that join later are not checked."""
+    without it, or with another, would fail or differ case by case. A ``local`` cluster's workers must also
+    have imported the very folder this process did (not, say, a source checkout in the current folder).
+    Workers that join later are not checked."""
     try:
         found = client.run(worker_version)
     except Exception as exc:
         raise ClusterError(f"a worker of the cluster cannot run uvms_wbc ({type(exc).__name__}: {_first_line(exc)}):"
                            " install this package on every worker machine") from None
-    other = {w: v for w, v in found.items() if v != __version__}
+    other = {w: v for w, (v, _) in found.items() if v != __version__}
     if other:
         listed = ", ".join(f"{w} has {v}" for w, v in sorted(other.items()))
         raise ClusterError(f"workers run another uvms_wbc than this client's {__version__}: {listed}")
+    if local:
+        _, here = worker_version()
+        elsewhere = {w: d for w, (_, d) in found.items() if d != here}
+        if elsewhere:
+            listed = ", ".join(f"{w} from {d}" for w, d in sorted(elsewhere.items()))
+            raise ClusterError(f"local workers imported another uvms_wbc than this process's {here}: {listed}")
     return len(found)
 
 

@@ -16,7 +16,6 @@ No run folders are written: a case worth keeping is one ``uvms-wbc run --set ...
 from __future__ import annotations
 
 import itertools
-import json
 import time
 import uuid
 from collections.abc import Callable, Mapping, Sequence
@@ -25,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from uvms_wbc import strict_json
 from uvms_wbc.control.modes import MODES
 from uvms_wbc.exceptions import ParameterError, UvmsWbcError
 from uvms_wbc.sim.experiments import cases, format_number
@@ -122,7 +122,8 @@ class Progress:
         if show:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, initial=skipped, desc=label, unit="case", leave=True)
+            # disable=None: no bar where stderr is not a terminal (a log keeps every redraw as a line)
+            self.bar = tqdm(total=total, initial=skipped, desc=label, unit="case", leave=True, disable=None)
             self.bar.set_postfix(self.counts)
 
     def add(self, status: str) -> None:
@@ -166,7 +167,7 @@ def run_sweep(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, *,
             link = dashboard_link(using, local=scheduler is None) if client is None else None
             if link:
                 say(f"sweep: dashboard at {link}")
-            if check_workers(using) == 0:
+            if check_workers(using, local=client is None and scheduler is None) == 0:
                 say("sweep: the scheduler has no workers yet: the cases wait for `dask worker` to join")
             bar = Progress(len(runs), len(skip), f"sweep {scenario.name}", progress)
             try:
@@ -261,6 +262,6 @@ def write_sweep(table: dict, out_dir: str | Path) -> Path:
     :func:`uvms_wbc.viz.sweep_plots.plot_sweep` (``uvms-wbc sweep`` draws them)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "sweep.json").write_text(json.dumps(table, indent=2))
+    (out / "sweep.json").write_text(strict_json.dumps(table, indent=2))
     (out / "sweep.md").write_text(format_sweep(table))
     return out

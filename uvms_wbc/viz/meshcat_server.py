@@ -3,7 +3,8 @@
 meshcat 0.3's own server binds its ZeroMQ socket to 127.0.0.1 but its web server (tornado's
 ``Application.listen(port)``) to every interface, 0.0.0.0 and [::]: anyone on the network could watch
 and drive the viewer. This module's server is meshcat's bridge with both sockets bound to ``HOST``;
-:func:`start_visualizer` runs it as a subprocess (``python -m uvms_wbc.viz.meshcat_server``) and returns a
+:func:`start_visualizer` runs it as a subprocess (``python -P -m uvms_wbc.viz.meshcat_server``: the same
+``uvms_wbc`` as its parent, never one in the current folder, which the server checks) and returns a
 ``meshcat.Visualizer`` connected to it, whose ``window.server_proc`` is that subprocess.
 """
 
@@ -57,14 +58,29 @@ def _read_url(proc: subprocess.Popen, log, key: str) -> str:
             return match.group(1)
 
 
+PACKAGE_ENV = "UVMS_WBC_PARENT_PACKAGE"
+"""The environment variable through which the server learns which ``uvms_wbc`` folder its parent imported."""
+
+
+def _package_dir() -> str:
+    """The folder of the ``uvms_wbc`` package this process imported."""
+    return str(Path(__file__).resolve().parents[1])
+
+
+def server_command() -> list[str]:
+    """How the server subprocess is started: ``-P`` keeps the current folder off its ``sys.path`` (with ``-m``
+    Python would put it first, and a source checkout there would shadow the installed package)."""
+    return [sys.executable, "-P", "-u", "-m", "uvms_wbc.viz.meshcat_server"]
+
+
 def start_visualizer() -> meshcat.Visualizer:
     """Start a loopback-only meshcat server subprocess and return a visualizer connected to it."""
     env = dict(os.environ)
-    root = str(Path(__file__).resolve().parents[2])       # so the subprocess imports this uvms_wbc
+    root = str(Path(_package_dir()).parent)               # so the subprocess imports this uvms_wbc
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env[PACKAGE_ENV] = _package_dir()                     # checked by the server (main)
     log = tempfile.TemporaryFile()                        # its stderr: read only if it fails to start
-    proc = subprocess.Popen([sys.executable, "-u", "-m", "uvms_wbc.viz.meshcat_server"], stdout=subprocess.PIPE,
-                            stderr=log, env=env, start_new_session=True)
+    proc = subprocess.Popen(server_command(), stdout=subprocess.PIPE, stderr=log, env=env, start_new_session=True)
     try:
         zmq_url = _read_url(proc, log, "zmq_url")
         web_url = _read_url(proc, log, "web_url")
@@ -83,7 +99,14 @@ def _kill(proc: subprocess.Popen) -> None:
 
 
 def main() -> None:
-    """Serve until killed; print ``zmq_url=...`` and ``web_url=...`` first (what :func:`start_visualizer` reads)."""
+    """Serve until killed; print ``zmq_url=...`` and ``web_url=...`` first (what :func:`start_visualizer` reads).
+    Exit with code 3 and a message, before serving, if this process imported another ``uvms_wbc`` than the
+    parent that started it."""
+    expected = os.environ.get(PACKAGE_ENV)
+    if expected is not None and Path(expected).resolve() != Path(_package_dir()):
+        print(f"the meshcat server imported uvms_wbc from {_package_dir()}, its parent from {expected}",
+              file=sys.stderr)
+        sys.exit(3)
     bridge = LoopbackBridge(host=HOST)
     print(f"zmq_url={bridge.zmq_url}")
     print(f"web_url={bridge.web_url}")
