@@ -9,7 +9,7 @@ from _python_allocation import python_allocate
 from _python_plant import PythonPlant
 from _python_velocity_controller import PythonVelocityController
 from scipy.optimize import lsq_linear
-from test_allocation import FALCON_URDF, assert_bounded_least_squares_optimum
+from test_allocation import _EPS, FALCON_URDF, assert_bounded_least_squares_optimum
 
 from uvms_wbc import _sim
 from uvms_wbc.control import VelocityController, perturbed_model
@@ -44,17 +44,29 @@ def test_bounded_least_squares_equals_scipy_on_random_boxes():
 def test_saturated_allocations_equal_scipy_s_and_are_optimal(robot, falcon, which, count):
     t = (robot if which == "paper" else falcon).thrusters
     rng = np.random.default_rng(11)
+    B = t.matrix
     scale = float(np.abs(np.concatenate([t.min_thrust, t.max_thrust])).max())
-    # rank < 6: the regularisation eps = 1e-9 alone fixes the thrust along B's null space, a condition number
-    # of ~1e9 there, so any solver's thrust is determined only to ~1e-8 of its scale (scipy's and this one are
-    # then both ~1e-8 off the exact optimum, computed in rational arithmetic while writing this test); the
-    # wrench they deliver is not affected
-    tol = 1e-12 if t.rank == 6 else 1e-8
+    # What the problem determines, and to how many digits on any CPU (the core is built with -march=native, so
+    # the last bits of a solve depend on the instruction set):
+    # - rank 6: B has full row rank and eps = 1e-9 is the only regularisation, so the thrust itself is well
+    #   determined; 1e-12 of its scale is ~1e3 times the rounding of a solve of this size (~cond(B) * 1e-16).
+    # - rank < 6: along B's null space only eps fixes the thrust (a condition number ~1e9 there), so a thrust
+    #   is determined to ~1e-8 of its scale at best and its last digits differ between solvers and CPUs.
+    #   What is determined is what the allocation is for: the delivered wrench B u, the thrust's component in
+    #   B's row space, and the objective ||B u - tau||^2 + eps ||u||^2 (flat to first order along the null
+    #   space at the optimum). Compare those.
+    full_rank = t.rank == 6
+    rows = np.linalg.pinv(B) @ B                       # projector on B's row space
     saturated = 0
     for _ in range(count):
         tau = rng.normal(size=6) * rng.uniform(0.5, 4.0) * np.abs(t.axis_capability()).clip(1.0)
         got, ref = t.allocate(tau), python_allocate(t, tau)
-        np.testing.assert_allclose(got.thrust, ref.thrust, rtol=0, atol=tol * scale)
+        if full_rank:
+            np.testing.assert_allclose(got.thrust, ref.thrust, rtol=0, atol=1e-12 * scale)
+        else:
+            np.testing.assert_allclose(rows @ got.thrust, rows @ ref.thrust, rtol=0, atol=1e-12 * scale)
+            objective = [float(np.sum((B @ u - tau) ** 2) + _EPS * np.sum(u**2)) for u in (got.thrust, ref.thrust)]
+            assert objective[0] == pytest.approx(objective[1], rel=1e-12, abs=1e-14 * float(tau @ tau))
         np.testing.assert_array_equal(got.saturated, ref.saturated)
         np.testing.assert_allclose(got.wrench, ref.wrench, rtol=0, atol=1e-11 * scale)
         assert_bounded_least_squares_optimum(t, tau, got.thrust)
