@@ -347,6 +347,25 @@ def test_replay_cli_writes_the_file_and_names_errors(run_dir, tmp_path, capsys):
         parser.parse_args(["replay", str(run_dir), "--fps", "0"])
 
 
+def test_replay_html_writes_the_file_and_exits_unless_asked_to_serve(run_dir, tmp_path, monkeypatch, capsys):
+    import uvms_wbc.viz.replay as replay
+
+    served = []
+    monkeypatch.setattr(replay, "serve_replay", lambda *a, **k: served.append(a))
+    parser = argparse.ArgumentParser(prog="uvms-wbc")
+    add_replay_parser(parser.add_subparsers(dest="command", required=True))
+    out = tmp_path / "only.html"
+    args = parser.parse_args(["replay", str(run_dir), "--html", str(out), "--fps", "10"])
+    assert args.func(args) == 0 and out.is_file() and served == []     # the file the user asked for, no server
+    args = parser.parse_args(["replay", str(run_dir), "--html", str(out), "--fps", "10", "--serve"])
+    assert args.func(args) == 0 and len(served) == 1
+    args = parser.parse_args(["replay", str(run_dir)])                  # no file asked for: the live viewer
+    assert args.func(args) == 0 and len(served) == 2
+    with pytest.raises(SystemExit):
+        parser.parse_args(["replay", str(run_dir), "--serve", "--no-serve"])
+    capsys.readouterr()
+
+
 # ---------------------------------------------------------------------- a real browser
 @pytest.mark.slow
 @pytest.mark.browser

@@ -2,7 +2,7 @@
 
     uvms-wbc replay RUN_DIR                  # live meshcat viewer on 127.0.0.1 until Ctrl-C
     uvms-wbc replay RUN_DIR --no-serve       # write RUN_DIR/replay.html and exit
-    uvms-wbc replay RUN_DIR --html out.html  # write out.html, then serve live (add --no-serve to skip)
+    uvms-wbc replay RUN_DIR --html out.html  # write out.html and exit (add --serve to serve it live too)
     uvms-wbc plot RUN_DIR                    # the PNG figures into RUN_DIR
 
 The heavy imports (meshcat, Pinocchio's visualizer, matplotlib) happen when a command runs, not when the
@@ -31,7 +31,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
             existed = target.is_file()
             out = write_replay_html(args.run_dir, args.html, fps=args.fps)
             print(f"{'replaced' if existed else 'wrote'} {out} (open it in a browser; it needs no server)")
-        if not args.no_serve:
+        if args.serve or (args.html is None and not args.no_serve):
             serve_replay(args.run_dir, open_browser=args.open, fps=args.fps, block=True)
     except RunFileError as exc:
         print(f"uvms-wbc replay: error: {exc}", file=sys.stderr)
@@ -53,7 +53,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def add_replay_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Add ``replay RUN_DIR [--html FILE] [--fps N] [--no-serve] [--open]`` to ``subparsers``; its
+    """Add ``replay RUN_DIR [--html FILE] [--fps N] [--no-serve | --serve] [--open]`` to ``subparsers``; its
     ``func(args)`` returns the exit code (0, or 2 for a missing, partial or corrupt run folder)."""
     p = subparsers.add_parser("replay", help="replay a recorded run in meshcat (live, or as one HTML file)",
                               description="Replay a recorded run in meshcat: a live viewer on 127.0.0.1 "
@@ -61,14 +61,17 @@ def add_replay_parser(subparsers: argparse._SubParsersAction) -> argparse.Argume
                               epilog="examples:\n  uvms-wbc replay runs/transition/cwbc            # live, on "
                                      "127.0.0.1 only\n  uvms-wbc replay runs/transition/cwbc --no-serve # "
                                      "writes runs/transition/cwbc/replay.html\n  uvms-wbc replay RUN_DIR --html "
-                                     "run.html --fps 60 --no-serve")
+                                     "run.html --fps 60        # writes run.html and exits")
     p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="run folder (holding run.h5)")
     p.add_argument("--html", type=cli_args.out_file, default=None, metavar="FILE",
-                   help="write the offline replay to FILE (with --no-serve and no --html: RUN_DIR/replay.html)")
+                   help="write the offline replay to FILE and exit (unless --serve)")
     p.add_argument("--fps", type=cli_args.bounded(0.0, MAX_FPS, "frames per second"), default=30.0, metavar="N",
                    help=f"animation frames per second of sim time, at most {MAX_FPS:g} (the record rate; "
                         "default 30)")
-    p.add_argument("--no-serve", action="store_true", help="write the HTML file only, start no server")
+    serving = p.add_mutually_exclusive_group()
+    serving.add_argument("--no-serve", action="store_true",
+                         help="write RUN_DIR/replay.html (or --html FILE) and exit, start no server")
+    serving.add_argument("--serve", action="store_true", help="with --html: serve the live viewer too")
     p.add_argument("--open", action="store_true", help="open the live viewer in the default browser")
     p.set_defaults(func=_cmd_replay)
     return p
