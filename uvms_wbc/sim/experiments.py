@@ -8,10 +8,10 @@ stopped early) and ``comparison_figure({label: run_dir}, path)`` (after a compar
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 
+from uvms_wbc import strict_json
 from uvms_wbc.sim.scenario import Scenario
 from uvms_wbc.sim.simulator import RunResult, Simulation, SimulationError
 
@@ -65,10 +65,10 @@ def compare(scenario: Scenario, out_dir: Path, *, controllers: tuple[str, ...] |
         except SimulationError as exc:
             failures[label] = str(exc)
             metrics_path = out_dir / label / "metrics.json"
-            metrics = json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
+            metrics = strict_json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
             rows[label] = _row(label, controller, sc, metrics)
     table = {"scenario": scenario.name, "rows": rows, "failures": failures}
-    (out_dir / "table.json").write_text(json.dumps(table, indent=2))
+    (out_dir / "table.json").write_text(strict_json.dumps(table, indent=2))
     (out_dir / "table.md").write_text(format_table(table))
     if comparison_figure is not None and rows:
         comparison_figure({label: out_dir / label for label in rows}, out_dir / "force_comparison.png")

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from uvms_wbc import strict_json
 from uvms_wbc.sim.scenario import Scenario
 
 CASES_FILE = "cases.jsonl"
@@ -66,7 +67,7 @@ class CaseStore:
     def append(self, record: Mapping[str, Any]) -> None:
         """Write one record as one line and make it durable before returning."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        line = json.dumps(dict(record)) + "\n"
+        line = strict_json.dumps(dict(record)) + "\n"
         with self.path.open("a", encoding="utf-8") as fh:
             fh.write(line)
             fh.flush()
@@ -82,7 +83,7 @@ class CaseStore:
             if not line.strip():
                 continue
             try:
-                record = json.loads(line)
+                record = strict_json.loads(line)
                 records[record["key"]] = record
             except (json.JSONDecodeError, KeyError, TypeError):
                 warnings.warn(f"{self.path}:{number}: not a whole case record (cut short?); that case runs again",
