@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import sys
 import tempfile
 import tomllib
@@ -19,6 +20,7 @@ from typing import NoReturn
 import numpy as np
 
 from uvms_wbc.package_data import scenarios_dir
+from uvms_wbc.suggestions import did_you_mean
 
 MAX_SEED = 2**32 - 2        # our choice: seed and seed + 1 (the force sensor's) stay 32-bit integers
 
@@ -32,6 +34,10 @@ class Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
+        bad = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if bad:                      # a misspelt subcommand or controller: the closest name, if one is close
+            choices = re.findall(r"'([^']*)'", bad.group(2)) or [c.strip() for c in bad.group(2).split(",")]
+            message += did_you_mean(bad.group(1), choices)
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 

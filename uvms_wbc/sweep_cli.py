@@ -59,7 +59,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     duration = args.duration
     grid = dict(parse_assignment(text) for text in args.set)
     scenario = load_scenario(args.scenario)
-    controllers = [c.strip() for c in args.controllers.split(",")] if args.controllers else None
+    controllers = [c.strip().lower() for c in args.controllers.split(",")] if args.controllers else None
     out = Path(args.out) if args.out else Path("runs") / f"sweep-{scenario.name}"
     try:
         table = run_sweep(scenario, grid, seeds=seeds, controllers=controllers, duration=duration, out_dir=out,

@@ -20,8 +20,9 @@ MODES: tuple[str, ...] = tuple(m.value for m in Mode)
 
 
 def mode(name: str | Mode, where: str = "controller") -> Mode:
-    """The mode called ``name``; anything else raises, listing the three."""
+    """The mode called ``name``, in any case (``CWBC`` as the paper writes it, or ``cwbc``); anything else
+    raises, listing the three."""
     try:
-        return Mode(name)
+        return Mode(str(name).strip().lower())
     except ValueError:
         raise ParameterError(f"{where}: unknown controller '{name}' (choose from {', '.join(MODES)})") from None
