@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from uvms_wbc import __version__, cli_args
+from uvms_wbc import cli_args
+from uvms_wbc._version import __version__
 from uvms_wbc.control.modes import MODES
 from uvms_wbc.exceptions import ParameterError, UvmsWbcError
 
@@ -87,6 +88,8 @@ def _print_metrics(label: str, m: dict) -> None:
     if "contact_change" in m:
         line += f"; back within 5 % {m['contact_change']['recovery_time']:.2f} s after the contact change"
     line += f"; real-time factor {m.get('real_time_factor', 0):.1f}"
+    for note in m.get("notes", ()):
+        line += f"; note: {note}"
     print(line)
 
 
@@ -149,7 +152,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     scenario = _scenario(args)
     out = Path(args.out) if args.out else Path("runs") / scenario.name
-    controllers = tuple(args.controllers.split(",")) if getattr(args, "controllers", None) else None
+    controllers = (tuple(c.strip().lower() for c in args.controllers.split(","))
+                   if getattr(args, "controllers", None) else None)
     figures, comparison = _outputs(args)
     with run_folder.claim(out, runs=cases(scenario, controllers)) as replaced:
         if replaced:
@@ -193,8 +197,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("scenario", nargs="?", default=None,
                      help="a shipped scenario (listed below) or a scenario TOML file; none: the Sec. 5.4 "
                           "comparison, or with --controller its one run")
-    run.add_argument("--controller", choices=MODES, default=None,
-                     help="whole-body controller (default: the scenario's)")
+    run.add_argument("--controller", type=str.lower, choices=MODES, default=None,
+                     help="whole-body controller, in any case (default: the scenario's)")
     _add_run_options(run)
     run.set_defaults(func=_cmd_run)
 

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -35,7 +34,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from uvms_wbc import __version__, _sim
+from uvms_wbc import _sim, strict_json
+from uvms_wbc._version import __version__
 from uvms_wbc.contact import ContactPlane
 from uvms_wbc.control import VelocityController, perturbed_model
 from uvms_wbc.control.modes import mode as as_mode
@@ -426,7 +426,7 @@ class Simulation:
                 metrics = self._metrics(t_insert, wall, events, complete, reason)
                 if recorder is not None:
                     self._close_run_file(recorder, events, complete, reason)
-                    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
+                    (out / "metrics.json").write_text(strict_json.dumps(metrics, indent=2))
                 self.metrics = metrics
                 self.arrays = self._recorded_arrays()
         return RunResult(out, metrics, complete, reason, self.arrays)
@@ -598,7 +598,14 @@ class Simulation:
                 out["force"] = force_metrics(t, force, self.force_ref, t_insert, t_end=t_end)
             last = t >= t[-1] - 2.0
             out["force_mean_last_2s"] = float(force[last].mean())
-            if sc.contact_change is not None and self._force_task is not None and np.isfinite(t_insert):
+            notes = out.setdefault("notes", [])
+            if self._force_task is not None and not np.isfinite(t_insert):
+                notes.append(f"the force task {self._force_task} never entered the stack: no force metrics")
+            changed = sc.contact_change is not None and sc.contact_change.time <= t[-1]
+            if sc.contact_change is not None and not changed:
+                notes.append(f"the contact change at {sc.contact_change.time:g} s did not happen: the run ended "
+                             f"at {t[-1]:g} s")
+            if changed and self._force_task is not None and np.isfinite(t_insert):
                 tc = sc.contact_change.time
                 after = force_metrics(t, force, self.force_ref, tc)
                 out["contact_change"] = {
@@ -629,15 +636,9 @@ def _level_statuses(diagnostics) -> dict[str, str]:
     return {name: statuses[i] if i < len(statuses) else "" for i, name in enumerate(names)}
 
 
-def _json_default(x):
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, np.floating | np.integer):
-        return x.item()
-    raise TypeError(type(x).__name__)
-
-
 def _progress(total: int, label: str):
+    """A bar on a terminal, cleared when the run ends; nothing where stderr is a file or a pipe (a log would
+    keep every redraw, and the cleared line, as lines of its own)."""
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=label, unit="step", unit_scale=True, leave=False)
+    return tqdm(total=total, desc=label, unit="step", unit_scale=True, leave=False, disable=None)
