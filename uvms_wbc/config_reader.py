@@ -43,6 +43,11 @@ class Section:
         self.path = path                          # dotted key of this table in its file ("" = the root)
         self.overridden = frozenset(overridden)   # dotted keys set on the command line (--set), not in the file
 
+    @property
+    def data(self) -> dict[str, Any]:
+        """The table as given (reading it here does not mark any key as read)."""
+        return self._data
+
     def at(self, key: str) -> str:
         """Where ``key`` came from, for a message: ``--set KEY`` if it was overridden, else ``file.table.key``."""
         dotted = f"{self.path}.{key}" if self.path else key

@@ -541,9 +541,9 @@ def _parse_raw(raw: dict, text: str, path: Path | None, overridden: tuple[str, .
 
     task_secs = []
     for i, t in enumerate(root.tables("tasks")):
-        label = t._data.get("name")
+        label = t.data.get("name")
         task_where = f"{where}.tasks[{i}]" + (f" ('{label}')" if isinstance(label, str) else "")
-        task_secs.append(Section(t._data, task_where, path=f"tasks.{label}" if isinstance(label, str) else "tasks",
+        task_secs.append(Section(t.data, task_where, path=f"tasks.{label}" if isinstance(label, str) else "tasks",
                                  overridden=overridden))
     tasks: dict[str, TaskSpec] = {}
     for sec in task_secs:
