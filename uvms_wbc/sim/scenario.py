@@ -411,7 +411,8 @@ def parse_scenario(text: str, path: Path | None = None) -> Scenario:
     return _parse_raw(_raw_scenario(text, path), text, path)
 
 
-def _rate_divides(where: str, label: str, rate: float, base: float, base_label: str) -> None:
+def _rate_divides(where: str, rate: float, base: float, base_label: str) -> None:
+    """Refuse a ``rate`` [Hz] that is not the ``base`` rate divided by a whole number."""
     ratio = base / rate
     if rate > base or abs(ratio - round(ratio)) > 1e-9:
         raise ParameterError(f"{where}: {rate} Hz must divide the {base_label} rate {base} Hz")
@@ -430,7 +431,8 @@ def _section(root: Section, name: str) -> dict[str, Any] | None:
     return values
 
 
-def _parse_task(sec: Section, where: str) -> TaskSpec:
+def _parse_task(sec: Section) -> TaskSpec:
+    """One ``[[tasks]]`` table: the common keys, then its type's own."""
     common = sec.read_all(TASK_KEYS)
     cls = task_class(common["type"], sec.at("type"))
     values = sec.read_all(cls.keys)
@@ -547,7 +549,7 @@ def _parse_raw(raw: dict, text: str, path: Path | None, overridden: tuple[str, .
                                  overridden=overridden))
     tasks: dict[str, TaskSpec] = {}
     for sec in task_secs:
-        spec = _parse_task(sec, sec.where)
+        spec = _parse_task(sec)
         if spec.name in tasks:
             raise ParameterError(f"{sec.at('name')}: a second task named '{spec.name}'")
         tasks[spec.name] = spec
@@ -555,7 +557,7 @@ def _parse_raw(raw: dict, text: str, path: Path | None, overridden: tuple[str, .
     r = sections["rates"]
     rates = Rates(r["plant"], r["control"], r["stack"], r["record"], r["integrator"])
     for label in ("control", "stack", "record"):
-        _rate_divides(f"{where}.rates.{label}", label, getattr(rates, label), rates.plant, "plant")
+        _rate_divides(f"{where}.rates.{label}", getattr(rates, label), rates.plant, "plant")
 
     p = sections["plant"]
     plant = PlantSection(p["model_error"], (float(p["disturbance"][0]), float(p["disturbance"][1])), p["snr_db"],
@@ -590,8 +592,7 @@ def _parse_raw(raw: dict, text: str, path: Path | None, overridden: tuple[str, .
     vc = sections["velocity_controller"]
     velocity = VelocityControllerSection(vc["omega"], vc["omega_joints"], vc["model_rate"])
     if velocity.model_rate is not None:
-        _rate_divides(f"{where}.velocity_controller.model_rate", "model_rate", velocity.model_rate, rates.control,
-                      "control")
+        _rate_divides(f"{where}.velocity_controller.model_rate", velocity.model_rate, rates.control, "control")
 
     cc = sections["contact_change"]
     change = None if cc is None else ContactChange(cc["time"], cc["x_e"], cc["stiffness"], cc["damping"])
