@@ -84,11 +84,17 @@ def _api_page(name: str, summary: str) -> str:
         if i:
             sub = f"``{mod}``"
             lines += [sub, "-" * len(sub), ""]
-        only_docstring = i == 0 and len(mods) > 1    # a package: its modules below document its names
+        # a package with modules (at any depth): those below document its names, re-exported or not
+        only_docstring = _is_package(mod) and any(m.startswith(mod + ".") for m in mods)
         if mod in THEORY:
             lines += [f"The equations: :ref:`{THEORY[mod]}`.", ""]
         lines += [f".. automodule:: {mod}", *(["   :no-members:"] if only_docstring else []), ""]
     return "\n".join(lines) + "\n"
+
+
+def _is_package(name: str) -> bool:
+    """Whether the module ``name`` is a package (it has modules of its own)."""
+    return hasattr(importlib.import_module(name), "__path__")
 
 
 def uvms_wbc_names() -> list[str]:
