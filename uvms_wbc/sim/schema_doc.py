@@ -1,12 +1,12 @@
-"""The scenario schema as Markdown, generated from the parser tables (:mod:`uvms_wbc.sim.scenario`) and the
-task registry: the README's schema tables are this text, and a test keeps them equal."""
+"""The scenario schema as Markdown, generated from the parser tables (:mod:`uvms_wbc.sim.scenario.schema`) and
+the task registry: the README's schema tables are this text, and a test keeps them equal."""
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 
 from uvms_wbc.config_reader import Key
-from uvms_wbc.sim.scenario import EVENT_KEYS, OPTIONAL_SECTIONS, ROOT_KEYS, SECTIONS, SIGNALS, TASK_KEYS
+from uvms_wbc.sim.scenario.schema import EVENT_KEYS, OPTIONAL_SECTIONS, ROOT_KEYS, SECTIONS, SIGNALS, TASK_KEYS
 from uvms_wbc.tasks import TASK_TYPES
 
 

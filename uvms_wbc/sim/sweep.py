@@ -6,8 +6,8 @@
     uvms-wbc sweep transition --seeds 1-100 --scheduler tcp://scheduler-host:8786
 
 Each combination of values is applied to the scenario's TOML text with
-:func:`~uvms_wbc.sim.scenario.with_overrides`, so a misspelled key or a bad value is refused before anything
-runs. Every case goes to the cluster as one task (:func:`run_case`); the client writes each result to
+:func:`~uvms_wbc.sim.scenario.overrides.with_overrides`, so a misspelled key or a bad value is refused before
+anything runs. Every case goes to the cluster as one task (:func:`run_case`); the client writes each result to
 ``cases.jsonl`` as it arrives (:mod:`uvms_wbc.sim.sweep_store`), and the same command run again skips what is
 there. A worker that dies mid-case loses that case's progress only: the scheduler runs it again elsewhere.
 No run folders are written: a case worth keeping is one ``uvms-wbc run --set ... --seed N`` away.

@@ -1,0 +1,209 @@
+"""What a scenario file becomes: one frozen dataclass per section (:class:`ModelSection`, :class:`Rates`,
+:class:`PlantSection`, :class:`Initial`, :class:`Stack` with its :class:`Event` schedule,
+:class:`VelocityControllerSection`, :class:`Study`), one per ``[[tasks]]`` table (:class:`TaskSpec`), and the
+whole experiment (:class:`Scenario`) with its views and copies.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uvms_wbc.contact import ContactChange
+from uvms_wbc.exceptions import ParameterError
+from uvms_wbc.observation import VisionForceObservation
+from uvms_wbc.sim.scenario.schema import OPS, SIGNALS
+from uvms_wbc.tasks import Task, task_class
+
+
+@dataclass(frozen=True)
+class ModelSection:
+    """``[model]``: files (absolute, resolved against the scenario's folder); ``None`` = the default."""
+
+    urdf: Path | None = None
+    params: Path | None = None
+    vision: Path | None = None
+
+
+@dataclass(frozen=True)
+class Rates:
+    """``[rates]``: the plant's, the controllers' and the recorder's rates [Hz] and the integrator."""
+
+    plant: float = 1000.0
+    control: float = 1000.0
+    stack: float = 100.0
+    record: float = 100.0
+    integrator: str = "semi-implicit-euler"
+
+
+@dataclass(frozen=True)
+class PlantSection:
+    """``[plant]``: the model error, the disturbance, the force sensor's noise and filter, the thruster lag."""
+
+    model_error: float = 0.0
+    disturbance: tuple[float, float] = (0.0, 0.0)     # A [N], w [rad/s]
+    snr_db: float = 10.0
+    force_filter_hz: float = 0.0
+    thruster_lag: float | None = None
+
+
+@dataclass(frozen=True)
+class Initial:
+    """``[initial]``: vehicle position [m] and attitude [rad] (roll, pitch, yaw), joints [rad] (``None`` = 0),
+    or the paper's start from ``features`` (vision set-up)."""
+
+    position: np.ndarray
+    rpy: np.ndarray
+    joints: np.ndarray | None = None
+    features: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """One ``[[tasks]]`` table: the common keys and the type's own (``values``)."""
+
+    name: str
+    type: str
+    gain: float
+    max_rate: float | None
+    weight: float
+    values: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def cls(self) -> type[Task]:
+        """The task class registered under this spec's type."""
+        return task_class(self.type)
+
+
+@dataclass(frozen=True)
+class Condition:
+    """``when``: ``signal op threshold``; ``signal`` is one of :data:`SIGNALS` (``task.error`` by task)."""
+
+    signal: str
+    op: str
+    threshold: float
+    text: str
+
+    def holds(self, value: float) -> bool:
+        """Whether ``value`` (the signal's) satisfies ``op threshold``."""
+        return bool(OPS[self.op](value, self.threshold))
+
+
+@dataclass(frozen=True)
+class Event:
+    """One ``[[stack.events]]`` table. ``tasks``: the task (add, remove) or the two (swap)."""
+
+    action: str
+    tasks: tuple[str, ...]
+    index: int | None
+    at: float | None
+    when: Condition | None
+    duration: float | None
+
+    @property
+    def label(self) -> str:
+        """A short label of the event for figures, e.g. ``insert L_f``."""
+        verb = {"add": "insert", "remove": "remove", "swap": "swap"}[self.action]
+        return f"{verb} {' / '.join(self.tasks)}"
+
+
+@dataclass(frozen=True)
+class Stack:
+    """``[stack]``: the stack at t = 0 (highest priority first), its events in the order they happen, and
+    the solve's settings."""
+
+    initial: tuple[str, ...]
+    events: tuple[Event, ...] = ()
+    transition_duration: float = 1.0
+    activation: str = "cosine"
+    solver_damping: float = 0.0
+    velocity_cost: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class VelocityControllerSection:
+    """``[velocity_controller]``: its bandwidths [rad/s] and how often it evaluates its model [Hz]."""
+
+    omega: float = 6.5
+    omega_joints: float = 20.0
+    model_rate: float | None = None          # [Hz] None = the control rate
+
+
+@dataclass(frozen=True)
+class Study:
+    """``[study]``: the task whose gain a gain study multiplies, and the factors."""
+
+    task: str
+    gain_factors: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One experiment, section by section (every key: :mod:`uvms_wbc.sim.scenario.schema`)."""
+
+    name: str
+    description: str
+    duration: float                      # [s]
+    seed: int
+    controller: str                      # default controller
+    compare: tuple[str, ...]             # controllers `uvms-wbc compare` runs
+    model: ModelSection
+    rates: Rates
+    plant: PlantSection
+    initial: Initial
+    tasks: tuple[TaskSpec, ...]
+    stack: Stack
+    velocity_controller: VelocityControllerSection
+    contact_change: ContactChange | None = None
+    study: Study | None = None
+    source_text: str = ""
+    source: Path | None = None
+    overrides: tuple[tuple[str, object], ...] = ()   # (dotted key, value) applied on top of the file's text
+
+    # ------------------------------------------------------------------ views
+    def task(self, name: str) -> TaskSpec:
+        """The task spec named ``name``; an unknown name raises, listing the tasks."""
+        for spec in self.tasks:
+            if spec.name == name:
+                return spec
+        raise ParameterError(f"scenario {self.name!r}: no task '{name}' (tasks: "
+                             f"{', '.join(t.name for t in self.tasks)})")
+
+    @property
+    def used_tasks(self) -> tuple[TaskSpec, ...]:
+        """The tasks the stack uses (initially or through an event), in the order of ``[[tasks]]``."""
+        used = set(self.stack.initial) | {name for ev in self.stack.events for name in ev.tasks}
+        return tuple(t for t in self.tasks if t.name in used)
+
+    @property
+    def needs_vision(self) -> bool:
+        """True when a used task reads the paper's vision/force observation (camera, target, wall, sensor)."""
+        return any(issubclass(t.cls.observation, VisionForceObservation) for t in self.used_tasks) or any(
+            ev.when is not None and SIGNALS.get(ev.when.signal, ("", False))[1] for ev in self.stack.events)
+
+    def tasks_of_type(self, type_name: str) -> tuple[TaskSpec, ...]:
+        """The used tasks (in the stack or an event) of type ``type_name``."""
+        return tuple(t for t in self.used_tasks if t.type == type_name)
+
+    @property
+    def weights(self) -> dict[str, float]:
+        """Each task's OWBC weight by task name."""
+        return {t.name: t.weight for t in self.tasks}
+
+    @property
+    def gains(self) -> dict[str, float]:
+        """Each task's gain lambda [1/s] by task name."""
+        return {t.name: t.gain for t in self.tasks}
+
+    def with_gain(self, task: str, factor: float) -> Scenario:
+        """A copy with one task's gain multiplied by ``factor``."""
+        spec = self.task(task)
+        tasks = tuple(replace(t, gain=t.gain * factor) if t is spec else t for t in self.tasks)
+        return replace(self, tasks=tasks)
+
+    def with_duration(self, duration: float) -> Scenario:
+        """A copy with the simulated time ``duration`` [s]."""
+        return replace(self, duration=float(duration))
