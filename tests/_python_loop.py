@@ -4,7 +4,6 @@ Python force sensor. ``OracleSimulation`` is a :class:`~uvms_wbc.sim.simulator.S
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -12,10 +11,11 @@ import numpy as np
 from _python_plant import PythonPlant
 from _python_velocity_controller import PythonVelocityController
 
+from uvms_wbc import strict_json
 from uvms_wbc.exceptions import UvmsWbcError
 from uvms_wbc.sim.disturbance import paper_disturbance
 from uvms_wbc.sim.recorder import RunRecorder
-from uvms_wbc.sim.simulator import RunResult, Simulation, SimulationError, _json_default, _progress
+from uvms_wbc.sim.simulator import RunResult, Simulation, SimulationError, _progress
 
 
 class OracleSimulation(Simulation):
@@ -109,7 +109,7 @@ class OracleSimulation(Simulation):
             metrics = self._metrics(t_insert, wall, events, complete, reason)
             if recorder is not None:
                 self._close_run_file(recorder, events, complete, reason)
-                (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default))
+                (out / "metrics.json").write_text(strict_json.dumps(metrics, indent=2))
             self.metrics = metrics
             self.arrays = self._recorded_arrays()
         return RunResult(out, metrics, complete, reason, self.arrays)

@@ -6,7 +6,6 @@ dotted key, and :meth:`Section.finish` refuses keys nobody asked for, so a typo 
 
 from __future__ import annotations
 
-import difflib
 import tomllib
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -16,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from uvms_wbc.exceptions import ModelFileError, ParameterError
+from uvms_wbc.suggestions import closest, did_you_mean
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
@@ -62,7 +62,7 @@ class Section:
         self._used.add(key)
         if key not in self._data:
             if default is _REQUIRED:
-                close = difflib.get_close_matches(key, [k for k in self._data if k not in self._used], n=1)
+                close = closest(key, [k for k in self._data if k not in self._used])
                 hint = f" (is '{close[0]}' a misspelling of it?)" if close else ""
                 raise ParameterError(f"{self.where}: missing key '{key}'{hint}")
             return default
@@ -183,7 +183,8 @@ class Section:
         if not isinstance(value, str):
             raise ParameterError(f"{self.at(key)}: expected a string, got {value!r}")
         if choices is not None and value not in choices:
-            raise ParameterError(f"{self.at(key)}: must be one of {', '.join(choices)}, got '{value}'")
+            raise ParameterError(f"{self.at(key)}: must be one of {', '.join(choices)}, got '{value}'"
+                                 f"{did_you_mean(value, choices)}")
         return value
 
     def flag(self, key: str, default: bool | None = None) -> bool:
@@ -207,8 +208,7 @@ class Section:
         if unknown:
             hints = []
             for k in unknown:
-                close = difflib.get_close_matches(k, sorted(self._used | self._asked), n=1)
-                hints.append(f"'{k}'" + (f" (did you mean '{close[0]}'?)" if close else ""))
+                hints.append(f"'{k}'" + did_you_mean(k, sorted(self._used | self._asked)))
             dotted = f"{self.path}.{unknown[0]}" if self.path else unknown[0]
             where = f"--set {dotted}" if dotted in self.overridden else self.where
             raise ParameterError(f"{where}: unknown key(s) {', '.join(hints)}; known: {', '.join(sorted(self._used))}")

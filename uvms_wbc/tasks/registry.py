@@ -9,10 +9,10 @@ way and is then used by a scenario exactly like a shipped one.
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Callable
 
 from uvms_wbc.exceptions import ParameterError
+from uvms_wbc.suggestions import did_you_mean
 from uvms_wbc.tasks.task import Task
 
 TASK_TYPES: dict[str, type[Task]] = {}
@@ -40,8 +40,7 @@ def task_class(type_name: str, where: str = "task") -> type[Task]:
     """The class registered under ``type_name``; an unknown name raises, listing the known ones."""
     cls = TASK_TYPES.get(type_name)
     if cls is None:
-        close = difflib.get_close_matches(type_name, sorted(TASK_TYPES), n=1)
-        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        hint = did_you_mean(type_name, TASK_TYPES)
         raise ParameterError(f"{where}: unknown task type '{type_name}'{hint}; known types: "
                              f"{', '.join(sorted(TASK_TYPES))}")
     return cls

@@ -6,7 +6,6 @@ file that gives them.
 
 from __future__ import annotations
 
-import difflib
 import tomllib
 from pathlib import Path
 
@@ -15,6 +14,7 @@ from uvms_wbc.model.loader import resolve_package_path
 from uvms_wbc.package_data import scenarios_dir
 from uvms_wbc.sim.scenario.parsing import parse_table
 from uvms_wbc.sim.scenario.types import Scenario
+from uvms_wbc.suggestions import did_you_mean
 
 
 def builtin_scenarios() -> dict[str, Path]:
@@ -31,8 +31,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     else:
         path = Path(name_or_path)
         if not path.is_file():
-            raise ModelFileError(f"no scenario '{name_or_path}': not a file, and not one of "
-                                 f"{', '.join(sorted(shipped))}")
+            raise ModelFileError(f"no scenario '{name_or_path}'{did_you_mean(str(name_or_path), shipped)}: not a "
+                                 f"file, and not one of {', '.join(sorted(shipped))}")
     return parse_scenario(path.read_text(), path)
 
 
@@ -83,8 +83,7 @@ def raw_scenario(text: str, path: Path | None, seen: tuple[str, ...] = ()) -> di
     shipped = builtin_scenarios()
     base_path = shipped.get(base_name) or ((path.parent if path else Path.cwd()) / base_name)
     if not base_path.is_file():
-        close = difflib.get_close_matches(base_name, sorted(shipped), n=1)
-        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        hint = did_you_mean(base_name, shipped)
         raise ModelFileError(f"{where}.extends: no scenario '{base_name}'{hint}: not a file next to it, and not "
                              f"one of the shipped {', '.join(sorted(shipped))}")
     if "name" not in raw:

@@ -222,6 +222,9 @@ def parse_table(raw: dict, text: str, path: Path | None, overridden: tuple[str, 
 
     cc = sections["contact_change"]
     change = None if cc is None else ContactChange(cc["time"], cc["x_e"], cc["stiffness"], cc["damping"])
+    if change is not None and change.time > top["duration"]:       # as an event after the end is refused
+        raise ParameterError(f"{where}.contact_change.time: {change.time:g} s is after the run's end "
+                             f"({top['duration']:g} s)")
     sd = sections["study"]
     study = None
     if sd is not None:
