@@ -1,4 +1,5 @@
-"""Sphinx configuration of the uvms_wbc pages: ``sphinx-build -W -b html docs docs/_build/html``."""
+"""Sphinx configuration of the uvms_wbc pages: ``pip install -r docs/requirements.txt`` in an environment where
+uvms_wbc is installed, then ``sphinx-build -W -b html docs docs/_build/html``."""
 
 from __future__ import annotations
 
@@ -6,7 +7,8 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))          # the repository's uvms_wbc, also when it is not installed
+# The uvms_wbc documented is the installed one (an editable install documents this checkout): the
+# checkout's own folder is not put on the path, as it holds no compiled core after `pip install .`.
 sys.path.insert(0, str(HERE / "_ext"))
 
 import uvms_wbc  # noqa: E402
