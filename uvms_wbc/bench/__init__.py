@@ -4,7 +4,10 @@
   qpsolvers, and DAQP's hierarchical mode; OWBC vs Pink's ``solve_ik``.
 - :mod:`.scaling`: cost against levels (1-20) and variables (12-48, :mod:`.multi_arm`), fitted exponents.
 - :mod:`.closed_loop`: real-time factor and time split of each paper scenario; :mod:`.memory`: peak RSS.
-- :mod:`.report`: goals, JSON and Markdown; :mod:`.plots`: scaling PNGs; :mod:`.cli`: the command.
+- :mod:`.peers`: the peers, one per module (the textbook cascade through qpsolvers and as a CasADi function,
+  DAQP's hierarchical mode, Pink).
+- :mod:`.report`: goals and JSON; :mod:`.report_markdown`: the Markdown, one function per section;
+  :mod:`.plots`: scaling PNGs; :mod:`.cli`: the command.
 
 Peers that are optional extras (``pip install .[bench]``) are skipped with a reason (:func:`peer_availability`).
 """
