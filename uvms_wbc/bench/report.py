@@ -262,30 +262,18 @@ def evaluate_goals(report: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 def write_outputs(report: dict[str, Any], json_path: str | Path | None, md_path: str | Path | None) -> None:
-    """Write the JSON and the Markdown (parents created)."""
-    import json
+    """Write the JSON (strict: a missing value is null with its reason beside it) and the Markdown (parents
+    created)."""
+    from uvms_wbc import strict_json
 
     if json_path is not None:
         p = Path(json_path)
         p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_text(json.dumps(report, indent=1, default=_json_default))
+        p.write_text(strict_json.dumps(report, indent=1, default=str))
     if md_path is not None:
         p = Path(md_path)
         p.parent.mkdir(parents=True, exist_ok=True)
         p.write_text(format_markdown(report))
-
-
-def _json_default(x: Any) -> Any:
-    try:
-        import numpy as np
-
-        if isinstance(x, np.ndarray):
-            return x.tolist()
-        if isinstance(x, np.generic):
-            return x.item()
-    except ImportError:  # pragma: no cover
-        pass
-    return str(x)
 
 
 def print_summary(report: dict[str, Any], file: Any = sys.stdout) -> None:
