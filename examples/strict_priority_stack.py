@@ -13,7 +13,7 @@ Run: python examples/strict_priority_stack.py
 
 import numpy as np
 
-from uvms_wbc.solvers import Level, TransitionStack, solve_hierarchy, solve_weighted
+from uvms_wbc.solvers import Level, make_stack_solver, solve_hierarchy, solve_weighted
 
 levels = {
     "L_lim": Level([[1.0, 0.0, 0.0]], [-0.2], [0.2], "L_lim"),
@@ -33,8 +33,8 @@ print("(the cascade meets its rows to its 1e-8 feasibility tolerance)")
 
 times = np.arange(0.0, 1.6, 0.01)  # [s], the simulator's clock
 paths = {}
-for direct in (False, True):
-    ts = TransitionStack(["L_lim", "L_goal", "L_rest"], n=3, activation="cosine", direct=direct)
+for direct in (False, True):  # the same requests to either stack solver: CWBC's or HWBC's
+    ts = make_stack_solver("hwbc" if direct else "cwbc", ["L_lim", "L_goal", "L_rest"], n=3, activation="cosine")
     ts.add("L_turn", index=1, duration=1.0, t=0.2)
     paths[direct] = np.array([ts.step(t, levels).zeta for t in times])
 

@@ -14,6 +14,7 @@ import pytest
 from uvms_wbc.exceptions import ShapeError
 from uvms_wbc.solvers import (
     ContinuousSolver,
+    DirectStack,
     IterationLimitError,
     Level,
     TransitionStack,
@@ -210,7 +211,7 @@ def test_every_missing_level_is_named():
 
 def test_direct_mode_applies_removals_and_swaps_whose_time_has_come():
     lv = _three()
-    stack = TransitionStack(["A", "B", "C", "D"], n=3, direct=True)
+    stack = DirectStack(["A", "B", "C", "D"], n=3)
     stack.remove("B", duration=1.0, t=1.0)
     stack.swap("A", "D", duration=1.0, t=1.0)
     first = stack.step(0.5, lv)
@@ -251,7 +252,8 @@ def test_a_held_step_reports_the_transition_it_belongs_to(kind):
     other = Level.equality([[0.0, 0.0, 1.0]], [0.5], "P")
     opts = {"max_iter": 1, "accept_tol": 0.0}
     names = ["T", "E", "P"] if kind in ("remove", "swap") else ["T", "E"]
-    stack = TransitionStack(names, n=3, on_failure="hold", activation="linear", direct=(kind == "direct"), **opts)
+    stack = (DirectStack(names, n=3, on_failure="hold", **opts) if kind == "direct"
+             else TransitionStack(names, n=3, on_failure="hold", activation="linear", **opts))
     stack.step(0.0, {"T": loose, "E": eq, "P": other})
     if kind in ("add", "direct"):
         stack.add("P", index=2, duration=1.0, t=0.1)

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 from uvms_wbc.solvers import (
     ContinuousSolver,
+    DirectStack,
     IterationLimitError,
     Level,
     StackError,
@@ -193,7 +194,7 @@ def test_a_request_waits_for_its_time():
 
 def test_direct_mode_switches_in_one_step():
     lv = _levels()
-    stack = TransitionStack(["A", "B"], n=3, direct=True)
+    stack = DirectStack(["A", "B"], n=3)
     before = stack.step(0.0, lv).zeta
     stack.add("P", index=1, duration=1.0)
     r = stack.step(0.01, lv)
@@ -208,7 +209,7 @@ def test_a_smooth_insertion_in_time_has_no_jump_while_direct_switching_has_one()
     times = np.arange(0.0, 1.5, 0.01)
     runs = {}
     for direct in (False, True):
-        stack = TransitionStack(["A", "B"], n=3, activation="cosine", direct=direct)
+        stack = DirectStack(["A", "B"], n=3) if direct else TransitionStack(["A", "B"], n=3, activation="cosine")
         stack.add("P", index=1, duration=1.0, t=0.2)
         runs[direct] = np.array([stack.step(t, lv).zeta for t in times])
     smooth = np.linalg.norm(np.diff(runs[False], axis=0), axis=1).max()

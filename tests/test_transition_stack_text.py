@@ -3,7 +3,7 @@
 
 import numpy as np
 
-from uvms_wbc.solvers import Level, TransitionStack
+from uvms_wbc.solvers import DirectStack, Level, TransitionStack
 
 
 def _levels() -> dict[str, Level]:
@@ -24,11 +24,11 @@ def test_direct_switches_are_described_like_the_running_transitions():
     assert texts[0] == "add D" and texts[1] == "remove B"       # no partner: nothing after the name
     assert texts[2].endswith("A / B")                           # the first adjacent step of the swap
     for request, text in zip(requests[:2], texts[:2], strict=True):
-        direct = TransitionStack(["A", "B", "C"], n=2, direct=True)
+        direct = DirectStack(["A", "B", "C"], n=2)
         request(direct)
         d = direct.step(0.0, _levels()).diagnostics
         assert d.phase == "direct" and d.transition == text
-    direct = TransitionStack(["A", "B", "C"], n=2, direct=True)
+    direct = DirectStack(["A", "B", "C"], n=2)
     for r in requests:
         r(direct)
     d = direct.step(0.0, _levels()).diagnostics

@@ -65,8 +65,9 @@ def test_owbc_weighs_the_conflict():
     assert out.zeta[0] == pytest.approx(0.5, abs=1e-9) and out.zeta[1] == pytest.approx(2.0, abs=1e-9)
     assert out.active == ("a", "c") and out.phase == "steady" and math.isnan(out.alpha)
     wbc.swap("a", "c", t=0.0)                  # the order is only a list in OWBC: the answer stays
-    assert wbc.active == ("c", "a")
+    assert wbc.active == ("a", "c")            # a request takes effect at the next step, as in HWBC
     np.testing.assert_allclose(wbc.step(0.1, None).zeta, out.zeta, atol=1e-12)
+    assert wbc.active == ("c", "a")
 
 
 def test_owbc_needs_a_weight_for_every_task():
@@ -257,8 +258,9 @@ def test_owbc_inserts_below_the_actuation_level_at_the_given_index():
     U[3, 0] = 1.0
     wbc = WholeBodyController(_tasks(), ["a", "b"], "owbc", n=N, actuation=U, weights={"a": 1.0, "b": 1.0, "c": 1.0})
     wbc.add("c", 1, t=0.0)
-    assert wbc.active == (ACTUATION, "a", "c", "b")
-    assert ACTUATION in wbc.step(0.0, None).diagnostics.names
+    out = wbc.step(0.0, None)
+    assert wbc.active == out.active == (ACTUATION, "a", "c", "b")
+    assert out.diagnostics.names == (ACTUATION, "a", "c", "b")
 
 
 def test_a_lower_bound_applies_to_zeta_under_a_velocity_cost():

@@ -16,7 +16,8 @@ from uvms_wbc.control.modes import MODES, Mode
 from uvms_wbc.control.modes import mode as as_mode
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.observation import KinematicObservation
-from uvms_wbc.solvers import Level, TransitionStack, WeightedSolver
+from uvms_wbc.solvers import Level
+from uvms_wbc.solvers.stack_solvers import make_stack_solver
 from uvms_wbc.tasks import Task
 
 __all__ = ["ACTUATION", "MODES", "Mode", "WholeBodyController", "WholeBodyOutput"]
@@ -121,6 +122,7 @@ class WholeBodyController:
         self.bounds = bounds
         self.transition_duration = float(transition_duration)
         self._top = len(top)
+        self.weights = None
         if mode is Mode.OWBC:
             weights = dict(weights or {})
             missing = [name for name in self.tasks if name not in weights]
@@ -129,18 +131,14 @@ class WholeBodyController:
             if self._actuation is not None:
                 weights[ACTUATION] = ACTUATION_WEIGHT_FACTOR * max(weights.values(), default=1.0)
             self.weights = weights
-            self._active = [*top, *stack]
-            self._stack = None
-            self._weighted = WeightedSolver(n, bounds, **solver_options)   # warm-started from step to step
-        else:
-            self.weights = None
-            self._stack = TransitionStack([*top, *stack], n=n, bounds=bounds, activation=activation,
-                                          direct=(mode is Mode.HWBC), **solver_options)
+        # the mode names the stack solver (weighted, direct, continuous): one protocol, no flags here
+        self._stack = make_stack_solver(mode.value, [*top, *stack], n, bounds, weights=self.weights,
+                                        activation=activation, **solver_options)
 
     @property
     def active(self) -> tuple[str, ...]:
         """The stack, highest first (with the actuation level on top when there is one)."""
-        return tuple(self._active) if self._stack is None else tuple(self._stack.active_names)
+        return self._stack.active_names
 
     @property
     def has_actuation_level(self) -> bool:
@@ -158,40 +156,25 @@ class WholeBodyController:
         """Insert task ``name`` at priority ``index`` (0 = top, below the actuation level) at time ``t`` [s],
         over ``duration`` [s] (default: ``transition_duration``; HWBC switches at once)."""
         self._known(name)
-        if self._stack is None:
-            self._active.insert(self._top + index, name)
-        else:
-            self._stack.add(name, self._top + index, self._duration(duration), t=t)
+        self._stack.add(name, self._top + index, self._duration(duration), t=t)
 
     def remove(self, name: str, t: float, duration: float | None = None) -> None:
         """Remove task ``name`` at time ``t`` [s] over ``duration`` [s]."""
         self._known(name)
-        if self._stack is None:
-            self._active.remove(name)
-        else:
-            self._stack.remove(name, self._duration(duration), t=t)
+        self._stack.remove(name, self._duration(duration), t=t)
 
     def swap(self, name_a: str, name_b: str, t: float, duration: float | None = None) -> None:
         """Exchange the priorities of tasks ``name_a`` and ``name_b`` at time ``t`` [s] over ``duration`` [s]
         (OWBC: the order is only a list, weights decide)."""
         self._known(name_a)
         self._known(name_b)
-        if self._stack is None:
-            i, j = self._active.index(name_a), self._active.index(name_b)
-            self._active[i], self._active[j] = name_b, name_a
-        else:
-            self._stack.swap(name_a, name_b, self._duration(duration), t=t)
+        self._stack.swap(name_a, name_b, self._duration(duration), t=t)
 
     def step(self, t: float, obs: KinematicObservation) -> WholeBodyOutput:
         """zeta* at time ``t`` [s] for the observation ``obs``."""
         levels = StepLevels(self._level_names, lambda name: self._level(name, obs, t))
         solved = levels if self._scale is None else StepLevels(self._level_names, lambda name: Level(
             levels[name].J * self._scale, levels[name].lower, levels[name].upper, name))
-        if self._stack is None:
-            active = [solved[name] for name in self._active]
-            result = self._weighted.solve(active, [self.weights[name] for name in self._active])
-            return WholeBodyOutput(self._unscale(result.zeta), result.diagnostics, tuple(self._active), float("nan"),
-                                   "steady", levels)
         result = self._stack.step(t, solved)
         d = result.diagnostics
         alpha = d.alpha if d.alpha is not None else float("nan")

@@ -112,6 +112,17 @@ class Diagnostics:
         self.message = message
         self.infeasible: tuple[str, ...] = ()
 
+    def replaced(self, *, alpha: float | None, phase: str, transition: str) -> Diagnostics:
+        """A copy that says the solve was a step of a stack change (``alpha``, ``phase``, ``transition``):
+        what a stack solver adds to the diagnostics of the solve it ran."""
+        out = Diagnostics(self._levels, self._zeta, self._methods, self._statuses, self._iterations,
+                          solve_time=self.solve_time, total_iterations=self.total_iterations,
+                          qp_count=self.qp_count, alpha=alpha, phase=phase, transition=transition,
+                          fallback=self.fallback, message=self.message)
+        out.infeasible = self.infeasible
+        out._reports = self._reports
+        return out
+
     @property
     def levels(self) -> tuple[LevelReport, ...]:
         """Per-level reports, highest priority first."""

@@ -245,12 +245,3 @@ def solve_swap(
     """CWBC priority swap (Algorithm 3): zeta at ``alpha`` while levels ``i`` and ``i + 1`` trade places."""
     n = infer_n(levels, n)
     return ContinuousSolver(n, bounds, **options).swap(levels, i, alpha).zeta
-
-
-def __getattr__(name: str) -> Any:
-    """``TransitionStack`` is still importable from here (it lives in :mod:`~uvms_wbc.solvers.transition_stack`)."""
-    if name == "TransitionStack":
-        from uvms_wbc.solvers.transition_stack import TransitionStack
-
-        return TransitionStack
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

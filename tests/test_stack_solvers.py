@@ -1,0 +1,62 @@
+"""The three stack solvers share one protocol: the same requests, the same stepping, the same result type;
+chosen by name from the registry."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uvms_wbc.solvers import (
+    STACK_SOLVERS,
+    DirectStack,
+    Level,
+    SolveResult,
+    TransitionStack,
+    WeightedStack,
+    make_stack_solver,
+)
+from uvms_wbc.solvers.exceptions import SolverOptionError, StackError
+
+LEVELS = {name: Level.equality(np.eye(3)[[i]], np.array([float(i + 1)]), name) for i, name in enumerate("ABC")}
+WEIGHTS = {"A": 1.0, "B": 1.0, "C": 1.0}
+
+
+@pytest.mark.parametrize("kind", sorted(STACK_SOLVERS))
+def test_every_solver_takes_the_same_requests_and_ends_with_the_same_stack(kind):
+    stack = make_stack_solver(kind, ["A", "B"], n=3, weights=WEIGHTS, activation="linear")
+    assert isinstance(stack, STACK_SOLVERS[kind])
+    stack.add("C", 1, duration=0.2, t=0.1)
+    stack.swap("A", "B", duration=0.2, t=0.1)
+    assert stack.final_names == ("B", "C", "A") and stack.active_names == ("A", "B")
+    results = [stack.step(t, LEVELS) for t in np.arange(0.0, 1.0, 0.05)]
+    assert all(isinstance(r, SolveResult) for r in results)
+    assert stack.active_names == ("B", "C", "A") and stack.pending == 0 and not stack.in_transition
+    # three independent unit rows: every solver meets them all at the end (OWBC up to its 1e-6 regularisation)
+    np.testing.assert_allclose(results[-1].zeta, [1.0, 2.0, 3.0], rtol=2e-6, atol=1e-9)
+    with pytest.raises(StackError, match="already in the stack"):
+        stack.add("C", 0, duration=0.1)
+
+
+def test_the_kinds_are_the_three_controllers_and_an_unknown_one_is_named():
+    assert STACK_SOLVERS == {"owbc": WeightedStack, "hwbc": DirectStack, "cwbc": TransitionStack}
+    with pytest.raises(SolverOptionError, match=r"unknown stack solver 'xwbc' .*owbc, hwbc, cwbc"):
+        make_stack_solver("xwbc", ["A"], n=3)
+
+
+def test_only_the_continuous_solver_blends_and_the_direct_one_says_it_switched():
+    seen = {}
+    for kind in ("hwbc", "cwbc"):
+        stack = make_stack_solver(kind, ["A", "B"], n=3, activation="linear")
+        stack.add("C", 0, duration=0.5, t=0.0)
+        d = stack.step(0.0, LEVELS).diagnostics
+        seen[kind] = (d.phase, d.alpha, d.transition)
+    assert seen["hwbc"] == ("direct", 1.0, "add C")
+    assert seen["cwbc"][:2] == ("insert", 0.0) and "'C'" in seen["cwbc"][2]
+
+
+def test_the_weighted_solver_needs_a_weight_for_every_level_it_may_hold():
+    with pytest.raises(Exception, match="missing \\['B'\\]"):
+        WeightedStack(["A", "B"], n=3, weights={"A": 1.0})
+    stack = WeightedStack(["A"], n=3, weights={"A": 1.0})
+    with pytest.raises(Exception, match="missing \\['C'\\]"):
+        stack.add("C", 0, duration=0.0)

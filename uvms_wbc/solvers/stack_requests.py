@@ -1,0 +1,198 @@
+"""What every stack solver shares: an ordered stack of named levels and the queue of the requests made on it.
+
+``add``, ``remove`` and ``swap`` are checked when made, against the stack as it will be after every request
+already queued (:attr:`QueuedStack.final_names`), and queued with the earliest time they may take effect.
+How a request takes effect is the solver's: :class:`~uvms_wbc.solvers.transition_stack.TransitionStack`
+blends it in over its duration (CWBC); :class:`~uvms_wbc.solvers.direct_stack.DirectStack` (HWBC) and
+:class:`~uvms_wbc.solvers.weighted_stack.WeightedStack` (OWBC) apply it at once at the first step whose
+time has come (:meth:`QueuedStack.apply_due`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from uvms_wbc.exceptions import NonFiniteError
+from uvms_wbc.solvers.diagnostics import Diagnostics, SolveResult
+from uvms_wbc.solvers.exceptions import SolverError, SolverOptionError, StackError, UnknownLevelError
+from uvms_wbc.solvers.level import Level
+
+
+@dataclass(frozen=True, slots=True)
+class Request:
+    """One change of the stack: ``kind`` is ``"add"``, ``"remove"``, ``"swap"`` (any two names) or
+    ``"adjacent"`` (one step of a swap expanded into neighbour exchanges)."""
+
+    kind: str
+    name: str
+    other: str  # swap partner ("" otherwise)
+    index: int  # insertion index ("add")
+    duration: float  # [s]
+    t: float  # earliest start time [s]
+
+    @property
+    def label(self) -> str:
+        """``"add L_f"``, ``"swap A / B"``: what the request does."""
+        return f"{self.kind} {self.name}" + (f" / {self.other}" if self.other else "")
+
+
+class QueuedStack:
+    """The stack (highest priority first), its request queue and the failure policy every solver shares.
+
+    ``on_failure``: ``"raise"`` (default) lets a :class:`SolverError` through; ``"hold"`` returns the
+    previous zeta instead, with ``diagnostics.fallback = True`` and the error in ``diagnostics.message``
+    (it still raises if there is no previous zeta). Time goes on either way.
+    """
+
+    def __init__(self, names: Sequence[str], *, on_failure: str = "raise") -> None:
+        names = [str(x) for x in names]
+        if len(set(names)) != len(names):
+            raise StackError(f"duplicate level names in {names}")
+        if on_failure not in ("raise", "hold"):
+            raise SolverOptionError(f"on_failure must be 'raise' or 'hold', got {on_failure!r}")
+        self._names = names
+        self._projected = list(names)
+        self._queue: deque[Request] = deque()
+        self._alpha: float | None = None
+        self.on_failure = on_failure
+        self._last: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ state
+    @property
+    def active_names(self) -> tuple[str, ...]:
+        """The committed stack, highest first (during a transition: the stack it started from)."""
+        return tuple(self._names)
+
+    @property
+    def final_names(self) -> tuple[str, ...]:
+        """The stack once every running and queued request is done."""
+        return tuple(self._projected)
+
+    @property
+    def in_transition(self) -> bool:
+        """True while a transition runs (never for a solver that switches at once)."""
+        return False
+
+    @property
+    def alpha(self) -> float | None:
+        """``alpha`` of the last step's transition, ``None`` if that step had none."""
+        return self._alpha
+
+    @property
+    def pending(self) -> int:
+        """Number of queued requests not yet started."""
+        return len(self._queue)
+
+    @property
+    def transition(self) -> str:
+        """A short description of the running transition, ``""`` if none."""
+        return ""
+
+    # ------------------------------------------------------------------ requests
+    def add(self, name: str, index: int, duration: float, t: float | None = None) -> None:
+        """Insert level ``name`` at position ``index`` (0 = top) over ``duration`` [s], from time ``t`` [s]
+        (default: the next step)."""
+        name = str(name)
+        if name in self._projected:
+            raise StackError(f"level {name!r} is already in the stack {self._projected}")
+        if not 0 <= int(index) <= len(self._projected):
+            raise StackError(f"add index {index} out of range for a stack of {len(self._projected)} levels")
+        self._queue.append(Request("add", name, "", int(index), self._duration(duration), self._time(t)))
+        self._projected.insert(int(index), name)
+
+    def remove(self, name: str, duration: float, t: float | None = None) -> None:
+        """Remove level ``name`` over ``duration`` [s], from time ``t`` [s]."""
+        name = str(name)
+        self._known(name)
+        self._queue.append(Request("remove", name, "", -1, self._duration(duration), self._time(t)))
+        self._projected.remove(name)
+
+    def swap(self, name_a: str, name_b: str, duration: float, t: float | None = None) -> None:
+        """Exchange the priorities of levels ``name_a`` and ``name_b`` over ``duration`` [s], from time ``t``."""
+        a, b = str(name_a), str(name_b)
+        self._known(a)
+        self._known(b)
+        if a == b:
+            raise StackError(f"cannot swap level {a!r} with itself")
+        self._queue.append(Request("swap", a, b, -1, self._duration(duration), self._time(t)))
+        p, q = self._projected.index(a), self._projected.index(b)
+        self._projected[p], self._projected[q] = b, a
+
+    def _known(self, name: str) -> None:
+        if name not in self._projected:
+            raise UnknownLevelError(f"no level named {name!r} in the stack {self._projected}")
+
+    @staticmethod
+    def _duration(duration: float) -> float:
+        d = float(duration)
+        if not math.isfinite(d) or d < 0.0:
+            raise SolverOptionError(f"duration must be a finite number >= 0 [s], got {duration!r}")
+        return d
+
+    @staticmethod
+    def _time(t: float | None) -> float:
+        if t is None:
+            return -math.inf
+        tt = float(t)
+        if math.isnan(tt):
+            raise NonFiniteError("t must not be NaN")
+        return tt
+
+    @staticmethod
+    def step_time(t: float) -> float:
+        """``t`` [s] as a float; NaN refused."""
+        t = float(t)
+        if math.isnan(t):
+            raise NonFiniteError("t must not be NaN")
+        return t
+
+    def apply_due(self, t: float) -> list[str]:
+        """Apply at once, in order, every queued request whose time has come; their labels."""
+        switched = []
+        while self._queue and self._queue[0].t <= t:
+            req = self._queue.popleft()
+            if req.kind == "add":
+                self._names.insert(req.index, req.name)
+            elif req.kind == "remove":
+                self._names.remove(req.name)
+            else:
+                p, q = self._names.index(req.name), self._names.index(req.other)
+                self._names[p], self._names[q] = self._names[q], self._names[p]
+            switched.append(req.label)
+        return switched
+
+    # ------------------------------------------------------------------ solving
+    def levels(self, names: Sequence[str], levels_by_name: Mapping[str, Level]) -> list[Level]:
+        """The levels of ``names`` from ``levels_by_name`` (each renamed to its key if it differs)."""
+        out = []
+        missing = []
+        for nm in names:
+            lev = levels_by_name.get(nm)
+            if lev is None:
+                missing.append(nm)
+                continue
+            if not isinstance(lev, Level):
+                raise StackError(f"levels_by_name[{nm!r}] is a {type(lev).__name__}, not a Level")
+            out.append(lev if lev.name == nm else lev.renamed(nm))
+        if missing:
+            raise UnknownLevelError(f"levels_by_name has no level for {missing} (needed: {list(names)})")
+        return out
+
+    def guard(self, solve: Callable[[], SolveResult], levels: Sequence[Level]) -> SolveResult:
+        """Run a solve; apply the failure policy; remember the last good zeta."""
+        try:
+            result: SolveResult = solve()
+        except SolverError as err:
+            if self.on_failure != "hold" or self._last is None:
+                raise
+            z = self._last.copy()
+            diag = Diagnostics(levels, z, [], [], [], alpha=self._alpha, phase="fallback",
+                               transition=self.transition, fallback=True, message=str(err))
+            return SolveResult(z, diag)
+        self._last = result.zeta
+        return result
