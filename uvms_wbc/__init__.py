@@ -17,7 +17,7 @@ from uvms_wbc.exceptions import UvmsWbcError
 from uvms_wbc.force_sensor import ForceSensor
 from uvms_wbc.model import UVMS, Bounds, ThrusterSet, UVMSParameters, load_parameters, load_uvms
 from uvms_wbc.observation import KinematicObservation, VisionForceObservation
-from uvms_wbc.scene import Observation, Scene
+from uvms_wbc.scene import Scene
 from uvms_wbc.sim.scenario import Scenario, load_scenario, parse_scenario
 from uvms_wbc.sim.simulator import RunResult, Simulation, SimulationError
 from uvms_wbc.solvers import (
@@ -37,7 +37,7 @@ from uvms_wbc.tasks import TASK_TYPES, Task, register_task
 
 __all__ = [
     "TASK_TYPES", "UVMS", "Bounds", "ContactPlane", "ForceSensor", "HierarchicalSolver", "KinematicObservation",
-    "Level", "Observation", "RunResult", "Scenario", "Scene", "Simulation", "SimulationError", "SolveResult",
+    "Level", "RunResult", "Scenario", "Scene", "Simulation", "SimulationError", "SolveResult",
     "SolverError", "Task", "ThrusterSet", "TransitionStack", "UVMSParameters", "UvmsWbcError",
     "VisionForceObservation", "WeightedSolver", "__version__", "exceptions", "load_parameters", "load_scenario",
     "load_uvms", "parse_scenario", "register_task", "solve_hierarchy", "solve_insert", "solve_remove", "solve_swap",

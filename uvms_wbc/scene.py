@@ -50,9 +50,6 @@ _REFUSED = {1: "the camera is on the far side of the target plane",
             2: "a point is behind the camera or outside the field of view",
             3: "a point does not reproject in front of the virtual camera", 4: "the image points coincide"}
 
-#: the paper's observation under its former name
-Observation = VisionForceObservation
-
 
 class Scene:
     """Robot, camera, target and wall of one experiment. The wall is stateful (a run may change the
