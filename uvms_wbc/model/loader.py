@@ -49,6 +49,17 @@ def example_robot_data_dir() -> Path:
     return Path(str(dist.locate_file("cmeel.prefix/share")))
 
 
+def mesh_package_dirs(extra: list[str | Path] | None = None) -> list[str]:
+    """Where ``package://`` mesh paths of a URDF are looked up: ``extra`` first, then example-robot-data's share
+    folder (its URDFs name their meshes ``package://example-robot-data/...``)."""
+    dirs = [str(d) for d in (extra or [])]
+    try:
+        dirs.append(str(example_robot_data_dir()))
+    except ModelFileError:
+        pass
+    return dirs
+
+
 PACKAGE_PREFIX = "package://"
 
 
@@ -100,11 +111,7 @@ def load_uvms(urdf: str | Path | None = None, params: str | Path | UVMSParameter
     g = params.gravity if params.world_frame == "NED" else -params.gravity
     model.gravity = pin.Motion(np.array([0.0, 0.0, g]), np.zeros(3))
 
-    dirs = [str(d) for d in (package_dirs or [])]
-    try:
-        dirs.append(str(example_robot_data_dir()))
-    except ModelFileError:
-        pass
+    dirs = mesh_package_dirs(package_dirs)
     try:
         collision = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.COLLISION, package_dirs=dirs)
         visual = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.VISUAL, package_dirs=dirs)

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from uvms_wbc.model.loader import mesh_package_dirs
 from uvms_wbc.sim.recorder import Run, RunFileError, load_run
 
 #: Channels without which nothing can be replayed.
@@ -128,9 +129,9 @@ class ReplayRun:
         if isinstance(urdf, str) and urdf.strip():
             try:
                 model = pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
-                visual = pin.buildGeomFromUrdfString(model, urdf, pin.GeometryType.VISUAL)
             except (RuntimeError, ValueError) as exc:
                 raise RunFileError(f"{self.path}: attribute 'urdf' is not a usable URDF: {exc}") from exc
+            visual = self._visual_geometry(model, urdf)
             source = "run attribute 'urdf'"
         else:
             from uvms_wbc.model import load_uvms
@@ -145,6 +146,22 @@ class ReplayRun:
                                f"has nq = {model.nq}")
         return RobotModels(model, visual, source, self._frame_id(model, "tool_frame", "tool_tip"),
                            self._frame_id(model, "ee_frame", "E"))
+
+    def _visual_geometry(self, model: pin.Model, urdf: str) -> pin.GeometryModel:
+        """The URDF's visual geometry, its ``package://`` meshes found through :func:`mesh_package_dirs`; if a
+        mesh still cannot be found, its collision geometry, else a small box on every joint (with a note)."""
+        dirs = mesh_package_dirs()
+        for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION):
+            try:
+                geometry = pin.buildGeomFromUrdfString(model, urdf, kind, package_dirs=dirs)
+            except (RuntimeError, ValueError, OSError) as exc:
+                problem = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+                continue
+            if kind == pin.GeometryType.COLLISION:
+                self.notes.append(f"visual meshes not found ({problem}): drawing the collision geometry")
+            return geometry
+        self.notes.append(f"no mesh of the URDF could be loaded ({problem}): drawing a box on every joint")
+        return joint_boxes(model)
 
     def _frame_id(self, model: pin.Model, attr: str, default: str) -> int | None:
         name = str(self.attrs.get(attr) or default)
@@ -204,3 +221,19 @@ def frame_rows(t: np.ndarray, fps: float) -> np.ndarray:
     if rows[-1] != t.size - 1:
         rows = np.append(rows, t.size - 1)
     return rows
+
+
+JOINT_BOX = 0.08
+"""[m] edge of the box drawn on every joint of a robot none of whose meshes could be loaded."""
+
+
+def joint_boxes(model: pin.Model) -> pin.GeometryModel:
+    """A visual model with a small box on every joint of ``model`` but the universe: a robot whose meshes are
+    missing is still seen to move."""
+    import coal
+
+    geometry = pin.GeometryModel()
+    for j in range(1, model.njoints):
+        geometry.addGeometryObject(pin.GeometryObject(f"{model.names[j]}_box", j, pin.SE3.Identity(),
+                                                      coal.Box(JOINT_BOX, JOINT_BOX, JOINT_BOX)))
+    return geometry
