@@ -1,5 +1,5 @@
-"""The README's code: the closed loop on your own robot runs and reaches its target; its schema tables are the
-parser's."""
+"""The README's code: the closed loop on your own robot runs and reaches its target; the scenario schema it links
+to is generated from the parser's tables, so it cannot drift from the code."""
 
 import contextlib
 import io
@@ -33,5 +33,11 @@ def test_the_own_robot_example_is_under_30_lines_and_reaches_its_target():
     assert mm < 10.0                                      # from 0.42 m away, in 5 s
 
 
-def test_the_readme_schema_is_the_parsers():
-    assert _block("schema") == schema_markdown()
+def test_the_readme_links_to_the_generated_schema_page():
+    assert "](docs/guide/schema.md)" in README                # the README links to the schema ...
+    assert "<!-- schema -->" not in README                   # ... and holds no copy of it that could drift
+    page = (ROOT / "docs" / "guide" / "schema.md").read_text()
+    assert page.splitlines().count("<!-- schema -->") == 1   # the line the docs build replaces with the schema
+    extension = (ROOT / "docs" / "_ext" / "uvms_docs.py").read_text()   # the build fills it from the parser
+    assert 'replace("<!-- schema -->", schema_markdown())' in extension
+    assert schema_markdown().startswith("**Top level**")
