@@ -68,7 +68,7 @@ def scenario_epilog(command: str) -> str:
 
 
 MAIN_EPILOG = """examples:
-  uvms-wbc run                              # the paper's Sec. 5.4 experiment, CWBC vs HWBC (about a minute)
+  uvms-wbc run                              # the paper's Sec. 5.4 experiment, CWBC vs HWBC (about 20 s)
   uvms-wbc run moving-contact --duration 10 # one run of Sec. 5.2 into runs/moving-contact-cwbc/
   uvms-wbc compare gain-study               # the three gains of Sec. 5.3 side by side
   uvms-wbc replay runs/transition/cwbc      # the run in a browser, served on 127.0.0.1 only

@@ -1,8 +1,8 @@
 """The uvms_wbc pages' own Sphinx extension: what keeps the pages equal to the code.
 
 - ``guide/schema``: the placeholder line ``<!-- schema -->`` becomes
-  :func:`uvms_wbc.sim.schema_doc.schema_markdown`, the text the README's schema section holds (a test keeps
-  that equal too), so the page cannot drift from the parser's tables.
+  :func:`uvms_wbc.sim.schema_doc.schema_markdown`, generated from the parser's tables at build time, so the
+  page cannot drift from them.
 - ``equations``: a label ``equations-N`` before each ``## §N`` heading (in the text Sphinx reads, not in the
   file), and every ``docs/equations.md §N`` in a docstring becomes a link to it; a section that does not exist
   is a build warning, so ``sphinx-build -W`` fails on it.
