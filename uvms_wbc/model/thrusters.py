@@ -22,7 +22,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linprog
 
 from uvms_wbc import _sim
 from uvms_wbc.exceptions import ThrusterAllocationError
@@ -128,6 +127,8 @@ class ThrusterSet:
 
     def _lp_capability(self, direction: np.ndarray, sign: float) -> float:
         """``max t`` s.t. ``B u = sign t direction``, ``u`` within the limits (variables ``[u, t]``)."""
+        from scipy.optimize import linprog  # here, not at import: scipy.optimize alone costs ~0.5 s to load
+
         k = self.count
         cost = np.zeros(k + 1)
         cost[-1] = -1.0
