@@ -20,10 +20,10 @@ import pytest
 from _synthetic_run import LEVEL_NAMES, make_synthetic_run
 
 from uvms_wbc.exceptions import UvmsWbcError
+from uvms_wbc.replay_cli import add_replay_parser
 from uvms_wbc.sim.recorder import RunFileError, RunRecorder
 from uvms_wbc.viz import build_replay, frame_rows, load_replay_run, serve_replay, stack_state, write_replay_html
 from uvms_wbc.viz.overlay import DATA_ID
-from uvms_wbc.viz.replay_cli import add_replay_parser
 from uvms_wbc.viz.screenshot import dump_dom, find_chromium, replay_url, screenshot
 
 DURATION, DT = 6.0, 0.01
@@ -193,7 +193,7 @@ def test_the_legend_names_the_colours_the_paths_are_drawn_in(html, run_dir):
 
 def test_the_frame_rate_and_the_file_size_are_bounded(run_dir, monkeypatch):
     import uvms_wbc.viz.replay as replay_module
-    from uvms_wbc.viz import replay_cli
+    from uvms_wbc import replay_cli
 
     assert replay_cli.MAX_FPS == replay_module.MAX_FPS
     with pytest.raises(UvmsWbcError, match="fps must be in"):

@@ -212,8 +212,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     from uvms_wbc.bench.cli import add_bench_parser
     from uvms_wbc.examples_cli import add_examples_parser
+    from uvms_wbc.replay_cli import add_plot_parser, add_replay_parser
     from uvms_wbc.sweep_cli import add_sweep_parser
-    from uvms_wbc.viz.replay_cli import add_plot_parser, add_replay_parser
 
     add_sweep_parser(sub)
     add_replay_parser(sub)
