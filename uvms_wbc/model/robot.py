@@ -190,6 +190,12 @@ class UVMS:
                                  "the velocity is far beyond anything physical")
         return M, n
 
+    def dynamics_unchecked(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(M, n)`` as :meth:`dynamics` gives them, without its checks of ``q``, ``v`` and the result: for a
+        caller whose states are float vectors of the right length already (an integrator's stages). Leaves
+        ``self.data`` ready for :meth:`frame_state`."""
+        return self._dynamics(q, v)
+
     def _dynamics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Unchecked ``(M, n)``. Leaves ``self.data`` with the joint placements and Jacobians at ``q``, so
         :meth:`frame_state` can follow at no extra kinematics cost."""

@@ -106,7 +106,7 @@ class Plant:
         robot = self.robot
 
         def accel(q, v):
-            M, n = robot._dynamics(q, v)
+            M, n = robot.dynamics_unchecked(q, v)
             f = external(robot, v)
             return np.linalg.solve(M, tau - n + robot.frame_state(robot.ee_frame_id)[1].T @ f)
 

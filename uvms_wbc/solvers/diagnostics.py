@@ -59,6 +59,7 @@ class Diagnostics:
             least-squares sense (a strict solver checks its top level: a lower level left with a residual
             is the priority order at work, not an infeasible stack); ``()`` when the stack is feasible.
         levels: per-level :class:`LevelReport` (computed on first access).
+        statuses: each level's solve status, highest first (read without building the reports).
     """
 
     __slots__ = (
@@ -138,6 +139,12 @@ class Diagnostics:
     def names(self) -> tuple[str, ...]:
         """Level names, highest priority first."""
         return tuple(lev.name for lev in self._levels)
+
+    @property
+    def statuses(self) -> tuple[str, ...]:
+        """Each level's solve status as the solver gave it, highest priority first (without building the
+        per-level reports of :attr:`levels`)."""
+        return self._statuses
 
     def as_dict(self) -> dict[str, object]:
         """A plain-data copy (for logs and JSON)."""
