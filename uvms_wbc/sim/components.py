@@ -1,0 +1,175 @@
+"""What a run is made of, built from its scenario in one place (:func:`build_components`): the robot and the
+controller's perturbed copy of it, the paper's set-up when a task needs it (camera, target, wall, force
+sensor), the tasks, the whole-body and velocity controllers, the plant, and the few scenario values the loop,
+the record and the metrics need (rates, the stack's events, the disturbance, the contact change).
+
+Only this module reads the scenario's sections: the rest of the simulator reads :class:`RunComponents`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from uvms_wbc.contact import ContactChange
+from uvms_wbc.control import VelocityController, perturbed_model
+from uvms_wbc.control.modes import mode as as_mode
+from uvms_wbc.control.whole_body import ACTUATION, WholeBodyController
+from uvms_wbc.exceptions import ParameterError, UvmsWbcError
+from uvms_wbc.force_sensor import ForceSensor
+from uvms_wbc.model import UVMS, load_uvms
+from uvms_wbc.observation import KinematicObservation, KinematicObserver
+from uvms_wbc.scene import Scene
+from uvms_wbc.sim.plant import Plant
+from uvms_wbc.sim.scenario import Event, Scenario
+from uvms_wbc.tasks import Task, TaskContext
+
+#: the reference force [N] the sensor's SNR refers to when no force task sets one (the paper's f*)
+DEFAULT_SNR_REFERENCE = 10.0
+
+
+@dataclass(frozen=True)
+class RunComponents:
+    """The wired parts of one run and the scenario values they are run with.
+
+    Identity: ``name``, ``controller`` (``owbc``, ``hwbc`` or ``cwbc``), ``seed``, ``duration`` [s],
+    ``source_text`` (the scenario file's text) and ``overrides`` (dotted key, value). Rates: ``dt`` [s], the
+    plant step, and the plant steps per control, stack and record step. ``contact_change`` is ``None``
+    without the paper's set-up (there is no wall to change)."""
+
+    name: str
+    controller: str
+    seed: int
+    duration: float
+    source_text: str
+    overrides: tuple[tuple[str, object], ...]
+    robot: UVMS
+    model: UVMS                             # the controller's model: the robot with the model error
+    scene: Scene | None
+    observer: KinematicObserver
+    tasks: dict[str, Task]
+    force_task: str | None                  # the first normal-force task, by name
+    force_ref: float                        # its reference f* [N] (NaN without one)
+    sensor: ForceSensor | None
+    wbc: WholeBodyController
+    level_names: list[str]                  # the record's per-level columns: the actuation level, every task
+    velocity: VelocityController
+    plant: Plant
+    dt: float
+    every_control: int
+    every_stack: int
+    every_record: int
+    initial_stack: tuple[str, ...]
+    events: tuple[Event, ...]
+    disturbance: tuple[float, float]        # f_d's amplitude A [N] and angular frequency w [rad/s]
+    contact_change: ContactChange | None
+
+    def observe(self, q: np.ndarray, v: np.ndarray, force: float | None = None) -> KinematicObservation:
+        """The observation the tasks read at ``(q, v)``: kinematic, or the paper's vision/force one (with the
+        measured normal force ``force`` [N]) when the set-up exists."""
+        base = self.observer.observe(q, v)
+        return base if self.scene is None else self.scene.extend(base, force)
+
+
+def load_robot(scenario: Scenario) -> UVMS:
+    """The scenario's robot: ``[model]`` urdf and params (the paper's UVMS when none is given)."""
+    return load_uvms(scenario.model.urdf, scenario.model.params)
+
+
+def build_tasks(scenario: Scenario, robot: UVMS, scene: Callable[[], Scene | None] | None = None
+                ) -> dict[str, Task]:
+    """The tasks the scenario's stack uses, by name, made by their registered classes from their keys. ``scene``
+    (the paper's set-up) is a function that returns it, called only if a task needs it."""
+    context = TaskContext(robot, scene if scene is not None else (lambda: None))
+    where = _where(scenario)
+    out = {}
+    for spec in scenario.used_tasks:
+        try:
+            out[spec.name] = spec.cls.build(context, name=spec.name, gain=spec.gain, max_rate=spec.max_rate,
+                                            **spec.values)
+        except UvmsWbcError as exc:
+            raise ParameterError(f"{where}.tasks '{spec.name}' ({spec.type}): {exc}") from exc
+    return out
+
+
+def build_components(scenario: Scenario, controller: str | None = None, seed: int | None = None,
+                     duration: float | None = None, *, robot: UVMS | None = None) -> RunComponents:
+    """Every part of a run of ``scenario``: ``controller``, ``seed`` and ``duration`` [s] override the
+    scenario's; ``robot`` the UVMS to simulate (default: the scenario's ``[model]``)."""
+    sc = scenario
+    mode = as_mode(controller or sc.controller).value
+    seed = sc.seed if seed is None else int(seed)
+    duration = sc.duration if duration is None else float(duration)
+    robot = robot if robot is not None else load_robot(sc)
+    model = perturbed_model(robot, sc.plant.model_error, seed=seed)
+    scene = _make_scene(sc, robot) if sc.needs_vision else None
+    rates = sc.rates
+    dt = 1.0 / rates.plant
+    every_control = round(rates.plant / rates.control)
+    tasks = build_tasks(sc, robot, lambda: scene)
+    force_task = next((t.name for t in sc.used_tasks if t.type == "normal_force"), None)
+    force_ref = float(sc.task(force_task).values["force"]) if force_task else float("nan")
+    sensor = None
+    if scene is not None:
+        reference = force_ref if force_task else DEFAULT_SNR_REFERENCE
+        sensor = ForceSensor(snr_db=sc.plant.snr_db, reference_force=reference, seed=seed + 1,
+                             cutoff_hz=sc.plant.force_filter_hz or None, dt=every_control * dt)
+    wbc = _whole_body(sc, robot, tasks, mode)
+    vc = sc.velocity_controller
+    model_rate = vc.model_rate if vc.model_rate is not None else rates.control
+    velocity = VelocityController(model, omega=vc.omega, omega_joints=vc.omega_joints,
+                                  model_every=round(rates.control / model_rate))
+    observer = KinematicObserver(robot)
+    q0 = scene.initial_configuration() if scene is not None else _initial_configuration(sc, robot)
+    thrusters = robot.thrusters
+    lag = sc.plant.thruster_lag
+    if lag is None:
+        lag = thrusters.layout.time_constant if thrusters is not None else 0.0
+    plant = Plant(robot, q0, np.zeros(robot.nv), rates.integrator, thruster_lag=lag)
+    A, w = sc.plant.disturbance
+    return RunComponents(
+        name=sc.name, controller=mode, seed=seed, duration=duration, source_text=sc.source_text,
+        overrides=tuple(sc.overrides), robot=robot, model=model, scene=scene, observer=observer, tasks=tasks,
+        force_task=force_task, force_ref=force_ref, sensor=sensor, wbc=wbc,
+        level_names=([ACTUATION] if wbc.has_actuation_level else []) + list(tasks), velocity=velocity,
+        plant=plant, dt=dt, every_control=every_control, every_stack=round(rates.plant / rates.stack),
+        every_record=round(rates.plant / rates.record), initial_stack=tuple(sc.stack.initial),
+        events=tuple(sc.stack.events), disturbance=(float(A), float(w)),
+        contact_change=sc.contact_change if scene is not None else None)
+
+
+def _whole_body(sc: Scenario, robot: UVMS, tasks: Mapping[str, Task], mode: str) -> WholeBodyController:
+    """The stack's solver: the scenario's initial stack, weights and settings, the robot's velocity bounds, and
+    a top level on the directions the thrusters cannot push (when there are any)."""
+    b, thrusters = robot.bounds, robot.thrusters
+    return WholeBodyController(tasks, sc.stack.initial, mode, n=robot.nv,
+                               bounds=(b.velocity_lower, b.velocity_upper), weights=sc.weights,
+                               transition_duration=sc.stack.transition_duration,
+                               activation=sc.stack.activation, velocity_cost=sc.stack.velocity_cost,
+                               actuation=thrusters.unactuated_basis if thrusters is not None else None,
+                               damping=sc.stack.solver_damping)
+
+
+def _make_scene(sc: Scenario, robot: UVMS) -> Scene:
+    """The paper's set-up for this robot: its vision file, and the start seeing ``[initial]``'s features."""
+    ini = sc.initial
+    joints = ini.joints if ini.joints is not None else np.zeros(robot.n_joints)
+    return Scene.default(robot, vision=sc.model.vision, initial_features=ini.features, initial_joints=joints)
+
+
+def _initial_configuration(sc: Scenario, robot: UVMS) -> np.ndarray:
+    """``[initial]``'s configuration (nq,) without the paper's set-up: position [m], roll-pitch-yaw [rad],
+    joints [rad]."""
+    ini = sc.initial
+    joints = ini.joints if ini.joints is not None else np.zeros(robot.n_joints)
+    if joints.size != robot.n_joints:
+        raise ParameterError(f"{_where(sc)}.initial.joints: {joints.size} angles for a robot with "
+                             f"{robot.n_joints} joints")
+    return robot.configuration(position=ini.position, rpy=ini.rpy, joints=joints)
+
+
+def _where(sc: Scenario) -> str:
+    """The scenario's file name (or its name) for error messages."""
+    return sc.source.name if sc.source else sc.name
