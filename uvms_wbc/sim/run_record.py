@@ -1,0 +1,243 @@
+"""What a run records: the channels of its rows (:func:`channels`), the run file's attributes
+(:func:`run_attributes`), and :class:`RunRecord`, which keeps every row of the run in memory (the result's
+arrays, the metrics) and writes them to the run file (``run.h5``, :class:`~uvms_wbc.sim.recorder.RunRecorder`)
+a flush's worth at a time.
+
+One row per record step: the plant's state and inputs from the compiled loop (:class:`RowBlock`, the rows of
+one stretch between two stack steps), the stack's reference and the whole-body solve's per-level results, the
+end-effector pose and, with the paper's set-up, the features, the force and their references.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from uvms_wbc import _sim
+from uvms_wbc._version import __version__
+from uvms_wbc.control.whole_body import WholeBodyOutput
+from uvms_wbc.observation import KinematicObservation
+from uvms_wbc.sim.components import RunComponents
+from uvms_wbc.sim.recorder import RunFileWriteError, RunRecorder
+from uvms_wbc.sim.references import References
+from uvms_wbc.small_arrays import norm
+from uvms_wbc.tasks import Task
+
+#: the stack's phases, as the ``phase`` channel numbers them
+PHASES = ("steady", "insert", "remove", "swap", "direct")
+#: the ``level_status`` channel's codes (-1: the level is not in the stack)
+STATUS = {"solved": 0, "inaccurate": 1, "fallback": 2}
+
+
+def channels(components: RunComponents) -> dict[str, tuple[tuple[int, ...], str]]:
+    """The run's channels: name -> (shape of one row, dtype)."""
+    r, L = components.robot, len(components.level_names)
+    f8 = "f8"
+    count = r.thrusters.count if r.thrusters is not None else 0
+    out = {
+        "t": ((), f8), "q": ((r.nq,), f8), "v": ((r.nv,), f8), "zeta_ref": ((r.nv,), f8),
+        "tau": ((r.nv,), f8), "thrust": ((count,), f8), "alpha": ((), f8),
+        "quat_ee": ((4,), f8), "p_ee": ((3,), f8), "level_residual": ((L,), f8), "level_status": ((L,), "i1"),
+        "level_position": ((L,), "i1"), "phase": ((), "i1"),
+    }
+    if components.scene is not None:
+        out.update({"s": ((3,), f8), "s_ref": ((3,), f8), "force_true": ((), f8), "force_measured": ((), f8),
+                    "force_raw": ((), f8), "force_ref": ((), f8), "quat_ee_ref": ((4,), f8), "p_tool": ((3,), f8),
+                    "p_tool_ref": ((3,), f8)})
+    return out
+
+
+def run_attributes(components: RunComponents) -> dict[str, Any]:
+    """The run file's attributes: the scenario (its text, name, overrides), controller, seed, package version,
+    time steps [s], duration [s], level and phase names, the robot (URDF text, frames) and, with the paper's
+    set-up, the target points, the wall and the camera (intrinsics [px], mount in E)."""
+    c, scene, robot = components, components.scene, components.robot
+    out = {
+        "scenario": c.source_text, "scenario_name": c.name, "controller": c.controller, "seed": c.seed,
+        "overrides": dict(c.overrides),
+        "version": __version__, "dt_plant": c.dt, "dt_record": c.every_record * c.dt,
+        "duration": c.duration, "level_names": c.level_names, "phase_names": list(PHASES),
+        "urdf": robot.urdf_text, "ee_frame": robot.ee_frame, "world_frame": robot.params.world_frame,
+    }
+    if robot.tool_frame is not None:
+        out["tool_frame"] = robot.tool_frame
+    if scene is not None:
+        cam = scene.camera
+        R = pin.Quaternion(scene.mount.R_E_C)
+        out.update({
+            "target_points_I": scene.target.points_I, "wall_point_I": scene.contact.point_I,
+            "wall_normal_I": scene.contact.normal_I,
+            "camera": {"fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy, "width": cam.width,
+                       "height": cam.height},
+            "camera_l_c_E": scene.mount.l_c_E, "camera_quaternion_E_C": [R.w, R.x, R.y, R.z],
+        })
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class RowBlock:
+    """The rows of one stretch between two stack steps: row ``i`` is plant step ``steps[i]``, with the plant's
+    state and inputs there, and every row shares the stack's output of the stretch (``zeta_ref`` (nv,), the
+    whole-body output, and ``obs``, the observation at plant step ``stack_step``, reused for that row)."""
+
+    steps: Sequence[int]
+    q: np.ndarray                   # (rows, nq)
+    v: np.ndarray                   # (rows, nv)
+    tau: np.ndarray                 # (rows, nv) generalized forces [N, N m]
+    thrust: np.ndarray              # (rows, thrusters) [N]
+    force_true: np.ndarray          # (rows,) true normal contact force [N]
+    force_measured: np.ndarray      # (rows,) the sensor's reading, filtered [N]
+    force_raw: np.ndarray           # (rows,) before its filter [N]
+    zeta_ref: np.ndarray
+    wbc_out: WholeBodyOutput | None
+    obs: KinematicObservation | None = None
+    stack_step: int = -1
+
+    @classmethod
+    def from_inner_loop(cls, block: Mapping[str, Any], zeta_ref: np.ndarray, wbc_out: WholeBodyOutput | None,
+                        obs: KinematicObservation | None, stack_step: int) -> RowBlock:
+        """The rows of a block of the compiled loop (:meth:`uvms_wbc._sim.InnerLoop.advance`)."""
+        return cls(block["steps"], block["q"], block["v"], block["tau"], block["thrust"], block["force_true"],
+                   block["force_measured"], block["force_raw"], zeta_ref, wbc_out, obs, stack_step)
+
+
+class RunRecord:
+    """Every row of one run of ``steps`` plant steps, by channel, and, with ``path``, its run file (written as
+    the rows come, a flush's worth at a time). ``references``: where the set-up's reference rows come from."""
+
+    def __init__(self, components: RunComponents, steps: int, path: Path | None = None,
+                 references: References | None = None):
+        c = self._components = components
+        layout = channels(c)
+        self.recorder = RunRecorder(path, layout, run_attributes(c)) if path is not None else None
+        rows = -(-steps // c.every_record)
+        self._rows: dict[str, np.ndarray] = {name: np.empty((rows, *shape), dtype)
+                                             for name, (shape, dtype) in layout.items()}
+        self._count = 0
+        self._written = 0                               # how many of them are in the run file
+        self._errors: list[dict[str, float]] = []       # each row's task error norms, by task
+        self._references = references if references is not None else References(c.tasks, c.scene)
+        self._level_index = {name: i for i, name in enumerate(c.level_names)}
+        # the tasks whose error norm the record keeps (every equality task but the force task), by name
+        self._recorded_errors: tuple[tuple[str, Task], ...] = tuple(
+            (name, task) for name, task in c.tasks.items()
+            if type(task).compute_error is not Task.compute_error and name != c.force_task)
+
+    @property
+    def count(self) -> int:
+        """How many rows are recorded."""
+        return self._count
+
+    @property
+    def errors(self) -> list[dict[str, float]]:
+        """Each row's task error norms by task (every equality task but the force task), in their units."""
+        return self._errors
+
+    def column(self, name: str) -> np.ndarray:
+        """The recorded rows of channel ``name`` (a view: the rows so far)."""
+        return self._rows[name][: self._count]
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The rows recorded so far, by channel (copies: they outlive the record)."""
+        return {name: rows[: self._count].copy() for name, rows in self._rows.items()}
+
+    def add(self, block: RowBlock) -> None:
+        """The block's rows; each goes to the run file (if any) a flush's worth at a time."""
+        dt = self._components.dt
+        for i, kr in enumerate(block.steps):
+            self._add_row(block, i, int(kr) * dt)
+
+    def _add_row(self, block: RowBlock, i: int, t: float) -> None:
+        """Row ``i`` of ``block``, at ``t`` [s]; the block's observation is reused for the row of its stack
+        step (its kinematics are this row's), the others observe again."""
+        c, rows, k = self._components, self._rows, self._count
+        q, v, f_meas = block.q[i], block.v[i], float(block.force_measured[i])
+        wbc_out, zeta_ref = block.wbc_out, block.zeta_ref
+        obs = block.obs if block.steps[i] == block.stack_step else None
+        if obs is None:
+            obs = c.observe(q, v, f_meas)
+        ee = obs.T_I_E
+        quat = pin.Quaternion(ee.rotation)
+        residual, status, position = rows["level_residual"][k], rows["level_status"][k], rows["level_position"][k]
+        residual.fill(np.nan)
+        status.fill(-1)
+        position.fill(-1)
+        if wbc_out is not None:
+            level_rows(self._level_index, wbc_out, zeta_ref, residual, status, position)
+        # the task errors the levels of this step were built from (Task.error keeps them), else computed now
+        errors = {name: norm(task.error(obs, t)) for name, task in self._recorded_errors}
+        row = dict(t=t, q=q, v=v, zeta_ref=zeta_ref, tau=block.tau[i], thrust=block.thrust[i],
+                   alpha=wbc_out.alpha if wbc_out is not None else np.nan, quat_ee=[quat.w, quat.x, quat.y, quat.z],
+                   p_ee=ee.translation,
+                   phase=PHASES.index(wbc_out.phase) if wbc_out is not None and wbc_out.phase in PHASES else 0)
+        if c.scene is not None:
+            refs = self._references
+            s_ref = refs.features(t)
+            quat_ref = refs.ee_quaternion(t)
+            row.update(s=obs.s, s_ref=s_ref, force_true=float(block.force_true[i]), force_measured=f_meas,
+                       force_raw=float(block.force_raw[i]), force_ref=c.force_ref,
+                       quat_ee_ref=quat_ref, p_tool=obs.position(c.robot.tool_frame_id),
+                       p_tool_ref=refs.tool(s_ref, quat_ref))
+        for name, value in row.items():
+            rows[name][k] = value           # copied in (q, v, ... are views of the compiled loop's block)
+        self._errors.append(errors)
+        self._count = k + 1
+        recorder = self.recorder
+        if recorder is not None and self._count - self._written >= recorder.flush_every:
+            self.write()
+
+    def write(self) -> None:
+        """The rows recorded since the last write, to the run file (and to disk); nothing without one."""
+        start, stop = self._written, self._count
+        self._written = stop
+        if self.recorder is not None and stop > start:
+            self.recorder.append_rows({name: rows[start:stop] for name, rows in self._rows.items()})
+
+    def close(self, events: list[dict], complete: bool, reason: str) -> None:
+        """The rows not yet written, the events and the run's end, to the run file; then it is closed (a write
+        that fails now marks the run incomplete with that failure as its reason, as
+        :meth:`~uvms_wbc.sim.recorder.RunRecorder.close` says). Nothing without a run file."""
+        recorder = self.recorder
+        if recorder is None:
+            return
+        if recorder.failure is None:
+            with contextlib.suppress(RunFileWriteError):
+                self.write()
+        recorder.set_attr("events", events)
+        recorder.close(complete, reason)
+
+
+def level_rows(index: Mapping[str, int], wbc_out: WholeBodyOutput, zeta_ref: np.ndarray, residual: np.ndarray,
+               status: np.ndarray, position: np.ndarray) -> None:
+    """The per-level channels of one row (``index``: each level's column, by name): every active level's
+    residual ``||w||``, ``w = J zeta_ref - clip(J zeta_ref, lower, upper)`` (compiled:
+    :func:`uvms_wbc._sim.level_residuals`), solve status and place in the stack."""
+    active = [(j, name) for j, name in enumerate(wbc_out.active) if name in index]
+    if not active:
+        return
+    diagnostics = wbc_out.diagnostics
+    fallback = bool(getattr(diagnostics, "fallback", False))
+    statuses = {} if fallback else level_statuses(diagnostics)
+    levels = wbc_out.levels
+    norms = _sim.level_residuals([levels[name] for _, name in active], zeta_ref).tolist()
+    for (j, name), r in zip(active, norms, strict=True):
+        i = index[name]
+        residual[i] = r
+        position[i] = j
+        status[i] = STATUS["fallback"] if fallback else STATUS.get(statuses.get(name, "solved"), 0)
+
+
+def level_statuses(diagnostics: Any) -> dict[str, str]:
+    """Each level's solve status by name. The cascade's diagnostics hold them beside the level names
+    (:attr:`~uvms_wbc.solvers.Diagnostics.statuses`); reading them there spares the per-level reports, which
+    compute every residual again (the record has its own). Diagnostics of another kind: their reports."""
+    names, statuses = getattr(diagnostics, "names", None), getattr(diagnostics, "statuses", None)
+    if names is None or statuses is None:
+        return {r.name: r.status for r in diagnostics.levels} if diagnostics is not None else {}
+    return {name: statuses[i] if i < len(statuses) else "" for i, name in enumerate(names)}
