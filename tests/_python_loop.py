@@ -5,16 +5,17 @@ Python force sensor. ``OracleSimulation`` is a :class:`~uvms_wbc.sim.simulator.S
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 from _python_plant import PythonPlant
 from _python_velocity_controller import PythonVelocityController
 
-from uvms_wbc import strict_json
 from uvms_wbc.exceptions import UvmsWbcError
 from uvms_wbc.sim.disturbance import paper_disturbance
-from uvms_wbc.sim.recorder import RunRecorder
+from uvms_wbc.sim.run_record import RowBlock, RunRecord
+from uvms_wbc.sim.schedule import Schedule
 from uvms_wbc.sim.simulator import RunResult, Simulation, SimulationError, _progress
 
 
@@ -31,48 +32,43 @@ class OracleSimulation(Simulation):
         super().__init__(*args, **kwargs)
         self._zeta_replay = zeta_replay
         p, vc = self.plant, self.scenario.velocity_controller
-        self.plant = PythonPlant(self.robot, p.q, p.v, p.method, thruster_lag=p.thruster_lag)
-        self.velocity = PythonVelocityController(self.model, omega=vc.omega, omega_joints=vc.omega_joints,
-                                                 model_every=self.velocity.model_every)
+        self.components = replace(
+            self.components, plant=PythonPlant(self.robot, p.q, p.v, p.method, thruster_lag=p.thruster_lag),
+            velocity=PythonVelocityController(self.model, omega=vc.omega, omega_joints=vc.omega_joints,
+                                              model_every=self.velocity.model_every))
 
     def run(self, out_dir: str | Path | None = None, progress: bool = False) -> RunResult:
         """Run; with ``out_dir``, write ``run.h5`` and ``metrics.json`` there (incrementally). The result holds
         every recorded channel as arrays either way."""
-        sc, scene, plant, robot = self.scenario, self.scene, self.plant, self.robot
+        c, scene, plant, robot = self.components, self.scene, self.plant, self.robot
         steps = round(self.duration / self.dt)
         out = Path(out_dir) if out_dir is not None else None
-        recorder = RunRecorder(out / "run.h5", self._channels(), self._attrs()) if out else None
-        self._start_rows(steps)
-        events: list[dict] = []
-        pending = list(sc.stack.events)
-        changed = sc.contact_change is None or scene is None
-        t_insert = 0.0 if self._force_task in sc.stack.initial else float("nan")
+        record = RunRecord(c, steps, out / "run.h5" if out else None)
+        schedule = Schedule(c)
+        change = c.contact_change
+        changed = change is None
         zeta_ref = np.zeros(robot.nv)
         f_meas = f_true = 0.0
-        wbc_out = None
+        wbc_out = obs = None
         ctrl = None
-        A, w = sc.plant.disturbance
-        bar = _progress(steps, f"{sc.name}/{self.controller}") if progress else None
+        A, w = c.disturbance
+        bar = _progress(steps, f"{c.name}/{self.controller}") if progress else None
         wall_start = time.perf_counter()
         reason, complete = "finished", True
         try:
             for k in range(steps):
                 t = k * self.dt
                 q, v = plant.q, plant.v
-                if not changed and t >= sc.contact_change.time:
-                    c = sc.contact_change
-                    c.apply(scene.contact)
-                    events.append({"t": t, "what": f"contact change: x_e = {c.x_e} m, k_e = {c.stiffness} N/m"})
+                if not changed and t >= change.time:
+                    schedule.contact_changed(k)
                     changed = True
                 if scene is not None and k % self.every_control == 0:
                     f_true = scene.contact_force(q, v)
                     f_meas = float(self.sensor.measure(f_true))
-                fresh = None                      # this step's observation, if the stack ran
+                stack_step = -1                   # this step, if the stack ran (its observation is reused)
                 if k % self.every_stack == 0:
-                    obs, wbc_out, zeta_ref, force_added = self._stack_step(t, q, v, f_meas, pending, events)
-                    if force_added and np.isnan(t_insert):
-                        t_insert = t
-                    fresh = obs
+                    obs, wbc_out, zeta_ref = self._stack_step(t, q, v, f_meas, schedule)
+                    stack_step = k
                     if self._zeta_replay is not None:
                         zeta_ref = np.array(self._zeta_replay[k // self.every_stack])
                 if k % self.every_control == 0:
@@ -80,8 +76,10 @@ class OracleSimulation(Simulation):
                     ctrl = self.velocity.step(q, v, zeta_ref, self.every_control * self.dt)
                     self.timing["controller"] += time.perf_counter() - t0
                 if k % self.every_record == 0:
-                    self._record(recorder, t, q, v, zeta_ref, ctrl.tau, ctrl.thrust, f_true, f_meas,
-                                 self.sensor.raw if self.sensor is not None else np.nan, wbc_out, fresh)
+                    f_raw = self.sensor.raw if self.sensor is not None else np.nan
+                    record.add(RowBlock([k], q[None], v[None], ctrl.tau[None], ctrl.thrust[None],
+                                        np.array([f_true]), np.array([f_meas]), np.array([f_raw]), zeta_ref,
+                                        wbc_out, obs, stack_step))
                 t0 = time.perf_counter()
                 f_d = paper_disturbance(t, A, w)
                 if scene is not None:
@@ -90,7 +88,10 @@ class OracleSimulation(Simulation):
                 else:
                     plant.step(ctrl.tau, lambda robot, vv, f_d=f_d: f_d, self.dt)
                 self.timing["integration"] += time.perf_counter() - t0
-                self._check(t + self.dt, full=(k + 1) % self.every_stack == 0)
+                if (k + 1) % self.every_stack == 0:     # the bounds at the stack rate, divergence every step
+                    self._check(t + self.dt)
+                elif not (np.isfinite(plant.q).all() and np.isfinite(plant.v).all()):
+                    raise SimulationError(f"t = {t + self.dt:.3f} s: the state is not finite (diverged)")
                 if bar is not None and k % 100 == 0:
                     bar.update(min(100, steps - k))
         except UvmsWbcError as exc:     # a named failure: stop, keep the rows, say why
@@ -105,12 +106,6 @@ class OracleSimulation(Simulation):
         finally:
             if bar is not None:
                 bar.close()
-            wall = time.perf_counter() - wall_start
-            metrics = self._metrics(t_insert, wall, events, complete, reason)
-            if recorder is not None:
-                self._close_run_file(recorder, events, complete, reason)
-                (out / "metrics.json").write_text(strict_json.dumps(metrics, indent=2))
-            self.metrics = metrics
-            self.arrays = self._recorded_arrays()
-        return RunResult(out, metrics, complete, reason, self.arrays)
+            self._finish(record, schedule, out, complete, reason, time.perf_counter() - wall_start)
+        return RunResult(out, self.metrics, complete, reason, self.arrays)
 

@@ -66,7 +66,7 @@ def test_a_closed_loop_run_observes_as_the_numpy_code_would(scene):
     sim = Simulation(load_scenario("moving-contact"), controller="cwbc", duration=1.0)
     run = sim.run()
     for q, v, f in zip(run.arrays["q"][::7], run.arrays["v"][::7], run.arrays["force_measured"][::7], strict=True):
-        base = sim._observer.observe(q, v)
+        base = sim.components.observer.observe(q, v)
         _agree(sim.scene.extend(base, float(f)), python_extend(sim.scene, base, float(f)))
 
 

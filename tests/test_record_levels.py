@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from uvms_wbc.sim.simulator import STATUS, Simulation
+from uvms_wbc.sim.run_record import STATUS, level_rows
 from uvms_wbc.solvers import Level
 
 
@@ -23,16 +23,16 @@ def _levels(rng, n):
 def test_each_levels_residual_is_its_own_rows_slack_and_unlisted_levels_stay_empty():
     rng = np.random.default_rng(11)
     names = ("a", "b", "c", "d", "e", "f")
-    stub = SimpleNamespace(_level_index={name: i for i, name in enumerate(names)})
+    index = {name: i for i, name in enumerate(names)}
     for trial in range(50):
         n = int(rng.integers(1, 40))
         levels = _levels(rng, n)
         active = tuple(rng.permutation(list(levels))[: int(rng.integers(1, 6))])
         zeta = np.round(rng.normal(size=n), 10)
-        diagnostics = SimpleNamespace(names=active, _statuses=("solved", "inaccurate") * 3, fallback=False)
+        diagnostics = SimpleNamespace(names=active, statuses=("solved", "inaccurate") * 3, fallback=False)
         out = SimpleNamespace(active=active, levels=levels, diagnostics=diagnostics)
         residual, status, position = np.full(6, np.nan), np.full(6, -1, np.int8), np.full(6, -1, np.int8)
-        Simulation._level_rows(stub, out, zeta, residual, status, position)
+        level_rows(index, out, zeta, residual, status, position)
         for i, name in enumerate(names):
             if name not in active:
                 assert np.isnan(residual[i]) and status[i] == -1 and position[i] == -1
@@ -51,12 +51,11 @@ def test_each_levels_residual_is_its_own_rows_slack_and_unlisted_levels_stay_emp
 def test_a_fallback_marks_every_active_level():
     rng = np.random.default_rng(2)
     levels = _levels(rng, 7)
-    stub = SimpleNamespace(_level_index={"a": 0, "b": 1})
     out = SimpleNamespace(active=("b", "a"), levels=levels,
-                          diagnostics=SimpleNamespace(names=("b", "a"), _statuses=("solved", "solved"),
+                          diagnostics=SimpleNamespace(names=("b", "a"), statuses=("solved", "solved"),
                                                       fallback=True))
     residual, status, position = np.full(2, np.nan), np.full(2, -1, np.int8), np.full(2, -1, np.int8)
-    Simulation._level_rows(stub, out, np.zeros(7), residual, status, position)
+    level_rows({"a": 0, "b": 1}, out, np.zeros(7), residual, status, position)
     assert status.tolist() == [STATUS["fallback"]] * 2 and position.tolist() == [1, 0]
     assert np.all(residual >= 0.0)
 

@@ -10,7 +10,7 @@ from uvms_wbc.control.whole_body import WholeBodyController
 from uvms_wbc.exceptions import NonFiniteError, QuaternionNormError, ShapeError
 from uvms_wbc.observation import KinematicObserver
 from uvms_wbc.scene import Scene
-from uvms_wbc.sim.simulator import _level_statuses
+from uvms_wbc.sim.run_record import level_statuses
 from uvms_wbc.small_arrays import norm
 from uvms_wbc.solvers import BoundsOrderError, HierarchicalSolver, Level
 from uvms_wbc.tasks import PostureTask, TangentialMomentsTask
@@ -221,13 +221,14 @@ def test_level_statuses_are_those_of_the_per_level_reports():
               Level(rng.normal(size=(3, 5)), -np.ones(3), np.ones(3), "b"),
               Level.equality(rng.normal(size=(4, 5)), rng.normal(size=4), "c")]
     d = HierarchicalSolver(5).solve(levels).diagnostics
-    assert _level_statuses(d) == {r.name: r.status for r in d.levels}
-    assert _level_statuses(None) == {}
+    assert level_statuses(d) == {r.name: r.status for r in d.levels}
+    assert d.statuses == tuple(r.status for r in d.levels)
+    assert level_statuses(None) == {}
 
     class Reports:                                    # diagnostics of another kind: read from their reports
         levels = d.levels
 
-    assert _level_statuses(Reports()) == {r.name: r.status for r in d.levels}
+    assert level_statuses(Reports()) == {r.name: r.status for r in d.levels}
 
 
 def test_norm_is_numpys_to_the_last_bit():
