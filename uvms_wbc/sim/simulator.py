@@ -72,11 +72,6 @@ class RunResult:
     stop_reason: str
     arrays: dict[str, np.ndarray] = field(default_factory=dict)
 
-    @property
-    def data(self) -> dict[str, np.ndarray]:
-        """The recorded channels by name (the same dict as :attr:`arrays`)."""
-        return self.arrays
-
 
 def _wired(name: str, doc: str) -> property:
     """A read-only attribute of :class:`Simulation` that is its components' ``name``."""
