@@ -29,7 +29,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import h5py
 import numpy as np
 
 from uvms_wbc.exceptions import UvmsWbcError
@@ -62,6 +61,8 @@ class RunRecorder:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.failure: str | None = None
+        import h5py  # here, not at import: h5py costs ~0.2 s, and a run without a file never needs it
+
         try:
             self._file = h5py.File(self.path, "w")
         except BlockingIOError:
@@ -253,6 +254,8 @@ def load_run(path: str | Path, require: tuple[str, ...] = ("t",)) -> Run:
         path = path / "run.h5"
     if not path.is_file():
         raise RunFileError(f"run file not found: {path}")
+    import h5py  # as in RunRecorder: only where a file is read
+
     try:
         with h5py.File(path, "r") as f:
             if f.attrs.get("schema") != SCHEMA:
