@@ -1,6 +1,9 @@
 """Test oracle: the plant step in Python, as it was before the compiled plant (uvms_wbc._sim) replaced it.
 
-Kept only to check :class:`uvms_wbc.sim.plant.Plant` against; the text below is the original's.
+Kept only to check :class:`uvms_wbc.sim.plant.Plant` against. ``hold=True`` evaluates ``external`` once per
+step, at the start state, and holds its wrench through the RK4 stages, as the compiled plant does with a Python
+wrench; ``hold=False`` (the original) evaluates it at every stage, as the compiled plant does with its own
+contact. The text below is the original's.
 
 One step of the plant (the true model) on the configuration manifold.
 
@@ -38,8 +41,9 @@ class PythonPlant:
     """
 
     def __init__(self, robot: UVMS, q: np.ndarray, v: np.ndarray, method: str = "semi-implicit-euler",
-                 thruster_lag: float = 0.0):
+                 thruster_lag: float = 0.0, hold: bool = False):
         self.robot = robot
+        self.hold = hold
         self._no_friction = robot.with_options(friction=False)
         self._F = np.concatenate([np.zeros(6), robot.joint_friction if robot.friction_enabled else
                                   np.zeros(robot.n_joints)])
@@ -63,9 +67,14 @@ class PythonPlant:
         if self.method == "rk4":
             robot = self.robot
 
+            held = None
+            if self.hold:
+                robot._dynamics(self.q, self.v)             # the start state's kinematics
+                held = np.asarray(external(robot, self.v), float)
+
             def accel(q, v):
                 M, n = robot._dynamics(q, v)
-                f = external(robot, v)
+                f = held if held is not None else external(robot, v)
                 return np.linalg.solve(M, tau - n + robot.frame_state(robot.ee_frame_id)[1].T @ f)
 
             self.q, self.v = rk4_step(robot.model, self.q, self.v, accel, dt)

@@ -1,6 +1,7 @@
 """The compiled dynamics and plant step (uvms_wbc._sim) against the Python they replaced: M and n equal to
 1e-12 on random states of three robots (and a perturbed controller model), and 2000-step trajectories of the
-plant (contact, disturbance, thruster lag) equal to 1e-12 to the Python step in tests/_python_plant.py."""
+plant (contact, disturbance, thruster lag) equal to 1e-12 to the Python step in tests/_python_plant.py: per RK4
+stage for the compiled contact, held over the step for a Python wrench."""
 
 from pathlib import Path
 
@@ -79,8 +80,9 @@ def test_plant_trajectory_with_contact_and_disturbance_equals_the_python_step(ro
     tip = robot.frame_placement(q0, robot.tool_frame_id).translation
     q0[:3] += (0.005 - c.penetration(tip)) * c.normal_I          # start with the tool 5 mm into the wall
     tau0 = np.random.default_rng(1).normal(size=robot.nv) * np.concatenate([np.full(6, 50.0), np.full(6, 2.0)])
-    oracle = PythonPlant(robot, q0, np.zeros(robot.nv), method, thruster_lag=lag)
-    wrapped = Plant(robot, q0, np.zeros(robot.nv), method, thruster_lag=lag)    # Python `external`
+    per_stage = PythonPlant(robot, q0, np.zeros(robot.nv), method, thruster_lag=lag)
+    held = PythonPlant(robot, q0, np.zeros(robot.nv), method, thruster_lag=lag, hold=True)
+    wrapped = Plant(robot, q0, np.zeros(robot.nv), method, thruster_lag=lag)    # Python `external`, held
     inner = Plant(robot, q0, np.zeros(robot.nv), method, thruster_lag=lag)      # the compiled contact
     inner.core.set_contact(True, c.point_I, c.normal_I, c.stiffness, c.damping)
     steps = (2000 if method == "semi-implicit-euler" else 1000) // (10 if length == "short" else 1)
@@ -91,17 +93,20 @@ def test_plant_trajectory_with_contact_and_disturbance_equals_the_python_step(ro
         def external(r, vv, f_d=f_d):
             return scene.contact_wrench_from_data(r, vv) + f_d
 
-        oracle.step(tau, external, 1e-3)
+        per_stage.step(tau, external, 1e-3)
+        held.step(tau, external, 1e-3)
         wrapped.step(tau, external, 1e-3)
         inner.core.step(tau, f_d, 1e-3)
-        in_contact += scene.contact_force(oracle.q, oracle.v) > 1.0
-        for plant in (wrapped, inner):
+        in_contact += scene.contact_force(per_stage.q, per_stage.v) > 1.0
+        for plant, oracle in ((wrapped, held), (inner, per_stage)):
             np.testing.assert_allclose(plant.q, oracle.q, rtol=0, atol=1e-12)
             np.testing.assert_allclose(plant.v, oracle.v, rtol=0, atol=1e-12)
             np.testing.assert_allclose(plant.tau_v, oracle.tau_v, rtol=0, atol=1e-12)
     assert in_contact > steps // 2           # the contact wrench was exercised
+    if method == "rk4":                      # the two ways of taking the contact are not the same step
+        assert np.abs(held.v - per_stage.v).max() > 1e-8   # far above the 1e-12 agreement
     f = inner.core.contact_force()
-    assert f == pytest.approx(scene.contact_force(oracle.q, oracle.v), rel=1e-12)
+    assert f == pytest.approx(scene.contact_force(per_stage.q, per_stage.v), rel=1e-12)
 
 
 def test_plant_keeps_its_checks(robot):

@@ -150,8 +150,8 @@ def test_both_steps_pass_the_velocity_to_the_acceleration(robot):
 
 @pytest.mark.parametrize("method", ["semi-implicit-euler", "rk4"])
 def test_the_external_wrench_sees_the_robot_at_the_current_state(robot, method):
-    """The plant calls external(robot, v) right after the dynamics at the current configuration: E's frame
-    read from that robot is E at q, and v is the state's velocity (the first stage's, for RK4)."""
+    """The plant calls external(robot, v) once per step, at the state the step starts from (the wrench is held
+    over the step by both methods): E's frame read from that robot is E at q, and v is the state's velocity."""
     q0, v0 = _start(robot)
     seen = []
 
@@ -164,4 +164,8 @@ def test_the_external_wrench_sees_the_robot_at_the_current_state(robot, method):
     p_E, v = seen[0]
     np.testing.assert_allclose(p_E, robot.ee_placement(q0).translation, atol=1e-12)
     np.testing.assert_array_equal(v, v0)
-    assert len(seen) == (4 if method == "rk4" else 1)
+    assert len(seen) == 1
+    q1 = plant.q
+    plant.step(robot.restoring_forces(q0), external, 1e-3)
+    assert len(seen) == 2
+    np.testing.assert_allclose(seen[1][0], robot.ee_placement(q1).translation, atol=1e-12)

@@ -7,9 +7,20 @@ Default method: semi-implicit (symplectic) Euler with the joint friction taken i
 where ``n_0`` is everything in ``n`` but the viscous joint friction ``F qdot``. Friction of up to
 30 N m s on wrist links of ~0.004 kg m^2 makes an explicit step unstable above ~1.2 ms; implicit in ``F``
 it is stable at any step, and the rest of the dynamics is slow enough for 1 kHz. ``"rk4"`` is the classical
-Runge-Kutta step (4 evaluations), for reference runs: compiled too when the simulator drives it (the contact
-and disturbance are the compiled ones), in Python (:func:`uvms_wbc.model.integrators.rk4_step`) when
-:meth:`Plant.step` is given a Python ``external`` function, which it must evaluate at every stage.
+Runge-Kutta step (4 evaluations), for reference runs; its stages start from the step's start configuration
+and move along the stage velocities (``q (+) zeta dt``, Pinocchio's ``integrate``: a Runge-Kutta-Munthe-Kaas
+step truncated at first order in the Lie bracket, local error O(dt^3) in q).
+
+Both methods are the compiled step alone. The generalized forces ``tau`` are held over the step, and so is
+the wrench of a Python ``external`` function given to :meth:`Plant.step`: it is evaluated once, at the state
+the step starts from, and held through the step (a zero-order hold; the semi-implicit step evaluates only that
+state anyway). A run's own contact and disturbance do not pass through ``external``: the simulator sets them in
+the compiled step, which evaluates the contact at every RK4 stage and holds the disturbance over the step, as
+here. For a user's wrench the hold is the one
+approximation: each RK4 stage sees the wrench of the step's start instead of its own, off by about ``dt``
+times the wrench's rate of change (first order in ``dt``, where the rest of the step is fourth): 0.1 N for a
+wrench changing by 100 N/s over a 1 ms step. A wrench that changes much faster within a step belongs in the
+compiled step, or needs a smaller ``dt``.
 
 The state lives in the compiled plant; :attr:`Plant.q` and :attr:`Plant.v` are copies of it.
 """
@@ -23,7 +34,6 @@ import pinocchio as pin
 
 from uvms_wbc import _sim
 from uvms_wbc.exceptions import ParameterError
-from uvms_wbc.model.integrators import rk4_step
 from uvms_wbc.model.robot import UVMS
 from uvms_wbc.sim.compiled import compiled_dynamics
 from uvms_wbc.validation import as_vector
@@ -36,8 +46,9 @@ INTEGRATORS = ("semi-implicit-euler", "rk4")
 class Plant:
     """The true UVMS and its state.
 
-    ``external(robot, v)`` gives the (6,) wrench on E in I; it is called with ``robot``'s joint kinematics at the
-    current configuration, so it can read frames with ``robot.frame_state`` at no extra cost. ``None``: no wrench.
+    ``external(robot, v)`` gives the (6,) wrench on E in I [N, N m], held over the step; it is called once per
+    step with ``robot``'s joint kinematics at the step's start configuration (so it can read frames with
+    ``robot.frame_state`` at no extra cost) and the start velocity ``v``. ``None``: no wrench.
     """
 
     def __init__(self, robot: UVMS, q: np.ndarray, v: np.ndarray, method: str = "semi-implicit-euler",
@@ -83,32 +94,13 @@ class Plant:
         self.core.tau_v = as_vector(value, 6, "tau_v")
 
     def step(self, tau: np.ndarray, external: ExternalWrench | None, dt: float) -> None:
-        """Advance the state by ``dt`` [s] under generalized forces ``tau`` (held over the step); the vehicle
-        part goes through the thrusters' first-order lag when ``thruster_lag`` > 0."""
+        """Advance the state by ``dt`` [s] under generalized forces ``tau`` and the wrench ``external`` gives at the
+        start state, both held over the step; the vehicle part of ``tau`` goes through the thrusters'
+        first-order lag when ``thruster_lag`` > 0."""
         tau = np.asarray(tau, float)
-        if self.method == "rk4" and external is not None:
-            self._python_rk4(tau, external, float(dt))
-            return
         f = np.zeros(6)
         if external is not None:
             r, q = self._no_friction, self.core.q
             pin.computeJointJacobians(r.model, r.data, q)      # what frame_state reads
             f = np.asarray(external(r, self.core.v), float)
         self.core.step(tau, f, float(dt))
-
-    def _python_rk4(self, tau: np.ndarray, external: ExternalWrench, dt: float) -> None:
-        if self.thruster_lag > 0.0:
-            tau_v = self.tau_v + (dt / (self.thruster_lag + dt)) * (tau[:6] - self.tau_v)
-        else:
-            tau_v = tau[:6].copy()
-        self.tau_v = tau_v
-        tau = np.concatenate([tau_v, tau[6:]])
-        robot = self.robot
-
-        def accel(q, v):
-            M, n = robot._dynamics(q, v)
-            f = external(robot, v)
-            return np.linalg.solve(M, tau - n + robot.frame_state(robot.ee_frame_id)[1].T @ f)
-
-        q, v = rk4_step(robot.model, self.core.q, self.core.v, accel, dt)
-        self.core.set_state(q, v)
