@@ -1,9 +1,10 @@
 """Test oracle: the plant step in Python, as it was before the compiled plant (uvms_wbc._sim) replaced it.
 
-Kept only to check :class:`uvms_wbc.sim.plant.Plant` against. ``hold=True`` evaluates ``external`` once per
-step, at the start state, and holds its wrench through the RK4 stages, as the compiled plant does with a Python
-wrench; ``hold=False`` (the original) evaluates it at every stage, as the compiled plant does with its own
-contact. The text below is the original's.
+Kept only to check :class:`uvms_wbc.sim.plant.Plant` against; its dynamics are the Python oracle's
+(tests/_python_dynamics.py). ``hold=True`` evaluates ``external`` once per step, at the start state, and holds
+its wrench through the RK4 stages, as the compiled plant does with a Python wrench; ``hold=False`` (the
+original) evaluates it at every stage, as the compiled plant does with its own contact. The text below is the
+original's.
 
 One step of the plant (the true model) on the configuration manifold.
 
@@ -23,6 +24,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
+from _python_dynamics import python_dynamics
 
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.model.integrators import rk4_step
@@ -66,14 +68,13 @@ class PythonPlant:
             self.tau_v = np.asarray(tau[:6], float).copy()
         if self.method == "rk4":
             robot = self.robot
-
             held = None
             if self.hold:
-                robot._dynamics(self.q, self.v)             # the start state's kinematics
+                python_dynamics(robot, self.q, self.v)             # the start state's kinematics
                 held = np.asarray(external(robot, self.v), float)
 
             def accel(q, v):
-                M, n = robot._dynamics(q, v)
+                M, n = python_dynamics(robot, q, v)
                 f = held if held is not None else external(robot, v)
                 return np.linalg.solve(M, tau - n + robot.frame_state(robot.ee_frame_id)[1].T @ f)
 
@@ -81,7 +82,7 @@ class PythonPlant:
             return
         r = self._no_friction
         q, v = self.q, self.v
-        M, n0 = r._dynamics(q, v)
+        M, n0 = python_dynamics(r, q, v)
         f = external(r, v)
         rhs = tau - n0 - self._F * v + r.frame_state(r.ee_frame_id)[1].T @ f
         M[self._diag] += dt * self._F

@@ -1,5 +1,6 @@
 """Test oracle: the velocity controller in Python, as it was before the compiled controller replaced it
-(the law is documented in uvms_wbc.control.velocity_controller). Its allocation is the Python oracle's."""
+(the law is documented in uvms_wbc.control.velocity_controller). Its allocation and dynamics are the Python
+oracles'."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from _python_allocation import python_allocate
+from _python_dynamics import python_dynamics
 
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.model.robot import UVMS
@@ -67,7 +69,7 @@ class PythonVelocityController:
         """The generalized forces for one control period ``dt`` [s]."""
         e = zeta_ref - v
         if self._calls % self.model_every == 0 or self._terms is None:
-            self._terms = self._model0._dynamics(q, v)   # q, v come from the plant: valid by construction
+            self._terms = python_dynamics(self._model0, q, v)   # q, v come from the plant: valid by construction
             if self._unactuated is not None:
                 self._reach = np.linalg.solve(self._terms[0][:6, :6], self._unactuated)
         self._calls += 1

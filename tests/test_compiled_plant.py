@@ -1,14 +1,16 @@
-"""The compiled dynamics and plant step (uvms_wbc._sim) against the Python they replaced: M and n equal to
-1e-12 on random states of three robots (and a perturbed controller model), and 2000-step trajectories of the
-plant (contact, disturbance, thruster lag) equal to 1e-12 to the Python step in tests/_python_plant.py: per RK4
-stage for the compiled contact, held over the step for a Python wrench."""
+"""The compiled dynamics and plant step (uvms_wbc._sim) against the Python they replaced: M and n, from the
+compiled object and from ``UVMS.dynamics``, equal to the oracle (tests/_python_dynamics.py) to 1e-12 of the
+terms they sum on random states of three robots (and a perturbed controller model), and 2000-step
+trajectories of the plant (contact, disturbance, thruster lag) equal to 1e-12 to the Python step in
+tests/_python_plant.py: per RK4 stage for the compiled contact, held over the step for a Python wrench."""
 
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _python_dynamics import python_dynamics
 from _python_plant import PythonPlant
-from conftest import random_state
+from conftest import random_state, rounding_scales
 
 from uvms_wbc.control import perturbed_model
 from uvms_wbc.model import load_uvms, model_dir
@@ -30,18 +32,20 @@ def robots(robot):
 
 
 @pytest.mark.parametrize("name", ["paper", "falcon", "box_arm", "paper-perturbed"])
-@pytest.mark.parametrize("options", [{}, {"friction": False}, {"damping": False}])
+@pytest.mark.parametrize("options", [{}, {"friction": False}, {"damping": False},
+                                     {"damping": False, "friction": False}])
 def test_compiled_dynamics_equal_the_python_model(robots, name, options):
     robot = robots[name].with_options(**options)
     dyn = compiled_dynamics(robot)
     rng = np.random.default_rng(3)
     for _ in range(10):
         q, v = random_state(robot, rng, speed=1.5)
-        M, n = robot._dynamics(q, v)
-        Mc, nc = dyn.compute(q, v)
-        np.testing.assert_allclose(Mc, M, rtol=0, atol=1e-12 * np.abs(M).max())
-        np.testing.assert_allclose(nc, n, rtol=0, atol=1e-12 * np.abs(n).max())
-        np.testing.assert_allclose(Mc, Mc.T, rtol=0, atol=1e-13 * np.abs(M).max())
+        M, n = python_dynamics(robot, q, v)
+        scale_M, scale_n = rounding_scales(robot, M, n, v)
+        for Mc, nc in (dyn.compute(q, v), robot.dynamics(q, v)):
+            np.testing.assert_allclose(Mc, M, rtol=0, atol=1e-12 * scale_M)
+            np.testing.assert_allclose(nc, n, rtol=0, atol=1e-12 * scale_n)
+            np.testing.assert_allclose(Mc, Mc.T, rtol=0, atol=1e-13 * scale_M)
 
 
 def test_compiled_frame_is_pinocchio_s(robots):

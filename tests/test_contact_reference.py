@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from uvms_wbc.scene import Scene
@@ -38,7 +39,7 @@ def test_the_plants_contact_wrench_is_the_tip_force_moved_to_e(scene, seed):
     rng = np.random.default_rng(seed)
     r = scene.robot
     q, v = _pressing_state(scene, 0.004, rng)
-    r.dynamics(q, v)                               # what the plant does before it asks for the wrench
+    pin.computeJointJacobians(r.model, r.data, q)  # what the plant does before it asks for the wrench
     w = scene.contact_wrench_from_data(r, v)
     # hand computation: law (9) at the tip, force -f n on the robot, moment (p_tip - p_E) x F
     p_tip = r.tool_placement(q).translation
@@ -64,7 +65,7 @@ def test_the_wrench_about_e_does_the_work_of_the_tip_force(scene, seed):
     rng = np.random.default_rng(10 + seed)
     r = scene.robot
     q, v = _pressing_state(scene, 0.006, rng)
-    r.dynamics(q, v)
+    pin.computeJointJacobians(r.model, r.data, q)
     w = scene.contact_wrench_from_data(r, v)
     J_E = r.frame_jacobian(q, r.ee_frame_id)
     J_tip = r.frame_jacobian(q, r.tool_frame_id)
@@ -75,7 +76,7 @@ def test_no_contact_no_wrench(scene):
     r = scene.robot
     q = scene.initial_configuration()               # camera 0.5 m from the wall: the tip is out
     v = np.zeros(r.nv)
-    r.dynamics(q, v)
+    pin.computeJointJacobians(r.model, r.data, q)
     np.testing.assert_array_equal(scene.contact_wrench_from_data(r, v), np.zeros(6))
 
 

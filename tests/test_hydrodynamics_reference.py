@@ -1,15 +1,22 @@
 """Hydrodynamics against references written out here: Fossen's added-mass Coriolis matrix C_A(nu) built
-from the blocks of M_A (Fossen 2011, eqs. 6.43-6.44), the published cylinder formulas (SIMURV) integrated
-numerically along the cylinder, and the published vehicle (Romeo) coefficients."""
+from the blocks of M_A (Fossen 2011, eqs. 6.43-6.44), a rigid body's own dynamics (Pinocchio's) for an
+added-mass matrix that is one, the damping law axis by axis, the published cylinder formulas (SIMURV)
+integrated numerically along the cylinder, and the published vehicle (Romeo) coefficients. The element terms
+are read through the public dynamics (``UVMS.nonlinear_effects``, ``UVMS.mass_matrix``: the compiled ones) of a
+robot whose one hydrodynamic element, the vehicle's at B's origin, carries the coefficients under test."""
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import random_state, rounding_scales
 
 from uvms_wbc.model import hydrodynamics as hydro
 from uvms_wbc.model.parameters import LinkCoefficients
+from uvms_wbc.model.robot import UVMS
 
 RHO = 1025.0
 
@@ -31,28 +38,107 @@ def fossen_coriolis(M_A: np.ndarray, nu: np.ndarray) -> np.ndarray:
     return C
 
 
-def element_bias(M_A: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    return hydro.added_mass_bias(M_A[None], nu[None], np.zeros((1, 6)))[0]
+def one_element(robot: UVMS, added_mass: np.ndarray | None = None, linear: np.ndarray | None = None,
+                quadratic: np.ndarray | None = None) -> UVMS:
+    """``robot`` with every hydrodynamic coefficient zero but the vehicle element's (at B's origin, axes along
+    B's) given ones; damping on iff damping coefficients are given, no joint friction."""
+    el = robot.hydro
+    assert el.names[0] == "vehicle" and int(el.joint[0]) == 1 and el.placement[0].isIdentity()
+
+    def only_vehicle(shape: tuple[int, ...], value: np.ndarray | None) -> np.ndarray:
+        out = np.zeros((el.count, *shape))
+        if value is not None:
+            out[0] = value
+        return out
+
+    elements = replace(el, added_mass=only_vehicle((6, 6), added_mass), linear_damping=only_vehicle((6,), linear),
+                       quadratic_damping=only_vehicle((6,), quadratic))
+    damped = linear is not None or quadratic is not None
+    return UVMS(robot.model, robot.visual_model, elements, robot.params, robot.urdf_text, damping=damped,
+                friction=False)
+
+
+def element_wrench(robot: UVMS, nu: np.ndarray, **coefficients: np.ndarray) -> np.ndarray:
+    """The (6,) wrench at B the vehicle element's coefficients add to ``n`` at the body twist ``nu`` (vehicle
+    level at the origin, joints still): ``n`` with them minus ``n`` without, which cancels every rigid-body and
+    restoring term. Checks that nothing reaches the joints (the element's Jacobian is B's)."""
+    with_it, without = one_element(robot, **coefficients), one_element(robot)
+    q, v = robot.neutral(), np.concatenate([nu, np.zeros(robot.n_joints)])
+    n_with, n_without = with_it.nonlinear_effects(q, v), without.nonlinear_effects(q, v)
+    tol = 1e-12 * rounding_scales(without, without.mass_matrix(q), n_without, v)[1]
+    np.testing.assert_allclose(n_with[6:], n_without[6:], rtol=0, atol=tol)
+    return n_with[:6] - n_without[:6]
+
+
+@pytest.fixture(scope="module")
+def element_bias(robot):
+    """``(M_A, nu) -> nu x* (M_A nu)`` [N, N m]: the added-mass Coriolis wrench of the vehicle element at B (its
+    acceleration at zero joint acceleration is zero: the free flyer's bias acceleration is)."""
+    def bias(M_A: np.ndarray, nu: np.ndarray) -> np.ndarray:
+        return element_wrench(robot, nu, added_mass=M_A)
+    return bias
+
+
+def _tolerance(robot: UVMS, nu: np.ndarray) -> float:
+    """1e-12 of the terms ``n`` sums at the twist ``nu`` (see conftest.rounding_scales)."""
+    q, v = robot.neutral(), np.concatenate([nu, np.zeros(robot.n_joints)])
+    M, n = robot.dynamics(q, v)
+    return 1e-12 * rounding_scales(robot, M, n, v)[1]
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_added_mass_coriolis_is_fossens_ca_for_a_full_matrix(seed):
+def test_added_mass_coriolis_is_fossens_ca_for_a_full_matrix(robot, element_bias, seed):
     rng = np.random.default_rng(seed)
     A = rng.normal(size=(6, 6))
     M_A = A @ A.T + np.eye(6)             # symmetric positive definite, every block coupled
     nu = rng.normal(size=6)
-    np.testing.assert_allclose(element_bias(M_A, nu), fossen_coriolis(M_A, nu) @ nu, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(element_bias(M_A, nu), fossen_coriolis(M_A, nu) @ nu, rtol=0,
+                               atol=_tolerance(robot, nu))
+    # and the mass matrix gains M_A on the vehicle's block, nothing elsewhere
+    q = robot.neutral()
+    gain = one_element(robot, added_mass=M_A).mass_matrix(q) - one_element(robot).mass_matrix(q)
+    expected = np.zeros((robot.nv, robot.nv))
+    expected[:6, :6] = M_A
+    np.testing.assert_allclose(gain, expected, rtol=0, atol=1e-12 * np.abs(np.diag(robot.mass_matrix(q))).max())
 
 
-def test_added_mass_term_is_linear_in_the_acceleration():
-    rng = np.random.default_rng(7)
-    M_A = np.diag(rng.uniform(1.0, 5.0, 6))
-    a0 = rng.normal(size=6)
-    out = hydro.added_mass_bias(M_A[None], np.zeros((1, 6)), a0[None])[0]
-    np.testing.assert_allclose(out, M_A @ a0, rtol=1e-12)
+def _spatial_inertia(rng: np.random.Generator) -> pin.Inertia:
+    """A random rigid body: mass [kg], centre of mass [m] and rotational inertia [kg m^2] about it."""
+    A = rng.normal(size=(3, 3))
+    return pin.Inertia(float(rng.uniform(1.0, 5.0)), rng.normal(scale=0.1, size=3), 0.1 * (A @ A.T + np.eye(3)))
 
 
-def test_vehicle_yaw_munk_moment_at_surge_and_sway(robot):
+@pytest.mark.parametrize("element", ["link2_0", "link4_0", "link6_0"])
+def test_an_added_mass_that_is_a_rigid_bodys_inertia_acts_as_that_body(robot, element):
+    """``M_A a0 + nu x* (M_A nu)`` is the rigid-body bias wrench when M_A is a rigid body's spatial inertia:
+    the element then moves exactly as that body fixed to its link would, which Pinocchio's rigid-body
+    algorithms compute. Compared: M, and n(q, v) - n(q, 0) (the body's weight, absent from the added mass,
+    cancels), on a moving arm (the element's acceleration a0 at zero joint acceleration is not zero)."""
+    rng = np.random.default_rng(len(element))
+    e = robot.hydro.names.index(element)
+    j = int(robot.hydro.joint[e])
+    body = _spatial_inertia(rng)                           # in the element frame, about its origin
+    el = robot.hydro
+    added = np.zeros_like(el.added_mass)
+    added[e] = body.matrix()
+    quiet = replace(el, added_mass=np.zeros_like(el.added_mass))
+    as_added = UVMS(robot.model, robot.visual_model, replace(el, added_mass=added), robot.params, robot.urdf_text,
+                    damping=False, friction=False)
+    model = robot.model.copy()
+    model.inertias[j] = model.inertias[j] + el.placement[e].act(body)
+    as_rigid = UVMS(model, robot.visual_model, quiet, robot.params, robot.urdf_text, damping=False, friction=False)
+    for _ in range(3):
+        q, v = random_state(robot, rng, speed=1.0)
+        M, n = as_rigid.dynamics(q, v)
+        scale_M, scale_n = rounding_scales(as_rigid, M, n, v)
+        np.testing.assert_allclose(as_added.mass_matrix(q), M, rtol=0, atol=1e-12 * scale_M)
+        bias_added = as_added.nonlinear_effects(q, v) - as_added.restoring_forces(q)
+        bias_rigid = n - as_rigid.restoring_forces(q)
+        assert np.abs(bias_rigid).max() > 1e-3 * scale_n         # the velocity terms are really there
+        np.testing.assert_allclose(bias_added, bias_rigid, rtol=0, atol=1e-12 * scale_n)
+
+
+def test_vehicle_yaw_munk_moment_at_surge_and_sway(robot, element_bias):
     """For a diagonal M_A and nu = (u, v, 0, 0, 0, 0), Fossen's C_A nu has one non-zero entry, the yaw
     row: (Y_v - X_u) u v, here (450 - 250) * 1 * 0.5 = +100 N m (the moment the vehicle must supply; the
     water's Munk moment on it is the opposite, turning it broadside)."""
@@ -62,23 +148,25 @@ def test_vehicle_yaw_munk_moment_at_surge_and_sway(robot):
     out = element_bias(M_A, nu)
     expected = np.zeros(6)
     expected[5] = (Y_v - X_u) * 1.0 * 0.5
-    np.testing.assert_allclose(out, expected, atol=1e-12)
+    np.testing.assert_allclose(out, expected, rtol=0, atol=_tolerance(robot, nu))
     assert out[5] == pytest.approx(100.0)
 
 
-def test_cylinder_yaw_munk_moment_at_surge_and_sway():
+def test_cylinder_yaw_munk_moment_at_surge_and_sway(robot, element_bias):
     cyl = hydro.Cylinder(pin.SE3.Identity(), radius=0.08, length=0.35, mass=8.0)
     M_A = hydro.cylinder_coefficients(cyl, RHO, LinkCoefficients())[0]
     u, v = 1.0, 0.5
     transverse = RHO * np.pi * 0.08**2 * 0.35
     axial = 0.1 * 8.0
-    out = element_bias(M_A, np.array([u, v, 0.0, 0.0, 0.0, 0.0]))
-    assert out[5] == pytest.approx((transverse - axial) * u * v, rel=1e-12)
+    nu = np.array([u, v, 0.0, 0.0, 0.0, 0.0])
+    out, tol = element_bias(M_A, nu), _tolerance(robot, nu)
+    assert out[5] == pytest.approx((transverse - axial) * u * v, rel=0, abs=tol)
     assert out[5] > 0.0
-    np.testing.assert_allclose(out[:5], 0.0, atol=1e-12)
+    np.testing.assert_allclose(out[:5], 0.0, rtol=0, atol=tol)
     # and a pitch rate with heave: the pitch row of C_A nu, (X_u - Z_w) u w
-    out = element_bias(M_A, np.array([u, 0.0, 0.3, 0.0, 0.0, 0.0]))
-    assert out[4] == pytest.approx((axial - transverse) * u * 0.3, rel=1e-12)
+    nu = np.array([u, 0.0, 0.3, 0.0, 0.0, 0.0])
+    out = element_bias(M_A, nu)
+    assert out[4] == pytest.approx((axial - transverse) * u * 0.3, rel=0, abs=_tolerance(robot, nu))
 
 
 def test_the_uvms_adds_every_elements_munk_moment_to_the_vehicle(robot):
@@ -147,12 +235,14 @@ def test_vehicle_coefficients_are_romeos(robot):
     np.testing.assert_allclose(r_b, [0.0, 0.0, -0.1])
 
 
-def test_damping_wrench_is_linear_plus_quadratic_per_axis():
+def test_damping_wrench_is_linear_plus_quadratic_per_axis(robot):
     rng = np.random.default_rng(2)
-    lin, quad, nu = rng.uniform(0, 5, (1, 6)), rng.uniform(0, 5, (1, 6)), rng.normal(size=(1, 6))
-    out = hydro.damping_wrench(lin, quad, nu)[0]
+    lin, quad, nu = rng.uniform(0, 5, 6), rng.uniform(0, 5, 6), rng.normal(size=6)
+    out = element_wrench(robot, nu, linear=lin, quadratic=quad)
+    tol = _tolerance(robot, nu)
     for k in range(6):
-        assert out[k] == pytest.approx(lin[0, k] * nu[0, k] + quad[0, k] * nu[0, k] * abs(nu[0, k]))
+        assert out[k] == pytest.approx(lin[k] * nu[k] + quad[k] * nu[k] * abs(nu[k]), rel=0, abs=tol)
+    assert nu @ out > 0.0                  # it resists: positive power drawn from the motion
 
 
 def test_the_cylinder_filling_a_box_lies_along_its_longest_side():

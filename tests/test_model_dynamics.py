@@ -1,11 +1,20 @@
-"""Mass matrix, restoring forces and energy of the UVMS, against independent computations."""
+"""Mass matrix, restoring forces and energy of the UVMS, against independent computations; its forward
+dynamics against the Python oracle (tests/_python_dynamics.py); and the one implementation of the dynamics,
+the compiled one, kept so."""
+
+import re
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import random_state
+from _python_dynamics import python_dynamics, python_forward_dynamics
+from conftest import random_state, rounding_scales
 
+import uvms_wbc
+from uvms_wbc.exceptions import NonFiniteError
 from uvms_wbc.model.integrators import rk4_step
+from uvms_wbc.model.robot import UVMS
 
 SEEDS = range(6)
 
@@ -166,6 +175,70 @@ def test_forward_dynamics_solves_the_equation_of_motion(robot):
     a = robot.forward_dynamics(q, v, tau, f_ee)
     M, n = robot.dynamics(q, v)
     np.testing.assert_allclose(M @ a + n, tau + robot.ee_jacobian(q).T @ f_ee, atol=1e-9)
+
+
+@pytest.mark.parametrize("options", [{}, {"damping": False}, {"friction": False},
+                                     {"damping": False, "friction": False}])
+@pytest.mark.parametrize("with_force", [False, True])
+def test_forward_dynamics_equal_the_python_oracles(robot, options, with_force):
+    """``zeta_dot = M^-1 (tau - n + J^T f)``, compiled and Python: the two M and right-hand sides differ by
+    rounding (1e-12 of the terms they sum, conftest.rounding_scales), so the accelerations by at most that
+    through ``M^-1``: ``(d_rhs + d_M |a|) / lambda_min(M)``."""
+    r = robot.with_options(**options)
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        q, v = random_state(r, rng, speed=1.0)
+        tau = rng.normal(size=r.nv) * np.concatenate([np.full(6, 50.0), np.full(r.n_joints, 5.0)])
+        f_ee = rng.normal(size=6) * 20.0 if with_force else None
+        a = r.forward_dynamics(q, v, tau, f_ee)
+        expected = python_forward_dynamics(r, q, v, tau, f_ee)
+        M, n = python_dynamics(r, q, v)
+        scale_M, scale_n = rounding_scales(r, M, n, v)
+        if with_force:
+            scale_n += np.abs(r.ee_jacobian(q)).max() * np.abs(f_ee).sum() + np.abs(tau).max()
+        bound = 1e-12 * (scale_n + scale_M * np.abs(expected).max()) / np.linalg.eigvalsh(M).min()
+        np.testing.assert_allclose(a, expected, rtol=0, atol=bound)
+        assert np.abs(expected).max() > 1e3 * bound          # the bound is far below the accelerations
+
+
+def test_forward_dynamics_names_an_overflowing_state(robot):
+    """As ``dynamics`` does (the shapes are test_model_errors.py's): a named error, not a NaN acceleration."""
+    with pytest.raises(NonFiniteError, match="overflows"):
+        robot.forward_dynamics(robot.neutral(), np.full(robot.nv, 1e200), np.zeros(robot.nv))
+
+
+def test_each_robot_has_its_own_compiled_dynamics_with_its_options(robot):
+    """Built on first use, one per robot: ``with_options`` and ``copy`` give new robots and new instances, each
+    with its own damping and friction (the friction shows in n's joint rows, the damping in all)."""
+    fresh = UVMS(robot.model, robot.visual_model, robot.hydro, robot.params, robot.urdf_text)
+    assert fresh._compiled is None
+    q, v = robot.configuration(rpy=[0.1, 0.2, -0.3]), np.full(robot.nv, 0.3)
+    n = fresh.nonlinear_effects(q, v)
+    core = fresh._compiled
+    assert core is not None and fresh.mass_matrix(q) is not None and fresh._compiled is core
+    variants = {"copy": fresh.copy(), "no friction": fresh.with_options(friction=False),
+                "no damping": fresh.with_options(damping=False)}
+    for r in variants.values():
+        r.dynamics(q, v)
+        assert r._compiled is not None and r._compiled is not core
+    np.testing.assert_array_equal(variants["copy"].nonlinear_effects(q, v), n)
+    friction = n - variants["no friction"].nonlinear_effects(q, v)
+    np.testing.assert_allclose(friction[6:], robot.joint_friction * v[6:], rtol=1e-12)
+    np.testing.assert_allclose(friction[:6], 0.0, atol=1e-9)
+    assert np.abs(n - variants["no damping"].nonlinear_effects(q, v))[:6].max() > 1.0
+
+
+def test_the_python_dynamics_stays_out_of_the_package():
+    """One implementation of M and n, the compiled one: no Python formulation of them in uvms_wbc (the former
+    one is the oracle in tests/_python_dynamics.py)."""
+    assert not hasattr(UVMS, "_dynamics")
+    pattern = re.compile(r"\b(crba|nonLinearEffects|computeGeneralizedGravity|rnea|aba|added_mass_bias|"
+                         r"damping_wrench|cross_force_matrix)\b")
+    package = Path(uvms_wbc.__file__).parent
+    found = [f"{path.relative_to(package)}:{k + 1}: {line.strip()}"
+             for path in sorted(package.rglob("*.py"))
+             for k, line in enumerate(path.read_text().splitlines()) if pattern.search(line)]
+    assert found == []
 
 
 def test_a_force_on_the_end_effector_moves_it_along_the_force(robot):

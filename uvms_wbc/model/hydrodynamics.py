@@ -15,8 +15,10 @@ acceleration at ``zeta_dot = 0``, the generalized terms added to Pinocchio's rig
                          + D_l,e nu_e + D_q,e |nu_e| nu_e        # damping
                          - w_b,e )                               # buoyancy wrench
 
-where ``x*`` is the spatial cross product for forces. The functions here are pure and vectorised over the
-elements; :class:`uvms_wbc.model.robot.UVMS` wires them to Pinocchio.
+where ``x*`` is the spatial cross product for forces. Those sums are the compiled dynamics'
+(:class:`uvms_wbc._sim.Dynamics`, which :meth:`uvms_wbc.model.robot.UVMS.dynamics` calls); this module holds
+what they are built from: the element data, the published and cylinder coefficients, and the displaced-water
+model whose gravity, negated, is the buoyancy.
 """
 
 from __future__ import annotations
@@ -109,36 +111,6 @@ def box_to_cylinder(lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, n
     axis = np.eye(3)[k]
     others = np.delete(size, k)
     return centre, axis, 0.25 * float(others.sum()), float(size[k])
-
-
-# --- vectorised spatial algebra over stacks of 6-vectors [linear; angular] ---------------------------------
-
-# ``nu x*`` as a 6x6 matrix: entry (row, col) = sign * nu[component]. With nu = [v; w]:
-# [[S(w), 0], [S(v), S(w)]], S(a) b = a x b.
-_CRF_ROWS, _CRF_COLS, _CRF_COMP, _CRF_SIGN = (np.array(x) for x in zip(*[
-    (r0 + i, c0 + j, off + k, sgn)
-    for r0, c0, off in ((0, 0, 3), (3, 3, 3), (3, 0, 0))
-    for (i, j, k, sgn) in ((0, 1, 2, -1.0), (0, 2, 1, 1.0), (1, 0, 2, 1.0),
-                           (1, 2, 0, -1.0), (2, 0, 1, -1.0), (2, 1, 0, 1.0))
-], strict=True))
-
-
-def cross_force_matrix(nu: np.ndarray) -> np.ndarray:
-    """(ne, 6, 6) matrices of ``nu x*`` (spatial cross product for forces) for a stack of twists."""
-    out = np.zeros((nu.shape[0], 6, 6))
-    out[:, _CRF_ROWS, _CRF_COLS] = nu[:, _CRF_COMP] * _CRF_SIGN
-    return out
-
-
-def added_mass_bias(added_mass: np.ndarray, nu: np.ndarray, a0: np.ndarray) -> np.ndarray:
-    """``M_A a0 + nu x* (M_A nu)`` for each element: (ne, 6) wrenches the body must supply [N, N m]."""
-    momentum = np.matmul(added_mass, nu[..., None])
-    return np.matmul(added_mass, a0[..., None])[..., 0] + np.matmul(cross_force_matrix(nu), momentum)[..., 0]
-
-
-def damping_wrench(linear: np.ndarray, quadratic: np.ndarray, nu: np.ndarray) -> np.ndarray:
-    """``(D_l + D_q |nu|) nu``: (ne, 6) resisting wrenches, so ``nu . w >= 0`` always."""
-    return (linear + quadratic * np.abs(nu)) * nu
 
 
 def displaced_water_model(model: pin.Model, elements: HydroElements, rho: float) -> pin.Model:

@@ -6,7 +6,9 @@ B in I, base quaternion in Pinocchio's (x, y, z, w) order, joint angles); ``v`` 
 layout (vehicle wrench in B at B's origin, joint torques).
 
 Dynamics (paper (5)): ``M(q) zeta_dot + n(q, zeta) = tau + J_m^I(q)^T f_ee`` with
-``n = C zeta + D zeta + g + friction`` including every hydrodynamic term (:mod:`.hydrodynamics`).
+``n = C zeta + D zeta + g + friction`` including every hydrodynamic term (:mod:`.hydrodynamics`). ``M`` and
+``n`` are computed by the compiled dynamics (:class:`uvms_wbc._sim.Dynamics`, Pinocchio's C++ API), one
+instance per robot, built on first use from the robot's model, elements and damping/friction settings.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from copy import deepcopy
 import numpy as np
 import pinocchio as pin
 
+from uvms_wbc import _sim
 from uvms_wbc.exceptions import FrameNotFoundError, NonFiniteError, ParameterError, QuaternionNormError
 from uvms_wbc.model import hydrodynamics as hydro
 from uvms_wbc.model.bounds import Bounds
@@ -55,15 +58,11 @@ class UVMS:
             raise ParameterError("thrusters given by URDF frames must be resolved by load_uvms first")
         self.thrusters = ThrusterSet(params.thrusters) if params.thrusters is not None else None
         self.bounds = self._make_bounds()
-        # element bookkeeping for the vectorised hydrodynamics
-        self._joints = sorted(set(int(j) for j in elements.joint))
-        self._elem_slot = np.array([self._joints.index(int(j)) for j in elements.joint], dtype=int)
-        self._X = elements.action_stack()
-        self._water = hydro.displaced_water_model(model, elements, params.water_density)
+        self._water = hydro.displaced_water_model(model, elements, params.water_density)   # buoyancy potential
         self._water_data = self._water.createData()
+        self._compiled: _sim.Dynamics | None = None        # built by _core_dynamics on first use
         self._zero = np.zeros(self.nv)
         self._neutral = pin.neutral(model)
-        self._lower = np.tril_indices(self.nv, -1)
 
     # ------------------------------------------------------------------ construction helpers
     def _frame_id(self, name: str) -> int:
@@ -100,7 +99,8 @@ class UVMS:
         )
 
     def with_options(self, *, damping: bool | None = None, friction: bool | None = None) -> UVMS:
-        """A copy (own Pinocchio data) with damping and/or joint friction switched on or off."""
+        """A copy (own Pinocchio data and compiled dynamics) with damping and/or joint friction switched on or
+        off."""
         return UVMS(self.model, self.visual_model, self.hydro, self.params, self.urdf_text,
                     damping=self.damping_enabled if damping is None else damping,
                     friction=self.friction_enabled if friction is None else friction)
@@ -178,46 +178,36 @@ class UVMS:
         return pin.difference(self.model, self.check_configuration(q0), self.check_configuration(q1))
 
     # ------------------------------------------------------------------ dynamics
+    def _core_dynamics(self) -> _sim.Dynamics:
+        """The compiled ``(M, n)`` of this robot, built on first use. It takes the model and the elements as
+        they are then (edit a robot's model or elements in place only before its first dynamics call) and
+        :attr:`damping_enabled` / :attr:`friction_enabled`, fixed per robot (:meth:`with_options` gives a new
+        robot and so a new instance)."""
+        if self._compiled is None:
+            # imported here, not at the top: uvms_wbc.sim imports this module
+            from uvms_wbc.sim.compiled import compiled_dynamics
+
+            self._compiled = compiled_dynamics(self)
+        return self._compiled
+
     def dynamics(self, q, v) -> tuple[np.ndarray, np.ndarray]:
-        """``(M, n)``: the mass matrix (nv, nv), rigid body plus added mass, and the nonlinear effects
-        (nv,) ``C v + D v + g + friction`` with every hydrodynamic term."""
-        q = self.check_configuration(q)
-        v = self.check_velocity(v)
-        with np.errstate(over="ignore", invalid="ignore"):
-            M, n = self._dynamics(q, v)
+        """``(M, n)``: the mass matrix (nv, nv) [kg, kg m, kg m^2], rigid body plus added mass, and the nonlinear
+        effects (nv,) ``C v + D v + g + friction`` [N, N m] with every hydrodynamic term, in the layout of
+        ``tau`` (vehicle wrench in B at B's origin, then joint torques)."""
+        return self._checked_dynamics(self.check_configuration(q), self.check_velocity(v))
+
+    def _checked_dynamics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`dynamics` of a checked ``(q, v)``: compiled, then tested for an overflow."""
+        M, n = self._core_dynamics().compute(q, v)
         if not (np.isfinite(M).all() and np.isfinite(n).all()):
             raise NonFiniteError(f"dynamics: M or n overflows at this state (|v| up to {np.abs(v).max():.3g}): "
                                  "the velocity is far beyond anything physical")
         return M, n
 
-    def _dynamics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Unchecked ``(M, n)``. Leaves ``self.data`` with the joint placements and Jacobians at ``q``, so
-        :meth:`frame_state` can follow at no extra kinematics cost."""
-        model, data, el, nv = self.model, self.data, self.hydro, self.nv
-        pin.forwardKinematics(model, data, q, v, self._zero)
-        acc = data.a
-        a0_j = np.array([acc[j].vector for j in self._joints])
-        M = pin.crba(model, data, q)
-        M[self._lower] = M.T[self._lower]                              # crba fills the upper triangle
-        n = pin.nonLinearEffects(model, data, q, v) - pin.computeGeneralizedGravity(self._water, self._water_data, q)
-        pin.computeJointJacobians(model, data, q)
-        J_j = np.array([pin.getJointJacobian(model, data, j, pin.LOCAL) for j in self._joints])
-        J_e = np.matmul(self._X, J_j[self._elem_slot])                 # (ne, 6, nv) element body Jacobians
-        nu = np.matmul(J_e, v)                                          # (ne, 6) element twists
-        a0 = np.matmul(self._X, a0_j[self._elem_slot][..., None])[..., 0]
-        w = hydro.added_mass_bias(el.added_mass, nu, a0)
-        if self.damping_enabled:
-            w += hydro.damping_wrench(el.linear_damping, el.quadratic_damping, nu)
-        J_flat = J_e.reshape(-1, nv)
-        M += J_flat.T @ np.matmul(el.added_mass, J_e).reshape(-1, nv)
-        n += J_flat.T @ w.reshape(-1)
-        if self.friction_enabled:
-            n[6:] += self.joint_friction * v[6:]
-        return M, n
-
     def frame_state(self, frame_id: int) -> tuple[pin.SE3, np.ndarray]:
         """Placement in I and (6, nv) LOCAL_WORLD_ALIGNED Jacobian of a frame, from the joint kinematics that
-        the last :meth:`_dynamics` (or any call that computed joint Jacobians) left in ``self.data``."""
+        ``self.data`` holds: the caller computes them first (``pin.computeJointJacobians(model, data, q)``, as
+        :meth:`uvms_wbc.sim.plant.Plant.step` does before it calls its external wrench)."""
         pin.updateFramePlacement(self.model, self.data, frame_id)
         J = pin.getFrameJacobian(self.model, self.data, frame_id, pin.LOCAL_WORLD_ALIGNED)
         return self.data.oMf[frame_id], J
@@ -236,15 +226,15 @@ class UVMS:
 
     def forward_dynamics(self, q, v, tau, f_ee=None) -> np.ndarray:
         """``zeta_dot`` (nv,) from ``M zeta_dot + n = tau + J_m^I^T f_ee``; ``f_ee`` is a wrench (6,) on E:
-        force at E's origin and moment, both in I [N, N m]."""
+        force at E's origin and moment, both in I [N, N m] (``J_m^I``: E's LOCAL_WORLD_ALIGNED Jacobian)."""
         q = self.check_configuration(q)
         v = self.check_velocity(v)
         rhs = as_vector(tau, self.nv, "tau").copy()
         f = None if f_ee is None else as_vector(f_ee, 6, "f_ee")
-        M, n = self._dynamics(q, v)
+        M, n = self._checked_dynamics(q, v)
         rhs -= n
         if f is not None:
-            rhs += self.frame_state(self.ee_frame_id)[1].T @ f
+            rhs += self._core_dynamics().frame(q, self.ee_frame_id)[1].T @ f
         return np.linalg.solve(M, rhs)
 
     def kinetic_energy(self, q, v) -> float:
