@@ -25,9 +25,9 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 from _python_dynamics import python_dynamics
+from _python_integrators import rk4_step
 
 from uvms_wbc.exceptions import ParameterError
-from uvms_wbc.model.integrators import rk4_step
 from uvms_wbc.model.robot import UVMS
 
 ExternalWrench = Callable[[UVMS, np.ndarray], np.ndarray]

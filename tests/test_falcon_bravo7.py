@@ -3,11 +3,11 @@
 import numpy as np
 import pinocchio as pin
 import pytest
+from _python_integrators import rk4_step
 from conftest import random_state
 from test_model_kinematics import _fd_world_twist
 
 from uvms_wbc.model import load_uvms, model_dir
-from uvms_wbc.model.integrators import rk4_step
 from uvms_wbc.model.loader import example_robot_data_dir
 
 URDF = example_robot_data_dir() / "example-robot-data/robots/falcon_description/urdf/falcon_bravo7_no_ee.urdf"

@@ -1,12 +1,14 @@
-"""The fixed-step integrators against closed forms: a harmonic oscillator in the joints (a vector space, so
-classical orders apply), and the plant's thruster lag against its first-order step response."""
+"""The fixed-step integrators against closed forms: the Python ones the oracle plant uses
+(tests/_python_integrators.py) on a harmonic oscillator in the joints (a vector space, so classical orders
+apply), the compiled plant's RK4 on the UVMS against its own converged solution, and the plant's thruster lag
+against its first-order step response."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from _python_integrators import rk4_step, semi_implicit_euler_step
 
-from uvms_wbc.model.integrators import rk4_step, semi_implicit_euler_step
 from uvms_wbc.sim.plant import Plant
 
 OMEGA = 3.0
@@ -169,3 +171,32 @@ def test_the_external_wrench_sees_the_robot_at_the_current_state(robot, method):
     plant.step(robot.restoring_forces(q0), external, 1e-3)
     assert len(seen) == 2
     np.testing.assert_allclose(seen[1][0], robot.ee_placement(q1).translation, atol=1e-12)
+
+
+def test_the_compiled_rk4_step_is_fourth_order(robot):
+    """One compiled RK4 step of the UVMS against the same start integrated with 64 steps of dt / 64: the
+    velocity's one-step error falls by 2^5 = 32 per halving of dt, the configuration's by at least 2^3 (the
+    stages move along q (+) zeta dt, first order in the Lie bracket: local error O(dt^3) in q). Without joint
+    friction (its 1e4 1/s rate would need a far smaller step) and damping (``|nu| nu`` has a discontinuous
+    second derivative where a twist component crosses zero, which caps the order of any step)."""
+    r = robot.with_options(friction=False, damping=False)
+    rng = np.random.default_rng(2)
+    q0 = r.configuration(position=[0.0, 0.0, 2.0], rpy=[0.2, -0.1, 0.3], joints=rng.uniform(-1, 1, r.n_joints))
+    v0 = 0.3 * rng.normal(size=r.nv)
+    tau = r.restoring_forces(q0) + rng.normal(size=r.nv)
+
+    def run(dt, steps):
+        plant = Plant(r, q0, v0, method="rk4")
+        for _ in range(steps):
+            plant.step(tau, None, dt)
+        return plant.q, plant.v
+
+    q_err, v_err = [], []
+    for dt in (0.02, 0.01, 0.005):
+        q, v = run(dt, 1)
+        qf, vf = run(dt / 64, 64)
+        q_err.append(np.linalg.norm(r.difference(qf, q)))
+        v_err.append(np.linalg.norm(v - vf))
+    for k in range(2):
+        assert v_err[k] / v_err[k + 1] == pytest.approx(32.0, rel=0.2)
+        assert q_err[k] / q_err[k + 1] > 0.8 * 2**3

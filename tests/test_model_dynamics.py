@@ -9,11 +9,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from _python_dynamics import python_dynamics, python_forward_dynamics
+from _python_integrators import rk4_step
 from conftest import random_state, rounding_scales
 
 import uvms_wbc
 from uvms_wbc.exceptions import NonFiniteError
-from uvms_wbc.model.integrators import rk4_step
 from uvms_wbc.model.robot import UVMS
 
 SEEDS = range(6)
@@ -230,15 +230,16 @@ def test_each_robot_has_its_own_compiled_dynamics_with_its_options(robot):
 
 def test_the_python_dynamics_stays_out_of_the_package():
     """One implementation of M and n, the compiled one: no Python formulation of them in uvms_wbc (the former
-    one is the oracle in tests/_python_dynamics.py)."""
+    one is the oracle in tests/_python_dynamics.py), nor a Python integrator of the plant."""
     assert not hasattr(UVMS, "_dynamics")
     pattern = re.compile(r"\b(crba|nonLinearEffects|computeGeneralizedGravity|rnea|aba|added_mass_bias|"
-                         r"damping_wrench|cross_force_matrix)\b")
+                         r"damping_wrench|cross_force_matrix|rk4_step|semi_implicit_euler_step)\b")
     package = Path(uvms_wbc.__file__).parent
     found = [f"{path.relative_to(package)}:{k + 1}: {line.strip()}"
              for path in sorted(package.rglob("*.py"))
              for k, line in enumerate(path.read_text().splitlines()) if pattern.search(line)]
     assert found == []
+    assert not (package / "model" / "integrators.py").exists()
 
 
 def test_a_force_on_the_end_effector_moves_it_along_the_force(robot):

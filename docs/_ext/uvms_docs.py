@@ -44,7 +44,7 @@ API = {
 #: The theory section (docs/theory.md) each module implements: its API page links to it.
 THEORY = {
     "uvms_wbc.model.robot": "theory-dynamics", "uvms_wbc.model.hydrodynamics": "theory-dynamics",
-    "uvms_wbc.model.integrators": "theory-dynamics", "uvms_wbc.model.thrusters": "theory-thrusters",
+    "uvms_wbc.sim.plant": "theory-dynamics", "uvms_wbc.model.thrusters": "theory-thrusters",
     "uvms_wbc.model.thruster_frames": "theory-thrusters", "uvms_wbc.model.trim": "theory-thrusters",
     "uvms_wbc.vision.moments": "theory-vision", "uvms_wbc.vision.features": "theory-vision",
     "uvms_wbc.vision.reprojection": "theory-vision", "uvms_wbc.contact": "theory-contact",

@@ -1,4 +1,8 @@
-"""Free decay: the UVMS released with an initial velocity and no control, and its energy over time."""
+"""Free decay: the UVMS released with an initial velocity and no control, and its energy over time.
+
+The motion is the compiled plant's (:class:`uvms_wbc.sim.plant.Plant`, RK4, zero generalized force and no
+external wrench): the same step the reference runs take, with the robot's damping and joint friction settings.
+"""
 
 from __future__ import annotations
 
@@ -6,8 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uvms_wbc.model.integrators import rk4_step
 from uvms_wbc.model.robot import UVMS
+from uvms_wbc.sim.plant import Plant
 
 
 @dataclass(frozen=True)
@@ -37,17 +41,16 @@ def default_initial_state(robot: UVMS) -> tuple[np.ndarray, np.ndarray]:
 
 def free_decay(robot: UVMS, q: np.ndarray, v: np.ndarray, duration: float = 1.0, dt: float = 1e-3,
                every: int = 100) -> EnergyTrace:
-    """Integrate with zero input (RK4, step ``dt``) and sample the energies every ``every`` steps."""
+    """Integrate with zero input (RK4, step ``dt`` [s], for ``duration`` [s]) and sample the energies every
+    ``every`` steps and at the end."""
+    plant = Plant(robot, q, v, method="rk4")
     zero = np.zeros(robot.nv)
-
-    def accel(qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
-        return robot.forward_dynamics(qq, vv, zero)
-
     steps = round(duration / dt)
     t, ke, pe = [0.0], [robot.kinetic_energy(q, v)], [robot.potential_energy(q)]
     for k in range(1, steps + 1):
-        q, v = rk4_step(robot.model, q, v, accel, dt)
+        plant.step(zero, None, dt)
         if k % every == 0 or k == steps:
+            q, v = plant.q, plant.v
             t.append(k * dt)
             ke.append(robot.kinetic_energy(q, v))
             pe.append(robot.potential_energy(q))

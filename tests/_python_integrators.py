@@ -1,4 +1,9 @@
-"""Fixed-step integrators of ``zeta_dot = f(q, zeta)`` on the configuration manifold.
+"""Test helpers: the fixed-step integrators in Python, as ``uvms_wbc.model.integrators`` held them before the
+compiled plant (uvms_wbc._sim.Plant) became their one implementation in the package. Used by the Python plant
+oracle (tests/_python_plant.py) and to integrate a given acceleration (the energy tests); checked against closed
+forms in tests/test_integrators_reference.py. The text below is the original's.
+
+Fixed-step integrators of ``zeta_dot = f(q, zeta)`` on the configuration manifold.
 
 ``q`` lives on SE(3) x R^n, so every position update is ``q (+) zeta dt`` (Pinocchio's ``integrate``), never
 a plain sum. RK4 stages are taken from the step's start configuration with the stage velocities (a
