@@ -179,10 +179,11 @@ class UVMS:
 
     # ------------------------------------------------------------------ dynamics
     def _core_dynamics(self) -> _sim.Dynamics:
-        """The compiled ``(M, n)`` of this robot, built on first use. It takes the model and the elements as
-        they are then (edit a robot's model or elements in place only before its first dynamics call) and
-        :attr:`damping_enabled` / :attr:`friction_enabled`, fixed per robot (:meth:`with_options` gives a new
-        robot and so a new instance)."""
+        """The compiled ``(M, n)`` of this robot, built on first use (for a robot from ``load_uvms``, by its
+        mass check). It copies the model and the elements as they are then, so later edits in place are not
+        seen: build a new ``UVMS`` from edited ones, as ``perturbed_model`` does. :attr:`damping_enabled` and
+        :attr:`friction_enabled` are fixed per robot (:meth:`with_options` gives a new robot and so a new
+        instance)."""
         if self._compiled is None:
             # imported here, not at the top: uvms_wbc.sim imports this module
             from uvms_wbc.sim.compiled import compiled_dynamics
