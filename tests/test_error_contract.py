@@ -110,10 +110,21 @@ def test_run_one_reports_the_runs_own_failure(monkeypatch, tmp_path):
 
     monkeypatch.setattr(Simulation, "run", stopped)
     monkeypatch.setattr("uvms_wbc.viz.outputs.plot_run", no_figures)
-    figures = run_outputs(plots=True, replay=False)
-    with pytest.raises(SimulationError, match="bounds exceeded") as info:
+    said: list[str] = []
+    figures = run_outputs(plots=True, replay=False, say=said.append)   # an output that fails is one warning
+    with pytest.raises(SimulationError, match="bounds exceeded"):
         experiments.run_one(load_scenario("transition"), "cwbc", tmp_path, figures=figures)
-    assert any("no recorded rows" in note for note in info.value.__notes__)
+    assert len(said) == 1 and "the figures not written" in said[0] and "no recorded rows" in said[0]
+
+
+def test_an_output_that_fails_after_a_complete_run_leaves_the_others(monkeypatch, tmp_path):
+    """The run file is the result: a failing figure step is a warning and the replay is still written."""
+    written = []
+    monkeypatch.setattr("uvms_wbc.viz.outputs.plot_run", lambda run_dir: (_ for _ in ()).throw(OSError("disk")))
+    monkeypatch.setattr("uvms_wbc.viz.outputs.write_replay_html", lambda run_dir: written.append(run_dir))
+    said: list[str] = []
+    run_outputs(plots=True, replay=True, say=said.append)(tmp_path)
+    assert written == [tmp_path] and len(said) == 1 and "OSError: disk" in said[0]
 
 
 def test_the_metrics_of_a_run_shorter_than_the_trailing_mean():
