@@ -91,7 +91,7 @@ def test_a_typo_in_extends_lists_the_scenarios(tmp_path, capsys):
 
 def test_overrides_are_blamed_for_their_own_errors(capsys):
     err = _error(capsys, ["run", "transition", "--set", "plant.force_filter_hz=-1", "--quiet"])
-    assert err == "uvms-wbc: error: --set plant.force_filter_hz: must be >= 0, got -1.0"
+    assert err == "uvms-wbc: error: --set plant.force_filter_hz: must be in [0, 50000] Hz, got -1"
     err = _error(capsys, ["run", "transition", "--set", "tasks.L_f.rows=a_n", "--quiet"])
     assert err.startswith("uvms-wbc: error: --set tasks.L_f.rows: unknown key(s) 'rows' (did you mean 'row'?)")
     assert "transition.toml" not in err
@@ -127,7 +127,7 @@ def test_every_key_of_the_parser_tables_is_documented():
     for table in tables:
         for key in table:
             assert isinstance(key, Key) and key.doc and key.kind in ("number", "integer", "vector", "string",
-                                                                     "path", "strings", "flag"), key
+                                                                     "name", "path", "strings", "flag"), key
     assert set(SIGNALS) >= {"a_n", "force", "<task>.error"}
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from uvms_wbc.config_reader import Key
+from uvms_wbc.config_reader import MAX_NAME_LENGTH, Key
 from uvms_wbc.sim.scenario.schema import EVENT_KEYS, OPTIONAL_SECTIONS, ROOT_KEYS, SECTIONS, SIGNALS, TASK_KEYS
 from uvms_wbc.tasks import TASK_TYPES
 
@@ -30,9 +30,28 @@ def _kind(key: Key) -> str:
     return kind + (f": {' / '.join(key.choices)}" if key.choices else "")
 
 
+def _range(key: Key) -> str:
+    """The values a key allows, as the table shows them: its range (each entry's, for a vector), its length, a
+    name's rules; ``-`` when only its kind and choices restrict it."""
+    parts = []
+    if isinstance(key.range, tuple):
+        parts.append("; ".join(f"[{i}] {r.phrase()}" for i, r in enumerate(key.range)))
+    elif key.range is not None:
+        parts.append(("each " if key.kind == "vector" else "") + key.range.phrase())
+    lo, hi = key.min_len, key.max_len
+    if lo is not None or hi is not None:
+        parts.append(f"{lo or 0} to {hi} entries" if hi is not None else f"at least {lo} entries")
+    if key.kind == "name":
+        parts.append(f"non-empty, at most {MAX_NAME_LENGTH} characters, no `/`, `\\`, `..`, leading `.` or "
+                     "control character")
+    elif key.nonempty:
+        parts.append("non-empty")
+    return ", ".join(parts).replace("|", "\\|") or "-"
+
+
 def _table(keys: Iterable[Key]) -> list[str]:
-    lines = ["| key | kind | default | meaning |", "|---|---|---|---|"]
-    lines += [f"| `{k.name}` | {_kind(k)} | {_default(k)} | {k.doc} |" for k in keys]
+    lines = ["| key | kind | default | allowed | meaning |", "|---|---|---|---|---|"]
+    lines += [f"| `{k.name}` | {_kind(k)} | {_default(k)} | {_range(k)} | {k.doc} |" for k in keys]
     return lines
 
 
@@ -49,7 +68,8 @@ def schema_markdown() -> str:
     for type_name in sorted(TASK_TYPES):
         cls = TASK_TYPES[type_name]
         doc = cls.summary or (cls.__doc__ or "").strip().splitlines()[0]
-        keys = ", ".join(f"`{k.name}` ({_default(k)}): {k.doc}" for k in cls.keys) or "none"
+        keys = ", ".join(f"`{k.name}` ({_default(k)}" + ("" if _range(k) == "-" else f"; {_range(k)}") + f"): {k.doc}"
+                         for k in cls.keys) or "none"
         out.append(f"- `{type_name}` ({cls.observation.__name__}): {doc}. Keys: {keys}.")
     out += ["", "**`[[stack.events]]`** (applied in the order listed, each once the one before it has happened)",
             "", *_table(EVENT_KEYS), "", "Signals of `when`:", ""]

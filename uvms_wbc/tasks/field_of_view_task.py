@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from uvms_wbc.config_reader import Key
+from uvms_wbc.config_reader import Key, within
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.observation import VisionForceObservation
 from uvms_wbc.tasks.registry import register_task
@@ -32,8 +32,9 @@ class FieldOfViewTask(Task):
                "rows per point)")
 
     observation = VisionForceObservation
-    keys = (Key("buffer", "number", default=0.1, nonnegative=True,
-                doc="d*: width of the zone inside the image edge where points are pushed back [normalized]"),)
+    keys = (Key("buffer", "number", default=0.1, range=within(0.0, 1.0),
+                doc="d*: width of the zone inside the image edge where points are pushed back [normalized] (at "
+                "most 1, the half-width of a 90-degree field of view; the camera's own may allow less)"),)
 
     def __init__(self, camera: PinholeCamera, buffer: float = 0.1, gain: float = 1.0, name: str = "L_c",
                  max_rate: float | None = None):

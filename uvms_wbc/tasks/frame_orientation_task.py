@@ -7,13 +7,14 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from uvms_wbc.config_reader import Key
+from uvms_wbc.config_reader import Key, within
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.observation import KinematicObservation
 from uvms_wbc.tasks.registry import register_task
 from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
 
-QUATERNION_KEY = Key("quaternion", "vector", size=4, doc="the frame's attitude in I (w, x, y, z), unit norm")
+QUATERNION_KEY = Key("quaternion", "vector", size=4, range=within(-1.0, 1.0),
+                     doc="the frame's attitude in I (w, x, y, z), unit norm")
 
 
 def quaternion_error(q_ref_wxyz: np.ndarray, R_I_F: np.ndarray) -> np.ndarray:
@@ -53,7 +54,7 @@ class FrameOrientationTask(Task):
 
     summary = "a frame's attitude to a quaternion in I (3 rows)"
 
-    keys = (Key("frame", "string", doc="the frame (a URDF link or joint name)"), QUATERNION_KEY)
+    keys = (Key("frame", "string", nonempty=True, doc="the frame (a URDF link or joint name)"), QUATERNION_KEY)
 
     def __init__(self, frame: str | None, quaternion: ReferenceLike, gain: float = 1.0,
                  max_rate: float | None = None, name: str = "frame_orientation"):

@@ -6,10 +6,14 @@ from typing import Any
 
 import numpy as np
 
-from uvms_wbc.config_reader import Key
+from uvms_wbc.config_reader import Key, within
 from uvms_wbc.observation import KinematicObservation
 from uvms_wbc.tasks.registry import register_task
 from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
+
+#: a position in I [m]: 10 km either way from its origin (the deepest sea is 11 km deep); also the vehicle's
+#: initial position
+POSITION = within(-1e4, 1e4, "m")
 
 
 @register_task("frame_position")
@@ -19,8 +23,8 @@ class FramePositionTask(Task):
 
     summary = "a frame's origin to a point in I (3 rows)"
 
-    keys = (Key("frame", "string", doc="the frame (a URDF link or joint name)"),
-            Key("target", "vector", size=3, doc="the point in I [m]"))
+    keys = (Key("frame", "string", nonempty=True, doc="the frame (a URDF link or joint name)"),
+            Key("target", "vector", size=3, range=POSITION, doc="the point in I [m], within 10 km of its origin"))
 
     def __init__(self, frame: str, target: ReferenceLike, gain: float = 1.0, max_rate: float | None = None,
                  name: str = "frame_position"):

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
-from uvms_wbc.config_reader import Key
+from uvms_wbc.config_reader import Key, within
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.model import UVMS, Bounds
 from uvms_wbc.observation import KinematicObservation
@@ -37,9 +38,10 @@ class JointLimitsTask(Task):
 
     summary = "L_jl: joint position and rate limits, a velocity damper (inequality, one row per joint)"
 
-    keys = (Key("joints", "strings", default=None, doc="names of the joints to keep in their limits (default: all)"),
-            Key("buffer", "number", default=0.05, nonnegative=True,
-                doc="distance from each limit at which the damper starts [rad]"))
+    keys = (Key("joints", "strings", default=None, min_len=1, max_len=100,
+                doc="names of the joints to keep in their limits (default: all)"),
+            Key("buffer", "number", default=0.05, range=within(0.0, math.pi, "rad"),
+                doc="distance from each limit at which the damper starts [rad] (at most pi: half a turn)"))
 
     def __init__(self, bounds: Bounds, buffer: float = 0.05, gain: float = 1.0, name: str = "L_jl",
                  joints: Sequence[int] | None = None, max_rate: float | None = None):

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from uvms_wbc.config_reader import Key
+from uvms_wbc.config_reader import Key, above
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.observation import VisionForceObservation
 from uvms_wbc.tasks.registry import register_task
@@ -35,7 +35,9 @@ class NormalForceTask(Task):
     summary = "L_f: the normal contact force to f* (paper Sec. 3.1.3; 1 row)"
 
     observation = VisionForceObservation
-    keys = (Key("force", "number", default=10.0, doc="f*: the normal force to press with [N]"),
+    keys = (Key("force", "number", default=10.0, range=above(0.0, 1e4, "N"),
+                doc="f*: the normal force to press with [N] (> 0: the tool presses, it cannot pull on the wall; "
+                "at most 10 kN, far beyond what the thrusters push)"),
             Key("row", "string", default="a_n", choices=ROWS,
                 doc="the row the law acts on: a_n (the paper's J_sa row) or tool (the tool tip's normal rate)"))
 

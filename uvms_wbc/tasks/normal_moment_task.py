@@ -6,10 +6,15 @@ from typing import Any
 
 import numpy as np
 
-from uvms_wbc.config_reader import Key
+from uvms_wbc.config_reader import Key, above
 from uvms_wbc.observation import VisionForceObservation
 from uvms_wbc.tasks.registry import register_task
 from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
+
+#: the normal image moment a_n, the camera's distance to the wall [m] (a reference, the scenario's initial
+#: features): > 0, the wall in front of the camera, and at most 100 m, far beyond what a camera resolves
+#: underwater
+NORMAL_MOMENT = above(0.0, 100.0, "m")
 
 
 @register_task("normal_moment")
@@ -19,7 +24,9 @@ class NormalMomentTask(Task):
     summary = "L_pn: the normal image moment a_n to a_n* (paper Sec. 3.1.2; 1 row)"
 
     observation = VisionForceObservation
-    keys = (Key("a_n", "number", doc="a_n*: the normal image moment to reach, the camera's distance to the wall [m]"),)
+    keys = (Key("a_n", "number", range=NORMAL_MOMENT,
+                doc="a_n*: the normal image moment to reach, the camera's distance to the wall [m] (> 0, at most "
+                "100 m)"),)
 
     @classmethod
     def build(cls, context: TaskContext, *, a_n: float, **values: Any) -> Task:

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
-from uvms_wbc.config_reader import Key
+from uvms_wbc.config_reader import Key, within
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.observation import KinematicObservation
 from uvms_wbc.tasks.registry import register_task
@@ -20,6 +21,13 @@ def joint_rows(nv: int, n_joints: int) -> np.ndarray:
     return J
 
 
+#: the most joints a list of joint values may hold (also the scenario's initial joints)
+MAX_JOINTS = 100
+#: a joint angle: two turns either way (a continuous joint beyond that is the same angle)
+JOINT_ANGLE = within(-4 * math.pi, 4 * math.pi, "rad")
+JOINT_ANGLE_DEG = within(-720.0, 720.0, "deg")
+
+
 @register_task("posture")
 class PostureTask(Task):
     """Rows ``q_dot = lambda (q* - q)`` on every joint: ``joints`` (n,) [rad], constant or a function of time;
@@ -27,8 +35,10 @@ class PostureTask(Task):
 
     summary = "the joint angles to a reference (n rows)"
 
-    keys = (Key("joints", "vector", default=None, doc="reference joint angles [rad], one per joint"),
-            Key("joints_deg", "vector", default=None, doc="the same in degrees (give one of the two)"))
+    keys = (Key("joints", "vector", default=None, range=JOINT_ANGLE, min_len=1, max_len=MAX_JOINTS,
+                doc="reference joint angles [rad], one per joint (within two turns, 4 pi, either way)"),
+            Key("joints_deg", "vector", default=None, range=JOINT_ANGLE_DEG, min_len=1, max_len=MAX_JOINTS,
+                doc="the same in degrees (give one of the two)"))
 
     def __init__(self, joints: ReferenceLike, gain: float = 1.0, max_rate: float | None = None,
                  name: str = "posture", n_joints: int | None = None):

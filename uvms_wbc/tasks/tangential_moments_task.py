@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from uvms_wbc.config_reader import Key
+from uvms_wbc.config_reader import Key, within
 from uvms_wbc.observation import VisionForceObservation
 from uvms_wbc.tasks.registry import register_task
 from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
@@ -28,6 +29,11 @@ def circle(center, radius: float, rate: float, phase: float) -> tuple[Callable, 
     return value, derivative
 
 
+#: a tangential image moment x_n, y_n [m] (a reference, a circle's centre, the scenario's initial features): within
+#: 100 m, far beyond what a camera resolves underwater
+TANGENTIAL_MOMENT = within(-100.0, 100.0, "m")
+
+
 @register_task("tangential_moments")
 class TangentialMomentsTask(Task):
     """Rows ``J_sa[0:2] zeta = lambda (s* - s) + ds*/dt``: the motion along the wall's plane.
@@ -39,10 +45,14 @@ class TangentialMomentsTask(Task):
     summary = "L_ps: the tangential image moments (x_n, y_n) to a point or the paper's circle (Sec. 3.1.2; 2 rows)"
 
     observation = VisionForceObservation
-    keys = (Key("center", "vector", size=2, doc="(x_n*, y_n*) or, with a radius, the circle's centre [m]"),
-            Key("radius", "number", default=0.0, nonnegative=True, doc="r of the reference circle [m]; 0: fixed"),
-            Key("rate", "number", default=0.0, doc="w: the circle's angular rate [rad/s]"),
-            Key("phase", "number", default=0.0, doc="phi: its phase at t = 0 [rad]"),
+    keys = (Key("center", "vector", size=2, range=TANGENTIAL_MOMENT,
+                doc="(x_n*, y_n*) or, with a radius, the circle's centre [m] (each within 100 m)"),
+            Key("radius", "number", default=0.0, range=within(0.0, 100.0, "m"),
+                doc="r of the reference circle [m]; 0: fixed"),
+            Key("rate", "number", default=0.0, range=within(-100.0, 100.0, "rad/s"),
+                doc="w: the circle's angular rate [rad/s] (within 100 rad/s: a turn in 63 ms, beyond any vehicle)"),
+            Key("phase", "number", default=0.0, range=within(-2 * math.pi, 2 * math.pi, "rad"),
+                doc="phi: its phase at t = 0 [rad], within a turn either way"),
             Key("feedforward", "flag", default=False, doc="add ds*/dt to the law (the paper's has none)"))
 
     @classmethod

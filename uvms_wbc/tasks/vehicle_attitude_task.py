@@ -3,11 +3,12 @@ gain 1)."""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
-from uvms_wbc.config_reader import Key
+from uvms_wbc.config_reader import Key, Range, within
 from uvms_wbc.observation import KinematicObservation
 from uvms_wbc.tasks.registry import register_task
 from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
@@ -28,8 +29,9 @@ class VehicleAttitudeTask(Task):
 
     summary = "L_pr: roll and pitch of the floating base (paper Sec. 3.1.4; 2 rows)"
 
-    keys = (Key("roll", "number", default=0.0, doc="roll reference [rad]"),
-            Key("pitch", "number", default=0.0, doc="pitch reference [rad]"))
+    keys = (Key("roll", "number", default=0.0, range=within(-math.pi, math.pi, "rad"), doc="roll reference [rad]"),
+            Key("pitch", "number", default=0.0, range=Range(-math.pi / 2, math.pi / 2, True, True, "rad"),
+                doc="pitch reference [rad], in (-pi/2, pi/2): the ZYX Euler rates are singular at +-pi/2"))
 
     def __init__(self, reference: ReferenceLike = (0.0, 0.0), gain: float = 1.0,
                  max_rate: float | None = None, name: str = "L_pr"):
