@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -109,6 +110,19 @@ def _scenario(args: argparse.Namespace):
     return with_overrides(scenario, overrides)
 
 
+def _default_out(name: str) -> Path:
+    """``runs/<name>``, the default output folder of run and compare; a name that would lead outside ``runs/``
+    (the scenario's name is checked when it is read: this is a second line of defence) raises
+    :class:`ParameterError`. The path is normalised, not resolved through links: a folder under ``runs/`` that
+    the user linked elsewhere stays theirs to use."""
+    runs = Path(os.path.abspath("runs"))
+    out = Path(os.path.abspath(runs / name))
+    if out == runs or runs not in out.parents:
+        raise ParameterError(f"the default output folder runs/{name} would not lie inside runs/ ({out}); give "
+                             "the scenario a plain name or pass --out")
+    return Path("runs") / name
+
+
 def _outputs(args: argparse.Namespace):
     """The figure writers for run and compare (the command line wires viz into sim's runs)."""
     from uvms_wbc.viz.outputs import comparison_output, run_outputs
@@ -127,7 +141,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             return _cmd_compare(args)
     scenario = _scenario(args)
     controller = args.controller or scenario.controller
-    out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{controller}"
+    out = Path(args.out) if args.out else _default_out(f"{scenario.name}-{controller}")
     with run_folder.claim(out) as replaced:
         if replaced:
             print(f"uvms-wbc: note: {run_folder.describe(replaced, out)}", file=sys.stderr)
@@ -151,7 +165,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from uvms_wbc.sim.experiments import cases, compare, format_table
 
     scenario = _scenario(args)
-    out = Path(args.out) if args.out else Path("runs") / scenario.name
+    out = Path(args.out) if args.out else _default_out(scenario.name)
     controllers = (tuple(c.strip().lower() for c in args.controllers.split(","))
                    if getattr(args, "controllers", None) else None)
     figures, comparison = _outputs(args)

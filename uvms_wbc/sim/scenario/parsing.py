@@ -12,11 +12,12 @@ from typing import Any
 
 import numpy as np
 
-from uvms_wbc.config_reader import Section
+from uvms_wbc.config_reader import Section, name_problem, show
 from uvms_wbc.contact import ContactChange
 from uvms_wbc.control.modes import MODES
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.observation import VisionForceObservation
+from uvms_wbc.sim.scenario.limits import GAIN, MAX_TASKS
 from uvms_wbc.sim.scenario.schema import EVENT_KEYS, OPTIONAL_SECTIONS, ROOT_KEYS, SECTIONS, SIGNALS, TASK_KEYS
 from uvms_wbc.sim.scenario.types import (
     Condition,
@@ -75,7 +76,9 @@ def _parse_condition(text: str, where: str, tasks: dict[str, TaskSpec], vision: 
     try:
         threshold = float(number)
     except ValueError:
-        raise ParameterError(f"{where}: {number!r} is not a number") from None
+        raise ParameterError(f"{where}: {show(number)} is not a number") from None
+    if not np.isfinite(threshold):
+        raise ParameterError(f"{where}: the threshold must be finite, got {show(number)} in {show(text)}")
     if signal.endswith(".error"):
         task = signal[: -len(".error")]
         if task not in tasks:
@@ -121,7 +124,7 @@ def _parse_events(stack: Section, initial: tuple[str, ...], tasks: dict[str, Tas
                 raise ParameterError(f"{sec.at('tasks')}: a swap needs two different tasks, got {list(names)}")
             missing = [n for n in names if n not in current]
             if missing:
-                raise ParameterError(f"{sec.at('tasks')}: cannot swap '{missing[0]}': it is not in the stack "
+                raise ParameterError(f"{sec.at('tasks')}: cannot swap {show(missing[0])}: it is not in the stack "
                                      f"{current} at this event")
             a, b = current.index(names[0]), current.index(names[1])
             current[a], current[b] = current[b], current[a]
@@ -132,7 +135,7 @@ def _parse_events(stack: Section, initial: tuple[str, ...], tasks: dict[str, Tas
             if name is None:
                 raise ParameterError(f"{where}: missing key 'task' (the task to {action})")
             if name not in tasks:
-                raise ParameterError(f"{sec.at('task')}: unknown task '{name}' (tasks: {', '.join(tasks)})")
+                raise ParameterError(f"{sec.at('task')}: unknown task {show(name)} (tasks: {', '.join(tasks)})")
             if action == "add":
                 if name in current:
                     raise ParameterError(f"{sec.at('task')}: '{name}' is already in the stack {current}")
@@ -158,26 +161,36 @@ def _parse_events(stack: Section, initial: tuple[str, ...], tasks: dict[str, Tas
 def parse_table(raw: dict, text: str, path: Path | None, overridden: tuple[str, ...] = ()) -> Scenario:
     """A scenario from its merged TOML table; ``text`` and ``path`` are kept as its source; ``overridden``: the
     dotted keys set by ``--set`` (their errors name the override, not the file)."""
-    where = path.name if path else "<scenario>"
+    where = file_label(path)
     root = Section(raw, where, overridden=overridden)
     top = root.read_all(k for k in ROOT_KEYS if k.name != "name")
-    name = root.string("name", default=path.stem if path is not None else None)
+    if "name" not in raw and path is not None and name_problem(path.stem) is not None:
+        raise ParameterError(f"{where}: no `name`, and the file's stem {show(path.stem)} cannot be one: a name "
+                             f"{name_problem(path.stem)}")
+    name_key = next(k for k in ROOT_KEYS if k.name == "name")
+    name = root.read(name_key) if "name" in raw or path is None else path.stem
     for c in top["compare"]:
         if c not in MODES:
-            raise ParameterError(f"{root.at('compare')}: unknown controller '{c}' (choose from {', '.join(MODES)})")
+            raise ParameterError(f"{root.at('compare')}: unknown controller {show(c)} (choose from {', '.join(MODES)})")
+    if len(set(top["compare"])) != len(top["compare"]):
+        raise ParameterError(f"{root.at('compare')}: a controller listed twice in {top['compare']}")
     sections = {key: _section(root, key) for key in SECTIONS if key != "stack"}
 
     task_secs = []
-    for i, t in enumerate(root.tables("tasks")):
+    task_tables = root.tables("tasks")
+    if len(task_tables) > MAX_TASKS:
+        raise ParameterError(f"{root.at('tasks')}: {len(task_tables)} tasks, at most {MAX_TASKS} (each is a level "
+                             "of the stack's QP)")
+    for i, t in enumerate(task_tables):
         label = t.data.get("name")
-        task_where = f"{where}.tasks[{i}]" + (f" ('{label}')" if isinstance(label, str) else "")
+        task_where = f"{where}.tasks[{i}]" + (f" ({show(label)})" if isinstance(label, str) else "")
         task_secs.append(Section(t.data, task_where, path=f"tasks.{label}" if isinstance(label, str) else "tasks",
                                  overridden=overridden))
     tasks: dict[str, TaskSpec] = {}
     for sec in task_secs:
         spec = _parse_task(sec)
         if spec.name in tasks:
-            raise ParameterError(f"{sec.at('name')}: a second task named '{spec.name}'")
+            raise ParameterError(f"{sec.at('name')}: a second task named {show(spec.name)}")
         tasks[spec.name] = spec
 
     r = sections["rates"]
@@ -199,7 +212,7 @@ def parse_table(raw: dict, text: str, path: Path | None, overridden: tuple[str, 
         raise ParameterError(f"{st_sec.at('initial')}: the stack needs at least one task")
     for task in initial_stack:
         if task not in tasks:
-            raise ParameterError(f"{st_sec.at('initial')}: unknown task '{task}' (tasks: {', '.join(tasks)})")
+            raise ParameterError(f"{st_sec.at('initial')}: unknown task {show(task)} (tasks: {', '.join(tasks)})")
     if len(set(initial_stack)) != len(initial_stack):
         raise ParameterError(f"{st_sec.at('initial')}: a task listed twice in {list(initial_stack)}")
     vision = any(issubclass(t.cls.observation, VisionForceObservation) for t in tasks.values())
@@ -229,8 +242,13 @@ def parse_table(raw: dict, text: str, path: Path | None, overridden: tuple[str, 
     study = None
     if sd is not None:
         if sd["task"] not in tasks:
-            raise ParameterError(f"{where}.study.task: unknown task '{sd['task']}' (tasks: {', '.join(tasks)})")
+            raise ParameterError(f"{where}.study.task: unknown task {show(sd['task'])} (tasks: {', '.join(tasks)})")
         study = Study(sd["task"], tuple(float(x) for x in sd["gain_factors"]))
+        gain = tasks[study.task].gain
+        for factor in study.gain_factors:
+            if gain * factor not in GAIN:
+                raise ParameterError(f"{where}.study.gain_factors: {factor:g} gives {study.task} the gain "
+                                     f"{gain * factor:g}, outside a task's range {GAIN}")
     root.finish()
 
     sc = Scenario(
@@ -245,3 +263,10 @@ def parse_table(raw: dict, text: str, path: Path | None, overridden: tuple[str, 
     if not sc.needs_vision and change is not None:
         raise ParameterError(f"{where}.contact_change: there is no wall without a vision/force task")
     return sc
+
+
+def file_label(path: Path | None) -> str:
+    """How messages name a scenario file: its name (quoted if it holds control characters)."""
+    if path is None:
+        return "<scenario>"
+    return path.name if path.name.isprintable() else show(path.name)
