@@ -107,7 +107,10 @@ def _scenario(args: argparse.Namespace):
         overrides[key] = values[0]
     scenario = load_scenario(args.scenario)
     scenario = with_model(scenario, getattr(args, "urdf", None), getattr(args, "params", None))
-    return with_overrides(scenario, overrides)
+    scenario = with_overrides(scenario, overrides)
+    if getattr(args, "duration", None) is not None:      # what the record can hold at the scenario's rate
+        scenario.check_duration(args.duration, "--duration")
+    return scenario
 
 
 def _default_out(name: str) -> Path:

@@ -20,9 +20,8 @@ from typing import NoReturn
 import numpy as np
 
 from uvms_wbc.package_data import scenarios_dir
+from uvms_wbc.sim.scenario.limits import MAX_SEED, duration_cap_problem
 from uvms_wbc.suggestions import did_you_mean
-
-MAX_SEED = 2**32 - 2        # our choice: seed and seed + 1 (the force sensor's) stay 32-bit integers
 
 
 class Parser(argparse.ArgumentParser):
@@ -78,13 +77,17 @@ MAIN_EPILOG = """examples:
 
 
 def duration(text: str) -> float:
-    """A simulated time [s]: a finite number > 0."""
+    """A simulated time [s]: a finite number > 0 that a run's record could hold
+    (:func:`~uvms_wbc.sim.scenario.limits.duration_cap_problem`)."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
     if not math.isfinite(value) or value <= 0.0:
         raise argparse.ArgumentTypeError(f"must be a finite number of seconds > 0, got {text!r}")
+    problem = duration_cap_problem(value)   # the scenario's own record rate is checked once it is read
+    if problem is not None:
+        raise argparse.ArgumentTypeError(f"{text}: {problem}")
     return value
 
 

@@ -262,6 +262,7 @@ def parse_table(raw: dict, text: str, path: Path | None, overridden: tuple[str, 
                              "which place the vehicle and the target)")
     if not sc.needs_vision and change is not None:
         raise ParameterError(f"{where}.contact_change: there is no wall without a vision/force task")
+    sc.check_duration(sc.duration, root.at("duration"))
     return sc
 
 

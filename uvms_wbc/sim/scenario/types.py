@@ -15,6 +15,7 @@ import numpy as np
 from uvms_wbc.contact import ContactChange
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.observation import VisionForceObservation
+from uvms_wbc.sim.scenario.limits import duration_problem
 from uvms_wbc.sim.scenario.schema import OPS, SIGNALS
 from uvms_wbc.tasks import Task, task_class
 
@@ -204,6 +205,21 @@ class Scenario:
         tasks = tuple(replace(t, gain=t.gain * factor) if t is spec else t for t in self.tasks)
         return replace(self, tasks=tasks)
 
+    def check_duration(self, duration: float, where: str = "duration") -> float:
+        """``duration`` [s] as a float if it is finite, > 0 and the run's record can hold it at this scenario's
+        record rate (:func:`~uvms_wbc.sim.scenario.limits.duration_problem`); else :class:`ParameterError`
+        naming ``where`` (the key, ``--duration``) and the memory the record would need."""
+        try:
+            value = float(duration)
+        except (TypeError, ValueError, OverflowError):
+            raise ParameterError(f"{where}: expected a number of seconds, got {duration!r}") from None
+        if not np.isfinite(value) or value <= 0.0:
+            raise ParameterError(f"{where}: must be a finite number of seconds > 0, got {value:g}")
+        problem = duration_problem(value, self.rates.record, max(len(self.used_tasks), 1), self.needs_vision)
+        if problem is not None:
+            raise ParameterError(f"{where}: {value:g} s: {problem}")
+        return value
+
     def with_duration(self, duration: float) -> Scenario:
-        """A copy with the simulated time ``duration`` [s]."""
-        return replace(self, duration=float(duration))
+        """A copy with the simulated time ``duration`` [s] (checked as the file's: :meth:`check_duration`)."""
+        return replace(self, duration=self.check_duration(duration, f"scenario {self.name!r}: duration"))
