@@ -6,13 +6,14 @@ file that gives them.
 
 from __future__ import annotations
 
-import tomllib
+import unicodedata
 from pathlib import Path
 
+from uvms_wbc.config_reader import decode_toml_text, loads_toml, read_bytes, show
 from uvms_wbc.exceptions import ModelFileError, ParameterError
 from uvms_wbc.model.loader import resolve_package_path
 from uvms_wbc.package_data import scenarios_dir
-from uvms_wbc.sim.scenario.parsing import parse_table
+from uvms_wbc.sim.scenario.parsing import file_label, parse_table
 from uvms_wbc.sim.scenario.types import Scenario
 from uvms_wbc.suggestions import did_you_mean
 
@@ -31,9 +32,19 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     else:
         path = Path(name_or_path)
         if not path.is_file():
-            raise ModelFileError(f"no scenario '{name_or_path}'{did_you_mean(str(name_or_path), shipped)}: not a "
-                                 f"file, and not one of {', '.join(sorted(shipped))}")
-    return parse_scenario(path.read_text(), path)
+            raise ModelFileError(f"no scenario {show(str(name_or_path))}{did_you_mean(str(name_or_path), shipped)}: "
+                                 f"not a file, and not one of {', '.join(sorted(shipped))}")
+    return parse_scenario(read_text(path), path)
+
+
+#: how many files an ``extends`` chain may hold (a scenario, its parent, ...): our choice, far beyond any use
+MAX_EXTENDS = 32
+
+
+def read_text(path: Path) -> str:
+    """The UTF-8 text of a scenario file; an unreadable or non-UTF-8 file raises :class:`ModelFileError` naming
+    it (and the offset of the first bad byte)."""
+    return decode_toml_text(read_bytes(path, "scenario file"), str(path))
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -44,10 +55,10 @@ def _merge(base: dict, over: dict) -> dict:
     for key, value in over.items():
         old = out.get(key)
         if key == "tasks" and isinstance(value, list) and isinstance(old, list):
-            merged = [dict(t) for t in old]
-            names = [t.get("name") for t in merged]
+            merged = [dict(t) if isinstance(t, dict) else t for t in old]
+            names = [t.get("name") if isinstance(t, dict) else None for t in merged]
             for t in value:
-                if isinstance(t, dict) and t.get("name") in names:
+                if isinstance(t, dict) and t.get("name") is not None and t.get("name") in names:
                     i = names.index(t["name"])
                     merged[i] = {**merged[i], **t}
                 else:
@@ -59,36 +70,49 @@ def _merge(base: dict, over: dict) -> dict:
 
 
 def raw_scenario(text: str, path: Path | None, seen: tuple[str, ...] = ()) -> dict:
-    """The TOML table of a scenario, with ``extends = "<name or file>"`` resolved (tables merged). A file that
-    extends another without a ``name`` of its own is named after its file (never after its parent). Relative
-    ``[model]`` paths are resolved against the folder of the file that gives them."""
-    where = path.name if path else "<scenario>"
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelFileError(f"{where}: malformed TOML: {exc}") from exc
+    """The TOML table of a scenario, with ``extends = "<name or file>"`` resolved (tables merged; a chain of at
+    most :data:`MAX_EXTENDS` files). A file that extends another without a ``name`` of its own is named after
+    its file (never after its parent). Relative ``[model]`` paths are resolved against the folder of the file
+    that gives them."""
+    where = file_label(path)
+    raw = loads_toml(text, where)
     model = raw.get("model")
     if isinstance(model, dict) and path is not None:
         for key in ("urdf", "params", "vision"):
             if isinstance(model.get(key), str):
+                _check_file_name(model[key], f"{where}.model.{key}")
                 shipped = resolve_package_path(model[key])
                 model[key] = str(shipped if shipped is not None else (path.parent / model[key]).resolve())
     base_name = raw.pop("extends", None)
     if base_name is None:
         return raw
     if not isinstance(base_name, str):
-        raise ParameterError(f"{where}.extends: expected a scenario name or file, got {base_name!r}")
+        raise ParameterError(f"{where}.extends: expected a scenario name or file, got {show(base_name)}")
+    _check_file_name(base_name, f"{where}.extends")
     if base_name in seen:
-        raise ParameterError(f"{where}.extends: a cycle through '{base_name}'")
+        raise ParameterError(f"{where}.extends: a cycle through {show(base_name)}")
+    if len(seen) + 1 >= MAX_EXTENDS:
+        raise ParameterError(f"{where}.extends: a chain of more than {MAX_EXTENDS} files, each extending the next "
+                             f"(at {show(base_name)})")
     shipped = builtin_scenarios()
     base_path = shipped.get(base_name) or ((path.parent if path else Path.cwd()) / base_name)
     if not base_path.is_file():
         hint = did_you_mean(base_name, shipped)
-        raise ModelFileError(f"{where}.extends: no scenario '{base_name}'{hint}: not a file next to it, and not "
+        raise ModelFileError(f"{where}.extends: no scenario {show(base_name)}{hint}: not a file next to it, and not "
                              f"one of the shipped {', '.join(sorted(shipped))}")
     if "name" not in raw:
         raw["name"] = path.stem if path is not None else f"{base_name}-variant"
-    return _merge(raw_scenario(base_path.read_text(), base_path, (*seen, base_name)), raw)
+    base = raw_scenario(read_text(base_path), base_path, (*seen, base_name))
+    try:
+        return _merge(base, raw)
+    except RecursionError:
+        raise ParameterError(f"{where}: tables nested too deep to merge with {show(base_name)}") from None
+
+
+def _check_file_name(text: str, where: str) -> None:
+    """Refuse an empty file name or one with control characters (a NUL cannot name a file)."""
+    if not text.strip() or any(unicodedata.category(c) == "Cc" for c in text):
+        raise ParameterError(f"{where}: expected a file name, got {show(text)}")
 
 
 def parse_scenario(text: str, path: Path | None = None) -> Scenario:
