@@ -1,7 +1,8 @@
 """Checks of command-line values, as argparse ``type=`` functions, and a parser whose errors are one line.
 
 Each check turns a bad value into one line naming the option and what is wrong (``argparse`` exits with
-code 2), before anything is run or written: durations must be finite and > 0, seeds integers >= 0, output
+code 2), before anything is run or written: durations must be finite, > 0 and short enough for a run's record
+to hold (the scenario's own record rate is checked once it is read), seeds integers in [0, MAX_SEED], output
 folders creatable and writable.
 """
 

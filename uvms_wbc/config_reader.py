@@ -42,8 +42,8 @@ def decode_toml_text(data: bytes, where: str) -> str:
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise ModelFileError(f"{where}: not UTF-8 text: byte {exc.start} (0x{data[exc.start]:02x}) cannot be "
-                             "decoded (TOML files are UTF-8)") from None
+        raise ModelFileError(f"{where}: not UTF-8 text: the byte at offset {exc.start} (0x{data[exc.start]:02x}) "
+                             "cannot be decoded (TOML files are UTF-8)") from None
 
 
 def loads_toml(text: str, where: str) -> dict[str, Any]:
@@ -212,15 +212,15 @@ class Section:
         kind = key.kind
         if kind == "number":
             value = self.number(key.name, default)
-            self._check_range(key, value, key.name)
+            self._check_range(key, value)
         elif kind == "integer":
             value = self.integer(key.name, default)
-            self._check_range(key, value, key.name)
+            self._check_range(key, value)
         elif kind == "vector":
             value = self.vector(key.name, key.size, default)
             self._check_length(key, len(value))
             for i, x in enumerate(value):
-                self._check_range(key, float(x), f"{key.name}[{i}]", i)
+                self._check_range(key, float(x), i)
         elif kind in ("string", "path", "name"):
             value = self.string(key.name, default, key.choices)
             if kind == "name":
@@ -241,12 +241,13 @@ class Section:
             raise ValueError(f"unknown key kind {kind!r}")
         return value
 
-    def _check_range(self, key: Key, value: float, label: str, entry: int = 0) -> None:
-        """Refuse a ``value`` outside the key's range (``entry``: which range, for a vector with one per entry)."""
-        rng = key.range[entry] if isinstance(key.range, tuple) else key.range
+    def _check_range(self, key: Key, value: float, entry: int | None = None) -> None:
+        """Refuse a ``value`` outside the key's range (``entry``: a vector's entry, named ``key[entry]``)."""
+        rng = key.range[entry or 0] if isinstance(key.range, tuple) else key.range
         if rng is not None and value not in rng:
             shown = show(value) if isinstance(value, int) else f"{value:g}"
-            raise ParameterError(f"{self.at(label)}: must be {rng.phrase()}, got {shown}")
+            label = self.at(key.name) + ("" if entry is None else f"[{entry}]")
+            raise ParameterError(f"{label}: must be {rng.phrase()}, got {shown}")
 
     def _check_length(self, key: Key, length: int) -> None:
         """Refuse a list shorter than ``min_len`` or longer than ``max_len`` entries."""
