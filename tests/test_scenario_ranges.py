@@ -63,6 +63,7 @@ def _refused(overrides: dict, key: str, needle: str = "", error: type[UvmsWbcErr
     ({"compare": ["cwbc", "cwbc"]}, "--set compare", "listed twice"),
     ({"stack.events.0.when": "a_n < 1e999"}, "events[0].when", "must be finite"),
     ({"duration": 1e15}, "--set duration", "the record would need at least 4.6e+10 GiB of memory (at most 2 GiB"),
+    ({"duration": 1e308}, "--set duration", "the record would need at least 4.6e+303 GiB of memory"),
     ({"rates.plant": 10**400}, "--set rates.plant", "beyond the floating-point range"),
     ({"plant.model_error": 1.0}, "--set plant.model_error", "must be in [0, 0.9], got 1"),
     ({"tasks.L_pr.pitch": math.pi / 2}, "--set tasks.L_pr.pitch", "(-1.5708, 1.5708) rad"),
@@ -161,7 +162,7 @@ def test_the_memory_check_follows_the_record_rate():
     with pytest.raises(ParameterError, match=r"--duration: .* s: the record would need at least 2 GiB"):
         TRANSITION.check_duration(1.01 * longest, "--duration")
     fast = with_overrides(TRANSITION, {"rates.record": 1000.0})
-    with pytest.raises(ParameterError, match=r"at rates\.record = 1000 Hz"):
+    with pytest.raises(ParameterError, match=r"x 1000 Hz \(rates\.record\) rows"):
         fast.check_duration(0.2 * longest)
 
 

@@ -49,31 +49,36 @@ def row_bytes(nq: int, nv: int, thrusters: int, levels: int, vision: bool) -> in
     return 8 * (floats + (_VISION_FLOATS if vision else 0)) + small
 
 
-def record_bytes(duration: float, record_rate: float, levels: int, vision: bool) -> float:
-    """At least how many bytes [bytes] the row buffers of a run of ``duration`` [s] recorded at ``record_rate``
-    [Hz] take (the smallest robot's rows)."""
-    rows = duration * record_rate
-    rows = math.ceil(rows) if rows < 1e18 else rows           # (beyond, a whole count changes nothing)
-    return rows * float(row_bytes(**_SMALLEST, levels=levels, vision=vision))
+def record_bytes(duration: float, record_rate: float, levels: int, vision: bool, unit: float = 1.0) -> float:
+    """At least how much memory [``unit`` bytes] the row buffers of a run of ``duration`` [s] recorded at
+    ``record_rate`` [Hz] take (the smallest robot's rows)."""
+    per_row = row_bytes(**_SMALLEST, levels=levels, vision=vision) / unit
+    if duration * record_rate < 1e18:
+        return math.ceil(duration * record_rate) * per_row
+    return duration * (record_rate * per_row)          # (in this order: finite for a finite duration in GiB)
 
 
 #: the longest run any scenario's record can hold [s]: the lowest record rate, the smallest row
 MAX_DURATION = MEMORY_BUDGET / (RATE.low * row_bytes(**_SMALLEST, levels=1, vision=False))
 
 
+GIB = 2**30          # [bytes]
+
+
 def _gib(n: float) -> str:
-    return f"{n / 2**30:.2g} GiB"
+    """``n`` [GiB] for a message."""
+    return f"{n:.2g} GiB"
 
 
 def duration_problem(duration: float, record_rate: float, levels: int, vision: bool) -> str | None:
     """Why a run of ``duration`` [s] recorded at ``record_rate`` [Hz] cannot be held in memory, or ``None``."""
-    need = record_bytes(duration, record_rate, levels, vision)
-    if need <= MEMORY_BUDGET:
+    need = record_bytes(duration, record_rate, levels, vision, GIB)
+    if need <= MEMORY_BUDGET / GIB:
         return None
     per_row = row_bytes(**_SMALLEST, levels=levels, vision=vision)
-    return (f"the record would need at least {_gib(need)} of memory (at most {_gib(MEMORY_BUDGET)}: "
-            f"{duration * record_rate:.3g} rows of at least {per_row} bytes at rates.record = {record_rate:g} Hz; "
-            "shorten the run or lower rates.record)")
+    return (f"the record would need at least {_gib(need)} of memory (at most {_gib(MEMORY_BUDGET / GIB)}: "
+            f"{duration:g} s x {record_rate:g} Hz (rates.record) rows of at least {per_row} bytes; shorten the run "
+            "or lower rates.record)")
 
 
 def duration_cap_problem(duration: float) -> str | None:
@@ -81,6 +86,6 @@ def duration_cap_problem(duration: float) -> str | None:
     rate and the smallest row), or ``None``: the command line's check, before the scenario is read."""
     if duration <= MAX_DURATION:
         return None
-    need = record_bytes(duration, RATE.low, 1, False)
+    need = record_bytes(duration, RATE.low, 1, False, GIB)
     return (f"the record would need at least {_gib(need)} of memory even at the lowest record rate "
-            f"({RATE.low:g} Hz; at most {_gib(MEMORY_BUDGET)}, {MAX_DURATION:.3g} s)")
+            f"({RATE.low:g} Hz; at most {_gib(MEMORY_BUDGET / GIB)}, {MAX_DURATION:.3g} s)")
