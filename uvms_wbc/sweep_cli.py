@@ -59,6 +59,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     duration = args.duration
     grid = dict(parse_assignment(text) for text in args.set)
     scenario = load_scenario(args.scenario)
+    if duration is not None:                   # against this scenario's record rate, as run and compare do
+        scenario.check_duration(duration, "--duration")
     controllers = [c.strip().lower() for c in args.controllers.split(",")] if args.controllers else None
     out = Path(args.out) if args.out else Path("runs") / f"sweep-{scenario.name}"
     try:
