@@ -32,7 +32,12 @@ ACTUATION_WEIGHT_FACTOR = 1e3
 @dataclass(frozen=True)
 class WholeBodyOutput:
     """zeta* (nv,) with the solve's diagnostics, the active stack (highest first) and alpha (NaN if none);
-    ``levels``: every task's level at this step, by name (a task's level is built when first read)."""
+    ``levels``: every task's level at this step, by name (a task's level is built when first read).
+
+    ``blending``: the levels this step blended (CWBC's running transition: the level being inserted or
+    removed, the two of a swap; never under HWBC or OWBC, and not on a transition's last step, which is the
+    new stack's answer). ``blend_stack``: the stack that places them, highest first: the stack an inserted
+    level goes to, the one a removed or swapped level comes from (``()``: the same as ``active``)."""
 
     zeta: np.ndarray
     diagnostics: object
@@ -40,6 +45,8 @@ class WholeBodyOutput:
     alpha: float
     phase: str
     levels: Mapping[str, Level]
+    blending: tuple[str, ...] = ()
+    blend_stack: tuple[str, ...] = ()
 
 
 class StepLevels(Mapping[str, Level]):
@@ -178,8 +185,10 @@ class WholeBodyController:
         result = self._stack.step(t, solved)
         d = result.diagnostics
         alpha = d.alpha if d.alpha is not None else float("nan")
-        return WholeBodyOutput(self._unscale(result.zeta), d, tuple(self._stack.active_names), alpha, d.phase,
-                               levels)
+        stack = self._stack
+        blending = stack.blending
+        return WholeBodyOutput(self._unscale(result.zeta), d, tuple(stack.active_names), alpha, d.phase, levels,
+                               blending, stack.blend_stack if blending else ())
 
     def _level(self, name: str, obs: KinematicObservation, t: float) -> Level:
         return self._actuation if name == ACTUATION else self.tasks[name].level(obs, t)

@@ -93,6 +93,19 @@ class QueuedStack:
         """A short description of the running transition, ``""`` if none."""
         return ""
 
+    @property
+    def blending(self) -> tuple[str, ...]:
+        """The levels the last step blended (in, out or past each other), ``()`` if none: never for a solver
+        that switches at once."""
+        return ()
+
+    @property
+    def blend_stack(self) -> tuple[str, ...]:
+        """The stack that places the last step's blending levels, highest first: the stack a level being
+        inserted goes to, the one a level being removed or swapped comes from; outside a blend,
+        :attr:`active_names`."""
+        return self.active_names
+
     # ------------------------------------------------------------------ requests
     def add(self, name: str, index: int, duration: float, t: float | None = None) -> None:
         """Insert level ``name`` at position ``index`` (0 = top) over ``duration`` [s], from time ``t`` [s]

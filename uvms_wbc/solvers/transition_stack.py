@@ -68,6 +68,8 @@ class TransitionStack(QueuedStack):
     ) -> None:
         super().__init__(names, on_failure=on_failure)
         self._running: _Running | None = None
+        self._blending: tuple[str, ...] = ()            # the levels the last step blended
+        self._blend_stack: tuple[str, ...] | None = None   # and the stack that places them (None: the active)
         self._profile = get_activation(activation)
         self.solver = ContinuousSolver(n, bounds, open_scale=open_scale, **solver_options)
 
@@ -88,6 +90,18 @@ class TransitionStack(QueuedStack):
         """A short description of the running transition, ``""`` if none."""
         return "" if self._running is None else self._running.request.label
 
+    @property
+    def blending(self) -> tuple[str, ...]:
+        """The levels the last step blended: the level being inserted or removed, or the two of an adjacent
+        swap; ``()`` when the step had no transition or was its last (``alpha = 1``: the new stack's answer)."""
+        return self._blending
+
+    @property
+    def blend_stack(self) -> tuple[str, ...]:
+        """The stack that places the last step's blending levels: for an insertion the stack it goes to (the
+        new level at its index), for a removal or a swap the stack it comes from; else :attr:`active_names`."""
+        return self._blend_stack if self._blend_stack is not None else self.active_names
+
     # ------------------------------------------------------------------ stepping
     def step(self, t: float, levels_by_name: Mapping[str, Level]) -> SolveResult:
         """Solve the stack at time ``t`` [s] with the current levels; advance any transition."""
@@ -95,6 +109,7 @@ class TransitionStack(QueuedStack):
         if self._running is None:
             self._start(t)
         run = self._running
+        self._blending, self._blend_stack = (), None
         if run is None:
             self._alpha = None
             levels = self.levels(self._names, levels_by_name)
@@ -120,6 +135,9 @@ class TransitionStack(QueuedStack):
         if alpha >= 1.0:
             self._names = new_names
             self._running = None
+        else:           # the levels this step blended, placed in the stack with them
+            self._blending = (req.name,) if req.kind != "adjacent" else (req.name, req.other)
+            self._blend_stack = tuple(new_names if req.kind == "add" else self._names)
         return result
 
     def _start(self, t: float) -> None:
