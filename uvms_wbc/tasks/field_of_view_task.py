@@ -30,6 +30,7 @@ class FieldOfViewTask(Task):
 
     summary = ("L_c: every target point inside the camera's image, with a buffer (paper Sec. 3.1.5; inequality, 2 "
                "rows per point)")
+    level_unit = "1/s"              # the rate of a point's normalized image coordinates
 
     observation = VisionForceObservation
     keys = (Key("buffer", "number", default=0.1, nonnegative=True,

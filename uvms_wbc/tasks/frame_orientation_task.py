@@ -52,6 +52,11 @@ class FrameOrientationTask(Task):
     attitude to ``quaternion`` (w, x, y, z) in I (constant or a function of time); ``max_rate`` [rad/s]."""
 
     summary = "a frame's attitude to a quaternion in I (3 rows)"
+    error_unit = "rad"              # ||qerr|| = 2 sin(angle / 2): the angle, to within 0.01 % at 0.01 rad
+    level_unit = "rad/s"
+    #: 0.01 rad (0.57 deg): 1 mm at 0.1 m, the frame position's band at the length of a tool or a gripper's
+    #: fingers beyond the frame
+    settling_tolerance = 1e-2
 
     keys = (Key("frame", "string", doc="the frame (a URDF link or joint name)"), QUATERNION_KEY)
 

@@ -18,6 +18,12 @@ class FramePositionTask(Task):
     (constant or a function of time); ``max_rate`` caps the speed [m/s]."""
 
     summary = "a frame's origin to a point in I (3 rows)"
+    error_unit = "m"
+    level_unit = "m/s"
+    #: 1 mm: the repeatability of an electric arm such as the Bravo 7 (its joint encoders resolve a fraction of
+    #: a milliradian, a fraction of a millimetre at its reach), so a tighter band would test the arm's sensing
+    #: rather than the controller, and the play a contact or a grasp still feels
+    settling_tolerance = 1e-3
 
     keys = (Key("frame", "string", doc="the frame (a URDF link or joint name)"),
             Key("target", "vector", size=3, doc="the point in I [m]"))

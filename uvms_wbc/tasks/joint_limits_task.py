@@ -36,6 +36,7 @@ class JointLimitsTask(Task):
     ``lambda = 1 /s``."""
 
     summary = "L_jl: joint position and rate limits, a velocity damper (inequality, one row per joint)"
+    level_unit = "rad/s"
 
     keys = (Key("joints", "strings", default=None, doc="names of the joints to keep in their limits (default: all)"),
             Key("buffer", "number", default=0.05, nonnegative=True,

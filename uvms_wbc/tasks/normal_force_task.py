@@ -33,6 +33,11 @@ class NormalForceTask(Task):
     """
 
     summary = "L_f: the normal contact force to f* (paper Sec. 3.1.3; 1 row)"
+    error_unit = "N"
+    level_unit = "m/s"
+    #: 0.5 N: the paper's set-up's 5 % of f* = 10 N, the band of the force metrics (uvms_wbc/sim/metrics.py),
+    #: which are what the runs report for this task
+    settling_tolerance = 0.5
 
     observation = VisionForceObservation
     keys = (Key("force", "number", default=10.0, doc="f*: the normal force to press with [N]"),

@@ -17,6 +17,11 @@ class NormalMomentTask(Task):
     """Row ``J_sa[2] zeta = lambda (a_n* - a_n)``; ``reference``: ``a_n*`` [m]."""
 
     summary = "L_pn: the normal image moment a_n to a_n* (paper Sec. 3.1.2; 1 row)"
+    error_unit = "m"
+    level_unit = "m/s"
+    #: 1 mm of the camera's distance to the wall: about a pixel of the paper's camera (1024 px over 100 deg,
+    #: f = 430 px) at the contact distance of 0.35 m, where a_n comes from the image
+    settling_tolerance = 1e-3
 
     observation = VisionForceObservation
     keys = (Key("a_n", "number", doc="a_n*: the normal image moment to reach, the camera's distance to the wall [m]"),)

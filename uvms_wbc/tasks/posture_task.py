@@ -26,6 +26,11 @@ class PostureTask(Task):
     ``max_rate`` caps the norm of the joint-rate vector [rad/s]."""
 
     summary = "the joint angles to a reference (n rows)"
+    error_unit = "rad"
+    level_unit = "rad/s"
+    #: 0.01 rad on the norm over the joints: the orientation's band; a posture is a secondary task, and a
+    #: tighter band would ask it for what the arm's friction and the higher levels leave it
+    settling_tolerance = 1e-2
 
     keys = (Key("joints", "vector", default=None, doc="reference joint angles [rad], one per joint"),
             Key("joints_deg", "vector", default=None, doc="the same in degrees (give one of the two)"))

@@ -37,6 +37,10 @@ class TangentialMomentsTask(Task):
     """
 
     summary = "L_ps: the tangential image moments (x_n, y_n) to a point or the paper's circle (Sec. 3.1.2; 2 rows)"
+    error_unit = "m"
+    level_unit = "m/s"
+    #: 1 mm along the wall: about a pixel of the paper's camera at the contact distance (as L_pn's band)
+    settling_tolerance = 1e-3
 
     observation = VisionForceObservation
     keys = (Key("center", "vector", size=2, doc="(x_n*, y_n*) or, with a radius, the circle's centre [m]"),

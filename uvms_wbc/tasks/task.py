@@ -100,6 +100,13 @@ class Task(ABC):
     summary: ClassVar[str] = ""
     #: the name the registry knows it by ("" for an unregistered task)
     type_name: ClassVar[str] = ""
+    #: the unit of the norm of its error ``e = x* - x`` (tables, figures; "" when it has none or is not known)
+    error_unit: ClassVar[str] = ""
+    #: the unit of its level's rows ``J zeta`` and so of the level's residual ("" when not known)
+    level_unit: ClassVar[str] = ""
+    #: the default band on ``||e||`` (in :attr:`error_unit`) within which the run's metrics count the task as
+    #: settled (:func:`uvms_wbc.sim.metrics.task_metrics`); ``None``: no settling time is given for it
+    settling_tolerance: ClassVar[float | None] = None
 
     @classmethod
     def build(cls, context: TaskContext, *, name: str, gain: float, max_rate: float | None,

@@ -27,6 +27,11 @@ class VehicleAttitudeTask(Task):
     ``zeta[3:6]`` and its Euler angles ``eta[3:6]``."""
 
     summary = "L_pr: roll and pitch of the floating base (paper Sec. 3.1.4; 2 rows)"
+    error_unit = "rad"
+    level_unit = "rad/s"
+    #: 0.01 rad (0.57 deg) on the norm of (roll, pitch): the orientation's band; at the arm's reach of about a
+    #: metre it moves the end-effector by 1 cm, which the arm's own levels take up
+    settling_tolerance = 1e-2
 
     keys = (Key("roll", "number", default=0.0, doc="roll reference [rad]"),
             Key("pitch", "number", default=0.0, doc="pitch reference [rad]"))
