@@ -14,9 +14,16 @@ the contact through the force task and the contact damper), and a 5 % band (0.5 
 its standard deviations: the strict settling time then reports the last chance excursion. And the peak
 rate of change of the force in the first seconds after the insertion says how abrupt the switch was. So we also give
 ``settling_time_smoothed``, the same definition on the force averaged over the trailing ``smooth`` seconds.
+
+Every stack, beside the force (:func:`task_metrics`, :func:`max_command_jump`, :func:`saturated_fraction`):
+each task's error (RMS while in the stack, at the end, the settling time into its type's band from its last
+entry into the stack), the largest step of the commanded velocity around each event, and how often a thruster
+is at its limit.
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -86,3 +93,81 @@ def force_metrics(t: np.ndarray, force: np.ndarray, f_ref: float, t_insert: floa
         "t_insert": float(t_insert),
         "t_end": float(t[mask][-1]) if f.size else float("nan"),
     }
+
+
+# ---------------------------------------------------------------------- every stack's metrics
+#: the stretch after an event's end over which its command jump is still looked for [s]
+JUMP_AFTER = 0.1
+
+
+def task_tolerances(tasks: Mapping[str, object], given: Mapping[str, float] | None = None
+                    ) -> dict[str, float | None]:
+    """The settling band of each task by name, in its error's unit: ``given[name]`` where given (a scenario's
+    own value), else the task type's default (:attr:`uvms_wbc.tasks.Task.settling_tolerance`; ``None``: none)."""
+    given = dict(given or {})
+    out: dict[str, float | None] = {}
+    for name, task in tasks.items():
+        value = given.get(name, getattr(type(task), "settling_tolerance", None))
+        out[name] = None if value is None else float(value)
+    return out
+
+
+def last_stay(in_stack: np.ndarray) -> tuple[int, int] | None:
+    """The rows ``[start, stop)`` of the last stretch in which ``in_stack`` holds (None: it never does): the
+    task's last entry into the stack and the row at which it left (the end of the rows if it stayed)."""
+    inside = np.asarray(in_stack, bool)
+    if not inside.any():
+        return None
+    entries = np.flatnonzero(inside & ~np.concatenate([[False], inside[:-1]]))
+    start = int(entries[-1])
+    out = np.flatnonzero(~inside[start:])
+    return start, start + int(out[0]) if out.size else inside.size
+
+
+def task_metrics(t: np.ndarray, error: np.ndarray, in_stack: np.ndarray, tolerance: float | None,
+                 hold: float = 1.0) -> dict:
+    """One task's metrics from its error norm ``error`` (K,) at the rows' times ``t`` (K,) [s] and whether it
+    was in the stack at each row (``in_stack`` (K,), active or blending):
+
+    - ``rms_error``: RMS of the error over the rows in the stack (NaN: never in it), in the task's unit;
+    - ``final_error``: the error at the last row;
+    - ``settling_time`` [s]: from the task's last entry into the stack until its error stays within
+      ``tolerance`` to the end of that stay (the run's end, or its removal), held there at least ``hold``
+      seconds (as the force's settling time); NaN if it never does, has no tolerance or never entered;
+    - ``entered_at`` [s]: the time of that last entry (None: never), and ``left_at`` [s] when it left after it.
+    """
+    t, e, inside = np.asarray(t, float), np.asarray(error, float), np.asarray(in_stack, bool)
+    out = {"rms_error": rmse(e[inside]), "final_error": float(e[-1]) if e.size else float("nan"),
+           "settling_time": float("nan"), "entered_at": None, "tolerance": tolerance}
+    stay = last_stay(inside)
+    if stay is None:
+        return out
+    start, stop = stay
+    out["entered_at"] = float(t[start])
+    if stop < t.size:
+        out["left_at"] = float(t[stop])
+    if tolerance is not None:
+        out["settling_time"] = settling_time(t[start:stop], e[start:stop], 0.0, tolerance, float(t[start]), hold)
+    return out
+
+
+def max_command_jump(t: np.ndarray, zeta: np.ndarray, start: float, stop: float, tol: float = 1e-9) -> float:
+    """The largest ``||zeta[k] - zeta[k-1]||_inf`` over the rows ``k`` with ``start <= t[k] <= stop`` [s]
+    (``zeta`` (K, n) the commanded velocity, in its mixed units: m/s and rad/s); NaN without such a row after
+    the first. ``tol`` [s] absorbs the rounding of the rows' times."""
+    t, z = np.asarray(t, float), np.asarray(zeta, float)
+    rows = np.flatnonzero((t >= start - tol) & (t <= stop + tol))
+    rows = rows[rows >= 1]
+    if rows.size == 0:
+        return float("nan")
+    return float(np.max(np.abs(z[rows] - z[rows - 1])))
+
+
+def saturated_fraction(thrust: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float = 1e-6) -> float:
+    """The fraction of rows of ``thrust`` (K, k) [N] with a thruster within ``tol`` [N] of its limit (the
+    allocator's own test); NaN without thrusters or rows."""
+    u = np.asarray(thrust, float)
+    if u.ndim != 2 or u.shape[0] == 0 or u.shape[1] == 0:
+        return float("nan")
+    at_limit = (u >= np.asarray(upper) - tol) | (u <= np.asarray(lower) + tol)
+    return float(at_limit.any(axis=1).mean())

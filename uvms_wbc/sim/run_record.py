@@ -5,7 +5,14 @@ a flush's worth at a time.
 
 One row per record step: the plant's state and inputs from the compiled loop (:class:`RowBlock`, the rows of
 one stretch between two stack steps), the stack's reference and the whole-body solve's per-level results, the
-end-effector pose and, with the paper's set-up, the features, the force and their references.
+norm of each task's error, the end-effector pose and, with the paper's set-up, the features, the force and
+their references.
+
+A level's per-level channels follow one rule (:func:`level_rows`): a level the stack solves strictly has its
+place in the stack, its solve status and its residual; a level CWBC is blending (inserting, removing, or
+swapping with its neighbour) has the status ``blending``, its place in the stack that holds it (the stack an
+inserted level goes to, the one a removed or swapped level comes from) and its own residual at zeta*; a level
+outside the stack has -1, -1 and NaN.
 """
 
 from __future__ import annotations
@@ -21,9 +28,10 @@ import pinocchio as pin
 
 from uvms_wbc import _sim
 from uvms_wbc._version import __version__
-from uvms_wbc.control.whole_body import WholeBodyOutput
+from uvms_wbc.control.whole_body import ACTUATION, WholeBodyOutput
 from uvms_wbc.observation import KinematicObservation
 from uvms_wbc.sim.components import RunComponents
+from uvms_wbc.sim.metrics import task_tolerances
 from uvms_wbc.sim.recorder import RunFileWriteError, RunRecorder
 from uvms_wbc.sim.references import References
 from uvms_wbc.small_arrays import norm
@@ -31,8 +39,22 @@ from uvms_wbc.tasks import Task
 
 #: the stack's phases, as the ``phase`` channel numbers them
 PHASES = ("steady", "insert", "remove", "swap", "direct")
-#: the ``level_status`` channel's codes (-1: the level is not in the stack)
-STATUS = {"solved": 0, "inaccurate": 1, "fallback": 2}
+#: the ``level_status`` channel's codes (-1: the level is not in the stack; ``blending``: CWBC is blending it in,
+#: out or past a neighbour, its status in that solve not recorded)
+STATUS = {"solved": 0, "inaccurate": 1, "fallback": 2, "blending": 3}
+
+
+#: the unit of the rows of a level that is not a task: the actuation level's U^T zeta[:6] mixes forces' and
+#: moments' directions of body velocity
+LEVEL_UNITS = {ACTUATION: "m/s, rad/s"}
+
+
+def recorded_error_tasks(components: RunComponents) -> tuple[tuple[str, Task], ...]:
+    """The tasks whose error norm the record keeps, by name: every equality task but the force task (its
+    metrics are the true force's)."""
+    c = components
+    return tuple((name, task) for name, task in c.tasks.items()
+                 if type(task).compute_error is not Task.compute_error and name != c.force_task)
 
 
 def channels(components: RunComponents) -> dict[str, tuple[tuple[int, ...], str]]:
@@ -45,6 +67,7 @@ def channels(components: RunComponents) -> dict[str, tuple[tuple[int, ...], str]
         "tau": ((r.nv,), f8), "thrust": ((count,), f8), "alpha": ((), f8),
         "quat_ee": ((4,), f8), "p_ee": ((3,), f8), "level_residual": ((L,), f8), "level_status": ((L,), "i1"),
         "level_position": ((L,), "i1"), "phase": ((), "i1"),
+        "task_error": ((len(recorded_error_tasks(components)),), f8),
     }
     if components.scene is not None:
         out.update({"s": ((3,), f8), "s_ref": ((3,), f8), "force_true": ((), f8), "force_measured": ((), f8),
@@ -53,16 +76,26 @@ def channels(components: RunComponents) -> dict[str, tuple[tuple[int, ...], str]
     return out
 
 
-def run_attributes(components: RunComponents) -> dict[str, Any]:
+def run_attributes(components: RunComponents, tolerances: Mapping[str, float | None] | None = None
+                   ) -> dict[str, Any]:
     """The run file's attributes: the scenario (its text, name, overrides), controller, seed, package version,
-    time steps [s], duration [s], level and phase names, the robot (URDF text, frames) and, with the paper's
-    set-up, the target points, the wall and the camera (intrinsics [px], mount in E)."""
+    time steps [s], duration [s], level and phase names, the ``task_error`` channel's tasks with their error
+    units and settling bands (``tolerances``, by task: default the task types'), the robot (URDF text, frames)
+    and, with the paper's set-up, the target points, the wall and the camera (intrinsics [px], mount in E)."""
     c, scene, robot = components, components.scene, components.robot
+    recorded = recorded_error_tasks(c)
+    bands = task_tolerances(c.tasks) if tolerances is None else tolerances
     out = {
         "scenario": c.source_text, "scenario_name": c.name, "controller": c.controller, "seed": c.seed,
         "overrides": dict(c.overrides),
         "version": __version__, "dt_plant": c.dt, "dt_record": c.every_record * c.dt,
         "duration": c.duration, "level_names": c.level_names, "phase_names": list(PHASES),
+        "dt_stack": c.every_stack * c.dt,
+        "task_error_names": [name for name, _ in recorded],
+        "task_error_units": [type(task).error_unit for _, task in recorded],
+        "task_tolerances": [bands.get(name) for name, _ in recorded],
+        "level_units": [type(c.tasks[name]).level_unit if name in c.tasks else LEVEL_UNITS.get(name, "")
+                        for name in c.level_names],
         "urdf": robot.urdf_text, "ee_frame": robot.ee_frame, "world_frame": robot.params.world_frame,
     }
     if robot.tool_frame is not None:
@@ -109,25 +142,27 @@ class RowBlock:
 
 class RunRecord:
     """Every row of one run of ``steps`` plant steps, by channel, and, with ``path``, its run file (written as
-    the rows come, a flush's worth at a time). ``references``: where the set-up's reference rows come from."""
+    the rows come, a flush's worth at a time). ``references``: where the set-up's reference rows come from;
+    ``tolerances``: each task's settling band by name, where it is not its type's default
+    (:attr:`tolerances`, which the metrics read)."""
 
     def __init__(self, components: RunComponents, steps: int, path: Path | None = None,
-                 references: References | None = None):
+                 references: References | None = None, tolerances: Mapping[str, float] | None = None):
         c = self._components = components
         layout = channels(c)
-        self.recorder = RunRecorder(path, layout, run_attributes(c)) if path is not None else None
+        #: each task's settling band by name, in its error's unit (None: the task has none)
+        self.tolerances: dict[str, float | None] = task_tolerances(c.tasks, tolerances)
+        self.recorder = (RunRecorder(path, layout, run_attributes(c, self.tolerances)) if path is not None
+                         else None)
         rows = -(-steps // c.every_record)
         self._rows: dict[str, np.ndarray] = {name: np.empty((rows, *shape), dtype)
                                              for name, (shape, dtype) in layout.items()}
         self._count = 0
         self._written = 0                               # how many of them are in the run file
-        self._errors: list[dict[str, float]] = []       # each row's task error norms, by task
         self._references = references if references is not None else References(c.tasks, c.scene)
         self._level_index = {name: i for i, name in enumerate(c.level_names)}
         # the tasks whose error norm the record keeps (every equality task but the force task), by name
-        self._recorded_errors: tuple[tuple[str, Task], ...] = tuple(
-            (name, task) for name, task in c.tasks.items()
-            if type(task).compute_error is not Task.compute_error and name != c.force_task)
+        self._recorded_errors: tuple[tuple[str, Task], ...] = recorded_error_tasks(c)
 
     @property
     def count(self) -> int:
@@ -135,9 +170,15 @@ class RunRecord:
         return self._count
 
     @property
+    def error_names(self) -> tuple[str, ...]:
+        """The tasks of the ``task_error`` channel's columns (every equality task but the force task)."""
+        return tuple(name for name, _ in self._recorded_errors)
+
+    @property
     def errors(self) -> list[dict[str, float]]:
-        """Each row's task error norms by task (every equality task but the force task), in their units."""
-        return self._errors
+        """Each row's task error norms by task (the ``task_error`` channel's rows), in their units."""
+        names = self.error_names
+        return [dict(zip(names, row, strict=True)) for row in self.column("task_error").tolist()]
 
     def column(self, name: str) -> np.ndarray:
         """The recorded rows of channel ``name`` (a view: the rows so far)."""
@@ -171,7 +212,9 @@ class RunRecord:
         if wbc_out is not None:
             level_rows(self._level_index, wbc_out, zeta_ref, residual, status, position)
         # the task errors the levels of this step were built from (Task.error keeps them), else computed now
-        errors = {name: norm(task.error(obs, t)) for name, task in self._recorded_errors}
+        errors = rows["task_error"][k]
+        for j, (_, task) in enumerate(self._recorded_errors):
+            errors[j] = norm(task.error(obs, t))
         row = dict(t=t, q=q, v=v, zeta_ref=zeta_ref, tau=block.tau[i], thrust=block.thrust[i],
                    alpha=wbc_out.alpha if wbc_out is not None else np.nan, quat_ee=[quat.w, quat.x, quat.y, quat.z],
                    p_ee=ee.translation,
@@ -186,7 +229,6 @@ class RunRecord:
                        p_tool_ref=refs.tool(s_ref, quat_ref))
         for name, value in row.items():
             rows[name][k] = value           # copied in (q, v, ... are views of the compiled loop's block)
-        self._errors.append(errors)
         self._count = k + 1
         recorder = self.recorder
         if recorder is not None and self._count - self._written >= recorder.flush_every:
@@ -215,10 +257,14 @@ class RunRecord:
 
 def level_rows(index: Mapping[str, int], wbc_out: WholeBodyOutput, zeta_ref: np.ndarray, residual: np.ndarray,
                status: np.ndarray, position: np.ndarray) -> None:
-    """The per-level channels of one row (``index``: each level's column, by name): every active level's
+    """The per-level channels of one row (``index``: each level's column, by name): every level in the stack's
     residual ``||w||``, ``w = J zeta_ref - clip(J zeta_ref, lower, upper)`` (compiled:
-    :func:`uvms_wbc._sim.level_residuals`), solve status and place in the stack."""
-    active = [(j, name) for j, name in enumerate(wbc_out.active) if name in index]
+    :func:`uvms_wbc._sim.level_residuals`), solve status and place in the stack. A level being blended
+    (``wbc_out.blending``) has the status ``blending`` and its place in ``wbc_out.blend_stack``, the stack that
+    holds it (the module's rule); so have the other levels while it blends. A fallback marks every level."""
+    blending = getattr(wbc_out, "blending", ())
+    order = (getattr(wbc_out, "blend_stack", ()) or wbc_out.active) if blending else wbc_out.active
+    active = [(j, name) for j, name in enumerate(order) if name in index]
     if not active:
         return
     diagnostics = wbc_out.diagnostics
@@ -230,7 +276,8 @@ def level_rows(index: Mapping[str, int], wbc_out: WholeBodyOutput, zeta_ref: np.
         i = index[name]
         residual[i] = r
         position[i] = j
-        status[i] = STATUS["fallback"] if fallback else STATUS.get(statuses.get(name, "solved"), 0)
+        status[i] = (STATUS["fallback"] if fallback else STATUS["blending"] if name in blending
+                     else STATUS.get(statuses.get(name, "solved"), 0))
 
 
 def level_statuses(diagnostics: Any) -> dict[str, str]:

@@ -17,7 +17,7 @@ import numpy as np
 from uvms_wbc.viz.run_data import ReplayRun
 
 #: ``level_status`` codes (the recorder's convention).
-STATUS_NAMES = {-1: "inactive", 0: "solved", 1: "inaccurate", 2: "fallback"}
+STATUS_NAMES = {-1: "inactive", 0: "solved", 1: "inaccurate", 2: "fallback", 3: "blending"}
 
 
 @dataclass
