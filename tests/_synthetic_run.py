@@ -9,7 +9,10 @@ default robot; the rest (torques, thrusts, the stack's bookkeeping) is plausible
 
 The stack follows the paper's S1 -> S2 insertion of L_f: S1 = {L_c, L_q, L_pn, L_ps, L_pr} until
 ``0.45 * duration``, then a transition of ``0.15 * duration`` (``alpha`` rising 0 -> 1, phase "insert"), then S2
-with L_f at priority 1. As the simulator records it, L_f's ``level_position`` stays -1 while it is blended in.
+with L_f at priority 1. While L_f is blended in, its ``level_position`` stays -1 (run files written before the
+``blending`` status), or with ``blending_status`` it is recorded as the simulator now records it: status
+``blending`` (3), its place in S2 and a residual. The task errors (``task_error``) are those of L_q, L_pn and
+L_ps, decaying exponentially.
 """
 
 from __future__ import annotations
@@ -24,6 +27,9 @@ from uvms_wbc.scene import PAPER_S0, Scene
 from uvms_wbc.sim.recorder import RunRecorder
 
 LEVEL_NAMES = ["L_c", "L_f", "L_q", "L_pn", "L_ps", "L_pr"]
+ERROR_TASKS = ["L_q", "L_pn", "L_ps"]                 # the task_error channel's columns
+ERROR_UNITS = ["rad", "m", "m"]
+TOLERANCES = [1e-2, 1e-3, 1e-3]
 PHASE_NAMES = ["steady", "insert", "remove", "swap", "direct"]      # the simulator's
 S_REF = np.array([0.86, 0.74, 0.3516])
 QUAT_EE_REF = np.array([0.707, 0.0, 0.707, 0.0])     # (w, x, y, z), the paper's eta_eq*
@@ -62,7 +68,8 @@ def _configurations(robot: UVMS, scene: Scene, t: np.ndarray, duration: float, l
 
 def make_synthetic_run(run_dir: str | Path, *, duration: float = 6.0, dt: float = 0.01, complete: bool = True,
                        stop_at: float | None = None, controller: str = "cwbc", seed: int = 0,
-                       force_ripple: float = 0.0, robot: UVMS | None = None) -> Path:
+                       force_ripple: float = 0.0, robot: UVMS | None = None, blending_status: bool = False,
+                       scenario_name: str = "synthetic_fixed_contact") -> Path:
     """Write a synthetic run into ``run_dir`` and return the folder.
 
     Args:
@@ -72,6 +79,8 @@ def make_synthetic_run(run_dir: str | Path, *, duration: float = 6.0, dt: float 
         controller: the ``controller`` attribute; seed: the noise seed.
         force_ripple: amplitude [N] of a decaying 1.5 Hz oscillation added to the force after first contact
             (to tell runs apart in comparison plots).
+        blending_status: record the blend of L_f with the ``blending`` status (as the simulator does).
+        scenario_name: the ``scenario_name`` attribute (one of the paper's puts its figure numbers in titles).
     """
     run_dir = Path(run_dir)
     scene = Scene.default(robot=robot)
@@ -115,13 +124,14 @@ def make_synthetic_run(run_dir: str | Path, *, duration: float = 6.0, dt: float 
         "quat_ee": ((4,), "f8"), "quat_ee_ref": ((4,), "f8"), "p_tool": ((3,), "f8"), "p_tool_ref": ((3,), "f8"),
         "p_ee": ((3,), "f8"), "level_residual": ((nl,), "f8"), "level_status": ((nl,), "i1"),
         "level_position": ((nl,), "i1"), "phase": ((), "i1"), "solve_time": ((), "f8"),
+        "task_error": ((len(ERROR_TASKS),), "f8"),
     }
     R_E_C = scene.mount.R_E_C
     quat_E_C = pin.Quaternion(R_E_C)
     cam_model = scene.camera
     attrs = {
         "scenario": SCENARIO_TOML.format(duration=duration, controller=controller),
-        "scenario_name": "synthetic_fixed_contact", "controller": controller, "seed": seed, "version": "0.1.0",
+        "scenario_name": scenario_name, "controller": controller, "seed": seed, "version": "0.1.0",
         "dt_plant": 1e-3, "dt_record": dt, "level_names": LEVEL_NAMES, "phase_names": PHASE_NAMES,
         "urdf": robot.urdf_text, "target_points_I": scene.target.points_I.tolist(),
         "wall_point_I": (x_e * n_I).tolist(), "wall_normal_I": n_I.tolist(),
@@ -130,6 +140,8 @@ def make_synthetic_run(run_dir: str | Path, *, duration: float = 6.0, dt: float 
         "camera_l_c_E": scene.mount.l_c_E.tolist(),
         "camera_quaternion_E_C": [quat_E_C.w, quat_E_C.x, quat_E_C.y, quat_E_C.z],
         "ee_frame": robot.ee_frame, "tool_frame": robot.tool_frame,
+        "task_error_names": ERROR_TASKS, "task_error_units": ERROR_UNITS, "task_tolerances": TOLERANCES,
+        "level_units": ["1/s", "m/s", "rad/s", "m/s", "m/s", "rad/s"],
         "events": [{"t": t_ins, "what": "L_f inserted (a_n below threshold): transition S1 -> S2"},
                    {"t": t_full, "what": "transition done: S2 active"}],
     }
@@ -138,8 +150,11 @@ def make_synthetic_run(run_dir: str | Path, *, duration: float = 6.0, dt: float 
         in_transition = t_ins <= tk < t_full
         inserted = tk >= t_full
         alpha = (tk - t_ins) / (t_full - t_ins) if in_transition else np.nan
-        position = np.array([0, 1, 2, 3, 4, 5] if inserted else [0, -1, 1, 2, 3, 4], dtype=np.int8)
+        blending = in_transition and blending_status
+        position = np.array([0, 1, 2, 3, 4, 5] if inserted or blending else [0, -1, 1, 2, 3, 4], dtype=np.int8)
         status = np.where(position >= 0, 0, -1).astype(np.int8)
+        if blending:
+            status[1] = 3
         if in_transition and 0.25 <= alpha < 0.45:
             status[2] = 1                                   # L_q solved inaccurately for a while
         residual = np.where(position >= 0, np.abs(rng.normal(0.0, 1e-3, nl)), np.nan)
@@ -153,6 +168,7 @@ def make_synthetic_run(run_dir: str | Path, *, duration: float = 6.0, dt: float 
             p_tool=tool[k], p_tool_ref=tool_ref[k], p_ee=ee[k].translation, level_residual=residual,
             level_status=status, level_position=position, phase=phase,
             solve_time=2e-4 + 5e-5 * rng.random(),
+            task_error=np.array([0.3, 0.1, 0.5]) * np.exp(-tk / np.array([0.8, 1.2, 2.0])) + 1e-5,
         )
     if complete:
         rec.close(True, "finished")

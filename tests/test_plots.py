@@ -1,5 +1,6 @@
-"""PNG figures of a run (paper Figs. 4-16): written, not blank, labelled with units; comparison of runs;
-missing channels skip one figure with a warning; bad run folders raise RunFileError."""
+"""PNG figures of a run (the stack's for every run, the paper's Figs. 4-16 for its set-up): written, not blank,
+labelled with units; comparisons of runs; decimation keeps each pixel column's envelope; missing channels skip
+one figure with a warning; bad run folders raise RunFileError."""
 
 from __future__ import annotations
 
@@ -10,20 +11,24 @@ from _synthetic_run import make_synthetic_run
 from matplotlib.figure import Figure
 
 from uvms_wbc.sim.recorder import RunFileError, RunRecorder
-from uvms_wbc.viz import load_replay_run, plots
-from uvms_wbc.viz.plots import ee_velocity_normal, insertion_times, plot_comparison, plot_run
+from uvms_wbc.viz import load_replay_run, plot_style
+from uvms_wbc.viz.plot_style import COLUMNS, decimate
+from uvms_wbc.viz.plots import ee_velocity_normal, insertion_times, plot_comparison, plot_comparisons, plot_run
 
-FIGURES = ["tangential_moments.png", "ee_quaternion.png", "normal_moment_force.png", "vehicle_velocity.png",
-           "joint_velocity.png", "ee_velocity_x.png"]
+STACK = ["task_errors.png", "level_residuals.png", "commands.png"]
+PAPER = ["tangential_moments.png", "ee_quaternion.png", "normal_moment_force.png", "vehicle_velocity.png",
+         "joint_velocity.png", "ee_velocity_x.png"]
+FIGURES = STACK + PAPER
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory, robot):
     base = tmp_path_factory.mktemp("runs")
     return {
-        "CWBC": make_synthetic_run(base / "cwbc", controller="cwbc", robot=robot),
+        "CWBC": make_synthetic_run(base / "cwbc", controller="cwbc", robot=robot, blending_status=True),
         "HWBC": make_synthetic_run(base / "hwbc", controller="hwbc", force_ripple=6.0, seed=1, robot=robot),
         "stopped": make_synthetic_run(base / "stopped", complete=False, stop_at=4.5, robot=robot),
+        "paper": make_synthetic_run(base / "paper", robot=robot, scenario_name="transition"),
     }
 
 
@@ -46,7 +51,7 @@ def _copy_without(src, dst, drop: str):
     return dst
 
 
-def test_plot_run_writes_the_paper_figures(runs):
+def test_plot_run_writes_the_stack_and_the_paper_figures(runs):
     paths = plot_run(runs["CWBC"])
     assert [p.name for p in paths] == FIGURES
     for p in paths:
@@ -63,16 +68,39 @@ def test_the_blank_check_catches_a_blank_figure(tmp_path):
 
 def test_axes_carry_units_and_titles_name_the_run(runs, monkeypatch, tmp_path):
     figures: list[Figure] = []
-    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    monkeypatch.setattr(plot_style, "save", lambda fig, path: figures.append(fig) or path)
     plot_run(runs["stopped"], out_dir=tmp_path)
     assert len(figures) == len(FIGURES)
     for fig in figures:
         title = fig.get_suptitle()
-        assert "synthetic_fixed_contact (cwbc)" in title and "paper Fig" in title
+        assert "synthetic_fixed_contact, CWBC" in title and "paper Fig" not in title    # not the paper's scenario
         assert "stopped early at t = 4.50 s" in title
         for ax in fig.axes:
             assert "[" in ax.get_ylabel() and ax.get_ylabel().endswith("]"), ax.get_ylabel()
         assert fig.axes[-1].get_xlabel() == "time [s]"
+    figures.clear()
+    plot_run(runs["paper"], out_dir=tmp_path)
+    titles = [fig.get_suptitle() for fig in figures]
+    assert all("[paper Fig" in title for title in titles[len(STACK):])       # the paper's scenario: its numbers
+    assert not any("paper" in title for title in titles[: len(STACK)])
+
+
+def test_the_stack_figures_mark_the_events_and_the_blend(runs, monkeypatch, tmp_path):
+    figures = {}
+    monkeypatch.setattr(plot_style, "save", lambda fig, path: figures.setdefault(path.name, fig) and path)
+    plot_run(runs["CWBC"], out_dir=tmp_path)
+    for name in STACK:
+        fig = figures[name]
+        labels = [t.get_text() for legend in fig.legends for t in legend.get_texts()]
+        assert "blend" in labels and any(label.startswith("L_f inserted") for label in labels), (name, labels)
+        assert all(ax.get_xlim()[0] <= 2.7 <= ax.get_xlim()[1] for ax in fig.axes)
+    errors = figures["task_errors.png"]
+    assert [ax.get_ylabel() for ax in errors.axes] == ["L_q ||e|| [rad]", "L_pn ||e|| [m]", "L_ps ||e|| [m]"]
+    assert all(ax.get_yscale() == "log" for ax in errors.axes)
+    residuals = figures["level_residuals.png"]
+    assert residuals.axes[1].get_ylabel() == "L_f [m/s]"
+    assert "blending" in [line.get_label() for line in residuals.axes[1].get_lines()]       # L_f's blend
+    assert "blending" in [t.get_text() for t in residuals.legends[0].get_texts()]
 
 
 def test_insertion_time_and_end_effector_velocity(runs):
@@ -82,6 +110,41 @@ def test_insertion_time_and_end_effector_velocity(runs):
     assert "J_m^I zeta" in how and "wall normal" in how
     fd = np.gradient(run["p_ee"] @ np.asarray(run.attrs["wall_normal_I"]), run.t)
     assert np.abs(vel - fd)[2:-2].max() < 2e-3 and np.abs(vel).max() > 0.03
+
+
+def test_the_comparisons_name_the_controllers_in_upper_case_and_hide_no_run(runs, monkeypatch, tmp_path):
+    figures = {}
+    monkeypatch.setattr(plot_style, "save", lambda fig, path: figures.setdefault(path.name, fig) and path)
+    paths = plot_comparisons({"cwbc": runs["CWBC"], "hwbc": runs["HWBC"]}, tmp_path)
+    assert [p.name for p in paths] == ["task_errors_comparison.png", "force_comparison.png"]
+    for name, fig in figures.items():
+        lines = [line for line in fig.axes[0].get_lines() if line.get_label() in ("CWBC", "HWBC")]
+        assert [line.get_label() for line in lines] == ["CWBC", "HWBC"], name
+        first, second = lines
+        assert first.get_linestyle() != second.get_linestyle() and first.get_color() != second.get_color()
+        assert first.get_linewidth() > second.get_linewidth() and first.get_zorder() < second.get_zorder()
+        assert "CWBC, HWBC" in fig.get_suptitle()
+    assert "[paper Figs. 14, 15]" not in figures["force_comparison.png"].get_suptitle()
+
+
+def test_decimation_keeps_every_pixel_columns_extrema():
+    rng = np.random.default_rng(4)
+    x = np.sort(rng.uniform(0.0, 30.0, 50_000))
+    y = np.cumsum(rng.normal(size=x.size)) + 40.0 * (rng.random(x.size) < 1e-3)       # a walk with spikes
+    y[12_000:12_050] = np.nan                                                          # and a gap
+    xd, yd = decimate(x, y)
+    assert xd.size <= 2 * COLUMNS + 60 and xd[0] == x[0] and xd[-1] == x[-1]
+    assert np.all(np.diff(xd) > 0)                                                     # in time order
+    edges = np.linspace(x[0], x[-1], COLUMNS + 1)
+    column = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, COLUMNS - 1)
+    column_d = np.clip(np.searchsorted(edges, xd, side="right") - 1, 0, COLUMNS - 1)
+    for c in range(COLUMNS):
+        full, kept = y[column == c], yd[column_d == c]
+        if np.isfinite(full).any():
+            assert np.nanmin(kept) == np.nanmin(full) and np.nanmax(kept) == np.nanmax(full), c
+        assert np.isnan(kept).any() == np.isnan(full).any(), c                         # the gap stays a gap
+    short = np.arange(10.0)
+    assert decimate(short, short)[0].size == 10                                        # short enough as it is
 
 
 def test_plot_comparison_overlays_runs(runs, tmp_path):

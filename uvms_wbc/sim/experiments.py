@@ -2,8 +2,8 @@
 Table-3-like table of the contact-force metrics.
 
 Figures are not this module's: a caller passes ``figures(run_dir)`` (drawn after each run, also one that
-stopped early) and ``comparison_figure({label: run_dir}, path)`` (after a comparison); the command line passes
-:mod:`uvms_wbc.viz`'s. So ``sim`` never imports ``viz``, which reads the run files ``sim`` writes.
+stopped early) and ``comparison_figure({label: run_dir}, out_dir)`` (after a comparison, its figures into the
+comparison's folder); the command line passes :mod:`uvms_wbc.viz`'s. So ``sim`` never imports ``viz``, which reads the run files ``sim`` writes.
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ def compare(scenario: Scenario, out_dir: Path, *, controllers: tuple[str, ...] |
     (out_dir / "table.json").write_text(strict_json.dumps(table, indent=2))
     (out_dir / "table.md").write_text(format_table(table))
     if comparison_figure is not None and rows:
-        comparison_figure({label: out_dir / label for label in rows}, out_dir / "force_comparison.png")
+        comparison_figure({label: out_dir / label for label in rows}, out_dir)
     return table
 
 

@@ -28,7 +28,7 @@ except ImportError:  # pragma: no cover - not on Windows: no locking there
 
 RUN_OUTPUTS = ("run.h5", "metrics.json", "replay.html", "*.png", ".run.h5.reserve")
 """What a run writes into its folder (glob patterns; the recorder's reserve is left only by a killed run)."""
-COMPARISON_OUTPUTS = ("table.json", "table.md", "force_comparison.png")
+COMPARISON_OUTPUTS = ("table.json", "table.md", "force_comparison.png", "task_errors_comparison.png")
 """What a comparison writes besides its run folders."""
 
 

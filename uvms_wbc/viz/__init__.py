@@ -1,4 +1,5 @@
-"""Seeing a recorded run: a meshcat replay (live or as one offline HTML file) and the paper's plots.
+"""Seeing a recorded run: a meshcat replay (live or as one offline HTML file) and its figures (the stack's
+for every run, the paper's for its vision/force set-up).
 
     from uvms_wbc.viz import write_replay_html, serve_replay, plot_run
     write_replay_html("runs/fixed_cwbc")        # -> runs/fixed_cwbc/replay.html
@@ -6,7 +7,7 @@
 """
 
 from uvms_wbc.sim.recorder import RunFileError
-from uvms_wbc.viz.plots import PlotError, plot_comparison, plot_run
+from uvms_wbc.viz.plots import PlotError, plot_comparison, plot_comparisons, plot_run
 from uvms_wbc.viz.replay import (
     DEFAULT_FPS,
     FORCE_SCALE,
@@ -33,6 +34,7 @@ __all__ = [
     "frame_rows",
     "load_replay_run",
     "plot_comparison",
+    "plot_comparisons",
     "plot_run",
     "replay_html",
     "serve_replay",

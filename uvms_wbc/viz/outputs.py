@@ -7,7 +7,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from uvms_wbc.viz.plots import PlotError, plot_comparison, plot_run
+from uvms_wbc.viz.plots import plot_comparisons, plot_run
 from uvms_wbc.viz.replay import write_replay_html
 
 
@@ -36,16 +36,19 @@ def run_outputs(plots: bool = True, replay: bool = True,
     return write
 
 
-def comparison_output(plots: bool = True) -> Callable[[dict[str, Path], Path], object] | None:
-    """``f({label: run_dir}, path)`` overlaying the runs' contact force (``None`` without plots, or when the
-    runs have no force)."""
+def comparison_output(plots: bool = True, say: Callable[[str], None] = warn
+                      ) -> Callable[[dict[str, Path], Path], object] | None:
+    """``f({label: run_dir}, out_dir)`` writing the comparison's figures into ``out_dir`` (``None`` without
+    plots): the task errors overlaid for every scenario, the contact force where the runs press on a wall
+    (:func:`~uvms_wbc.viz.plots.plot_comparisons`). A figure that fails is reported through ``say``."""
     if not plots:
         return None
 
-    def write(runs: dict[str, Path], path: Path) -> object:
+    def write(runs: dict[str, Path], out_dir: Path) -> object:
         try:
-            return plot_comparison(runs, path)
-        except PlotError:          # runs without the force channel: no comparison figure
+            return plot_comparisons(runs, out_dir)
+        except Exception as exc:          # the runs and their table stand
+            say(f"{out_dir}: the comparison figures not written ({type(exc).__name__}: {exc})")
             return None
 
     return write

@@ -1,7 +1,6 @@
-"""PNG figures of a recorded run, after the paper's Sec. 5 (Figs. 4-16): :func:`plot_run` and
-:func:`plot_comparison`.
-
-Figures of one run (written into the run folder):
+"""The paper's figures of a run of its vision/force set-up, after its Sec. 5 (Figs. 4-16), and the overlay of
+one of their quantities over several runs (:func:`plot_comparison`, Figs. 14-16). A paper figure number is in
+a title only on the paper's own scenarios (:data:`~uvms_wbc.viz.plot_style.PAPER_SCENARIOS`).
 
 ===========================  =====================================================================  ============
 file                         content                                                                paper
@@ -15,49 +14,38 @@ file                         content                                            
 ``ee_velocity_x.png``        E's linear velocity along the wall normal, in I [m/s]                  Fig. 16
 ===========================  =====================================================================  ============
 
-:func:`plot_comparison` overlays one quantity (the contact force by default) of several runs: Figs. 14, 15.
-
-Every plot shades the transitions (rows with a finite ``alpha``) and marks where L_f enters the stack.
-Matplotlib is used through :class:`matplotlib.figure.Figure` (the Agg canvas): no pyplot state, no display.
+Every plot shades the blends and marks where L_f enters the stack; every line is drawn decimated
+(:func:`~uvms_wbc.viz.plot_style.decimate`).
 """
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
 
 from uvms_wbc.sim.recorder import RunFileError
+from uvms_wbc.viz import plot_style as style
+from uvms_wbc.viz.plot_style import REF_STYLE, PlotError, figure, line, need, styled
 from uvms_wbc.viz.run_data import ReplayRun, load_replay_run
 
-DPI = 120
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
 FORCE_LEVEL = "L_f"
-REF_STYLE = {"linestyle": "--", "linewidth": 1.2, "color": "0.25"}
 COMPARABLE = ("force", "force_measured", "a_n", "x_n", "y_n", "ee_velocity_x")
-
-
-class PlotError(RunFileError):
-    """A run lacks what a plot needs (the message names the channel)."""
-
-
-# ---------------------------------------------------------------------- helpers
-def _spans(mask: np.ndarray) -> list[tuple[int, int]]:
-    """``[(start, stop)]`` row ranges where ``mask`` is True (stop exclusive)."""
-    edges = np.diff(np.concatenate([[0], mask.astype(int), [0]]))
-    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
 
 
 def insertion_times(run: ReplayRun, level: str = FORCE_LEVEL) -> list[float]:
     """Times [s] at which ``level`` starts to enter the stack.
 
     From ``level_position``: each row where the level becomes active; when that row ends (or lies in) a
-    transition (finite ``alpha``), the transition's first row, since a level being blended in may be recorded
-    as inactive until its transition is over. Without ``level_position``: the first event naming the level.
+    transition (finite ``alpha``), the transition's first row, since a level being blended in is recorded
+    from its transition's first row (and, in run files written before the ``blending`` status, only once it
+    is over). Without ``level_position``: the first event naming the level.
     """
     pos = run.get("level_position")
     names = run.attrs.get("level_names")
@@ -73,56 +61,16 @@ def insertion_times(run: ReplayRun, level: str = FORCE_LEVEL) -> list[float]:
                     j -= 1
             out.append(float(run.t[j]))
         return out
-    events = run.attrs.get("events")
-    out = []
-    for e in events if isinstance(events, list) else []:
-        if isinstance(e, dict) and level in str(e.get("what", "")):
-            try:
-                out.append(float(e["t"]))
-            except (KeyError, TypeError, ValueError):
-                continue
+    out = [t for t, what in style.events(run) if level in what]
     return out[:1]
 
 
 def _decorate(ax: Axes, run: ReplayRun, label_events: bool = False) -> None:
-    """Shade transitions and mark L_f's insertion on ``ax``."""
-    t = run.t
-    alpha = run.get("alpha")
-    if alpha is not None and alpha.ndim == 1:
-        for i, (a, b) in enumerate(_spans(np.isfinite(alpha))):
-            ax.axvspan(t[a], t[min(b, len(t) - 1)], color="#f5d76e", alpha=0.35, linewidth=0,
-                       label="transition" if label_events and i == 0 else None)
+    """Shade the blends and mark L_f's insertion on ``ax``."""
+    style.shade_blends(ax, run, label=label_events)
     for i, ti in enumerate(insertion_times(run)):
         ax.axvline(ti, color="tab:purple", linestyle=":", linewidth=1.4,
                    label=f"{FORCE_LEVEL} inserted" if label_events and i == 0 else None)
-    ax.grid(True, alpha=0.3)
-
-
-def _title(run: ReplayRun, what: str, paper: str) -> str:
-    text = f"{what} — {run.title()}"
-    if not run.complete:
-        text += f"\n(stopped early at t = {float(run.t[-1]):.2f} s: {run.stop_reason})"
-    return f"{text}   [{paper}]"
-
-
-def _need(run: ReplayRun, name: str, columns: int | None = None) -> np.ndarray:
-    a = run.get(name)
-    if a is None:
-        raise PlotError(f"{run.path}: channel '{name}' missing")
-    if columns is not None and (a.ndim != 2 or a.shape[1] < columns):
-        raise PlotError(f"{run.path}: channel '{name}' has shape {a.shape}, expected (rows, {columns})")
-    return a
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    fig.savefig(path, dpi=DPI)
-    return path
-
-
-def _figure(rows: int, height: float = 2.3) -> tuple[Figure, list[Axes]]:
-    fig = Figure(figsize=(8.0, 1.0 + height * rows), layout="constrained")
-    axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
-    return fig, list(axes)
 
 
 # ---------------------------------------------------------------------- one figure each
@@ -130,24 +78,25 @@ def _component_panels(run: ReplayRun, axes: list[Axes], values: np.ndarray, ref:
                       labels: tuple[str, ...], unit: str, fontsize: int) -> None:
     """One panel per column of ``values`` (with its reference column, if any) against time."""
     for i, (ax, label) in enumerate(zip(axes, labels, strict=True)):
-        ax.plot(run.t, values[:, i], label=label, color="tab:blue")
+        line(ax, run.t, values[:, i], label=label, color="tab:blue")
         if ref is not None:
-            ax.plot(run.t, ref[:, i], label=f"{label} reference", **REF_STYLE)
+            line(ax, run.t, ref[:, i], label=f"{label} reference", **REF_STYLE)
         _decorate(ax, run, label_events=i == 0)
         ax.set_ylabel(f"{label} [{unit}]")
         ax.legend(loc="best", fontsize=fontsize)
     axes[-1].set_xlabel("time [s]")
 
 
+@styled
 def plot_tangential_moments(run: ReplayRun, path: Path) -> Path:
     """``x_n``, ``y_n`` [m] and their references against time."""
-    s = _need(run, "s", 2)
+    s = need(run, "s", 2)
     s_ref = run.get("s_ref")
-    fig, axes = _figure(2)
+    fig, axes = figure(2)
     _component_panels(run, axes, s, s_ref if s_ref is not None and s_ref.ndim == 2 else None, ("x_n", "y_n"),
                       "m", 8)
-    fig.suptitle(_title(run, "Tangential image moments", "paper Figs. 4, 9"), fontsize=10)
-    return _save(fig, path)
+    fig.suptitle(style.title(run, "Tangential image moments", "paper Figs. 4, 9"))
+    return style.save(fig, path)
 
 
 def _align_quaternions(quat: np.ndarray, ref: np.ndarray | None) -> np.ndarray:
@@ -163,77 +112,81 @@ def _align_quaternions(quat: np.ndarray, ref: np.ndarray | None) -> np.ndarray:
     return out
 
 
+@styled
 def plot_ee_quaternion(run: ReplayRun, path: Path) -> Path:
     """E's unit quaternion (w, x, y, z) in I and its reference."""
     ref = run.get("quat_ee_ref")
     ref = ref if ref is not None and ref.ndim == 2 and ref.shape[1] == 4 else None
-    quat = _align_quaternions(_need(run, "quat_ee", 4), ref)
-    fig, axes = _figure(4, height=1.5)
+    quat = _align_quaternions(need(run, "quat_ee", 4), ref)
+    fig, axes = figure(4, height=1.5)
     _component_panels(run, axes, quat, ref, ("q_w", "q_x", "q_y", "q_z"), "-", 7)
-    fig.suptitle(_title(run, "End-effector quaternion (E in I)", "paper Figs. 5, 10"), fontsize=10)
-    return _save(fig, path)
+    fig.suptitle(style.title(run, "End-effector quaternion (E in I)", "paper Figs. 5, 10"))
+    return style.save(fig, path)
 
 
+@styled
 def plot_normal_moment_force(run: ReplayRun, path: Path) -> Path:
     """``a_n`` [m] with its reference, and the normal contact force [N]: true, measured, reference."""
-    s = _need(run, "s", 3)
-    force = _need(run, "force_true")
+    s = need(run, "s", 3)
+    force = need(run, "force_true")
     s_ref = run.get("s_ref")
-    fig, axes = _figure(2, height=2.6)
+    fig, axes = figure(2, height=2.6)
     ax = axes[0]
-    ax.plot(run.t, s[:, 2], color="tab:blue", label="a_n")
+    line(ax, run.t, s[:, 2], color="tab:blue", label="a_n")
     if s_ref is not None and s_ref.ndim == 2 and s_ref.shape[1] >= 3:
-        ax.plot(run.t, s_ref[:, 2], label="a_n reference", **REF_STYLE)
+        line(ax, run.t, s_ref[:, 2], label="a_n reference", **REF_STYLE)
     _decorate(ax, run, label_events=True)
     ax.set_ylabel("a_n [m]")
     ax.legend(loc="best", fontsize=8)
     ax = axes[1]
     measured = run.get("force_measured")
     if measured is not None:
-        ax.plot(run.t, measured, color="tab:orange", alpha=0.5, linewidth=0.8, label="measured")
-    ax.plot(run.t, force, color="tab:green", linewidth=1.6, label="true")
+        line(ax, run.t, measured, color="tab:orange", alpha=0.5, linewidth=0.8, label="measured")
+    line(ax, run.t, force, color="tab:green", linewidth=1.6, label="true")
     ref = run.get("force_ref")
     if ref is not None:
-        ax.plot(run.t, ref, label="reference", **REF_STYLE)
+        line(ax, run.t, ref, label="reference", **REF_STYLE)
     _decorate(ax, run, label_events=True)
     ax.set_ylabel("normal contact force [N]")
     ax.set_xlabel("time [s]")
     ax.legend(loc="best", fontsize=8)
-    fig.suptitle(_title(run, "Normal image moment and contact force", "paper Figs. 6, 11"), fontsize=10)
-    return _save(fig, path)
+    fig.suptitle(style.title(run, "Normal image moment and contact force", "paper Figs. 6, 11"))
+    return style.save(fig, path)
 
 
+@styled
 def plot_vehicle_velocity(run: ReplayRun, path: Path) -> Path:
     """``zeta[0:6]``: B's linear velocity (u, v, w) [m/s] and angular velocity (p, q, r) [rad/s], in B."""
-    v = _need(run, "v", 6)
-    fig, axes = _figure(2)
+    v = need(run, "v", 6)
+    fig, axes = figure(2)
     for i, name in enumerate(("u", "v", "w")):
-        axes[0].plot(run.t, v[:, i], label=name)
+        line(axes[0], run.t, v[:, i], label=name)
     for i, name in enumerate(("p", "q", "r")):
-        axes[1].plot(run.t, v[:, 3 + i], label=name)
+        line(axes[1], run.t, v[:, 3 + i], label=name)
     axes[0].set_ylabel("linear, in B [m/s]")
     axes[1].set_ylabel("angular, in B [rad/s]")
     for i, ax in enumerate(axes):
         _decorate(ax, run, label_events=i == 0)
         ax.legend(loc="best", fontsize=8, ncol=4)
     axes[-1].set_xlabel("time [s]")
-    fig.suptitle(_title(run, "Vehicle velocities", "paper Figs. 7, 12"), fontsize=10)
-    return _save(fig, path)
+    fig.suptitle(style.title(run, "Vehicle velocities", "paper Figs. 7, 12"))
+    return style.save(fig, path)
 
 
+@styled
 def plot_joint_velocity(run: ReplayRun, path: Path) -> Path:
     """``zeta[6:]``: the joint rates [rad/s]."""
-    v = _need(run, "v", 7)
-    fig, axes = _figure(1, height=3.5)
+    v = need(run, "v", 7)
+    fig, axes = figure(1, height=3.5)
     ax = axes[0]
     for j in range(6, v.shape[1]):
-        ax.plot(run.t, v[:, j], label=f"q_{j - 5}")
+        line(ax, run.t, v[:, j], label=f"q_{j - 5}")
     _decorate(ax, run, label_events=True)
     ax.set_ylabel("joint velocity [rad/s]")
     ax.set_xlabel("time [s]")
     ax.legend(loc="best", fontsize=8, ncol=4)
-    fig.suptitle(_title(run, "Joint velocities", "paper Figs. 8, 13"), fontsize=10)
-    return _save(fig, path)
+    fig.suptitle(style.title(run, "Joint velocities", "paper Figs. 8, 13"))
+    return style.save(fig, path)
 
 
 def ee_velocity_normal(run: ReplayRun) -> tuple[np.ndarray, str]:
@@ -262,24 +215,25 @@ def ee_velocity_normal(run: ReplayRun) -> tuple[np.ndarray, str]:
             pin.forwardKinematics(model, data, qk, vk)
             out[k] = n @ pin.getFrameVelocity(model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED).linear
         return out, f"along the {axis}, from J_m^I zeta"
-    p = _need(run, "p_ee", 3)
+    p = need(run, "p_ee", 3)
     if len(run.t) < 2:
         raise PlotError(f"{run.path}: one row is not enough to differentiate 'p_ee'")
     return np.gradient(p @ n, run.t), f"along the {axis}, finite differences of p_ee"
 
 
+@styled
 def plot_ee_velocity_x(run: ReplayRun, path: Path) -> Path:
     """E's velocity along the wall normal (the force direction) [m/s]."""
     vel, how = ee_velocity_normal(run)
-    fig, axes = _figure(1, height=3.2)
+    fig, axes = figure(1, height=3.2)
     ax = axes[0]
-    ax.plot(run.t, vel, color="tab:red", label="v_E . n")
+    line(ax, run.t, vel, color="tab:red", label="v_E . n")
     _decorate(ax, run, label_events=True)
     ax.set_ylabel("E velocity along n, in I [m/s]")
     ax.set_xlabel("time [s]")
     ax.legend(loc="best", fontsize=8)
-    fig.suptitle(_title(run, f"End-effector velocity {how}", "paper Fig. 16"), fontsize=10)
-    return _save(fig, path)
+    fig.suptitle(style.title(run, f"End-effector velocity {how}", "paper Fig. 16"))
+    return style.save(fig, path)
 
 
 FIGURES: dict[str, Callable[[ReplayRun, Path], Path]] = {
@@ -290,76 +244,59 @@ FIGURES: dict[str, Callable[[ReplayRun, Path], Path]] = {
     "joint_velocity.png": plot_joint_velocity,
     "ee_velocity_x.png": plot_ee_velocity_x,
 }
-VISION_FIGURES = ("tangential_moments.png", "normal_moment_force.png")
-"""The figures of the paper's vision/force set-up: a run without it (no camera) has none, and is not warned."""
-
-
-def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
-    """Write the figures of one run (see the module table) into ``out_dir`` (default: the run folder) and
-    return their paths. A figure whose channels the run lacks is skipped with a warning naming the channel
-    (the vision/force figures of a run without that set-up are skipped silently);
-    a missing, partial or corrupt run raises :class:`RunFileError`."""
-    run = load_replay_run(run_dir)
-    out = Path(out_dir) if out_dir is not None else run.path.parent
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
-    vision = "camera" in run.attrs
-    for name, draw in FIGURES.items():
-        if name in VISION_FIGURES and not vision:
-            continue
-        try:
-            written.append(draw(run, out / name))
-        except PlotError as exc:
-            warnings.warn(f"{name} not drawn: {exc}", RuntimeWarning, stacklevel=2)
-    return written
+PAPER_FIGURES = tuple(FIGURES)
+"""The figures of the paper's vision/force set-up: drawn only for a run with it (a camera)."""
 
 
 # ---------------------------------------------------------------------- several runs
 def _quantity(run: ReplayRun, quantity: str) -> tuple[np.ndarray, str]:
     if quantity == "force":
-        return _need(run, "force_true"), "normal contact force [N]"
+        return need(run, "force_true"), "normal contact force [N]"
     if quantity == "force_measured":
-        return _need(run, "force_measured"), "measured normal force [N]"
+        return need(run, "force_measured"), "measured normal force [N]"
     if quantity in ("a_n", "x_n", "y_n"):
-        return _need(run, "s", 3)[:, ("x_n", "y_n", "a_n").index(quantity)], f"{quantity} [m]"
+        return need(run, "s", 3)[:, ("x_n", "y_n", "a_n").index(quantity)], f"{quantity} [m]"
     if quantity == "ee_velocity_x":
         return ee_velocity_normal(run)[0], "E velocity along the wall normal [m/s]"
     raise ValueError(f"unknown quantity {quantity!r} (one of {', '.join(COMPARABLE)})")
 
 
+@styled
 def plot_comparison(run_dirs: dict[str, str | Path], out_path: str | Path, quantity: str = "force") -> Path:
     """Overlay ``quantity`` of several runs (``{label: run folder}``) in one PNG at ``out_path``: the contact
     force (paper Figs. 14, 15), or ``force_measured``, ``a_n``, ``x_n``, ``y_n``, ``ee_velocity_x`` (Fig. 16).
-    The first run's reference (``force_ref`` or ``s_ref``) is drawn dashed and each run's L_f insertion dotted.
+    The runs are named by their controller in upper case and drawn in :data:`~uvms_wbc.viz.plot_style.RUN_STYLES`
+    (widest first); the first run's reference (``force_ref`` or ``s_ref``) is drawn dashed and each run's L_f
+    insertion dotted in its colour.
     """
     if quantity not in COMPARABLE:
         raise ValueError(f"unknown quantity {quantity!r} (one of {', '.join(COMPARABLE)})")
     if not run_dirs:
         raise ValueError("plot_comparison needs at least one run")
     runs = {label: load_replay_run(d) for label, d in run_dirs.items()}
-    fig, axes = _figure(1, height=3.6)
+    fig, axes = figure(1, height=3.6)
     ax = axes[0]
     ylabel = quantity
+    names = []
     for i, (label, run) in enumerate(runs.items()):
         values, ylabel = _quantity(run, quantity)
         suffix = "" if run.complete else f" (stopped at {float(run.t[-1]):.1f} s)"
-        line = ax.plot(run.t, values, linewidth=1.4, label=f"{label}{suffix}")[0]
+        name = style.run_label(label, run)
+        names.append(name)
+        look = style.RUN_STYLES[i % len(style.RUN_STYLES)]
+        line(ax, run.t, values, label=f"{name}{suffix}", zorder=2 + i, **look)
         for ti in insertion_times(run):
-            ax.axvline(ti, color=line.get_color(), linestyle=":", linewidth=1.0)
+            ax.axvline(ti, color=look["color"], linestyle=":", linewidth=1.0)
         if i == 0:
             ref = run.get("force_ref") if quantity.startswith("force") else None
             if quantity in ("a_n", "x_n", "y_n") and run.get("s_ref") is not None:
                 ref = run["s_ref"][:, ("x_n", "y_n", "a_n").index(quantity)]
             if ref is not None:
-                ax.plot(run.t, ref, label="reference", **REF_STYLE)
-    ax.grid(True, alpha=0.3)
+                line(ax, run.t, ref, label="reference", zorder=10, **REF_STYLE)
     ax.set_xlabel("time [s]")
     ax.set_ylabel(ylabel)
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(loc="best")
     first = next(iter(runs.values()))
-    scenario = first.attrs.get("scenario_name") or first.path.parent.name
-    fig.suptitle(f"{ylabel.split(' [')[0].capitalize()}: {', '.join(runs)} — {scenario}   "
-                 "[paper Figs. 14, 15]", fontsize=10)
-    out = Path(out_path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    return _save(fig, out)
+    paper = "   [paper Figs. 14, 15]" if style.is_paper_scenario(first) else ""
+    fig.suptitle(f"{ylabel.split(' [')[0].capitalize()}: {', '.join(names)} — {style.scenario_name(first)}{paper}")
+    return style.save(fig, Path(out_path))
