@@ -37,7 +37,8 @@ def test_the_run_has_no_vision_set_up_and_the_scenarios_tasks(run):
     for name in ("s", "force_true", "force_measured", "p_tool"):
         assert name not in r.arrays, name                      # no camera, wall or sensor
     assert "target_points_I" not in r.attrs
-    assert (out / "vehicle_velocity.png").is_file() and (out / "replay.html").is_file()
+    assert (out / "commands.png").is_file() and (out / "replay.html").is_file()
+    assert not (out / "vehicle_velocity.png").exists()              # the paper's figures: its set-up only
 
 
 def test_the_added_task_enters_smoothly_or_at_once(run):
@@ -91,8 +92,9 @@ def test_compare_on_a_robot_without_a_wall_tabulates_the_task_errors(tmp_path):
 
     table = compare(load_scenario(SCENARIO), tmp_path, controllers=("hwbc",), duration=1.5)
     text = (tmp_path / "table.md").read_text()
-    assert "| run | controller | attitude: error at the end |" in text and "RMSE (N)" not in text
+    assert "| task | run | controller | error at the end |" in text and "RMSE (N)" not in text
     row = table["rows"]["hwbc"]
     reach = row["task_error_final"]["reach"]
     assert 0.3 < reach < 0.41                           # 0.42 m at the start, at most 0.2 m/s for 0.5 s
-    assert f"| hwbc | hwbc | {row['task_error_final']['attitude']:.4f} |" in text
+    assert f"| attitude [rad] | hwbc | hwbc | {row['task_error_final']['attitude']:.4f} |" in text
+    assert row["tasks"]["reach"]["final_error"] == reach and row["tasks"]["reach"]["unit"] == "m"

@@ -75,6 +75,9 @@ def _print_actuation_and_trim(robot, joints: np.ndarray) -> None:
 
 
 def _print_metrics(label: str, m: dict) -> None:
+    """One line: how the run ended, the force metrics where the paper's force task runs, each task's error at
+    the end and its settling time from its last entry, the largest command jump at an event, the thrusters'
+    saturation, the real-time factor and the notes."""
     from uvms_wbc.sim.experiments import format_time
 
     f = m.get("force")
@@ -87,6 +90,24 @@ def _print_metrics(label: str, m: dict) -> None:
         line += f"; mean force over the last 2 s {m['force_mean_last_2s']:.2f} N"
     if "contact_change" in m:
         line += f"; back within 5 % {m['contact_change']['recovery_time']:.2f} s after the contact change"
+    tasks = m.get("tasks") or {}
+    if tasks:      # error at the end [the task's unit], settling time from its last entry into the stack
+        parts = []
+        for name, t in tasks.items():
+            st = format_time(t.get("settling_time"))
+            st = f"ST {st} s" if st[0].isdigit() else f"ST {st}"
+            final = t.get("final_error")
+            parts.append(f"{name} {'-' if final is None or final != final else f'{final:.3g}'} "
+                         f"{t.get('unit') or ''}".rstrip() + f" ({st})")
+        line += "; task errors at the end: " + ", ".join(parts)
+    jumps = [e for e in m.get("events", ()) if isinstance(e.get("max_command_jump"), float)
+             and e["max_command_jump"] == e["max_command_jump"]]
+    if jumps:
+        e = max(jumps, key=lambda e: e["max_command_jump"])
+        line += f"; largest command jump {e['max_command_jump']:.3g} at {e['what']} (t = {e['t']:.2f} s)"
+    sat = (m.get("thrusters") or {}).get("saturated_fraction")
+    if isinstance(sat, float) and sat == sat:
+        line += f"; a thruster at its limit in {100 * sat:.1f} % of rows"
     line += f"; real-time factor {m.get('real_time_factor', 0):.1f}"
     for note in m.get("notes", ()):
         line += f"; note: {note}"
