@@ -100,8 +100,9 @@ def test_an_integer_key_refuses_a_fraction():
     assert Section({"seed": 7}, "s.toml").integer("seed") == 7
 
 
-def test_run_one_reports_the_runs_own_failure(monkeypatch, tmp_path):
-    """When the run stops, the figures that cannot be made must not replace the reason it stopped."""
+def test_run_one_reports_the_runs_own_failure(monkeypatch, tmp_path, capsys):
+    """When the run stops, the figures that cannot be made must not replace the reason it stopped: the
+    command line's outputs report theirs on a line of their own."""
     def stopped(self, out_dir=None, progress=False):
         raise SimulationError("t = 0.010 s: bounds exceeded: pose[3] = 1.2")
 
@@ -113,7 +114,8 @@ def test_run_one_reports_the_runs_own_failure(monkeypatch, tmp_path):
     figures = run_outputs(plots=True, replay=False)
     with pytest.raises(SimulationError, match="bounds exceeded") as info:
         experiments.run_one(load_scenario("transition"), "cwbc", tmp_path, figures=figures)
-    assert any("no recorded rows" in note for note in info.value.__notes__)
+    assert "no recorded rows" not in str(info.value)
+    assert "the figures not written (RunFileError" in capsys.readouterr().err
 
 
 def test_the_metrics_of_a_run_shorter_than_the_trailing_mean():
