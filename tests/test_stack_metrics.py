@@ -12,6 +12,7 @@ import pytest
 
 import uvms_wbc
 from uvms_wbc import strict_json
+from uvms_wbc.cli import _print_metrics
 from uvms_wbc.sim.experiments import compare, format_table, run_one
 from uvms_wbc.sim.metrics import last_stay, max_command_jump, saturated_fraction, task_metrics, task_tolerances
 from uvms_wbc.sim.recorder import load_run
@@ -84,7 +85,7 @@ def test_saturated_fraction_and_the_tolerance_mapping():
     assert task_tolerances(tasks, {"reach": 5e-3}) == {"reach": 5e-3, "posture": 1e-2}
 
 
-def _fake_run(controller: str):
+def _fake_run(controller: str, every_record: int = 10):
     """A record of 2 tasks and 3 levels over 6 s at 100 Hz, with an insertion at 1 s blended for 1 s (CWBC)
     or switched at once, and the components' few values that the metrics read."""
     t = np.round(np.arange(0.0, 6.0, 0.01), 10)
@@ -109,7 +110,7 @@ def _fake_run(controller: str):
     event = SimpleNamespace(label="insert reach", duration=1.0)
     components = SimpleNamespace(
         name="fake", overrides=(), controller=controller, seed=0, scene=None, robot=robot, events=(event,),
-        level_names=["actuation", "hold", "reach"], every_record=10, every_stack=10, dt=1e-3,
+        level_names=["actuation", "hold", "reach"], every_record=every_record, every_stack=10, dt=1e-3,
         tasks={"hold": PostureTask([0.0], name="hold"), "reach": FramePositionTask("ee", [0, 0, 0], name="reach")},
         wbc=SimpleNamespace(transition_duration=2.0))
     end = RunEnd(True, "finished", 1.0, {}, float("nan"), [{"t": 1.0, "what": "insert reach"}])
@@ -138,6 +139,18 @@ def test_run_metrics_on_a_synthetic_record():
     assert direct["levels"]["reach"]["max_residual_blending"] is None
     text = strict_json.dumps(m)                                              # strict JSON, NaN as null + why
     assert '"settling_time": null, "settling_time_null": "never happened in the run"' in text
+
+
+def test_a_record_slower_than_the_stack_says_so_and_the_summary_line_names_the_new_metrics(capsys):
+    slow = _fake_run("cwbc", every_record=20)
+    assert any("measured between recorded rows (50 Hz), not between the stack's steps (100 Hz)" in note
+               for note in slow["notes"])
+    _print_metrics("fake/hwbc", _fake_run("hwbc"))
+    line = capsys.readouterr().out
+    assert line.count("\n") == 1 and line.startswith("fake/hwbc: complete; task errors at the end: ")
+    assert "hold 0.02 rad (ST never), reach 0.0001 m (ST 2.00 s)" in line
+    assert "largest command jump 0.1 at insert reach (t = 1.00 s)" in line
+    assert "a thruster at its limit in 0.0 % of rows" in line
 
 
 # ---------------------------------------------------------------------- the stack solvers' blends
