@@ -101,7 +101,8 @@ def test_an_integer_key_refuses_a_fraction():
 
 
 def test_run_one_reports_the_runs_own_failure(monkeypatch, tmp_path):
-    """When the run stops, the figures that cannot be made must not replace the reason it stopped."""
+    """When the run stops, the figures that cannot be made must not replace the reason it stopped: the
+    command line's outputs report theirs on a line of their own."""
     def stopped(self, out_dir=None, progress=False):
         raise SimulationError("t = 0.010 s: bounds exceeded: pose[3] = 1.2")
 

@@ -37,6 +37,7 @@ class JointLimitsTask(Task):
     ``lambda = 1 /s``."""
 
     summary = "L_jl: joint position and rate limits, a velocity damper (inequality, one row per joint)"
+    level_unit = "rad/s"
 
     keys = (Key("joints", "strings", default=None, min_len=1, max_len=100,
                 doc="names of the joints to keep in their limits (default: all)"),
