@@ -15,6 +15,7 @@ from uvms_wbc import cli
 from uvms_wbc.config_reader import Key, Range, Section, above, name_problem, within
 from uvms_wbc.exceptions import ModelFileError, ParameterError, UvmsWbcError
 from uvms_wbc.sim.run_record import channels as run_channels
+from uvms_wbc.sim.run_record import recorded_error_tasks
 from uvms_wbc.sim.scenario import (
     EVENT_KEYS,
     ROOT_KEYS,
@@ -174,7 +175,8 @@ def test_the_row_estimate_is_the_simulators_channel_layout(scenario, controller)
     actual = sum(int(np.prod(shape)) * np.dtype(dtype).itemsize for shape, dtype in channels.values())
     r = sim.robot
     count = r.thrusters.count if r.thrusters is not None else 0
-    assert row_bytes(r.nq, r.nv, count, len(sim.level_names), sim.scene is not None) == actual
+    errors = len(recorded_error_tasks(sim.components))
+    assert row_bytes(r.nq, r.nv, count, len(sim.level_names), sim.scene is not None, errors) == actual
     assert len(sim.level_names) >= len(load_scenario(scenario).used_tasks)   # the estimate's levels: a lower bound
 
 
@@ -182,7 +184,8 @@ def test_the_box_arm_row_estimate_without_vision():
     sim = Simulation(load_scenario(DATA / "box_arm_reach.toml"), "hwbc", duration=0.01)
     actual = sum(int(np.prod(s)) * np.dtype(d).itemsize for s, d in run_channels(sim.components).values())
     count = sim.robot.thrusters.count if sim.robot.thrusters is not None else 0
-    assert row_bytes(sim.robot.nq, sim.robot.nv, count, len(sim.level_names), False) == actual
+    errors = len(recorded_error_tasks(sim.components))
+    assert row_bytes(sim.robot.nq, sim.robot.nv, count, len(sim.level_names), False, errors) == actual
 
 
 # ------------------------------------------------------------------------------------------- the command line

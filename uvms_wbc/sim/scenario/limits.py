@@ -40,11 +40,11 @@ _SMALLEST = {"nq": 7, "nv": 6, "thrusters": 0}
 _VISION_FLOATS = 3 + 3 + 4 + 4 + 3 + 3
 
 
-def row_bytes(nq: int, nv: int, thrusters: int, levels: int, vision: bool) -> int:
+def row_bytes(nq: int, nv: int, thrusters: int, levels: int, vision: bool, task_errors: int = 0) -> int:
     """The bytes of one recorded row [bytes] of a robot with ``nq``/``nv`` coordinates and ``thrusters``, a
-    stack of ``levels`` levels and (``vision``) the vision/force channels: the layout of the simulator's
-    channels (a test keeps the two equal)."""
-    floats = 1 + nq + 3 * nv + thrusters + 1 + 4 + 3 + levels      # t, q, v, zeta_ref, tau, thrust, alpha, ...
+    stack of ``levels`` levels, ``task_errors`` recorded task errors (0 for a lower bound) and (``vision``)
+    the vision/force channels: the layout of the simulator's channels (a test keeps the two equal)."""
+    floats = 1 + nq + 3 * nv + thrusters + 1 + 4 + 3 + levels + task_errors   # t, q, v, zeta_ref, tau, ...
     small = 2 * levels + 1                                          # level_status, level_position, phase (int8)
     return 8 * (floats + (_VISION_FLOATS if vision else 0)) + small
 
