@@ -61,8 +61,8 @@ class KinematicObservation:
 
     # ------------------------------------------------------------------ frames
     def frame_id(self, frame: str | int) -> int:
-        """The Pinocchio frame index of ``frame`` (a name or already an index)."""
-        return frame if isinstance(frame, int) else self.robot._frame_id(frame)
+        """The Pinocchio frame index of ``frame`` (a name or an index, checked: :meth:`UVMS.frame_id`)."""
+        return self.robot.frame_id(frame)
 
     def _data(self) -> pin.Data:
         obs = self._observer

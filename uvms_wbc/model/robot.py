@@ -64,11 +64,19 @@ class UVMS:
         self._zero = np.zeros(self.nv)
         self._neutral = pin.neutral(model)
 
-    # ------------------------------------------------------------------ construction helpers
-    def _frame_id(self, name: str) -> int:
-        if not self.model.existFrame(name):
-            raise FrameNotFoundError(f"frame '{name}' is not in the model (frames: {self._frame_names()})")
-        return self.model.getFrameId(name)
+    # ------------------------------------------------------------------ frames
+    def frame_id(self, frame: str | int) -> int:
+        """The Pinocchio index of ``frame``: a frame's name, or an index checked to be one of the model's
+        (``0 <= id < model.nframes``); anything else raises :class:`FrameNotFoundError` naming it."""
+        if isinstance(frame, str):
+            if not self.model.existFrame(frame):
+                raise FrameNotFoundError(f"frame '{frame}' is not in the model (frames: {self._frame_names()})")
+            return self.model.getFrameId(frame)
+        if isinstance(frame, bool) or not isinstance(frame, int | np.integer):
+            raise FrameNotFoundError(f"a frame is a name or an index, got {type(frame).__name__} {frame!r}")
+        if not 0 <= int(frame) < self.model.nframes:
+            raise FrameNotFoundError(f"frame index {int(frame)} is not in the model (0 to {self.model.nframes - 1})")
+        return int(frame)
 
     def _frame_names(self) -> str:
         return ", ".join(f.name for f in self.model.frames if f.name != "universe")
@@ -209,6 +217,7 @@ class UVMS:
         """Placement in I and (6, nv) LOCAL_WORLD_ALIGNED Jacobian of a frame, from the joint kinematics that
         ``self.data`` holds: the caller computes them first (``pin.computeJointJacobians(model, data, q)``, as
         :meth:`uvms_wbc.sim.plant.Plant.step` does before it calls its external wrench)."""
+        frame_id = self.frame_id(frame_id)
         pin.updateFramePlacement(self.model, self.data, frame_id)
         J = pin.getFrameJacobian(self.model, self.data, frame_id, pin.LOCAL_WORLD_ALIGNED)
         return self.data.oMf[frame_id], J
@@ -257,15 +266,15 @@ class UVMS:
 
     # ------------------------------------------------------------------ kinematics
     def frame_placement(self, q, frame: str | int) -> pin.SE3:
-        """Placement of a frame in I."""
-        fid = frame if isinstance(frame, int) else self._frame_id(frame)
+        """Placement of a frame (a name or an index) in I."""
+        fid = self.frame_id(frame)
         pin.framesForwardKinematics(self.model, self.data, self.check_configuration(q))
         return self.data.oMf[fid].copy()
 
     def frame_jacobian(self, q, frame: str | int, world_aligned: bool = True) -> np.ndarray:
         """(6, nv) frame Jacobian: linear and angular velocity of the frame's origin in I
         (``world_aligned=True``, LOCAL_WORLD_ALIGNED) or in the frame itself (LOCAL)."""
-        fid = frame if isinstance(frame, int) else self._frame_id(frame)
+        fid = self.frame_id(frame)
         ref = pin.LOCAL_WORLD_ALIGNED if world_aligned else pin.LOCAL
         return pin.computeFrameJacobian(self.model, self.data, self.check_configuration(q), fid, ref)
 

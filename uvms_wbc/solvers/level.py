@@ -111,8 +111,11 @@ class Level:
         return blocks
 
     @classmethod
-    def _trusted(cls, J: np.ndarray, lower: np.ndarray, upper: np.ndarray, name: str) -> Level:
-        """Build without validation: for bounds derived inside the solvers from validated levels."""
+    def unchecked(cls, J: np.ndarray, lower: np.ndarray, upper: np.ndarray, name: str = "") -> Level:
+        """A level built without validation, for trusted callers (the solvers' derived bounds, the tasks'
+        levels): ``J`` (m, n), ``lower`` and ``upper`` (m,) must already be read-only C-contiguous float64
+        arrays, finite where the constructor requires it, with ``lower <= upper``. Nothing is checked or copied;
+        any other input gives wrong answers, not errors: use ``Level(...)`` for anything else."""
         self = object.__new__(cls)
         put = object.__setattr__
         put(self, "J", J)
@@ -135,7 +138,7 @@ class Level:
 
     def renamed(self, name: str) -> Level:
         """The same rows under another name."""
-        return Level._trusted(self.J, self.lower, self.upper, name)
+        return Level.unchecked(self.J, self.lower, self.upper, name)
 
     @property
     def equality_rows(self) -> np.ndarray:

@@ -53,7 +53,7 @@ def _scaled(level: Level, factor: float) -> Level:
     with np.errstate(invalid="ignore"):
         lo = np.where(np.isfinite(level.lower), factor * level.lower, level.lower)
         hi = np.where(np.isfinite(level.upper), factor * level.upper, level.upper)
-    return Level._trusted(level.J, lo, hi, level.name)
+    return Level.unchecked(level.J, lo, hi, level.name)
 
 
 def _blended(level: Level, anchor: np.ndarray, beta: float, open_scale: float) -> Level:
@@ -62,16 +62,16 @@ def _blended(level: Level, anchor: np.ndarray, beta: float, open_scale: float) -
         return level
     if beta <= 0.0:
         a = anchor.copy()
-        return Level._trusted(level.J, a, a.copy(), level.name)
+        return Level.unchecked(level.J, a, a.copy(), level.name)
     eq = level.equality_rows
     if eq.all():  # equality rows (finite bounds): the arithmetic below without its masks; they stay equalities
         hi = beta * level.upper + (1.0 - beta) * anchor
-        return Level._trusted(level.J, hi.copy(), hi, level.name)
+        return Level.unchecked(level.J, hi.copy(), hi, level.name)
     if math.isfinite(float(level.lower.sum())) and math.isfinite(float(level.upper.sum())):
         # every bound finite: the same arithmetic as below, without its masks
         hi = beta * level.upper + (1.0 - beta) * anchor
         lo = beta * level.lower + (1.0 - beta) * anchor
-        return Level._trusted(level.J, np.where(eq, hi, lo) if eq.any() else lo, hi, level.name)
+        return Level.unchecked(level.J, np.where(eq, hi, lo) if eq.any() else lo, hi, level.name)
     lo_fin = np.isfinite(level.lower)
     hi_fin = np.isfinite(level.upper)
     with np.errstate(invalid="ignore"):
@@ -84,7 +84,7 @@ def _blended(level: Level, anchor: np.ndarray, beta: float, open_scale: float) -
         lo, hi = lo2, hi2
     if eq.any():  # an equality row stays an exact equality (no rounding gap between its bounds)
         lo = np.where(eq, hi, lo)
-    return Level._trusted(level.J, lo, hi, level.name)
+    return Level.unchecked(level.J, lo, hi, level.name)
 
 
 def _check_alpha(alpha: float) -> float:

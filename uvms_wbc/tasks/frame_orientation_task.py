@@ -70,7 +70,7 @@ class FrameOrientationTask(Task):
 
     @classmethod
     def build(cls, context: TaskContext, **values: Any) -> Task:
-        context.robot._frame_id(values["frame"])
+        context.robot.frame_id(values["frame"])
         values["quaternion"] = unit_quaternion(values["quaternion"], f"{values['name']}.quaternion")
         return cls(**values)
 

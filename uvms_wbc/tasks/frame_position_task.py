@@ -40,7 +40,7 @@ class FramePositionTask(Task):
 
     @classmethod
     def build(cls, context: TaskContext, **values: Any) -> Task:
-        context.robot._frame_id(values["frame"])          # a frame the model has (the message lists them)
+        context.robot.frame_id(values["frame"])          # a frame the model has (the message lists them)
         return cls(**values)
 
     def compute_error(self, obs: KinematicObservation, t: float) -> np.ndarray:

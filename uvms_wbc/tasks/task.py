@@ -185,10 +185,10 @@ def task_level(J: object, lower: object, upper: object, name: str) -> Level:
     if _plain_rows(J, lower):
         if lower is upper:
             b = _frozen(lower)
-            return Level._trusted(_frozen(J), b, b, name)
+            return Level.unchecked(_frozen(J), b, b, name)
         if (type(upper) is np.ndarray and upper.dtype is _F64 and upper.shape == lower.shape
                 and math.isfinite(sum(upper.tolist())) and _all(lower <= upper)):
-            return Level._trusted(_frozen(J), _frozen(lower), _frozen(upper), name)
+            return Level.unchecked(_frozen(J), _frozen(lower), _frozen(upper), name)
     return Level(J, lower, upper, name)
 
 
@@ -197,7 +197,7 @@ def _equality_level(J: object, target: object, name: str) -> Level:
     :meth:`Task.level`): the same checks, and ``target`` made read-only in place instead of copied."""
     if _plain_rows(J, target) and target.flags.owndata:
         target.setflags(write=False)
-        return Level._trusted(_frozen(J), target, target, name)
+        return Level.unchecked(_frozen(J), target, target, name)
     return task_level(J, target, target, name)
 
 
