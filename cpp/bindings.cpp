@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "cascade.hpp"
-
 #include "level_qp.hpp"
+#include "linalg.hpp"
 
 namespace nb = nanobind;
 using uvms_wbc::LevelQP;

@@ -1,6 +1,7 @@
 // The strict-priority cascade (HWBC, paper Algorithm 1) in one call: null spaces, the certified closed-form
 // path, the warm-started level QPs (LevelQP) as the fallback, the retry policy, and the per-level log the
-// Python side reports. The formulation is the one uvms_wbc/solvers/hierarchical.py documents.
+// Python side reports. The formulation is the one uvms_wbc/solvers/hierarchical.py's module docstring
+// documents. Sources: cascade.cpp (orchestration), chain.cpp, held_rows.cpp, qp_pool.cpp, linalg.cpp.
 //
 // A CascadeState is a value: copying it branches a cascade (the CWBC transition steps solve several stacks
 // below one shared, solved prefix). ProxSuite's headers stay out of this header (see level_qp.hpp).
@@ -17,13 +18,6 @@
 #include "level_qp.hpp"
 
 namespace uvms_wbc {
-
-/// LAPACK's dgesdd (Fortran calling convention). The bindings take it from SciPy (scipy.linalg.cython_lapack), the
-/// routine the Python cascade called; without it the cascade falls back to Eigen's JacobiSVD.
-using DgesddFn = void (*)(char* jobz, int* m, int* n, double* a, int* lda, double* s, double* u, int* ldu,
-                          double* vt, int* ldvt, double* work, int* lwork, int* iwork, int* info);
-void set_dgesdd(DgesddFn fn);
-bool has_dgesdd();
 
 enum Method : int { METHOD_CLOSED_FORM = 0, METHOD_EMPTY = 1, METHOD_QP = 2 };
 enum Status : int { LEVEL_SOLVED = 0, LEVEL_INACCURATE = 1 };
@@ -117,28 +111,32 @@ class Cascade {
   struct Rows;
   using Key = std::pair<std::string, int>;  // (branch, level position); -1 the final level
 
+  // cascade.cpp: the orchestration, one level at a time, the final level, the certificates
   CascadeState advance_levels(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count,
                               const std::string& branch, bool minimum_norm);
-  void chain_fast(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count, Eigen::VectorXd& z,
-                  Eigen::MatrixXd& W) const;
-  bool chain(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count, bool minimum_norm,
-             std::vector<Svd>& cache, CascadeState& out) const;
   void push(CascadeState& st, const LevelRows& level, const std::string& branch, const Svd* entry);
   void finish(CascadeState& st, const std::string& branch);
   bool certify(const CascadeState& st, const Eigen::VectorXd& zc, const LevelRows& level, bool moved) const;
   bool certify_all(const CascadeState& st, const Eigen::VectorXd& zc) const;
   void append_rows(CascadeState& st, const Eigen::MatrixXd& J, const Eigen::VectorXd& lo,
                    const Eigen::VectorXd& hi) const;
+  void clip(Eigen::VectorXd& z) const;
+  int rank(const Eigen::VectorXd& s) const;
+  // chain.cpp: the whole-chain closed form
+  void chain_fast(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count, Eigen::VectorXd& z,
+                  Eigen::MatrixXd& W) const;
+  bool chain(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count, bool minimum_norm,
+             std::vector<Svd>& cache, CascadeState& out) const;
+  // held_rows.cpp: the rows above in the free coordinates, the held-rows active set
   bool reduced_rows(const CascadeState& st, Rows& out) const;
   bool held_set_point(const Eigen::MatrixXd& M, const Eigen::VectorXd& e, const Rows& rows,
                       const std::vector<signed char>& held, Eigen::VectorXd& y) const;
   bool held_rows_step(const Eigen::MatrixXd& M, const Eigen::VectorXd& e, const Rows& rows, Eigen::VectorXd& y) const;
   bool held_rows_level(const CascadeState& st, const LevelRows& level, const Svd& dec, Eigen::VectorXd& zc) const;
+  // qp_pool.cpp: the level and final QPs, the workspace pool and its retry policy
   Eigen::VectorXd level_qp(CascadeState& st, const LevelRows& level, const Key& key, const Svd* dec, int& status,
                            long& iters);
   Eigen::VectorXd final_qp(CascadeState& st, const std::string& branch);
-  void clip(Eigen::VectorXd& z) const;
-  int rank(const Eigen::VectorXd& s) const;
   template <class Fill>
   Eigen::VectorXd run(const Key& key, int d, int s, int nc, const Fill& fill, CascadeState& st, int index,
                       int& status, long& iters);
