@@ -156,7 +156,8 @@ NB_MODULE(_core, m) {
 
   using uvms_wbc::Cascade;
   using uvms_wbc::CascadeState;
-  // LAPACK's dgesdd from SciPy (a dependency of the package): the SVD the Python cascade used
+  // LAPACK's dgesdd from SciPy (a dependency of the package): the SVD the test oracle's svd
+  // (tests/_python_null_space.py) calls
   try {
     nb::object capi = nb::module_::import_("scipy.linalg.cython_lapack").attr("__pyx_capi__");
     nb::handle cap = capi[nb::str("dgesdd")];

@@ -2,8 +2,9 @@
 // final minimum-norm level (finish), and a call's orchestration (advance, advance_levels: the whole chain first,
 // then the level-by-level pass). The other parts: linalg.cpp (the linear algebra), chain.cpp (the whole-chain
 // closed form), held_rows.cpp (the held-rows active set), qp_pool.cpp (the QPs and their retry policy). The
-// C++ mirrors the oracle tests/_python_cascade.py (PythonHierarchicalSolver) step by step; the formulation and
-// its choices are documented in uvms_wbc/solvers/hierarchical.py's module docstring. No ProxSuite header here.
+// C++ implements the algorithm of the test oracle tests/_python_cascade.py (PythonHierarchicalSolver), routine
+// by routine (chain.cpp and held_rows.cpp say where they factor differently); the formulation and its choices
+// are documented in uvms_wbc/solvers/hierarchical.py's module docstring. No ProxSuite header here.
 #include "cascade.hpp"
 
 #include <algorithm>

@@ -44,7 +44,8 @@ class LevelQP {
   const Eigen::VectorXd& x() const;
   const Eigen::VectorXd& z() const;
   QPInfo info() const;
-  /// Does every clearly nonzero multiplier sit on an active bound (see the Python docstring)?
+  /// Does every clearly nonzero multiplier sit on an active bound? (Why the cascade asks: the comment in
+  /// QPPool._verdict, uvms_wbc/solvers/qp_pool.py.)
   bool complementary() const;
 
   const int d, s, nc;

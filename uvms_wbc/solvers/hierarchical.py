@@ -62,9 +62,10 @@ Formulation (our choice; exact up to the tolerances below):
   the previous zeta instead, flagged.)
 - Implementation: the whole cascade of one call (null spaces, the certified closed-form path, the level
   QPs and their retry policy, the per-level log) runs in the compiled core (``uvms_wbc._core.Cascade``,
-  sources cpp/cascade.cpp); a level's ``J, lower, upper`` are copied straight into buffers it owns. A
-  cascade state (``uvms_wbc._core.CascadeState``) is a value: :meth:`HierarchicalSolver.advance` leaves
-  its input as is, so the CWBC transition steps branch below a shared solved prefix.
+  sources cpp/cascade.cpp, cpp/chain.cpp, cpp/held_rows.cpp, cpp/qp_pool.cpp, cpp/linalg.cpp); a level's
+  ``J, lower, upper`` are copied straight into buffers it owns. A cascade state
+  (``uvms_wbc._core.CascadeState``) is a value: :meth:`HierarchicalSolver.advance` leaves its input as is,
+  so the CWBC transition steps branch below a shared solved prefix.
 """
 
 from __future__ import annotations
