@@ -230,21 +230,39 @@ NB_MODULE(_core, m) {
       },
       nb::arg("level"), nb::arg("zeta"), "||w|| of a level (J, lower, upper) at zeta, as Level.residual_norm.");
 
+  using uvms_wbc::CascadeOptions;
+  nb::class_<CascadeOptions>(m, "CascadeOptions",
+                             "The cascade's settings (HierarchicalSolver's keyword arguments), read/write fields. "
+                             "Row tolerances are in the rows' units (m/s or rad/s for velocity tasks).")
+      .def(nb::init<>(), "The defaults (HierarchicalSolver's).")
+      .def_rw("damping", &CascadeOptions::damping,
+              "lambda >= 0: lambda ||zeta||^2 added to every level's objective (damped least squares; 0: exact).")
+      .def_rw("closed_form", &CascadeOptions::closed_form,
+              "Try the certified closed-form paths before a QP (False: every level and the final level are QPs).")
+      .def_rw("eps_abs", &CascadeOptions::eps_abs, "ProxSuite's absolute tolerance on a QP's residuals.")
+      .def_rw("max_iter", &CascadeOptions::max_iter, "ProxSuite's iteration limit per QP attempt (a count).")
+      .def_rw("accept_tol", &CascadeOptions::accept_tol,
+              "A QP stopped by max_iter is kept ('inaccurate') when its primal and dual residuals are below this "
+              "and its duality gap below sqrt(accept_tol) * (1 + |objective|); 0: every such stop fails.")
+      .def_rw("feasibility_tol", &CascadeOptions::feasibility_tol,
+              "Widening of the fixed inequality rows above and of the bounds; the closed-form certificates' "
+              "tolerance (rows' units).")
+      .def_rw("rank_tol", &CascadeOptions::rank_tol,
+              "Singular values <= rank_tol * max(1, s_max) fix no direction (relative, dimensionless).")
+      .def_rw("violation_tol", &CascadeOptions::violation_tol,
+              "An inequality row with |w*| above this is frozen as an equality (rows' units).");
+
   nb::class_<Cascade>(m, "Cascade",
                       "The strict-priority cascade of a stack of levels, on warm-started ProxSuite level QPs.")
       .def("__init__",
            [](Cascade* self, int n, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub, bool has_bounds,
-              double damping, bool closed_form, double eps_abs, int max_iter, double accept_tol,
-              double feasibility_tol, double rank_tol, double violation_tol) {
+              const CascadeOptions& options) {
              if (has_bounds && (lb.size() != n || ub.size() != n))
                throw nb::value_error("cascade: bounds must have n entries");
-             uvms_wbc::CascadeOptions o{damping, closed_form, eps_abs, max_iter, accept_tol, feasibility_tol,
-                                        rank_tol, violation_tol};
-             new (self) Cascade(n, lb, ub, has_bounds, o);
+             new (self) Cascade(n, lb, ub, has_bounds, options);
            },
-           nb::arg("n"), nb::arg("lb"), nb::arg("ub"), nb::arg("has_bounds"), nb::arg("damping"),
-           nb::arg("closed_form"), nb::arg("eps_abs"), nb::arg("max_iter"), nb::arg("accept_tol"),
-           nb::arg("feasibility_tol"), nb::arg("rank_tol"), nb::arg("violation_tol"))
+           nb::arg("n"), nb::arg("lb"), nb::arg("ub"), nb::arg("has_bounds"), nb::arg("options"),
+           "n variables, bounds lb <= zeta <= ub (used only with has_bounds; +-inf allowed), the settings.")
       .def("begin", &Cascade::begin, "S_0: the variable box and its minimum-norm point.")
       .def(
           "advance",

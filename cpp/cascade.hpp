@@ -71,15 +71,17 @@ struct CascadeState {
   }
 };
 
+/// The cascade's settings (HierarchicalSolver's keyword arguments). Tolerances on rows are in the rows' units
+/// (for the paper's velocity tasks m/s or rad/s, as zeta = [v1; v2; qdot]).
 struct CascadeOptions {
-  double damping = 0.0;
-  bool closed_form = true;
-  double eps_abs = 1e-9;
-  int max_iter = 200;
-  double accept_tol = 1e-6;
-  double feasibility_tol = 1e-8;
-  double rank_tol = 1e-9;
-  double violation_tol = 1e-7;
+  double damping = 0.0;            // lambda >= 0: lambda ||zeta||^2 added to every level's objective (0: exact)
+  bool closed_form = true;         // try the certified closed-form paths before a QP
+  double eps_abs = 1e-9;           // ProxSuite's absolute tolerance on a QP's residuals
+  int max_iter = 200;              // ProxSuite's iteration limit per QP attempt
+  double accept_tol = 1e-6;        // a max_iter stop is kept ("inaccurate") below this primal/dual residual
+  double feasibility_tol = 1e-8;   // widening of the rows above and the bounds; the certificates' tolerance
+  double rank_tol = 1e-9;          // singular values <= rank_tol * max(1, s_max) fix no direction (relative)
+  double violation_tol = 1e-7;     // an inequality row with |w*| above this is frozen as an equality
 };
 
 class Cascade {

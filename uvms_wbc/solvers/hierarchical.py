@@ -79,7 +79,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from uvms_wbc._core import STATUS_MAX_ITER as _STATUS_MAX_ITER
-from uvms_wbc._core import Cascade, CascadeState, level_residual_norm, set_level_type, status_name
+from uvms_wbc._core import Cascade, CascadeOptions, CascadeState, level_residual_norm, set_level_type, status_name
 from uvms_wbc.exceptions import ShapeError
 from uvms_wbc.solvers.diagnostics import Diagnostics, SolveResult
 from uvms_wbc.solvers.exceptions import (
@@ -214,11 +214,21 @@ class HierarchicalSolver:
             lb, ub = self.bounds
             idx = np.flatnonzero(np.isfinite(lb) | np.isfinite(ub))
             self._bound_rows = (np.eye(self.n)[idx], lb[idx], ub[idx])
-        self._engine = Cascade(
-            self.n, lb, ub, self.bounds is not None, self.damping, self.closed_form, self.eps_abs,
-            self.max_iter, self.accept_tol, self.feasibility_tol, self.rank_tol, self.violation_tol,
-        )
+        self._engine = Cascade(self.n, lb, ub, self.bounds is not None, self._core_options())
         self._warned_infeasible = False
+
+    def _core_options(self) -> CascadeOptions:
+        """The checked settings as the compiled cascade's :class:`~uvms_wbc._core.CascadeOptions`."""
+        opts = CascadeOptions()
+        opts.damping = self.damping
+        opts.closed_form = self.closed_form
+        opts.eps_abs = self.eps_abs
+        opts.max_iter = self.max_iter
+        opts.accept_tol = self.accept_tol
+        opts.feasibility_tol = self.feasibility_tol
+        opts.rank_tol = self.rank_tol
+        opts.violation_tol = self.violation_tol
+        return opts
 
     # ------------------------------------------------------------------ public API
     def solve(self, levels: Sequence[Level]) -> SolveResult:
