@@ -4,6 +4,8 @@ stacks, alone, warm-started over a sequence of steps, damped, inside the CWBC tr
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 import pytest
 from _python_cascade import PythonContinuousSolver, PythonHierarchicalSolver
@@ -179,3 +181,34 @@ def test_the_compiled_residual_norm_is_the_levels(case, seed):
         np.testing.assert_allclose(_core.level_residual_norm(lev, z), lev.residual_norm(z), rtol=1e-12, atol=1e-12)
     with pytest.raises(TypeError, match="C-contiguous float64"):
         _core.level_residual_norm(levels[0], np.zeros((n, 2))[:, 0])
+
+
+_OPTION_NAMES = ("damping", "closed_form", "eps_abs", "max_iter", "accept_tol", "feasibility_tol", "rank_tol",
+                 "violation_tol")
+
+
+def test_the_cascade_options_default_to_the_solvers_and_carry_its_settings():
+    defaults = inspect.signature(HierarchicalSolver).parameters
+    o = _core.CascadeOptions()
+    for name in _OPTION_NAMES:
+        assert getattr(o, name) == defaults[name].default, name
+        assert getattr(_core.CascadeOptions, name).__doc__, name  # every field documented
+    given_ = {"damping": 1e-3, "closed_form": False, "eps_abs": 1e-8, "max_iter": 57, "accept_tol": 1e-5,
+              "feasibility_tol": 1e-7, "rank_tol": 1e-8, "violation_tol": 1e-6}
+    o = HierarchicalSolver(3, **given_)._core_options()
+    assert {name: getattr(o, name) for name in _OPTION_NAMES} == given_
+
+
+def test_the_engine_takes_its_settings_from_the_options_and_checks_the_bounds():
+    box = Level(np.eye(2), -np.ones(2), np.ones(2), "box")
+    o = _core.CascadeOptions()
+    o.closed_form = False
+    engine = _core.Cascade(2, np.zeros(2), np.zeros(2), False, o)
+    st = engine.advance(engine.begin(), [box], "main", True)
+    assert st.methods == [QP] and st.qp_count == 2  # the level and the final minimum-norm level
+    o.closed_form = True   # the engine took a copy: it keeps its settings
+    assert engine.advance(engine.begin(), [box], "main", True).methods == [QP]
+    other = _core.Cascade(2, np.zeros(2), np.zeros(2), False, o)
+    assert other.advance(other.begin(), [box], "main", True).methods == [CLOSED_FORM]
+    with pytest.raises(ValueError, match="bounds must have n entries"):
+        _core.Cascade(2, np.zeros(3), np.zeros(2), True, o)
