@@ -60,3 +60,18 @@ def test_the_weighted_solver_needs_a_weight_for_every_level_it_may_hold():
     stack = WeightedStack(["A"], n=3, weights={"A": 1.0})
     with pytest.raises(Exception, match="missing \\['C'\\]"):
         stack.add("C", 0, duration=0.0)
+
+
+def test_diagnostics_are_an_immutable_value_with_the_infeasible_level_set_when_made():
+    from uvms_wbc.solvers import HierarchicalSolver
+
+    bounds = (np.full(3, -1.0), np.full(3, 1.0))
+    far = Level.equality(np.eye(3)[[0]], np.array([5.0]), "far")       # zeta_0 = 5 against |zeta_0| <= 1
+    with pytest.warns(Warning, match="cannot be met within the bounds"):
+        d = HierarchicalSolver(3, bounds).solve([far]).diagnostics
+    assert d.infeasible == ("far",)
+    for name, value in (("phase", "direct"), ("infeasible", ()), ("alpha", 1.0)):
+        with pytest.raises(AttributeError, match="immutable"):
+            setattr(d, name, value)
+    copy = d.replaced(alpha=1.0, phase="direct", transition="add far")
+    assert (copy.phase, copy.alpha, copy.infeasible, d.phase) == ("direct", 1.0, ("far",), "steady")

@@ -44,7 +44,7 @@ class LevelReport:
 
 
 class Diagnostics:
-    """Diagnostics of one solve (or one transition step).
+    """Diagnostics of one solve (or one transition step): an immutable value, every field set when it is made.
 
     Attributes:
         solve_time: wall time of the whole call [s].
@@ -96,22 +96,28 @@ class Diagnostics:
         transition: str = "",
         fallback: bool = False,
         message: str = "",
+        infeasible: tuple[str, ...] = (),
     ) -> None:
-        self._levels = tuple(levels)
-        self._zeta = zeta
-        self._methods = tuple(methods)
-        self._statuses = tuple(statuses)
-        self._iterations = tuple(iterations)
-        self._reports: tuple[LevelReport, ...] | None = None
-        self.solve_time = solve_time
-        self.total_iterations = total_iterations
-        self.qp_count = qp_count
-        self.alpha = alpha
-        self.phase = phase
-        self.transition = transition
-        self.fallback = fallback
-        self.message = message
-        self.infeasible: tuple[str, ...] = ()
+        put = object.__setattr__             # the one place the fields are set: the value is immutable after
+        put(self, "_levels", tuple(levels))
+        put(self, "_zeta", zeta)
+        put(self, "_methods", tuple(methods))
+        put(self, "_statuses", tuple(statuses))
+        put(self, "_iterations", tuple(iterations))
+        put(self, "_reports", None)
+        put(self, "solve_time", solve_time)
+        put(self, "total_iterations", total_iterations)
+        put(self, "qp_count", qp_count)
+        put(self, "alpha", alpha)
+        put(self, "phase", phase)
+        put(self, "transition", transition)
+        put(self, "fallback", fallback)
+        put(self, "message", message)
+        put(self, "infeasible", tuple(infeasible))
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"Diagnostics are immutable: '{name}' is set when they are made "
+                             "(a stack solver makes new ones with replaced())")
 
     def replaced(self, *, alpha: float | None, phase: str, transition: str) -> Diagnostics:
         """A copy that says the solve was a step of a stack change (``alpha``, ``phase``, ``transition``):
@@ -119,16 +125,15 @@ class Diagnostics:
         out = Diagnostics(self._levels, self._zeta, self._methods, self._statuses, self._iterations,
                           solve_time=self.solve_time, total_iterations=self.total_iterations,
                           qp_count=self.qp_count, alpha=alpha, phase=phase, transition=transition,
-                          fallback=self.fallback, message=self.message)
-        out.infeasible = self.infeasible
-        out._reports = self._reports
+                          fallback=self.fallback, message=self.message, infeasible=self.infeasible)
+        object.__setattr__(out, "_reports", self._reports)
         return out
 
     @property
     def levels(self) -> tuple[LevelReport, ...]:
         """Per-level reports, highest priority first."""
-        if self._reports is None:
-            self._reports = tuple(
+        if self._reports is None:          # computed once, on first access (a cache, not a change of value)
+            object.__setattr__(self, "_reports", tuple(
                 LevelReport(
                     name=lev.name,
                     rows=lev.rows,
@@ -138,7 +143,7 @@ class Diagnostics:
                     iterations=self._iterations[i] if i < len(self._iterations) else 0,
                 )
                 for i, lev in enumerate(self._levels)
-            )
+            ))
         return self._reports
 
     @property

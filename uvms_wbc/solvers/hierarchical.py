@@ -237,6 +237,9 @@ class HierarchicalSolver:
         # advance checks every entry (a Level of n columns) in the compiled core, naming a bad one
         st = self.advance(self.begin(), levels, "main", minimum_norm=True)
         z, methods, statuses, iters, total_iterations, qp_count, top_residual = st.log
+        infeasible = ()
+        if levels and (top_residual is None or top_residual > self.accept_tol):  # else infeasible_top is ()
+            infeasible = self.infeasible_top(z, levels[0], top_residual)
         diag = Diagnostics(
             levels,
             z,
@@ -246,29 +249,29 @@ class HierarchicalSolver:
             solve_time=time.perf_counter() - t0,
             total_iterations=total_iterations,
             qp_count=qp_count,
+            infeasible=infeasible,
         )
-        if levels and (top_residual is None or top_residual > self.accept_tol):  # else flag_infeasible returns
-            self.flag_infeasible(diag, levels[0], top_residual)
         return SolveResult(z, diag)
 
-    def flag_infeasible(self, diag: Diagnostics, top: Level | None, residual: float | None = None) -> None:
-        """Flag ``top`` in ``diag.infeasible`` if the answer leaves it with a residual above ``accept_tol``:
-        only the hard bounds are above the top level, so no zeta meets it (e.g. ``zeta_0 = 5`` against
-        ``|zeta_0| <= 1``: the answer is 1, residual 4). Warns once per solver (:class:`InfeasibleStackWarning`).
-        Off with ``damping > 0``: a damped solve leaves a residual on purpose. ``residual``: ``top``'s
-        ``||w||`` at the answer if already known (the compiled cascade computes it)."""
+    def infeasible_top(self, zeta: np.ndarray, top: Level | None, residual: float | None = None) -> tuple[str, ...]:
+        """``(top.name,)`` if the answer ``zeta`` leaves ``top`` with a residual above ``accept_tol`` (for
+        the diagnostics' ``infeasible``), else ``()``: only the hard bounds are above the top level, so no zeta
+        meets it (e.g. ``zeta_0 = 5`` against ``|zeta_0| <= 1``: the answer is 1, residual 4). Warns once per
+        solver (:class:`InfeasibleStackWarning`). Off with ``damping > 0``: a damped solve leaves a residual on
+        purpose. ``residual``: ``top``'s ``||w||`` at the answer if already known (the compiled cascade
+        computes it)."""
         if top is None or top.rows == 0 or self.damping > 0.0:
-            return
+            return ()
         if residual is None:
-            residual = level_residual_norm(top, np.ascontiguousarray(diag._zeta, dtype=float))
+            residual = level_residual_norm(top, np.ascontiguousarray(zeta, dtype=float))
         if not residual > self.accept_tol:
-            return
-        diag.infeasible = (top.name,)
+            return ()
         if not self._warned_infeasible:
             self._warned_infeasible = True
             warnings.warn(f"the top level {top.name!r} cannot be met within the bounds: relaxed in the "
                           f"least-squares sense, residual {residual:.3g} (warned once per solver)",
                           InfeasibleStackWarning, stacklevel=3)
+        return (top.name,)
 
     def check(self, levels: Sequence[Level]) -> None:
         """Cheap per-step check: every entry is a Level with n columns."""

@@ -188,6 +188,8 @@ class ContinuousSolver(HierarchicalSolver):
         z, methods, statuses, level_iters, total, qp_count, _ = final.log
         iters = total + sum(o.total_iterations - prefix.total_iterations for o in others)
         qps = qp_count + sum(o.qp_count - prefix.qp_count for o in others)
+        # the top level is checked when it is not the one in transition (whose blended bounds it follows)
+        infeasible = self.infeasible_top(z, shown[0]) if top_is_steady else ()
         diag = Diagnostics(
             shown,
             z,
@@ -200,9 +202,8 @@ class ContinuousSolver(HierarchicalSolver):
             alpha=alpha,
             phase=phase,
             transition=text,
+            infeasible=infeasible,
         )
-        if top_is_steady:   # the top level is not the one in transition (whose blended bounds it follows)
-            self.flag_infeasible(diag, shown[0])
         return SolveResult(z, diag)
 
 
