@@ -4,7 +4,7 @@ stacks, alone, warm-started over a sequence of steps, damped, inside the CWBC tr
 
 from __future__ import annotations
 
-import inspect
+import dataclasses
 
 import numpy as np
 import pytest
@@ -14,7 +14,14 @@ from hypothesis import strategies as st
 from test_solver_hierarchical import SETTINGS, stacks
 
 from uvms_wbc import _core
-from uvms_wbc.solvers import ContinuousSolver, HierarchicalSolver, IterationLimitError, Level, SolverError
+from uvms_wbc.solvers import (
+    ContinuousSolver,
+    HierarchicalSolver,
+    IterationLimitError,
+    Level,
+    SolverError,
+    SolverOptions,
+)
 from uvms_wbc.solvers.diagnostics import CLOSED_FORM, EMPTY, QP
 
 
@@ -188,15 +195,18 @@ _OPTION_NAMES = ("damping", "closed_form", "eps_abs", "max_iter", "accept_tol", 
 
 
 def test_the_cascade_options_default_to_the_solvers_and_carry_its_settings():
-    defaults = inspect.signature(HierarchicalSolver).parameters
+    defaults = SolverOptions()
+    assert sorted(f.name for f in dataclasses.fields(SolverOptions)) == sorted(_OPTION_NAMES)   # field for field
     o = _core.CascadeOptions()
     for name in _OPTION_NAMES:
-        assert getattr(o, name) == defaults[name].default, name
+        assert getattr(o, name) == getattr(defaults, name), name
         assert getattr(_core.CascadeOptions, name).__doc__, name  # every field documented
     given_ = {"damping": 1e-3, "closed_form": False, "eps_abs": 1e-8, "max_iter": 57, "accept_tol": 1e-5,
               "feasibility_tol": 1e-7, "rank_tol": 1e-8, "violation_tol": 1e-6}
-    o = HierarchicalSolver(3, **given_)._core_options()
+    solver = HierarchicalSolver(3, **given_)
+    o = solver.options.core()
     assert {name: getattr(o, name) for name in _OPTION_NAMES} == given_
+    assert HierarchicalSolver(3, options=SolverOptions(**given_)).options == solver.options
 
 
 def test_the_engine_takes_its_settings_from_the_options_and_checks_the_bounds():

@@ -1,7 +1,8 @@
 """Solvers for stacks of :class:`Level` (rows ``lower <= J zeta <= upper``), highest priority first.
 
 - OWBC, one weighted QP: :func:`solve_weighted`, :class:`WeightedSolver`.
-- HWBC, the strict cascade of Algorithm 1: :func:`solve_hierarchy`, :class:`HierarchicalSolver`.
+- HWBC, the strict cascade of Algorithm 1: :func:`solve_hierarchy`, :class:`HierarchicalSolver`, its settings
+  as one :class:`SolverOptions` value (mirrored by the compiled ``CascadeOptions``).
 - CWBC, continuous transitions (Algorithms 2 and 3): :func:`solve_insert`, :func:`solve_remove`,
   :func:`solve_swap`, :class:`ContinuousSolver`.
 - Stack solvers, one protocol (``add``, ``remove``, ``swap``, ``step``) chosen by name from
@@ -34,6 +35,7 @@ from uvms_wbc.solvers.exceptions import (
 )
 from uvms_wbc.solvers.hierarchical import HierarchicalSolver, solve_hierarchy
 from uvms_wbc.solvers.level import Level
+from uvms_wbc.solvers.options import SolverOptions
 from uvms_wbc.solvers.stack_solvers import STACK_SOLVERS, make_stack_solver
 from uvms_wbc.solvers.transition_stack import TransitionStack
 from uvms_wbc.solvers.transitions import (
@@ -59,6 +61,7 @@ __all__ = [
     "LevelReport",
     "SolveResult",
     "SolverError",
+    "SolverOptions",
     "StackError",
     "TransitionStack",
     "UnknownLevelError",

@@ -79,7 +79,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from uvms_wbc._core import STATUS_MAX_ITER as _STATUS_MAX_ITER
-from uvms_wbc._core import Cascade, CascadeOptions, CascadeState, level_residual_norm, set_level_type, status_name
+from uvms_wbc._core import Cascade, CascadeState, level_residual_norm, set_level_type, status_name
 from uvms_wbc.exceptions import ShapeError
 from uvms_wbc.solvers.diagnostics import Diagnostics, SolveResult
 from uvms_wbc.solvers.exceptions import (
@@ -91,6 +91,7 @@ from uvms_wbc.solvers.exceptions import (
     StackError,
 )
 from uvms_wbc.solvers.level import Level
+from uvms_wbc.solvers.options import SolverOptions
 from uvms_wbc.validation import as_vector
 
 Bounds = tuple[ArrayLike, ArrayLike] | None
@@ -119,6 +120,17 @@ def check_bounds(bounds: Bounds, n: int) -> tuple[np.ndarray, np.ndarray] | None
     if np.all(np.isinf(lb)) and np.all(np.isinf(ub)):
         return None
     return lb, ub
+
+
+def bound_rows(bounds: tuple[np.ndarray, np.ndarray] | None, n: int
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The rows ``lb_i <= zeta_i <= ub_i`` of the variables with a finite bound, as ``(I_rows, lb, ub)``; None
+    without bounds (``bounds`` as :func:`check_bounds` returns them)."""
+    if bounds is None:
+        return None
+    lb, ub = bounds
+    idx = np.flatnonzero(np.isfinite(lb) | np.isfinite(ub))
+    return np.eye(n)[idx], lb[idx], ub[idx]
 
 
 def infer_n(levels: Sequence[Level], n: int | None) -> int:
@@ -151,84 +163,40 @@ class HierarchicalSolver:
         n: number of variables (12 for the UVMS: ``zeta = [v1; v2; qdot]``).
         bounds: optional hard variable bounds ``(lb, ub)``, arrays of size n (``+-inf`` allowed),
             placed above every level.
-        damping: ``lambda >= 0``; adds ``lambda ||zeta||^2`` to every level's objective (damped least
-            squares) to bound zeta near singular Jacobians. 0 gives the exact cascade.
-        closed_form: try the certified closed-form step before each QP (see the module docstring).
-        eps_abs: ProxSuite absolute tolerance.
-        max_iter: ProxSuite iteration limit per QP.
-        accept_tol: a QP stopped by ``max_iter`` is still accepted (status ``"inaccurate"``) when its
-            primal and dual residuals are below this and its duality gap below
-            ``sqrt(accept_tol) * (1 + |objective|)``; 0 makes every stop an error.
-        feasibility_tol: widening of the fixed inequality rows of the levels above, and the tolerance
-            of the closed-form certificate and of the bounds.
-        rank_tol: singular values below ``rank_tol * max(1, s_max)`` do not fix a direction.
-        violation_tol: an inequality row with ``|w*| > violation_tol`` is frozen as an equality.
+        options: the settings as one :class:`SolverOptions` value, or as its keywords (``damping``,
+            ``closed_form``, ``eps_abs``, ``max_iter``, ``accept_tol``, ``feasibility_tol``, ``rank_tol``,
+            ``violation_tol``: their meaning there); not both.
 
     ``solve(levels)`` returns a :class:`SolveResult`; :func:`solve_hierarchy` is the functional form.
     The lower-level API ``begin`` / ``advance`` runs a cascade in pieces and lets
     :mod:`~uvms_wbc.solvers.transitions` share a solved prefix between several stacks.
     """
 
-    def __init__(
-        self,
-        n: int,
-        bounds: Bounds = None,
-        *,
-        damping: float = 0.0,
-        closed_form: bool = True,
-        eps_abs: float = 1e-9,
-        max_iter: int = 200,
-        accept_tol: float = 1e-6,
-        feasibility_tol: float = 1e-8,
-        rank_tol: float = 1e-9,
-        violation_tol: float = 1e-7,
-    ) -> None:
-        if not isinstance(n, int | np.integer) or n < 1:
+    def __init__(self, n: int, bounds: Bounds = None, *, options: SolverOptions | None = None,
+                 **keywords: Any) -> None:
+        if not isinstance(n, int | np.integer) or isinstance(n, bool) or n < 1:
             raise ShapeError(f"n must be a positive integer, got {n!r}")
-        for label, val in (
-            ("damping", damping),
-            ("eps_abs", eps_abs),
-            ("accept_tol", accept_tol),
-            ("feasibility_tol", feasibility_tol),
-            ("rank_tol", rank_tol),
-            ("violation_tol", violation_tol),
-        ):
-            if not np.isfinite(val) or val < 0.0:
-                raise SolverOptionError(f"{label} must be a finite number >= 0, got {val!r}")
-        if int(max_iter) < 1:
-            raise SolverOptionError(f"max_iter must be >= 1, got {max_iter!r}")
+        if options is not None and keywords:
+            raise SolverOptionError(f"give options or keywords {sorted(keywords)}, not both")
+        self.options = options if options is not None else SolverOptions.from_keywords(keywords)
+        if not isinstance(self.options, SolverOptions):
+            raise SolverOptionError(f"options must be a SolverOptions, got {type(self.options).__name__}")
         self.n = int(n)
         self.bounds = check_bounds(bounds, self.n)
-        self.damping = float(damping)
-        self.closed_form = bool(closed_form)
-        self.eps_abs = float(eps_abs)
-        self.max_iter = int(max_iter)
-        self.accept_tol = float(accept_tol)
-        self.feasibility_tol = float(feasibility_tol)
-        self.rank_tol = float(rank_tol)
-        self.violation_tol = float(violation_tol)
-        if self.bounds is None:
-            lb = ub = np.zeros(self.n)
-            self._bound_rows = None
-        else:
-            lb, ub = self.bounds
-            idx = np.flatnonzero(np.isfinite(lb) | np.isfinite(ub))
-            self._bound_rows = (np.eye(self.n)[idx], lb[idx], ub[idx])
-        self._engine = Cascade(self.n, lb, ub, self.bounds is not None, self._core_options())
+        self._bound_rows = bound_rows(self.bounds, self.n)
+        lb, ub = self.bounds if self.bounds is not None else (np.zeros(self.n), np.zeros(self.n))
+        self._engine = Cascade(self.n, lb, ub, self.bounds is not None, self.options.core())
         self._warned_infeasible = False
 
-    def _core_options(self) -> CascadeOptions:
-        """The checked settings as the compiled cascade's :class:`~uvms_wbc._core.CascadeOptions`."""
-        opts = CascadeOptions()
-        opts.damping = self.damping
-        opts.closed_form = self.closed_form
-        opts.eps_abs = self.eps_abs
-        opts.max_iter = self.max_iter
-        opts.accept_tol = self.accept_tol
-        opts.feasibility_tol = self.feasibility_tol
-        opts.rank_tol = self.rank_tol
-        opts.violation_tol = self.violation_tol
-        return opts
+    # the settings, read from the one value that holds them
+    damping = property(lambda self: self.options.damping, doc="See :class:`SolverOptions`.")
+    closed_form = property(lambda self: self.options.closed_form, doc="See :class:`SolverOptions`.")
+    eps_abs = property(lambda self: self.options.eps_abs, doc="See :class:`SolverOptions`.")
+    max_iter = property(lambda self: self.options.max_iter, doc="See :class:`SolverOptions`.")
+    accept_tol = property(lambda self: self.options.accept_tol, doc="See :class:`SolverOptions`.")
+    feasibility_tol = property(lambda self: self.options.feasibility_tol, doc="See :class:`SolverOptions`.")
+    rank_tol = property(lambda self: self.options.rank_tol, doc="See :class:`SolverOptions`.")
+    violation_tol = property(lambda self: self.options.violation_tol, doc="See :class:`SolverOptions`.")
 
     # ------------------------------------------------------------------ public API
     def solve(self, levels: Sequence[Level]) -> SolveResult:

@@ -25,8 +25,9 @@ from numpy.typing import ArrayLike
 from uvms_wbc.exceptions import NonFiniteError, ShapeError
 from uvms_wbc.solvers.diagnostics import CLOSED_FORM, QP, SOLVED, Diagnostics, SolveResult
 from uvms_wbc.solvers.exceptions import SolverOptionError
-from uvms_wbc.solvers.hierarchical import Bounds, HierarchicalSolver, check_levels, infer_n
+from uvms_wbc.solvers.hierarchical import Bounds, bound_rows, check_bounds, check_levels, infer_n
 from uvms_wbc.solvers.level import Level
+from uvms_wbc.solvers.options import SolverOptions
 from uvms_wbc.solvers.qp_pool import QPPool, Workspace
 
 
@@ -60,12 +61,13 @@ class WeightedSolver:
     def __init__(self, n: int, bounds: Bounds = None, *, regularization: float = 1e-6, **options: Any) -> None:
         if not np.isfinite(regularization) or regularization < 0.0:
             raise SolverOptionError(f"regularization must be a finite number >= 0, got {regularization!r}")
-        # the options are checked (and the bounds read) as the cascade does; its engine is not used
-        checked = HierarchicalSolver(n, bounds, **options)
-        self.n = checked.n
-        self.bounds = checked.bounds
+        if not isinstance(n, int | np.integer) or isinstance(n, bool) or n < 1:
+            raise ShapeError(f"n must be a positive integer, got {n!r}")
+        checked = SolverOptions.from_keywords(options)           # the cascade's settings, checked as it checks them
+        self.n = int(n)
+        self.bounds = check_bounds(bounds, self.n)
         self.feasibility_tol = checked.feasibility_tol
-        self._bound_rows = checked.bound_rows
+        self._bound_rows = bound_rows(self.bounds, self.n)
         self.regularization = float(regularization)
         self.pool = QPPool(checked.eps_abs, checked.max_iter, checked.accept_tol)
         """The warm-started QP and its retry policy."""
