@@ -13,6 +13,7 @@
 
 #include "cascade.hpp"
 #include "level_qp.hpp"
+#include "level_residual.hpp"
 #include "linalg.hpp"
 
 namespace nb = nanobind;
@@ -219,14 +220,12 @@ NB_MODULE(_core, m) {
         const Py_ssize_t rows = J.shape(0), n = J.shape(1);
         if (z.shape(0) != n || lo.shape(0) != rows || hi.shape(0) != rows)
           throw nb::value_error("level_residual_norm: zeta must have n entries and the bounds one per row");
-        double sq = 0.0;
-        for (Py_ssize_t i = 0; i < rows; ++i) {
-          double v = 0.0;
-          for (Py_ssize_t j = 0; j < n; ++j) v += J.data()[i * n + j] * z.data()[j];
-          const double w = v - std::min(std::max(v, lo.data()[i]), hi.data()[i]);
-          sq += w * w;
-        }
-        return std::sqrt(sq);
+        // row-major (rows, n) J, the bounds and zeta as flat buffers, read by the one kernel (level_residual.hpp)
+        const double *pJ = J.data(), *plo = lo.data(), *phi = hi.data(), *pz = z.data();
+        const long cols = static_cast<long>(n);
+        return uvms_wbc::level_residual_norm([=](long i, long j) { return pJ[i * cols + j]; },
+                                             [=](long i) { return plo[i]; }, [=](long i) { return phi[i]; },
+                                             [=](long j) { return pz[j]; }, static_cast<long>(rows), cols);
       },
       nb::arg("level"), nb::arg("zeta"), "||w|| of a level (J, lower, upper) at zeta, as Level.residual_norm.");
 

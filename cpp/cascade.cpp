@@ -12,6 +12,7 @@
 #include <cstddef>
 
 #include "cascade_internal.hpp"
+#include "level_residual.hpp"
 #include "linalg.hpp"
 
 namespace uvms_wbc {
@@ -229,11 +230,13 @@ void Cascade::finish(CascadeState& st, const std::string& branch) {
 
 namespace {
 
-// ||w|| of a level at z: the equality rows' residual and the inequality rows' slack.
+// ||w|| of a level at z by the one kernel (level_residual.hpp), block by block: the equality rows (lower = upper
+// = b_E: w = J_E z - b_E), then the inequality rows' slack.
 double residual_norm(const LevelRows& lev, const VectorXd& z) {
+  const long n = static_cast<long>(z.size());
   double sq = 0.0;
-  if (lev.has_eq()) sq += (lev.JE * z - lev.bE).squaredNorm();
-  if (lev.has_ineq()) sq += slack(lev.JI * z, lev.lI, lev.uI).squaredNorm();
+  if (lev.has_eq()) sq += level_residual_squares(lev.JE, lev.bE, lev.bE, z, static_cast<long>(lev.JE.rows()), n);
+  if (lev.has_ineq()) sq += level_residual_squares(lev.JI, lev.lI, lev.uI, z, static_cast<long>(lev.JI.rows()), n);
   return std::sqrt(sq);
 }
 

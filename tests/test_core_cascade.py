@@ -9,11 +9,12 @@ import inspect
 import numpy as np
 import pytest
 from _python_cascade import PythonContinuousSolver, PythonHierarchicalSolver
+from _python_residual import python_residual_norm
 from hypothesis import given
 from hypothesis import strategies as st
 from test_solver_hierarchical import SETTINGS, stacks
 
-from uvms_wbc import _core
+from uvms_wbc import _core, _sim
 from uvms_wbc.solvers import ContinuousSolver, HierarchicalSolver, IterationLimitError, Level, SolverError
 from uvms_wbc.solvers.diagnostics import CLOSED_FORM, EMPTY, QP
 
@@ -174,13 +175,24 @@ def test_rows_that_bind_in_turn_are_held_in_closed_form_and_match_the_qps():
 
 @SETTINGS
 @given(case=stacks(max_levels=3), seed=st.integers(0, 2**16))
-def test_the_compiled_residual_norm_is_the_levels(case, seed):
+def test_the_compiled_residual_norm_is_the_numpy_one(case, seed):
+    """One kernel behind Level.residual_norm, _core.level_residual_norm and the record's _sim.level_residuals:
+    the numpy formula's value (tests/_python_residual.py) to 1e-12; Level's is _core's, bit for bit."""
     n, levels, _ = case
     z = np.random.default_rng(seed).normal(size=n)
-    for lev in levels:
-        np.testing.assert_allclose(_core.level_residual_norm(lev, z), lev.residual_norm(z), rtol=1e-12, atol=1e-12)
+    recorded = _sim.level_residuals(levels, z)
+    for lev, r in zip(levels, recorded, strict=True):
+        want = python_residual_norm(lev, z)
+        assert lev.residual_norm(z) == _core.level_residual_norm(lev, z)
+        np.testing.assert_allclose(_core.level_residual_norm(lev, z), want, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(r, want, rtol=1e-12, atol=1e-12)
     with pytest.raises(TypeError, match="C-contiguous float64"):
         _core.level_residual_norm(levels[0], np.zeros((n, 2))[:, 0])
+    solver = HierarchicalSolver(n)           # the cascade's own: the top level's, at its answer
+    state = solver.advance(solver.begin(), levels, "main", minimum_norm=True)
+    if not state.failed:
+        np.testing.assert_allclose(state.top_residual, python_residual_norm(levels[0], state.z), rtol=1e-12,
+                                   atol=1e-12)
 
 
 _OPTION_NAMES = ("damping", "closed_form", "eps_abs", "max_iter", "accept_tol", "feasibility_tol", "rank_tol",

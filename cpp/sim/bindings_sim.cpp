@@ -9,6 +9,7 @@
 #include <cmath>
 #include <tuple>
 
+#include "../level_residual.hpp"
 #include "allocation.hpp"
 #include "camera.hpp"
 #include "dynamics.hpp"
@@ -271,7 +272,8 @@ NB_MODULE(_sim, m) {
   m.def(
       "level_residuals",
       [](nb::sequence levels, Doubles zeta) {
-        // each level's ||J zeta - clip(J zeta, lower, upper)|| (uvms_wbc.solvers.Level: J (m, n), lower, upper (m,))
+        // each level's ||J zeta - clip(J zeta, lower, upper)|| (uvms_wbc.solvers.Level: J (m, n), lower, upper (m,)),
+        // by the one kernel (cpp/level_residual.hpp)
         using Matrix = nb::ndarray<const double, nb::ndim<2>, nb::device::cpu>;
         using Vector = nb::ndarray<const double, nb::ndim<1>, nb::device::cpu>;
         const size_t count = nb::len(levels), n = zeta.shape(0);
@@ -284,14 +286,8 @@ NB_MODULE(_sim, m) {
           const size_t m = J.shape(0);
           if (J.shape(1) != n || lower.shape(0) != m || upper.shape(0) != m)
             throw std::invalid_argument("level_residuals: a level's J is not (m, len(zeta)) or its bounds not (m,)");
-          double sum = 0.0;
-          for (size_t i = 0; i < m; ++i) {
-            double w = 0.0;
-            for (size_t j = 0; j < n; ++j) w += J(i, j) * zeta(j);
-            const double slack = w - std::min(std::max(w, lower(i)), upper(i));
-            sum += slack * slack;
-          }
-          out[static_cast<Eigen::Index>(k++)] = std::sqrt(sum);
+          out[static_cast<Eigen::Index>(k++)] =
+              level_residual_norm(J, lower, upper, zeta, static_cast<long>(m), static_cast<long>(n));
         }
         return out;
       },

@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from uvms_wbc._core import level_residual_norm
+from uvms_wbc.exceptions import ShapeError
 from uvms_wbc.solvers.exceptions import BoundsOrderError
 from uvms_wbc.validation import as_matrix, as_vector
 
@@ -191,8 +193,13 @@ class Level:
         return v - np.clip(v, self.lower, self.upper)
 
     def residual_norm(self, zeta: ArrayLike) -> float:
-        """``||w||_2``: how far ``zeta`` is from satisfying every row of this level."""
-        return float(np.linalg.norm(self.slack(zeta)))
+        """``||w||_2``: how far ``zeta`` (n,) is from satisfying every row of this level, in the rows' units.
+        Computed by the compiled kernel the cascade and the run record use (:func:`uvms_wbc._core.level_residual_norm`).
+        Raises :class:`~uvms_wbc.exceptions.ShapeError` unless ``zeta`` has n entries."""
+        z = np.ascontiguousarray(zeta, dtype=float)
+        if z.shape != (self.J.shape[1],):
+            raise ShapeError(f"zeta must have shape ({self.J.shape[1]},), got {z.shape}")
+        return level_residual_norm(self, z)
 
     def __repr__(self) -> str:
         kind = "equality" if self.is_equality else "inequality"
