@@ -4,15 +4,20 @@ Jacobians to 1e-12 where the target is seen, and the same named refusal where it
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from _python_observation import python_extend
 
+from uvms_wbc import _sim
 from uvms_wbc.observation import KinematicObserver
 from uvms_wbc.scene import Scene
 from uvms_wbc.sim.scenario import load_scenario
 from uvms_wbc.sim.simulator import Simulation
-from uvms_wbc.vision import TargetNotVisibleError
+from uvms_wbc.vision import DegenerateTargetError, TargetNotVisibleError, normalized_moments
+from uvms_wbc.vision.moments import MIN_AREA
+from uvms_wbc.vision.reprojection import MIN_RAY_Z
 
 
 @pytest.fixture(scope="module")
@@ -53,6 +58,7 @@ def test_seen_and_refused_states_alike_from_near_the_start_to_far_away(scene):
         want, want_error = _outcome(lambda base=base: python_extend(scene, base, force=2.5))
         if want_error is not None:
             assert error is not None and type(error) is type(want_error) and str(error) == str(want_error), k
+            assert (error.behind, error.outside) == (want_error.behind, want_error.outside), k
             refused.add(str(want_error).split(":")[0][:40])
             continue
         assert error is None, (k, error)
@@ -80,3 +86,30 @@ def test_a_replaced_target_is_observed_with_its_own_points(scene):
     finally:
         scene.target = kept
     _agree(scene.extend(base, 0.0), python_extend(scene, base, 0.0))
+
+
+def test_the_refusals_are_worded_by_the_compiled_observer(scene):
+    """The status table and the messages come from _sim: coinciding points (a target shrunk to one point) are a
+    DegenerateTargetError naming a, as normalized_moments words it; the far side of the plane names the distance."""
+    assert [_sim.camera_status_text(k) for k in range(5)][1:] == [
+        "the camera is on the far side of the target plane",
+        "a point is behind the camera or outside the field of view",
+        "a point does not reproject in front of the virtual camera", "the image points coincide"]
+    assert _sim.camera_status_text(_sim.CAMERA_POINTS_COINCIDE) == "the image points coincide"
+    assert _sim.camera_status_text(9) == ""
+    t, cam = scene.target, scene.camera
+    one_point = np.repeat(t.centroid_I[None, :], len(t.points_I), axis=0)
+    core = _sim.CameraObserver(scene._R_E_C, scene._l_c_E, scene._Jc, one_point, t.normal_I, t.centroid_I, t.R_I_A,
+                               np.array(cam.normalized_bounds), cam.z_min, MIN_RAY_Z, MIN_AREA)
+    T_I_E = scene.robot.ee_placement(scene.initial_configuration())
+    J = np.zeros((6, scene.robot.nv))
+    status, message, behind, outside = core.observe(T_I_E.rotation, T_I_E.translation, J, 1.0, 1.0, False,
+                                                    np.zeros(2))
+    assert status == _sim.CAMERA_POINTS_COINCIDE and (behind, outside) == ([], [])
+    with pytest.raises(DegenerateTargetError, match=re.escape(message)):
+        normalized_moments(np.zeros((len(t.points_I), 2)), 1.0, 1.0)
+    far = T_I_E.translation + 5.0 * t.normal_I            # 5 m beyond the wall, along its normal
+    status, message, _, _ = core.observe(T_I_E.rotation, far, J, 1.0, 1.0, False, np.zeros(2))
+    depth = float(t.normal_I @ (t.centroid_I - far - T_I_E.rotation @ scene._l_c_E))     # C's distance, not E's
+    assert status == 1 and message == (f"the camera is on the far side of the target plane (distance {depth:.4g} m "
+                                       "along the normal)")

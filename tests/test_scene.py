@@ -186,10 +186,14 @@ def test_replacing_the_target_or_the_camera_changes_the_observation(robot):
         own.observe(q, v)
 
 
-def test_a_lost_target_is_named_by_the_numpy_check_not_the_fallback(scene):
+def test_a_lost_target_is_named_by_the_compiled_observer_as_by_features(scene):
+    """The compiled observation's refusal names the points, in the words of uvms_wbc.vision.features."""
     q = scene.initial_configuration()
     q_away = scene.robot.configuration(position=q[:3], rpy=[0.0, 0.0, np.pi], joints=scene.robot.joint_angles(q))
     base = scene._observer.observe(q_away, np.zeros(scene.robot.nv))
     with pytest.raises(TargetNotVisibleError) as err:
         scene.extend(base, force=0.0)
-    assert "within rounding" not in str(err.value) and "behind" in str(err.value)
+    with pytest.raises(TargetNotVisibleError) as numpy_err:
+        scene.features(q_away)
+    assert str(err.value) == str(numpy_err.value) and "behind" in str(err.value)
+    assert (err.value.behind, err.value.outside) == (numpy_err.value.behind, numpy_err.value.outside)

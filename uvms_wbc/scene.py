@@ -23,6 +23,7 @@ from uvms_wbc.model import UVMS, load_uvms
 from uvms_wbc.observation import KinematicObserver, VisionForceObservation
 from uvms_wbc.validation import as_vector
 from uvms_wbc.vision import (
+    DegenerateTargetError,
     Target,
     TargetNotVisibleError,
     VisionSetup,
@@ -31,7 +32,6 @@ from uvms_wbc.vision import (
     load_vision_config,
     plane_axes,
 )
-from uvms_wbc.vision.features import seen_features
 from uvms_wbc.vision.moments import MIN_AREA, check_positive
 from uvms_wbc.vision.reprojection import MIN_RAY_Z
 
@@ -45,10 +45,6 @@ DEFAULT_DEPTH = 2.0
 
 
 _NO_OFFSET = np.zeros(2)
-#: what the compiled observation's statuses mean
-_REFUSED = {1: "the camera is on the far side of the target plane",
-            2: "a point is behind the camera or outside the field of view",
-            3: "a point does not reproject in front of the virtual camera", 4: "the image points coincide"}
 
 
 class Scene:
@@ -156,17 +152,21 @@ class Scene:
         One compiled pass (:class:`uvms_wbc._sim.CameraObserver`): the camera pose, the target points in C and
         their image, computed once and shared by the features, their Jacobian (paper (14)) and the image-point
         Jacobian (the formulas of :func:`~uvms_wbc.vision.features`, :func:`~uvms_wbc.vision.feature_jacobian_camera`
-        and :func:`~uvms_wbc.vision.image_point_jacobian`). A state it does not see through goes to
-        :func:`~uvms_wbc.vision.features.seen_features`, which names the problem."""
+        and :func:`~uvms_wbc.vision.image_point_jacobian`, none of which it runs). A state it does not see
+        through is refused there too, in the words of :func:`~uvms_wbc.vision.features`: raises
+        :class:`~uvms_wbc.vision.TargetNotVisibleError` (which points, or the camera's distance to the plane)
+        or :class:`~uvms_wbc.vision.DegenerateTargetError` (the points coincide)."""
         T_I_E = base.T_I_E                       # a Pinocchio placement of the checked state: finite
         a_star, z_star = check_positive(self.a_star, "a_star"), check_positive(self.z_star, "z_star")
         offset = self._offset()
-        status, R_I_C, p_I_C, s, xy, J_sa, J_image = self._camera_core().observe(
-            T_I_E.rotation, T_I_E.translation, base.J_m_E, a_star, z_star, offset is not None,
-            _NO_OFFSET if offset is None else offset)
-        if status:
-            seen_features(R_I_C, p_I_C, self.target, self.camera, a_star, z_star, offset)      # raises, naming it
-            raise TargetNotVisibleError(f"target not visible: {_REFUSED[status]} (at the edge, within rounding)")
+        seen = self._camera_core().observe(T_I_E.rotation, T_I_E.translation, base.J_m_E, a_star, z_star,
+                                           offset is not None, _NO_OFFSET if offset is None else offset)
+        if seen[0]:
+            status, message, behind, outside = seen
+            if status == _sim.CAMERA_POINTS_COINCIDE:
+                raise DegenerateTargetError(message)
+            raise TargetNotVisibleError(message, behind, outside)
+        _, R_I_C, p_I_C, s, xy, J_sa, J_image = seen
         if force is None:
             force = self.contact_force(base.q, base.v)
         return VisionForceObservation._of_camera(base, R_I_C=R_I_C, p_I_C=p_I_C, s=s, J_sa=J_sa, image_xy=xy,

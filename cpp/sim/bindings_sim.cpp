@@ -28,6 +28,40 @@ using Ints = nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::c
 using Doubles = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Mask = Eigen::Matrix<bool, Eigen::Dynamic, 1>;
 
+nb::list indices(const std::vector<long>& v) {
+  nb::list out;
+  for (long i : v) out.append(i);
+  return out;
+}
+
+// (status, message, behind, outside) of a refused camera view: the message in uvms_wbc.vision's words, its
+// numbers formatted by Python (z_min as repr does) so that it reads as the numpy code's did.
+nb::tuple refusal(const CameraView& v, double z_min) {
+  const nb::str text(camera_status_text(v.status));
+  nb::list behind = indices(v.status == CAMERA_RAY_BEHIND_A ? v.rays : v.behind), outside = indices(v.outside);
+  nb::object message;
+  switch (v.status) {
+    case CAMERA_FAR_SIDE:
+      message = nb::str("{} (distance {:.4g} m along the normal)").format(text, v.depth);
+      break;
+    case CAMERA_NOT_IN_IMAGE: {
+      nb::list parts;
+      if (!v.behind.empty())
+        parts.append(nb::str("points {} are behind the camera (z_C <= z_min = {!r} m)").format(behind, z_min));
+      if (!v.outside.empty()) parts.append(nb::str("points {} are outside the field of view").format(outside));
+      message = nb::str("target not visible: {}").format(nb::str("; ").attr("join")(parts));
+      break;
+    }
+    case CAMERA_RAY_BEHIND_A:
+      message = nb::str("points {} do not reproject in front of the virtual camera (the camera is on the far "
+                        "side of the target plane)").format(behind);
+      break;
+    default:
+      message = nb::str("{} (a = {:.3g}): no moments").format(text, v.area);
+  }
+  return nb::make_tuple(v.status, message, behind, outside);
+}
+
 std::vector<HydroElement> elements(Ints joint, Stack3 action, Stack3 added, Stack2 lin, Stack2 quad) {
   const size_t ne = joint.shape(0);
   auto fits = [ne](size_t n0, size_t n1, size_t n2) { return n0 == ne && n1 == 6 && n2 == 6; };
@@ -260,14 +294,18 @@ NB_MODULE(_sim, m) {
              const Eigen::Vector2d& offset) {
             if (J_m_E.rows() != 6) throw std::invalid_argument("J_m_E must have 6 rows");
             CameraView v = c.observe(R_I_E, p_I_E, J_m_E, a_star, z_star, has_offset, offset);
-            return std::make_tuple(v.status, std::move(v.R_I_C), std::move(v.p_I_C), std::move(v.s),
-                                   std::move(v.xy), std::move(v.J_sa), std::move(v.J_image));
+            if (v.status != CAMERA_SEEN) return refusal(v, c.z_min());
+            return nb::make_tuple(v.status, std::move(v.R_I_C), std::move(v.p_I_C), std::move(v.s),
+                                  std::move(v.xy), std::move(v.J_sa), std::move(v.J_image));
           },
           nb::arg("R_I_E"), nb::arg("p_I_E"), nb::arg("J_m_E"), nb::arg("a_star"), nb::arg("z_star"),
           nb::arg("has_offset"), nb::arg("offset"),
-          "(status, R_I_C, p_I_C, s, xy, J_sa, J_image); status 0: seen, else what the Python code refuses "
-          "(1 far side of the target plane, 2 a point behind the camera or outside the image, 3 a ray behind A, "
-          "4 coinciding points), the arrays then unset.");
+          "(0, R_I_C, p_I_C, s, xy, J_sa, J_image) when the target is seen; else (status, message, behind, "
+          "outside): the status (camera_status_text), the message naming the points and values, the indices of "
+          "the points behind the camera (or whose ray misses A) and of those outside the image.");
+  m.def("camera_status_text", &camera_status_text, nb::arg("status"),
+        "What a status of CameraObserver.observe means (the one table; '' for an unknown code).");
+  m.attr("CAMERA_POINTS_COINCIDE") = static_cast<int>(CAMERA_POINTS_COINCIDE);
 
   m.def(
       "level_residuals",

@@ -4,6 +4,17 @@
 
 namespace uvms_wbc {
 
+const char* camera_status_text(int status) {
+  static const char* const text[CAMERA_STATUS_COUNT] = {
+      "seen",
+      "the camera is on the far side of the target plane",
+      "a point is behind the camera or outside the field of view",
+      "a point does not reproject in front of the virtual camera",
+      "the image points coincide",
+  };
+  return status >= 0 && status < CAMERA_STATUS_COUNT ? text[status] : "";
+}
+
 CameraObserver::CameraObserver(const Eigen::Matrix3d& R_E_C, const Eigen::Vector3d& l_c_E,
                                const Eigen::Matrix<double, 6, 6>& twist, const RowMatrix& points_I,
                                const Eigen::Vector3d& normal_I, const Eigen::Vector3d& centroid_I,
@@ -20,27 +31,34 @@ CameraView CameraObserver::observe(const Eigen::Matrix3d& R_I_E, const Eigen::Ve
   out.p_I_C = p_I_E + R_I_E * l_c_E_;
   const Eigen::Matrix3d& R_I_C = out.R_I_C;
   const Eigen::Vector3d& p_I_C = out.p_I_C;
-  if (!(normal_I_.dot(centroid_I_ - p_I_C) > 0.0)) {
-    out.status = 1;
+  // the camera's distance to the target plane along its normal [m] (NaN refused too)
+  out.depth = normal_I_.dot(centroid_I_ - p_I_C);
+  if (!(out.depth > 0.0)) {
+    out.status = CAMERA_FAR_SIDE;
     return out;
   }
   const Eigen::Index n = points_I_.rows();
-  // the points in C: P_C = R_I_C^T (P_I - p_I_C), one row per point
+  // the points in C: P_C = R_I_C^T (P_I - p_I_C), one row per point; every point checked, so that a refusal
+  // names them all
   RowMatrix P_C = (points_I_.rowwise() - p_I_C.transpose()) * R_I_C;
   out.xy.resize(n, 2);
   for (Eigen::Index i = 0; i < n; ++i) {
     const double z = P_C(i, 2);
     if (!(z > z_min_)) {
-      out.status = 2;
-      return out;
+      out.behind.push_back(static_cast<long>(i));
+      continue;
     }
     const double x = P_C(i, 0) / z, y = P_C(i, 1) / z;
     if (!(bounds_[0] <= x && x <= bounds_[1] && bounds_[2] <= y && y <= bounds_[3])) {
-      out.status = 2;
-      return out;
+      out.outside.push_back(static_cast<long>(i));
+      continue;
     }
     out.xy(i, 0) = x;
     out.xy(i, 1) = y;
+  }
+  if (!out.behind.empty() || !out.outside.empty()) {
+    out.status = CAMERA_NOT_IN_IMAGE;
+    return out;
   }
   // reprojection to the virtual camera A: r = R_A_C (x, y, 1), p_a = (r_x, r_y) / r_z
   const Eigen::Matrix3d R_A_C = R_I_A_.transpose() * R_I_C;
@@ -48,17 +66,22 @@ CameraView CameraObserver::observe(const Eigen::Matrix3d& R_I_E, const Eigen::Ve
   for (Eigen::Index i = 0; i < n; ++i) {
     const Eigen::Vector3d r = R_A_C.col(0) * out.xy(i, 0) + R_A_C.col(1) * out.xy(i, 1) + R_A_C.col(2);
     if (!(r[2] > min_rz_)) {
-      out.status = 3;
-      return out;
+      out.rays.push_back(static_cast<long>(i));
+      continue;
     }
     pa(i, 0) = r[0] / r[2];
     pa(i, 1) = r[1] / r[2];
+  }
+  if (!out.rays.empty()) {
+    out.status = CAMERA_RAY_BEHIND_A;
+    return out;
   }
   // the moments: centroid g and a = mu_20 + mu_02 of the reprojected points
   const Eigen::RowVector2d g = pa.colwise().sum() / static_cast<double>(n);
   const double a = (pa.rowwise() - g).squaredNorm();
   if (!(a >= min_area_)) {
-    out.status = 4;
+    out.status = CAMERA_POINTS_COINCIDE;
+    out.area = a;
     return out;
   }
   const double a_n = z_star * std::sqrt(a_star / a);
