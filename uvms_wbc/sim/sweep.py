@@ -11,6 +11,11 @@ anything runs. Every case goes to the cluster as one task (:func:`run_case`); th
 ``cases.jsonl`` as it arrives (:mod:`uvms_wbc.sim.sweep_store`), and the same command run again skips what is
 there. A worker that dies mid-case loses that case's progress only: the scheduler runs it again elsewhere.
 No run folders are written: a case worth keeping is one ``uvms-wbc run --set ... --seed N`` away.
+
+A sweep given ``quantities`` (a top-level function of a :class:`~uvms_wbc.sim.simulator.RunResult`, so that it
+goes to the workers by reference) also keeps what it returns for each finished run, a dict of numbers, under
+the case's ``quantities``; a case recorded without them runs again (``uvms-wbc claims`` reads its per-run
+quantities this way).
 """
 
 from __future__ import annotations
@@ -29,12 +34,14 @@ from uvms_wbc.control.modes import MODES
 from uvms_wbc.exceptions import ParameterError, UvmsWbcError
 from uvms_wbc.sim.experiments import cases, format_number
 from uvms_wbc.sim.scenario import Scenario, with_overrides
-from uvms_wbc.sim.simulator import Simulation
+from uvms_wbc.sim.simulator import RunResult, Simulation
 from uvms_wbc.sim.sweep_store import CaseStore, case_key, finished, scenario_hash
 
 METRICS = ("rmse", "settling_time", "settling_time_smoothed", "overshoot", "rise_time", "settled_at")
 ROW_METRICS = (*METRICS, "force_mean_last_2s")
 """The numbers of one case: the contact-force metrics from the insertion of L_f and the mean of the last 2 s."""
+Quantities = Callable[[RunResult], dict[str, float]]
+"""Per-run numbers computed on a worker from a finished run's arrays and metrics (see the module doc)."""
 RETRIES = 1
 """Extra tries of a case that raised an unexpected exception on its worker (see :func:`submit_and_collect`)."""
 
@@ -81,19 +88,25 @@ def sweep_cases(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, 
     return out
 
 
-def run_case(scenario: Scenario, controller: str, seed: int, duration: float | None) -> dict[str, Any]:
+def run_case(scenario: Scenario, controller: str, seed: int, duration: float | None,
+             quantities: Quantities | None = None) -> dict[str, Any]:
     """One case's metrics and status (the task a worker runs; top level so that it pickles by reference).
 
     ``status`` is ``done`` for a run to its end, ``failed`` for one that stopped early or could not start
     (``stop_reason`` says why; the metrics of a stopped run cover what it ran). Other exceptions propagate to the
-    client, which records them as failed too."""
+    client, which records them as failed too. With ``quantities``, the row also holds ``quantities(result)``
+    of a run that ended (``{}`` for one that did not)."""
     t0 = time.perf_counter()
     metrics: dict = {}
+    extra: dict[str, float] = {}
     try:
         sim = Simulation(scenario, controller=controller, seed=seed, duration=duration)
         try:
-            metrics = sim.run().metrics
+            result = sim.run()
+            metrics = result.metrics
             status, reason = "done", ""
+            if quantities is not None:
+                extra = dict(quantities(result))
         finally:
             metrics = metrics or getattr(sim, "metrics", {})
     except UvmsWbcError as exc:
@@ -105,6 +118,8 @@ def run_case(scenario: Scenario, controller: str, seed: int, duration: float | N
     row["stop_reason"] = reason
     row["status"] = status
     row["case_wall_s"] = time.perf_counter() - t0
+    if quantities is not None:
+        row["quantities"] = extra
     return row
 
 
@@ -143,9 +158,11 @@ def run_sweep(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, *,
               seeds: Sequence[int] | None = None, controllers: Sequence[str] | None = None,
               duration: float | None = None, out_dir: str | Path, client: Any = None,
               scheduler: str | None = None, jobs: int | None = None, progress: bool = False,
-              retry_failed: bool = False, say: Callable[[str], None] | None = None) -> dict:
+              retry_failed: bool = False, say: Callable[[str], None] | None = None,
+              quantities: Quantities | None = None) -> dict:
     """Run every case not yet in ``out_dir/cases.jsonl``, appending each as it finishes; return the table
-    (:func:`sweep_table`) and write it (:func:`write_sweep`).
+    (:func:`sweep_table`) and write it (:func:`write_sweep`). ``quantities``: see the module doc (a case
+    recorded without them is run again).
 
     The cases go to ``client`` (a :class:`distributed.Client`) if given, else to the scheduler at ``scheduler``,
     else to a local cluster of ``jobs`` worker processes (default: the cores). ``say`` gets the lines worth
@@ -158,6 +175,8 @@ def run_sweep(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, *,
     runs = sweep_cases(scenario, grid, seeds, controllers, duration)
     records = store.load()
     skip = finished(records, [c.key for c in runs], retry_failed)
+    if quantities is not None:
+        skip = {k for k in skip if "quantities" in records[k] or records[k].get("status") != "done"}
     todo = [c for c in runs if c.key not in skip]
     say = say or (lambda _line: None)
     if skip:
@@ -171,7 +190,7 @@ def run_sweep(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, *,
                 say("sweep: the scheduler has no workers yet: the cases wait for `dask worker` to join")
             bar = Progress(len(runs), len(skip), f"sweep {scenario.name}", progress)
             try:
-                submit_and_collect(using, todo, duration, store, bar)
+                submit_and_collect(using, todo, duration, store, bar, quantities)
             finally:
                 bar.close()
         records = store.load()
@@ -182,7 +201,7 @@ def run_sweep(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, *,
 
 
 def submit_and_collect(client: Any, todo: list[SweepCase], duration: float | None, store: CaseStore,
-                        bar: Progress) -> None:
+                        bar: Progress, quantities: Quantities | None = None) -> None:
     """One task per case on ``client``; each result appended to ``store`` the moment it arrives."""
     from distributed import as_completed
 
@@ -191,7 +210,7 @@ def submit_and_collect(client: Any, todo: list[SweepCase], duration: float | Non
     # its `distributed.scheduler.allowed-failures`, 3 by default, then KilledWorker, recorded as failed).
     # `retries` is for a case that raised something other than a named error (out of memory, a full disk on one
     # machine): once more, perhaps elsewhere, before it is recorded as failed.
-    futures = {client.submit(run_case, c.scenario, c.controller, c.seed, duration, retries=RETRIES,
+    futures = {client.submit(run_case, c.scenario, c.controller, c.seed, duration, quantities, retries=RETRIES,
                              key=f"{c.label}-seed{c.seed}-{c.key[:8]}-{tag}"): c for c in todo}
     pending = set(futures)
     try:
