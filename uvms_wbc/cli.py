@@ -211,11 +211,13 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.set_defaults(func=_cmd_compare)
 
     from uvms_wbc.bench.cli import add_bench_parser
+    from uvms_wbc.claims_cli import add_claims_parser
     from uvms_wbc.examples_cli import add_examples_parser
     from uvms_wbc.replay_cli import add_plot_parser, add_replay_parser
     from uvms_wbc.sweep_cli import add_sweep_parser
 
     add_sweep_parser(sub)
+    add_claims_parser(sub)
     add_replay_parser(sub)
     add_plot_parser(sub)
     add_bench_parser(sub)
