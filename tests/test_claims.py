@@ -267,6 +267,27 @@ def test_the_list_names_each_claim_with_its_statement(capsys):
     assert [line.split(" ")[0] for line in lines] == [c.name for c in CLAIMS if c.section == "5.4"]
 
 
+def test_maps_run_for_the_chosen_claims_only(tmp_path, capsys, monkeypatch):
+    calls = []
+
+    def fake_evaluate(claims, seeds, out, **_kwargs):
+        return {"claims": [], "sweeps": {}, "wall_s": 0.0}
+
+    def fake_map(spec, seeds, out, *, claims, **_kwargs):
+        calls.append((spec.name, tuple(claims), tuple(seeds)))
+        return [{"name": c, "map": spec.name, "figure": f"{c}.png", "cells": 25, "holds": 1, "fails": 24,
+                 "undecided": 0} for c in claims]
+
+    monkeypatch.setattr("uvms_wbc.claims.evaluate.evaluate_claims", fake_evaluate)
+    monkeypatch.setattr("uvms_wbc.claims.maps.run_map", fake_map)
+    args = ["claims", "--claims", "5.4-st-close,5.1-force-quicker", "--maps", "--map-seeds", "1-3", "--quiet",
+            "--out", str(tmp_path)]
+    assert main(args) == 0
+    assert calls == [("force-speed", ("5.1-force-quicker",), (1, 2, 3)), ("transition-rmse", ("5.4-st-close",),
+                                                                           (1, 2, 3))]
+    assert "map 5.4-st-close: 5.4-st-close.png (1 of 25 cells hold, 24 fail, 0 undecided)" in capsys.readouterr().out
+
+
 # ---------------------------------------------------------------- full length (slow)
 
 @pytest.mark.slow

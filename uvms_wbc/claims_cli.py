@@ -87,12 +87,11 @@ def cmd_claims(args: argparse.Namespace) -> int:
                                  say=say)
         maps: list[Any] = []
         if args.maps:
-            from uvms_wbc.claims.maps import MAPS, run_map
+            from uvms_wbc.claims.maps import maps_for, run_map
 
-            for claim in claims:
-                for spec in MAPS.get(claim.name, ()):
-                    maps.append(run_map(spec, map_seeds, out, jobs=jobs, scheduler=args.scheduler,
-                                        progress=not args.quiet, say=say))
+            for spec, names in maps_for(claims):
+                maps += run_map(spec, map_seeds, out, claims=names, jobs=jobs, scheduler=args.scheduler,
+                                progress=not args.quiet, say=say)
     except KeyboardInterrupt:
         print(f"\nuvms-wbc claims: interrupted; the finished runs are in {out}/sweeps: run the same command again "
               "to resume", file=sys.stderr)
