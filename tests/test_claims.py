@@ -133,6 +133,11 @@ def test_force_quantities_split_the_ripple_and_time_the_fluctuation():
     step = np.where((t >= 12.0) & (t < 17.0), 5.0, 0.0)
     q = force_quantities(t, f + step, 10.0, {**metrics, "contact_change": {"time": 12.0}})
     assert q["force_ripple"] == pytest.approx(0.3 / math.sqrt(2), rel=0.02)
+    assert q["force_ripple_fast"] == pytest.approx(0.3 / math.sqrt(2), rel=0.05)     # the jump is not seen
+    # a steady offset is ripple about f* but no fluctuation
+    q = force_quantities(t, f + 0.4, 10.0, metrics)
+    assert q["force_ripple"] == pytest.approx(math.hypot(0.4, 0.3 / math.sqrt(2)), rel=0.01)
+    assert q["force_fluctuation"] == pytest.approx(0.3 / math.sqrt(2), rel=0.01)
 
 
 def test_velocity_fluctuations_count_what_is_faster_than_a_second():

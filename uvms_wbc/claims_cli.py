@@ -93,14 +93,15 @@ def cmd_claims(args: argparse.Namespace) -> int:
                 maps += run_map(spec, map_seeds, out, claims=names, jobs=jobs, scheduler=args.scheduler,
                                 progress=not args.quiet, say=say)
     except KeyboardInterrupt:
-        print(f"\nuvms-wbc claims: interrupted; the finished runs are in {out}/sweeps: run the same command again "
-              "to resume", file=sys.stderr)
+        print(f"\nuvms-wbc claims: interrupted; the finished runs are in {out} (sweeps/, maps/): run the same "
+              "command again to resume", file=sys.stderr)
         return INTERRUPTED
     for r in report["claims"]:
         print(format_claim_line(r))
     for m in maps:
         print(f"map {m['name']}: {m['figure']} ({m['holds']} of {m['cells']} cells hold, "
-              f"{m['fails']} fail, {m['undecided']} undecided)")
+              f"{m['fails']} fail, {m['undecided']} undecided"
+              + (f"; {m['failed_runs']} runs of the map stopped early" if m.get("failed_runs") else "") + ")")
     failed = sum(c["failed"] for c in report["sweeps"].values())
     runs = sum(c["done"] + c["failed"] for c in report["sweeps"].values())
     print(f"{runs} runs ({failed} failed) in {report['wall_s']:.0f} s; claims.md and claims.json in {out}")

@@ -190,7 +190,7 @@ def _test_text(r: Mapping[str, Any]) -> str:
 def format_claim_line(r: Mapping[str, Any]) -> str:
     """One claim as the command line prints it: name, verdict, value [interval] against the threshold, and the
     statement."""
-    where = f" ({r['group']})" if r["group"] else ""
+    where = f" ({r['group']}, the nearer the threshold)" if r["group"] else ""
     return (f"{r['name']}: {r['verdict'].upper()}: {format_value(r['value'], r['unit'])} "
             f"{format_interval(r['ci95'])}{where}, claim {_test_text(r)}, n = {r['n']}\n"
             f"    {r['statement']}")
@@ -205,7 +205,7 @@ def format_claims(report: Mapping[str, Any]) -> str:
              + ", ".join(f"{n} {v}" for v, n in tally.items() if n) + ".", "",
              "| claim | the paper | statement | value [95 % CI] | claim | verdict |", "|---|---|---|---|---|---|"]
     for r in res:
-        where = f" ({r['group']})" if r["group"] else ""
+        where = f" ({r['group']}, the nearer the threshold)" if r["group"] else ""
         cells = [f"`{r['name']}`", r["words"], r["statement"],
                  f"{format_value(r['value'], r['unit'])} {format_interval(r['ci95'])}{where}, n = {r['n']}",
                  _test_text(r), f"**{r['verdict']}**"]

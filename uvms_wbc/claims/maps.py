@@ -125,7 +125,7 @@ MAPS: tuple[MapSpec, ...] = (
             "agree on 10 N at the goal, so strict priority has no conflict to settle); lambda_f sets how fast the "
             "force loop is against CWBC's fixed 2 s blend of L_f"),
     MapSpec("force-ripple", "moving-contact", ("5.2-force-fluctuates-less",), TOOL,
-            Axis("OWBC weight of L_f", (10.0, 100.0, 1000.0, 10000.0), 1000.0, key="tasks.L_f.weight"),
+            Axis("OWBC weight of L_f", (3.0, 10.0, 30.0, 100.0, 1000.0), 1000.0, key="tasks.L_f.weight"),
             "the steady ripple differs between CWBC and OWBC only if the tasks conflict in the normal direction "
             "(the tool length sets L_pn's force against f*) and OWBC then trades L_f against L_pn by their "
             "weights (L_pn's is 1); CWBC's strict L_f does not see the weight",
@@ -170,13 +170,16 @@ def _sweeps(spec: MapSpec) -> list[tuple[tuple[str, ...], str | None, list[int],
 
 
 def map_cells(spec: MapSpec, seeds: Sequence[int], folder: Path, lazy: LazyClient, duration: float | None = None,
-              progress: bool = False, say: Callable[[str], None] | None = None) -> dict[tuple[int, int], dict]:
+              progress: bool = False, say: Callable[[str], None] | None = None
+              ) -> tuple[dict[tuple[int, int], dict], int]:
     """Run (or read) every cell of ``spec`` over ``seeds``: (x index, y index) -> the cell's runs (label -> seed
-    -> quantities). A key axis is one sweep's grid; a change axis is one sweep per value; a label that ignores
-    an axis runs at its first value only and stands for every cell along it."""
+    -> quantities), and how many runs failed (stopped early: left out of their cell). A key axis is one sweep's
+    grid; a change axis is one sweep per value; a label that ignores an axis runs at its first value only and
+    stands for every cell along it."""
     base = load_scenario(spec.scenario)
     nx, ny = len(spec.x.values), len(spec.y.values)
     cells: dict[tuple[int, int], dict] = {(i, j): {} for i in range(nx) for j in range(ny)}
+    failed = 0
     for labels, ignored, xs, ys in _sweeps(spec):
         outer_x = [None] if spec.x.key is not None else xs
         outer_y = [None] if spec.y.key is not None else ys
@@ -191,6 +194,7 @@ def map_cells(spec: MapSpec, seeds: Sequence[int], folder: Path, lazy: LazyClien
                 where = folder / f"{'+'.join(labels)}-{'x' if oi is None else oi}-{'y' if oj is None else oj}"
                 table = sweep_runs(sc, labels, seeds, where, lazy, grid=grid, duration=duration, progress=progress,
                                    say=say)
+                failed += table["counts"]["failed"]
                 for row in table["rows"]:
                     i = oi if oi is not None else xs[grid[spec.x.key].index(row[spec.x.key])]
                     j = oj if oj is not None else ys[grid[spec.y.key].index(row[spec.y.key])]
@@ -198,7 +202,7 @@ def map_cells(spec: MapSpec, seeds: Sequence[int], folder: Path, lazy: LazyClien
                         for y in range(ny) if ignored == "y" else (j,):
                             for label, by_seed in runs_from_rows([row]).items():
                                 cells[(x, y)].setdefault(label, {}).update(by_seed)
-    return cells
+    return cells, failed
 
 
 def run_map(spec: MapSpec, seeds: Sequence[int], out_dir: str | Path, *, claims: Sequence[str] | None = None,
@@ -209,12 +213,12 @@ def run_map(spec: MapSpec, seeds: Sequence[int], out_dir: str | Path, *, claims:
     out = Path(out_dir) / "maps"
     nx, ny = len(spec.x.values), len(spec.y.values)
     with LazyClient(jobs, scheduler, client) as lazy:
-        cells = map_cells(spec, seeds, out / spec.name, lazy, duration, progress, say)
+        cells, failed = map_cells(spec, seeds, out / spec.name, lazy, duration, progress, say)
     summaries = []
     record: dict[str, Any] = {"name": spec.name, "scenario": spec.scenario, "seeds": list(seeds), "why": spec.why,
                               "x": {"name": spec.x.name, "values": list(spec.x.values), "paper": spec.x.paper},
                               "y": {"name": spec.y.name, "values": list(spec.y.values), "paper": spec.y.paper},
-                              "claims": {}}
+                              "failed_runs": failed, "claims": {}}
     for name in claims or spec.claims:
         claim = BY_NAME[name]
         grid = [[evaluate(claim, cells[(i, j)]) for j in range(ny)] for i in range(nx)]
@@ -224,7 +228,7 @@ def run_map(spec: MapSpec, seeds: Sequence[int], out_dir: str | Path, *, claims:
         flat = [g["verdict"] for row in grid for g in row]
         summaries.append({"name": name, "map": spec.name, "figure": str(figure), "cells": len(flat),
                           "holds": flat.count(HOLDS), "fails": flat.count(FAILS),
-                          "undecided": flat.count(UNDECIDED)})
+                          "undecided": flat.count(UNDECIDED), "failed_runs": failed})
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{spec.name}.json").write_text(strict_json.dumps(record, indent=2))
     return summaries

@@ -8,8 +8,10 @@ force task, no contact change, a force that never rose). Our definitions (the pa
   its reference; ``t_c``: the contact change, if the scenario has one; ``T``: the end of the run.
 - **force ripple** [N]: the RMS of ``f - f*`` on the *steady* windows ``[t_f + 5 s, t_c)`` and
   ``[t_c + 5 s, T]`` (5 s after each transient: the transient window of :mod:`uvms_wbc.sim.metrics`); its
-  *slow* part is that of the trailing 1 s mean of ``f`` (drifts below about 1 Hz), its *fast* part that of ``f``
-  minus its centred 1 s mean (oscillations above about 1 Hz).
+  *slow* part is that of the trailing 1 s mean of ``f`` about ``f*`` (drifts and offsets below about 1 Hz), its
+  *fast* part that of ``f`` minus its centred 1 s mean taken within each window (oscillations above about
+  1 Hz); and the *fluctuation* alone, the RMS of ``f`` about each window's own mean (the ripple without the
+  steady offset).
 - **transition fluctuation** [N]: the RMS of ``f - f*`` on ``[t_f + t_90, t_f + 5 s)``, from the moment the
   force first comes within 10 % of ``f*`` (the rise time) to the end of the transient: how far the force swings
   about its reference once it got there (a slower rise is not counted as a fluctuation).
@@ -31,7 +33,7 @@ import numpy as np
 
 from uvms_wbc.sim.simulator import RunResult
 
-VERSION = 1
+VERSION = 2
 """The definitions' version, stored with each run's quantities: a change of any definition above bumps it."""
 STEADY_AFTER = 5.0
 """[s] how long after the insertion of L_f (and after a contact change) the force counts as steady."""
@@ -76,13 +78,23 @@ def rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(sq)))
 
 
-def steady_mask(t: np.ndarray, t_insert: float, t_change: float | None) -> np.ndarray:
-    """The samples of the steady windows (see the module doc)."""
+def steady_windows(t: np.ndarray, t_insert: float, t_change: float | None) -> list[np.ndarray]:
+    """The samples of each steady window (see the module doc), as masks; empty windows left out."""
     if not math.isfinite(t_insert):
-        return np.zeros(t.shape, bool)
+        return []
     if t_change is None:
-        return t >= t_insert + STEADY_AFTER
-    return ((t >= t_insert + STEADY_AFTER) & (t < t_change)) | (t >= t_change + STEADY_AFTER)
+        windows = [t >= t_insert + STEADY_AFTER]
+    else:
+        windows = [(t >= t_insert + STEADY_AFTER) & (t < t_change), t >= t_change + STEADY_AFTER]
+    return [w for w in windows if w.any()]
+
+
+def steady_mask(t: np.ndarray, t_insert: float, t_change: float | None) -> np.ndarray:
+    """The samples of the steady windows together (see the module doc)."""
+    out = np.zeros(t.shape, bool)
+    for w in steady_windows(t, t_insert, t_change):
+        out |= w
+    return out
 
 
 def quaternion_angle(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
@@ -105,11 +117,16 @@ def force_quantities(t: np.ndarray, f: np.ndarray, f_ref: float, metrics: dict) 
     t_f = out["t_insert"]
     dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
     window = max(1, round(SMOOTH / dt))
+    windows = steady_windows(t, t_f, change.get("time"))
     steady = steady_mask(t, t_f, change.get("time"))
     e = f - f_ref
     out["force_ripple"] = rms(e[steady]) if steady.any() else NAN
     out["force_ripple_slow"] = rms(trailing_mean(f, window)[steady] - f_ref) if steady.any() else NAN
-    out["force_ripple_fast"] = rms((f - centred_mean(f, window))[steady]) if steady.any() else NAN
+    # within each window: a centred mean across the contact change would see its jump
+    fast = [f[w] - centred_mean(f[w], window) for w in windows]
+    about_mean = [f[w] - f[w].mean() for w in windows]
+    out["force_ripple_fast"] = rms(np.concatenate(fast)) if windows else NAN
+    out["force_fluctuation"] = rms(np.concatenate(about_mean)) if windows else NAN
     rise = out["rise_time"]
     if math.isfinite(t_f) and math.isfinite(rise):
         window_tr = (t >= t_f + rise) & (t < t_f + STEADY_AFTER)

@@ -159,9 +159,9 @@ GAINS = ("case1", "case2", "case3")
 TIE = "ordinal words: the tie (a ratio of 1) is the threshold, and the interval must lie on one side of it"
 CLOSE_10 = ("'similar' / 'little difference': the paired difference is within 10 % of the two runs' mean, a "
             "tenth of the quantity itself")
-CLOSE_25 = ("'relatively close': the paper calls its own 20 % RMSE difference (1.60 vs 1.96 N) and 2 % ST "
-            "difference (5.9 vs 6 s) relatively close and its 4.5x overshoot difference notable; 25 % keeps "
-            "the first inside and the second far outside")
+CLOSE_25 = ("'relatively close': the paper calls its own RMSE difference (1.60 vs 1.96 N, 20 %) and ST "
+            "difference (5.9 vs 6 s, 2 %; 11 % if HWBC's ST is read as 6.6 s) relatively close and its 4.5x "
+            "overshoot difference notable; 25 % keeps the first two inside and the third far outside")
 FLUCT = ("vehicle fluctuation = geometric mean of the per-seed ratios of the linear [m/s] and angular [rad/s] "
          "fluctuations (RMS deviation of the vehicle's velocities from their centred 1 s mean, over the run)")
 
@@ -241,7 +241,9 @@ CLAIMS: tuple[Claim, ...] = (
           "< 1, median over the seeds",
           paired_ratio("overshoot", "cwbc", "owbc"), "median", "<", 1.0, TIE,
           also=(Extra("transition fluctuation, CWBC / OWBC", paired_ratio("transition_fluctuation", "cwbc", "owbc")),
-                Extra("steady ripple, CWBC / OWBC", paired_ratio("force_ripple", "cwbc", "owbc")))),
+                Extra("steady ripple, CWBC / OWBC", paired_ratio("force_ripple", "cwbc", "owbc")),
+                Extra("steady fluctuation about its own mean, CWBC / OWBC",
+                      paired_ratio("force_fluctuation", "cwbc", "owbc")))),
     *_section_motion("5.1", "fixed-contact")[2:],
     # ------------------------------------------------------------------ 5.2 moving contact, OWBC vs CWBC
     *_section_motion("5.2", "moving-contact")[:2],
@@ -251,6 +253,8 @@ CLAIMS: tuple[Claim, ...] = (
           "5 s after it to the end) is at least 10 % below OWBC's: ratio CWBC / OWBC < 0.9, median over the seeds",
           paired_ratio("force_ripple", "cwbc", "owbc"), "median", "<", 0.9,
           "'obviously': a difference one sees on the paper's plots, taken as 10 % at least", also=(
+              Extra("steady fluctuation about its own mean (no offset), CWBC / OWBC",
+                    paired_ratio("force_fluctuation", "cwbc", "owbc")),
               Extra("RMSE from the insertion to the contact change, CWBC / OWBC", paired_ratio("rmse", "cwbc", "owbc")),
               Extra("overshoot, CWBC / OWBC", paired_ratio("overshoot", "cwbc", "owbc")),
               Extra("transition fluctuation, CWBC / OWBC",
