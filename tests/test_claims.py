@@ -249,6 +249,29 @@ def test_every_map_decides_failing_claims_and_draws(tmp_path):
     assert margin(BY_NAME["5.4-rmse-close"], -0.5) == pytest.approx(-0.25)
 
 
+def test_every_cell_runs_with_all_of_its_overrides(tmp_path):
+    """Both axes of a cell reach its runs (a scenario re-read for the second would drop the first's keys)."""
+    from uvms_wbc.claims.maps import cell_sweeps
+    from uvms_wbc.sim.sweep import sweep_cases
+
+    joints = next(m for m in MAPS if m.name == "joints-5.1")
+    seen = set()
+    for labels, ignored, _oi, oj, sc, grid in cell_sweeps(joints, tmp_path):
+        for case in sweep_cases(sc, grid, [1], list(labels)):
+            spread = joints.y.values[oj if ignored != "y" else 0]
+            assert case.scenario.weights["L_f"] == pytest.approx(spread ** 3)
+            assert case.scenario.weights["L_ps"] == pytest.approx(spread)
+            cost = case.scenario.stack.velocity_cost
+            seen.add((case.controller, float(cost[0]), spread))
+    assert len(seen) == 5 + 5 * 4                        # CWBC ignores OWBC's weights: once per cost
+    force = next(m for m in MAPS if m.name == "force-speed")
+    for _labels, _ignored, oi, _oj, sc, grid in cell_sweeps(force, tmp_path):
+        tool = force.x.values[oi]
+        for case in sweep_cases(sc, grid, [1], ["cwbc"]):
+            assert case.scenario.stack.events[0].when.threshold == pytest.approx(tool - 0.0006)
+            assert case.scenario.model.urdf.name == f"uvms_tool_{tool:.4f}.urdf"
+
+
 # ---------------------------------------------------------------- the command line
 
 @pytest.mark.parametrize("args, says", [

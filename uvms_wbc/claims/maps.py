@@ -3,9 +3,9 @@
 
     uvms-wbc claims --claims 5.1-force-quicker --maps --map-seeds 1-10
 
-A :class:`MapSpec` names the scenario, the two axes (each value a change of the scenario: a ``--set`` key, or
-for the tool length a model generated with that tool), the claims it decides, and the runs that do not depend
-on an axis (run once per value of the other: HWBC has no transition time, CWBC no OWBC weights). Every cell's
+A :class:`MapSpec` names the scenario, the two axes (each value sets a scenario key, or several keys and, for
+the tool length, a model generated with that tool), the claims it decides, and the runs that do not depend on
+an axis (run once per value of the other: HWBC has no transition time, CWBC no OWBC weights). Every cell's
 runs go to ``OUT/maps/<map>/<x index>-<y index>/cases.jsonl`` (skipped when there already); the map's numbers to
 ``OUT/maps/<map>.json``, one figure per claim to ``OUT/maps/<claim>.png``.
 """
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,10 +25,7 @@ from uvms_wbc import strict_json
 from uvms_wbc.claims.evaluate import LazyClient, evaluate, format_value, runs_from_rows, sweep_runs
 from uvms_wbc.claims.statements import BY_NAME, Claim
 from uvms_wbc.claims.stats import FAILS, HOLDS, UNDECIDED
-from uvms_wbc.sim.scenario import Scenario, load_scenario, with_model, with_overrides
-
-Change = Callable[[Scenario, float, Path], Scenario]
-"""How an axis value changes a scenario: ``(scenario, value, folder for generated files) -> scenario``."""
+from uvms_wbc.sim.scenario import Scenario, load_scenario, with_model
 
 PAPER_TOOL = 0.3616
 """[m] the tool length of models/uvms.toml (contact starts at a_n = 0.3616 m)."""
@@ -56,44 +53,50 @@ def tool_files(length: float, folder: Path) -> tuple[Path, Path]:
     return urdf, params
 
 
-def tool_length(sc: Scenario, value: float, folder: Path) -> Scenario:
-    """The scenario with a tool of ``value`` [m] and L_f entering just after its first contact, as the paper's
-    tool does (``a_n < tool length - 0.6 mm``)."""
-    urdf, params = tool_files(value, folder / "models")
-    sc = with_overrides(sc, {"stack.events.0.when": f"a_n < {value - INSERT_BEFORE:.4f}"})
-    return with_model(sc, urdf=urdf, params=params)
+Setting = tuple[dict[str, Any], tuple[Path, Path] | None]
+"""What an axis value does to a scenario: dotted scenario keys -> values, and a model (URDF, parameter file) or
+None."""
 
 
-def owbc_spread(sc: Scenario, value: float, _folder: Path) -> Scenario:
+def tool_length(value: float, folder: Path) -> Setting:
+    """A tool of ``value`` [m] (a model built for it), and L_f entering just after its first contact, as with the
+    paper's tool (``a_n < tool length - 0.6 mm``: the scenario's 0.361 m for 0.3616 m)."""
+    return ({"stack.events.0.when": f"a_n < {value - INSERT_BEFORE:.4f}"}, tool_files(value, folder / "models"))
+
+
+def owbc_spread(value: float, _folder: Path) -> Setting:
     """OWBC's weights with ``value`` in place of the scenario's decade between levels: L_c value^4, L_f value^3,
     L_q value^2, L_ps value, L_pn and L_pr 1."""
     powers = {"L_c": 4, "L_f": 3, "L_q": 2, "L_ps": 1, "L_pn": 0, "L_pr": 0}
-    return with_overrides(sc, {f"tasks.{name}.weight": float(value) ** p for name, p in powers.items()})
+    return {f"tasks.{name}.weight": float(value) ** p for name, p in powers.items()}, None
 
 
 @dataclass(frozen=True)
 class Axis:
     """One parameter of a map: its name (with unit), the values tried, the value of our reproduction of the
-    paper's set-up, and how a value changes the scenario: a dotted scenario ``key`` set to ``value_of(value)``
-    (the values of such an axis are one sweep's grid), or a ``change`` of the scenario (one sweep per value)."""
+    paper's set-up, and what a value sets: one dotted scenario ``key`` to ``value_of(value)`` (the values of such
+    an axis are one sweep's grid), or several keys and a model (``setting``: one sweep per value).
+
+    Every override of a cell goes into one sweep's grid (single values for a ``setting`` axis), so that the
+    scenario is read once with all of them (:func:`~uvms_wbc.sim.scenario.with_overrides` re-reads the text)."""
 
     name: str
     values: tuple[float, ...]
     paper: float
     key: str | None = None
     value_of: Callable[[float], Any] | None = None
-    change: Change | None = None
+    setting: Callable[[float, Path], Setting] | None = None
     note: str = ""
 
-    def setting(self, value: float) -> Any:
-        """What the key is set to for ``value``."""
+    def key_value(self, value: float) -> Any:
+        """What a key axis sets its key to for ``value``."""
         return self.value_of(value) if self.value_of is not None else value
 
-    def apply(self, sc: Scenario, value: float, folder: Path) -> Scenario:
-        """The scenario at ``value`` (a key axis through ``--set``'s checks, a change axis by its function)."""
-        if self.change is not None:
-            return self.change(sc, value, folder)
-        return with_overrides(sc, {self.key: self.setting(value)})
+    def settings(self, value: float, folder: Path) -> Setting:
+        """The overrides and model for ``value`` (a key axis: its key alone, no model)."""
+        if self.setting is not None:
+            return self.setting(value, folder)
+        return {self.key: self.key_value(value)}, None
 
     def label(self, value: float) -> str:
         """A tick label."""
@@ -113,7 +116,7 @@ class MapSpec:
     ignores: dict[str, str] = field(default_factory=dict)
 
 
-TOOL = Axis("tool length [m]", (0.3541, 0.3566, 0.3616, 0.3666, 0.3716), PAPER_TOOL, change=tool_length,
+TOOL = Axis("tool length [m]", (0.3541, 0.3566, 0.3616, 0.3666, 0.3716), PAPER_TOOL, setting=tool_length,
             note="L_pn's a_n* = 0.3516 m then asks for 2.5, 5, 10, 15, 20 mm of penetration: 2.5-20 N at k_e = "
                  "1000 N/m, against f* = 10 N")
 
@@ -142,7 +145,7 @@ MAPS: tuple[MapSpec, ...] = (
                    key="stack.velocity_cost", value_of=lambda c: [float(c)] * 6 + [1.0] * 6,
                    note="the final minimum-norm choice with the vehicle's six velocities costing this many times a "
                         "joint rate"),
-              Axis("OWBC weight ratio between levels", (2.0, 4.0, 10.0, 25.0), 10.0, change=owbc_spread),
+              Axis("OWBC weight ratio between levels", (2.0, 4.0, 10.0, 25.0), 10.0, setting=owbc_spread),
               "the velocity cost decides how both controllers share what the tasks leave free between the "
               "vehicle and the arm; the weight ratio decides how far OWBC's compromise is from the strict "
               "hierarchy (the larger, the closer)",
@@ -169,17 +172,13 @@ def _sweeps(spec: MapSpec) -> list[tuple[tuple[str, ...], str | None, list[int],
             for axis, labels in groups.items()]
 
 
-def map_cells(spec: MapSpec, seeds: Sequence[int], folder: Path, lazy: LazyClient, duration: float | None = None,
-              progress: bool = False, say: Callable[[str], None] | None = None
-              ) -> tuple[dict[tuple[int, int], dict], int]:
-    """Run (or read) every cell of ``spec`` over ``seeds``: (x index, y index) -> the cell's runs (label -> seed
-    -> quantities), and how many runs failed (stopped early: left out of their cell). A key axis is one sweep's
-    grid; a change axis is one sweep per value; a label that ignores an axis runs at its first value only and
-    stands for every cell along it."""
+def cell_sweeps(spec: MapSpec, folder: Path) -> Iterator[tuple[tuple[str, ...], str | None, int | None,
+                                                             int | None, Scenario, dict[str, list]]]:
+    """The sweeps that make the cells of ``spec``: (labels, the axis they ignore, the x and y index of a
+    ``setting`` axis or None for a key axis, the scenario, the grid). A key axis is the sweep's grid; a
+    ``setting`` axis is one sweep per value, its keys single values of the grid (so that the scenario is read
+    once with all of a cell's overrides); a label that ignores an axis runs at its first value only."""
     base = load_scenario(spec.scenario)
-    nx, ny = len(spec.x.values), len(spec.y.values)
-    cells: dict[tuple[int, int], dict] = {(i, j): {} for i in range(nx) for j in range(ny)}
-    failed = 0
     for labels, ignored, xs, ys in _sweeps(spec):
         outer_x = [None] if spec.x.key is not None else xs
         outer_y = [None] if spec.y.key is not None else ys
@@ -188,20 +187,37 @@ def map_cells(spec: MapSpec, seeds: Sequence[int], folder: Path, lazy: LazyClien
                 sc, grid = base, {}
                 for axis, outer, idx in ((spec.x, oi, xs), (spec.y, oj, ys)):
                     if outer is None:
-                        grid[axis.key] = [axis.setting(axis.values[k]) for k in idx]
-                    else:
-                        sc = axis.apply(sc, axis.values[outer], folder)
-                where = folder / f"{'+'.join(labels)}-{'x' if oi is None else oi}-{'y' if oj is None else oj}"
-                table = sweep_runs(sc, labels, seeds, where, lazy, grid=grid, duration=duration, progress=progress,
-                                   say=say)
-                failed += table["counts"]["failed"]
-                for row in table["rows"]:
-                    i = oi if oi is not None else xs[grid[spec.x.key].index(row[spec.x.key])]
-                    j = oj if oj is not None else ys[grid[spec.y.key].index(row[spec.y.key])]
-                    for x in range(nx) if ignored == "x" else (i,):     # an ignored axis: every cell along it
-                        for y in range(ny) if ignored == "y" else (j,):
-                            for label, by_seed in runs_from_rows([row]).items():
-                                cells[(x, y)].setdefault(label, {}).update(by_seed)
+                        grid[axis.key] = [axis.key_value(axis.values[k]) for k in idx]
+                        continue
+                    overrides, model = axis.settings(axis.values[outer], folder)
+                    grid.update({key: [value] for key, value in overrides.items()})
+                    if model is not None:
+                        sc = with_model(sc, urdf=model[0], params=model[1])
+                yield labels, ignored, oi, oj, sc, grid
+
+
+def map_cells(spec: MapSpec, seeds: Sequence[int], folder: Path, lazy: LazyClient, duration: float | None = None,
+              progress: bool = False, say: Callable[[str], None] | None = None
+              ) -> tuple[dict[tuple[int, int], dict], int]:
+    """Run (or read) every cell of ``spec`` over ``seeds`` (:func:`cell_sweeps`): (x index, y index) -> the cell's
+    runs (label -> seed -> quantities), and how many runs failed (stopped early: left out of their cell). The runs
+    of a label that ignores an axis stand for every cell along it."""
+    nx, ny = len(spec.x.values), len(spec.y.values)
+    cells: dict[tuple[int, int], dict] = {(i, j): {} for i in range(nx) for j in range(ny)}
+    failed = 0
+    for labels, ignored, oi, oj, sc, grid in cell_sweeps(spec, folder):
+        where = folder / f"{'+'.join(labels)}-{'x' if oi is None else oi}-{'y' if oj is None else oj}"
+        table = sweep_runs(sc, labels, seeds, where, lazy, grid=grid, duration=duration, progress=progress, say=say)
+        failed += table["counts"]["failed"]
+        xs = [0] if ignored == "x" else list(range(nx))
+        ys = [0] if ignored == "y" else list(range(ny))
+        for row in table["rows"]:
+            i = oi if oi is not None else xs[grid[spec.x.key].index(row[spec.x.key])]
+            j = oj if oj is not None else ys[grid[spec.y.key].index(row[spec.y.key])]
+            for x in range(nx) if ignored == "x" else (i,):     # an ignored axis: every cell along it
+                for y in range(ny) if ignored == "y" else (j,):
+                    for label, by_seed in runs_from_rows([row]).items():
+                        cells[(x, y)].setdefault(label, {}).update(by_seed)
     return cells, failed
 
 
