@@ -203,7 +203,7 @@ def format_claims(report: Mapping[str, Any]) -> str:
     tally = {v: sum(r["verdict"] == v for r in res) for v in (HOLDS, FAILS, UNDECIDED, NO_DATA)}
     lines = [f"Claims of the paper's Sec. 5 over {len(seeds)} seeds ({_seed_text(seeds)}): "
              + ", ".join(f"{n} {v}" for v, n in tally.items() if n) + ".", "",
-             "| claim | the paper | statement | value [95 % CI] | claim | verdict |", "|---|---|---|---|---|---|"]
+             "| claim | the paper | statement | value [95 % CI] | holds if | verdict |", "|---|---|---|---|---|---|"]
     for r in res:
         where = f" ({r['group']}, the nearer the threshold)" if r["group"] else ""
         cells = [f"`{r['name']}`", r["words"], r["statement"],

@@ -133,7 +133,8 @@ MAPS: tuple[MapSpec, ...] = (
             "(the tool length sets L_pn's force against f*) and OWBC then trades L_f against L_pn by their "
             "weights (L_pn's is 1); CWBC's strict L_f does not see the weight",
             ignores={"cwbc": "y"}),
-    MapSpec("transition-rmse", "transition", ("5.4-rmse-close", "5.4-st-close", "5.4-table3-rmse-lower"),
+    MapSpec("transition-rmse", "transition",
+            ("5.4-rmse-close", "5.4-st-close", "5.4-table3-rmse-lower", "5.4-os-far-lower"),
             Axis("CWBC transition time [s]", (0.25, 0.5, 1.0, 2.0, 4.0), 2.0, key="stack.transition_duration"),
             Axis("thruster lag [s]", (0.05, 0.1, 0.15, 0.2, 0.3), 0.05, key="plant.thruster_lag"),
             "CWBC's force error is the slow rise its blend imposes (the transition time), HWBC's is the "
