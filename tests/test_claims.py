@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import json
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -332,3 +334,24 @@ def test_the_claims_at_full_length_on_two_seeds(tmp_path):
     assert by["5.4-os-far-lower"]["value"] > 8.0             # README over 50 seeds: median 11.1x
     assert by["5.4-table3-rmse-lower"]["value"] > 1.5        # HWBC's RMSE the lower (0.59x)
     assert by["5.2-both-recover"]["value"] == 1.0
+
+
+def _table_rows(md: str) -> dict[str, list[str]]:
+    """The claims table of a Markdown text: claim name -> (paper, statement, holds if) cells."""
+    rows = {}
+    for line in md.splitlines():
+        if line.startswith("| `"):
+            cells = [c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
+            rows[cells[0].strip("`")] = [cells[1], cells[2], cells[4]]
+    return rows
+
+
+def test_the_docs_page_states_every_claim_as_the_code_does(short_report):
+    """docs/claims.md holds the table the code writes: the same claims, words, statements and thresholds
+    (the values and verdicts are the 50-seed ones, which the short runs cannot give)."""
+    out, _ = short_report
+    code = _table_rows((out / "claims.md").read_text())
+    page = _table_rows((Path(__file__).parents[1] / "docs" / "claims.md").read_text())
+    assert list(page) == list(code)
+    for name in code:
+        assert page[name] == code[name], name

@@ -285,3 +285,11 @@ def test_a_vector_key_checks_its_length_and_each_entry():
         Section({"v": [10**400]}, "f.toml").read(key)
     with pytest.raises(ParameterError, match=r"f\.toml\.v: expected a list of numbers, got '12'"):
         Section({"v": "12"}, "f.toml").read(key)
+
+
+def test_overriding_an_overridden_scenario_keeps_both_sets_of_keys():
+    once = with_overrides(TRANSITION, {"plant.force_filter_hz": 5.0, "seed": 2})
+    twice = with_overrides(once, {"seed": 3})
+    assert twice.plant.force_filter_hz == 5.0 != TRANSITION.plant.force_filter_hz
+    assert twice.seed == 3
+    assert dict(twice.overrides) == {"plant.force_filter_hz": 5.0, "seed": 3}

@@ -36,6 +36,7 @@ API = {
     "uvms_wbc.control": "the whole-body controller, the velocity controller, the model error",
     "uvms_wbc.sim": "scenarios, the plant, the closed loop, metrics, run files, sweeps",
     "uvms_wbc.viz": "replay in meshcat and the figures of a run",
+    "uvms_wbc.claims": "the paper's Sec. 5 claims as measured statements, their verdicts over seeds, and maps",
     "uvms_wbc.bench": "the benchmark against the peers",
     "uvms_wbc.exceptions": "the error classes (all derive from UvmsWbcError)",
     "uvms_wbc.config_reader": "the TOML key tables every file reader checks against",

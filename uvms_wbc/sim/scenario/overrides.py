@@ -90,9 +90,11 @@ def with_overrides(scenario: Scenario, overrides: dict[str, object]) -> Scenario
     if not scenario.source_text:
         raise ParameterError(f"scenario {scenario.name!r} has no source text to apply overrides to")
     raw = raw_scenario(scenario.source_text, scenario.source)
-    for key, value in overrides.items():
-        _apply_override(raw, key, value)
+    # The text is the file as written: the overrides already applied to ``scenario`` go on again first, so
+    # overriding an overridden scenario keeps both sets (a later value of the same key wins).
     keys = tuple(scenario.overrides) + tuple(overrides.items())
+    for key, value in keys:
+        _apply_override(raw, key, value)
     parsed = parse_table(raw, scenario.source_text, scenario.source, overridden=tuple(k for k, _ in keys))
     return replace(parsed, model=_keep_model(parsed.model, scenario.model), overrides=keys)
 
