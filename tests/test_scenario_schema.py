@@ -177,3 +177,27 @@ def test_the_force_task_can_enter_on_the_measured_force():
     assert float(event["what"].split("force = ")[1].split(" N")[0]) > 2.0
     t, a_n = result.arrays["t"], result.arrays["s"][:, 2]
     assert a_n[np.searchsorted(t, event["t"])] < 0.3616 and 3.0 < event["t"] < 4.6
+
+
+def test_a_child_giving_joints_replaces_the_parents_joints_deg(tmp_path):
+    """``joints`` and ``joints_deg`` say one thing in two units: the child's choice wins, with no clash."""
+    text = 'extends = "transition"\n[initial]\njoints = [0.1, -1.0, -1.1, 0.0, 0.2, 0.0]\n'
+    child = load_scenario(_file(tmp_path, text))
+    np.testing.assert_array_equal(child.initial.joints, [0.1, -1.0, -1.1, 0.0, 0.2, 0.0])
+    parent = load_scenario("transition")
+    np.testing.assert_array_equal(child.initial.position, parent.initial.position)   # the rest still inherited
+    back = load_scenario(_file(tmp_path, f'extends = "{tmp_path / "mine.toml"}"\n[initial]\n'
+                                          'joints_deg = [0.0, -60.0, -60.0, 0.0, 0.0, 0.0]\n', "back.toml"))
+    np.testing.assert_allclose(back.initial.joints, parent.initial.joints)
+    with pytest.raises(ParameterError, match="not both"):       # both in one table is still a contradiction
+        load_scenario(_file(tmp_path, 'extends = "transition"\n[initial]\njoints = [0, 0, 0, 0, 0, 0]\n'
+                                      'joints_deg = [0, 0, 0, 0, 0, 0]\n', "both.toml"))
+
+
+def test_a_posture_task_of_a_child_replaces_its_reference_in_the_other_unit(tmp_path):
+    text = ('extends = "falcon-bravo7"\n[[tasks]]\nname = "posture"\n'
+            'joints_deg = [-90.0, 30.0, 140.0, 0.0, 90.0, 0.0]\n')
+    child = load_scenario(_file(tmp_path, text))
+    posture = next(t for t in child.tasks if t.name == "posture")
+    assert posture.values["joints"] is None
+    np.testing.assert_allclose(posture.values["joints_deg"], [-90.0, 30.0, 140.0, 0.0, 90.0, 0.0])

@@ -47,11 +47,23 @@ def read_text(path: Path) -> str:
     return decode_toml_text(read_bytes(path, "scenario file"), str(path))
 
 
+#: Keys that say the same thing in other units: a child table giving one of a group replaces the parent's
+#: others (a parent's ``joints_deg`` does not clash with the child's ``joints``).
+ALTERNATIVE_KEYS: tuple[frozenset[str], ...] = (frozenset({"joints", "joints_deg"}),)
+
+
+def _without_replaced_alternatives(base: dict, over: dict) -> dict:
+    """``base`` without the keys that ``over`` replaces by giving an alternative of theirs."""
+    drop = {k for group in ALTERNATIVE_KEYS if group & over.keys() for k in group - over.keys()}
+    return {k: v for k, v in base.items() if k not in drop}
+
+
 def _merge(base: dict, over: dict) -> dict:
     """``over`` on top of ``base``: tables merged key by key; ``[[tasks]]`` merged by task name (a child's table
     with a parent's name changes that task's keys, a new name adds a task); anything else replaced (so a child's
-    ``[[stack.events]]`` replaces the parent's list)."""
-    out = dict(base)
+    ``[[stack.events]]`` replaces the parent's list). A key of :data:`ALTERNATIVE_KEYS` replaces its
+    alternatives: a child's ``joints`` drops the parent's ``joints_deg``."""
+    out = _without_replaced_alternatives(base, over)
     for key, value in over.items():
         old = out.get(key)
         if key == "tasks" and isinstance(value, list) and isinstance(old, list):
@@ -60,7 +72,7 @@ def _merge(base: dict, over: dict) -> dict:
             for t in value:
                 if isinstance(t, dict) and t.get("name") is not None and t.get("name") in names:
                     i = names.index(t["name"])
-                    merged[i] = {**merged[i], **t}
+                    merged[i] = {**_without_replaced_alternatives(merged[i], t), **t}
                 else:
                     merged.append(t)
             out[key] = merged
