@@ -201,3 +201,12 @@ def test_a_posture_task_of_a_child_replaces_its_reference_in_the_other_unit(tmp_
     posture = next(t for t in child.tasks if t.name == "posture")
     assert posture.values["joints"] is None
     np.testing.assert_allclose(posture.values["joints_deg"], [-90.0, 30.0, 140.0, 0.0, 90.0, 0.0])
+
+
+def test_the_disturbance_is_not_inherited_and_every_paper_scenario_writes_its_own(tmp_path):
+    """A disturbance is sized for a robot: a child scenario has none unless it writes one."""
+    child = load_scenario(_file(tmp_path, 'extends = "transition"\nduration = 2.0\n'))
+    paper = load_scenario("transition").plant.disturbance
+    assert tuple(paper) == (10.0, 0.6) and tuple(child.plant.disturbance) == (0.0, 0.0)
+    for name in ("fixed-contact", "moving-contact", "gain-study", "transition-slow-thrusters"):
+        assert tuple(load_scenario(name).plant.disturbance) == tuple(paper), name

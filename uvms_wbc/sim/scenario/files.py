@@ -58,6 +58,20 @@ def _without_replaced_alternatives(base: dict, over: dict) -> dict:
     return {k: v for k, v in base.items() if k not in drop}
 
 
+#: Keys sized for one robot that ``extends`` does not pass on: a scenario that wants them writes them itself
+#: (the paper's 10 N end-effector disturbance would fling a 1 kg arm on a child that only changed the robot).
+NOT_INHERITED: tuple[tuple[str, str], ...] = (("plant", "disturbance"),)
+
+
+def _without_robot_specific(base: dict) -> dict:
+    """The parent's table without the keys of :data:`NOT_INHERITED`."""
+    out = dict(base)
+    for table, key in NOT_INHERITED:
+        if isinstance(out.get(table), dict) and key in out[table]:
+            out[table] = {k: v for k, v in out[table].items() if k != key}
+    return out
+
+
 def _merge(base: dict, over: dict) -> dict:
     """``over`` on top of ``base``: tables merged key by key; ``[[tasks]]`` merged by task name (a child's table
     with a parent's name changes that task's keys, a new name adds a task); anything else replaced (so a child's
@@ -114,7 +128,7 @@ def raw_scenario(text: str, path: Path | None, seen: tuple[str, ...] = ()) -> di
                              f"one of the shipped {', '.join(sorted(shipped))}")
     if "name" not in raw:
         raw["name"] = path.stem if path is not None else f"{base_name}-variant"
-    base = raw_scenario(read_text(base_path), base_path, (*seen, base_name))
+    base = _without_robot_specific(raw_scenario(read_text(base_path), base_path, (*seen, base_name)))
     try:
         return _merge(base, raw)
     except RecursionError:

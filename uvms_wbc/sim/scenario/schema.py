@@ -63,7 +63,8 @@ SECTIONS: dict[str, tuple[Key, ...]] = {
         Key("disturbance", "vector", default=(0.0, 0.0), size=2,
             range=(within(-1e4, 1e4, "N"), within(-1e3, 1e3, "rad/s")),
             doc="f_d = [0, A sin(w t), A cos(w t), 0, 0, 0] on E in I: A [N] (within 10 kN, far beyond what the "
-            "thrusters hold), w [rad/s] (within 1000 rad/s, which a 1 kHz plant still resolves)"),
+            "thrusters hold), w [rad/s] (within 1000 rad/s, which a 1 kHz plant still resolves); sized for one robot, "
+            "so not passed on by `extends`: a scenario that wants one writes it"),
         Key("snr_db", "number", default=10.0, range=within(-60.0, 200.0, "dB"),
             doc="force-sensor noise [dB] (only with the vision/force set-up): -60 dB is noise 1000 times the "
             "signal, 200 dB none to double precision"),
