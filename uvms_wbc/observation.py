@@ -100,6 +100,31 @@ class KinematicObservation:
             self._jacobians[key] = pin.getFrameJacobian(self.robot.model, data, fid, ref)
         return self._jacobians[key]
 
+    # ------------------------------------------------------------------ joints and geometry
+    def joint_jacobian(self, joint: int) -> np.ndarray:
+        """(6, nv) ``[p_dot; omega] = J zeta`` of Pinocchio joint ``joint``'s origin (0 = the world: zeros), both in
+        I (LOCAL_WORLD_ALIGNED); computed on first use and kept."""
+        cache = self.__dict__.setdefault("_joint_jacobians", {})
+        if joint not in cache:
+            cache[joint] = pin.getJointJacobian(self.robot.model, self._data(), joint, pin.LOCAL_WORLD_ALIGNED)
+        return cache[joint]
+
+    def point_jacobian(self, joint: int, point: np.ndarray) -> np.ndarray:
+        """(3, nv) ``p_dot = J zeta`` of the point ``point`` (3,) [m] in I, fixed to the body of Pinocchio joint
+        ``joint`` (0 = the world: zeros): ``J_lin - [p - o]_x J_ang`` with ``o`` the joint's origin in I."""
+        J = self.joint_jacobian(joint)
+        r = np.asarray(point, dtype=float) - self._data().oMi[joint].translation
+        out = J[:3].copy()
+        out[0] -= r[1] * J[5] - r[2] * J[4]
+        out[1] -= r[2] * J[3] - r[0] * J[5]
+        out[2] -= r[0] * J[4] - r[1] * J[3]
+        return out
+
+    def update_geometry(self, geometry_model: pin.GeometryModel, geometry_data: pin.GeometryData) -> None:
+        """Place every object of ``geometry_model`` (built on this robot's model) at this observation's
+        configuration, in ``geometry_data.oMg`` (I)."""
+        pin.updateGeometryPlacements(self.robot.model, self._data(), geometry_model, geometry_data)
+
     # ------------------------------------------------------------------ pose
     @property
     def eta(self) -> np.ndarray:

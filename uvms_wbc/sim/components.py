@@ -82,7 +82,8 @@ def build_tasks(scenario: Scenario, robot: UVMS, scene: Callable[[], Scene | Non
                 ) -> dict[str, Task]:
     """The tasks the scenario's stack uses, by name, made by their registered classes from their keys. ``scene``
     (the paper's set-up) is a function that returns it, called only if a task needs it."""
-    context = TaskContext(robot, scene if scene is not None else (lambda: None))
+    context = TaskContext(robot, scene if scene is not None else (lambda: None),
+                          {o.name: o for o in scenario.obstacles})
     where = _where(scenario)
     out = {}
     for spec in scenario.used_tasks:

@@ -6,7 +6,16 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from uvms_wbc.config_reader import MAX_NAME_LENGTH, Key
-from uvms_wbc.sim.scenario.schema import EVENT_KEYS, OPTIONAL_SECTIONS, ROOT_KEYS, SECTIONS, SIGNALS, TASK_KEYS
+from uvms_wbc.sim.scenario.schema import (
+    EVENT_KEYS,
+    OBSTACLE_KEYS,
+    OBSTACLE_SHAPE_KEYS,
+    OPTIONAL_SECTIONS,
+    ROOT_KEYS,
+    SECTIONS,
+    SIGNALS,
+    TASK_KEYS,
+)
 from uvms_wbc.tasks import TASK_TYPES
 
 
@@ -57,7 +66,7 @@ def _table(keys: Iterable[Key]) -> list[str]:
 
 def schema_markdown() -> str:
     """Every key of a scenario file: the top level, each section, ``[[tasks]]`` with each type's own keys,
-    ``[[stack.events]]`` and the ``when`` signals."""
+    ``[[obstacles]]``, ``[[stack.events]]`` and the ``when`` signals."""
     out = ["**Top level**", "", *_table(ROOT_KEYS), "",
            "`extends = \"<shipped scenario or file>\"`: start from another scenario (tables merged key by key, "
            "`[[tasks]]` by task name, `[[stack.events]]` replaced)."]
@@ -71,6 +80,11 @@ def schema_markdown() -> str:
         keys = ", ".join(f"`{k.name}` ({_default(k)}" + ("" if _range(k) == "-" else f"; {_range(k)}") + f"): {k.doc}"
                          for k in cls.keys) or "none"
         out.append(f"- `{type_name}` ({cls.observation.__name__}): {doc}. Keys: {keys}.")
+    shapes = "; ".join(f"{shape}: {', '.join(f'`{k}`' for k in req)}" + (f" (and {', '.join(f'`{k}`' for k in opt)})"
+                                                                     if opt else "")
+                       for shape, (req, opt) in OBSTACLE_SHAPE_KEYS.items())
+    out += ["", "**`[[obstacles]]`** (fixed solids in I that a `collision_avoidance` task names; each shape takes "
+            f"its own keys, the others are refused: {shapes})", "", *_table(OBSTACLE_KEYS)]
     out += ["", "**`[[stack.events]]`** (applied in the order listed, each once the one before it has happened)",
             "", *_table(EVENT_KEYS), "", "Signals of `when`:", ""]
     out += [f"- `{name}`: {doc}" + (" (vision/force set-up)" if vision else "") for name, (doc, vision)

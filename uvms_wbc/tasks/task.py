@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -77,11 +77,13 @@ class Reference:
 
 @dataclass
 class TaskContext:
-    """What :meth:`Task.build` may use besides a task's own keys: the robot, and the paper's scene (camera,
-    target, wall), made on first use only (``scene`` is a function returning it)."""
+    """What :meth:`Task.build` may use besides a task's own keys: the robot, the paper's scene (camera,
+    target, wall), made on first use only (``scene`` is a function returning it), and the scenario's obstacles
+    by name (:class:`~uvms_wbc.model.obstacles.Obstacle`)."""
 
     robot: UVMS
     scene: Callable[[], Any] = field(default=lambda: None)
+    obstacles: Mapping[str, Any] = field(default_factory=dict)
 
 
 class Task(ABC):

@@ -49,12 +49,13 @@ def read_text(path: Path) -> str:
 
 def _merge(base: dict, over: dict) -> dict:
     """``over`` on top of ``base``: tables merged key by key; ``[[tasks]]`` merged by task name (a child's table
-    with a parent's name changes that task's keys, a new name adds a task); anything else replaced (so a child's
+    with a parent's name changes that task's keys, a new name adds a task), ``[[obstacles]]`` by obstacle name
+    likewise; anything else replaced (so a child's
     ``[[stack.events]]`` replaces the parent's list)."""
     out = dict(base)
     for key, value in over.items():
         old = out.get(key)
-        if key == "tasks" and isinstance(value, list) and isinstance(old, list):
+        if key in ("tasks", "obstacles") and isinstance(value, list) and isinstance(old, list):
             merged = [dict(t) if isinstance(t, dict) else t for t in old]
             names = [t.get("name") if isinstance(t, dict) else None for t in merged]
             for t in value:

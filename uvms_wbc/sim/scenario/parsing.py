@@ -18,6 +18,7 @@ from uvms_wbc.control.modes import MODES
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.observation import VisionForceObservation
 from uvms_wbc.sim.scenario.limits import GAIN, MAX_TASKS
+from uvms_wbc.sim.scenario.obstacle_tables import check_obstacle_names, parse_obstacles
 from uvms_wbc.sim.scenario.schema import EVENT_KEYS, OPTIONAL_SECTIONS, ROOT_KEYS, SECTIONS, SIGNALS, TASK_KEYS
 from uvms_wbc.sim.scenario.types import (
     Condition,
@@ -193,6 +194,9 @@ def parse_table(raw: dict, text: str, path: Path | None, overridden: tuple[str, 
             raise ParameterError(f"{sec.at('name')}: a second task named {show(spec.name)}")
         tasks[spec.name] = spec
 
+    obstacles = parse_obstacles(root)
+    check_obstacle_names(tasks, obstacles, where)
+
     r = sections["rates"]
     rates = Rates(r["plant"], r["control"], r["stack"], r["record"], r["integrator"])
     for label in ("control", "stack", "record"):
@@ -255,7 +259,7 @@ def parse_table(raw: dict, text: str, path: Path | None, overridden: tuple[str, 
         name=name, description=top["description"], duration=top["duration"], seed=top["seed"],
         controller=top["controller"], compare=tuple(top["compare"]), model=model, rates=rates, plant=plant,
         initial=initial, tasks=tuple(tasks.values()), stack=stack, velocity_controller=velocity,
-        contact_change=change, study=study, source_text=text, source=path,
+        contact_change=change, study=study, source_text=text, source=path, obstacles=obstacles,
     )
     if sc.needs_vision and initial.features is None:
         raise ParameterError(f"{where}.initial: a vision/force task needs `features` (the features seen at t = 0, "

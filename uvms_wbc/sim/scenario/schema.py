@@ -1,7 +1,7 @@
 """The scenario file's schema: every key a scenario may hold, table by table (:data:`ROOT_KEYS`,
-:data:`SECTIONS`, :data:`TASK_KEYS`, :data:`EVENT_KEYS`; a task type's own keys are its class's ``keys``), each
-with its kind, default and description, in one place for the parser and for the documentation; and what a
-``when`` condition may read (:data:`SIGNALS`) and compare with (:data:`OPS`).
+:data:`SECTIONS`, :data:`TASK_KEYS`, :data:`EVENT_KEYS`, :data:`OBSTACLE_KEYS`; a task type's own keys are its
+class's ``keys``), each with its kind, default and description, in one place for the parser and for the
+documentation; and what a ``when`` condition may read (:data:`SIGNALS`) and compare with (:data:`OPS`).
 """
 
 from __future__ import annotations
@@ -10,6 +10,7 @@ import numpy as np
 
 from uvms_wbc.config_reader import Key, above, within
 from uvms_wbc.control.modes import MODES
+from uvms_wbc.model.obstacles import SHAPES
 from uvms_wbc.sim.scenario.limits import GAIN, MAX_SEED, MAX_TASKS, RATE, RUN_TIME, TRANSITION_TIME
 from uvms_wbc.solvers.activation import ACTIVATIONS
 from uvms_wbc.tasks.frame_position_task import POSITION
@@ -167,3 +168,28 @@ SIGNALS: dict[str, tuple[str, bool]] = {
 }
 #: the comparisons a `when` condition may make: operator -> the numpy comparison
 OPS = {"<": np.less, "<=": np.less_equal, ">": np.greater, ">=": np.greater_equal}
+
+#: the keys of an [[obstacles]] table: a fixed solid in I that a collision_avoidance task names
+OBSTACLE_KEYS = (
+    Key("name", "name", doc="the obstacle's name, as a collision_avoidance task's `obstacles` names it"),
+    Key("shape", "string", choices=SHAPES, doc="sphere (radius), box (size, at position and attitude) or plane "
+        "(normal, offset: the half-space behind it)"),
+    Key("position", "vector", default=None, size=3, range=POSITION,
+        doc="sphere, box: the centre in I [m] (required), within 10 km of the origin"),
+    Key("rpy_deg", "vector", default=None, size=3, range=within(-360.0, 360.0, "deg"),
+        doc="box: its attitude in I, roll, pitch, yaw [deg] (ZYX), as [initial]'s (default: I's axes)"),
+    Key("quaternion", "vector", default=None, size=4, range=within(-1.0, 1.0),
+        doc="box: its attitude in I as a quaternion (w, x, y, z), normalized (give rpy_deg or quaternion)"),
+    Key("radius", "number", default=None, range=above(0.0, 1e3, "m"), doc="sphere: its radius [m] (required)"),
+    Key("size", "vector", default=None, size=3, range=above(0.0, 1e3, "m"),
+        doc="box: its edge lengths along its own axes [m] (required), as a URDF box"),
+    Key("normal", "vector", default=None, size=3, range=within(-1.0, 1.0),
+        doc="plane: the direction in I out of the solid, into the water (required, not zero; normalized)"),
+    Key("offset", "number", default=None, range=within(-1e4, 1e4, "m"),
+        doc="plane: the solid is normal . p <= offset [m] (required), e.g. a sea floor 10 m deep in NED: "
+        "normal = [0, 0, -1], offset = -10"),
+)
+#: which of an obstacle's keys each shape takes (required ones first; the others refused)
+OBSTACLE_SHAPE_KEYS = {"sphere": (("position", "radius"), ()),
+                       "box": (("position", "size"), ("rpy_deg", "quaternion")),
+                       "plane": (("normal", "offset"), ())}

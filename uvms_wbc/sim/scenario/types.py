@@ -1,7 +1,8 @@
 """What a scenario file becomes: one frozen dataclass per section (:class:`ModelSection`, :class:`Rates`,
 :class:`PlantSection`, :class:`Initial`, :class:`Stack` with its :class:`Event` schedule,
-:class:`VelocityControllerSection`, :class:`Study`), one per ``[[tasks]]`` table (:class:`TaskSpec`), and the
-whole experiment (:class:`Scenario`) with its views and copies.
+:class:`VelocityControllerSection`, :class:`Study`), one per ``[[tasks]]`` table (:class:`TaskSpec`), the
+``[[obstacles]]`` (:class:`~uvms_wbc.model.obstacles.Obstacle`), and the whole experiment (:class:`Scenario`)
+with its views and copies.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import numpy as np
 
 from uvms_wbc.contact import ContactChange
 from uvms_wbc.exceptions import ParameterError
+from uvms_wbc.model.obstacles import Obstacle
 from uvms_wbc.observation import VisionForceObservation
 from uvms_wbc.sim.scenario.limits import duration_problem
 from uvms_wbc.sim.scenario.schema import OPS, SIGNALS
@@ -163,6 +165,7 @@ class Scenario:
     source_text: str = ""
     source: Path | None = None
     overrides: tuple[tuple[str, object], ...] = ()   # (dotted key, value) applied on top of the file's text
+    obstacles: tuple[Obstacle, ...] = ()             # [[obstacles]], in the order given
 
     # ------------------------------------------------------------------ views
     def task(self, name: str) -> TaskSpec:
