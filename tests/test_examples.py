@@ -19,7 +19,7 @@ pytestmark = pytest.mark.slow   # each example script runs in a subprocess
 
 ROOT = Path(__file__).resolve().parents[1]
 # Extra arguments per script: the short run of each (a script without an entry runs as it is, in a few seconds).
-ARGS = {"falcon_bravo7.py": ["{tmp}/falcon.png", "--duration", "0.5"]}
+ARGS = {"falcon_bravo7.py": ["{tmp}/falcon.png", "--duration", "0.5"], "collision_avoidance.py": ["--duration", "3"]}
 
 
 _OUTPUTS: dict[str, str] = {}
@@ -82,6 +82,14 @@ def test_falcon_example_writes_its_figure(tmp_dir):
     out = _run("falcon_bravo7.py", tmp_dir)
     assert "cwbc: complete True" in out and "hwbc: complete True" in out
     assert (tmp_dir / "falcon.png").stat().st_size > 10_000
+
+
+def test_collision_example_keeps_clear_of_the_rock_only_with_avoidance(tmp_dir):
+    out = _run("collision_avoidance.py", tmp_dir)
+    rows = {ln.split("|")[0].strip(): [float(x) for x in ln.split("|")[1:]] for ln in out.splitlines()
+            if ln.startswith(("with ", "without "))}
+    assert rows["with avoidance"][0] >= 0.05 - 2e-3            # min_distance, less the velocity loop's lag
+    assert rows["without avoidance"][0] < 0.0                   # inside the rock
 
 
 def test_the_examples_command_lists_every_script(capsys):
