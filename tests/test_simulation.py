@@ -137,7 +137,7 @@ def test_every_shipped_scenario_parses():
     for name in names:
         sc = load_scenario(name)
         assert sc.name == name and sc.duration > 0
-        assert sc.stack.events[0].tasks == ("L_f",) or not sc.needs_vision     # the paper's: L_f enters first
+        assert not sc.needs_vision or sc.stack.events[0].tasks == ("L_f",)     # the paper's: L_f enters first
     assert load_scenario("transition-slow-thrusters").plant.thruster_lag == 0.15
     assert load_scenario("gain-study").study.gain_factors == (1.0, 0.2, 5.0)
 
