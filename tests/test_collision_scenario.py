@@ -14,7 +14,7 @@ import uvms_wbc
 from uvms_wbc.sim.scenario import load_scenario, parse_scenario
 from uvms_wbc.tasks import CollisionAvoidanceTask
 
-pytestmark = pytest.mark.slow   # closed-loop runs of 8-15 s
+pytestmark = pytest.mark.slow  # closed-loop runs of 8-15 s
 
 ROBOT = uvms_wbc.load_uvms()
 #: how far below min_distance a pair may come [m]: the damper holds the reference zeta* at 100 Hz; the velocity
@@ -38,11 +38,11 @@ def test_the_arm_reaches_past_the_rock_and_keeps_clear_and_without_the_task_it_c
     assert own.distances_along(q).min() >= sc.task("avoid_self").values["min_distance"] - TOLERANCE
     assert np.linalg.norm(res.arrays["p_ee"][-1] - target) < 5e-3
     bare = uvms_wbc.Simulation(without_avoidance(sc), controller="hwbc").run()
-    assert rock.distances_along(bare.arrays["q"]).min() < -0.05         # straight through the rock
+    assert rock.distances_along(bare.arrays["q"]).min() < -0.05  # straight through the rock
 
 
 def test_self_pairs_stop_the_arm_folding_into_the_hull():
-    text = '''
+    text = """
 extends = "collision-rock"
 name = "fold"
 duration = 8.0
@@ -53,7 +53,7 @@ joints_deg = [0.0, -60.0, -60.0, 0.0, 0.0, 0.0]   # the paper's q0: link4's cyli
 max_rate = 0.5
 [stack]
 initial = ["avoid_self", "limits", "level", "fold"]
-'''
+"""
     sc = parse_scenario(text, Path("/tmp/fold.toml"))
     own = CollisionAvoidanceTask(ROBOT, self_pairs=True)
     held = own.distances_along(uvms_wbc.Simulation(sc, controller="hwbc").run().arrays["q"]).min()

@@ -113,12 +113,20 @@ class KinematicObservation:
         """(3, nv) ``p_dot = J zeta`` of the point ``point`` (3,) [m] in I, fixed to the body of Pinocchio joint
         ``joint`` (0 = the world: zeros): ``J_lin - [p - o]_x J_ang`` with ``o`` the joint's origin in I."""
         J = self.joint_jacobian(joint)
-        r = np.asarray(point, dtype=float) - self._data().oMi[joint].translation
-        out = J[:3].copy()
-        out[0] -= r[1] * J[5] - r[2] * J[4]
-        out[1] -= r[2] * J[3] - r[0] * J[5]
-        out[2] -= r[0] * J[4] - r[1] * J[3]
-        return out
+        rx, ry, rz = (np.asarray(point, dtype=float) - self._data().oMi[joint].translation).tolist()
+        skew = np.array([[0.0, -rz, ry], [rz, 0.0, -rx], [-ry, rx, 0.0]])
+        return J[:3] - skew @ J[3:]
+
+    def point_rate_row(self, joint: int, point, direction) -> np.ndarray:
+        """(nv,) ``direction . p_dot = row zeta`` for the point ``point`` (3,) [m] in I fixed to the body of
+        joint ``joint``: ``direction^T J_lin + ((p - o) x direction)^T J_ang`` (one product, no (3, nv) matrix)."""
+        J = self.joint_jacobian(joint)
+        nx, ny, nz = (float(x) for x in direction)
+        ox, oy, oz = self._data().oMi[joint].translation.tolist()
+        px, py, pz = (float(x) for x in point)
+        rx, ry, rz = px - ox, py - oy, pz - oz
+        w = np.array([nx, ny, nz, ry * nz - rz * ny, rz * nx - rx * nz, rx * ny - ry * nx])
+        return w @ J
 
     def update_geometry(self, geometry_model: pin.GeometryModel, geometry_data: pin.GeometryData) -> None:
         """Place every object of ``geometry_model`` (built on this robot's model) at this observation's

@@ -169,8 +169,9 @@ class CollisionAvoidanceTask(Task):
 
     # ------------------------------------------------------------------ distances
     def distances(self, obs: KinematicObservation) -> tuple[np.ndarray, np.ndarray]:
-        """Each pair's signed distance ``d`` (P,) [m] and its Jacobian ``J`` (P, nv), ``d_dot = J zeta`` (every
-        row, the open ones included), computed once per observation."""
+        """Each pair's signed distance ``d`` (P,) [m] and its Jacobian ``J`` (P, nv), ``d_dot = J zeta``, computed
+        once per observation; the rows of the pairs at or beyond the influence distance are left zero (their
+        level rows are open)."""
         last = self._last
         if last is not None and last[0] is obs:
             return last[1], last[2]
@@ -178,22 +179,22 @@ class CollisionAvoidanceTask(Task):
         obs.update_geometry(gm, gd)
         d = np.empty(len(self._joints))
         J = np.zeros((d.size, self.robot.nv))
+        far = self.influence_distance
         for k, (j1, j2) in enumerate(self._joints):
             res = pin.computeDistance(gm, gd, k)
             d[k] = res.min_distance
-            n = np.asarray(res.normal, dtype=float)
-            J[k] = -n @ obs.point_jacobian(j1, res.getNearestPoint1())
+            if d[k] >= far:
+                continue
+            n = res.normal
+            J[k] = obs.point_rate_row(j1, res.getNearestPoint1(), -n)
             if j2 != 0:
-                J[k] += n @ obs.point_jacobian(j2, res.getNearestPoint2())
+                J[k] += obs.point_rate_row(j2, res.getNearestPoint2(), n)
         self._last = (obs, d, J)
         return d, J
 
     def compute_jacobian(self, obs: KinematicObservation) -> np.ndarray:
         """(P, nv): ``n^T (J_p2 - J_p1)`` for the pairs within the influence distance, zero rows for the others."""
-        d, J = self.distances(obs)
-        out = J.copy()
-        out[d >= self.influence_distance] = 0.0
-        return out
+        return self.distances(obs)[1]
 
     def bounds(self, obs: KinematicObservation, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) of ``d_dot`` [m/s]: the damper's lower bound within the influence distance, -inf

@@ -186,8 +186,8 @@ OBSTACLE_KEYS = (
     Key("normal", "vector", default=None, size=3, range=within(-1.0, 1.0),
         doc="plane: the direction in I out of the solid, into the water (required, not zero; normalized)"),
     Key("offset", "number", default=None, range=within(-1e4, 1e4, "m"),
-        doc="plane: the solid is n . p <= offset [m] with n the unit normal (required), e.g. a sea floor 10 m deep in NED: "
-        "normal = [0, 0, -1], offset = -10"),
+        doc="plane: the solid is n . p <= offset [m] with n the unit normal (required), e.g. a sea floor 10 m "
+        "deep in NED: normal = [0, 0, -1], offset = -10"),
 )
 #: which of an obstacle's keys each shape takes (required ones first; the others refused)
 OBSTACLE_SHAPE_KEYS = {"sphere": (("position", "radius"), ()),
