@@ -177,6 +177,8 @@ def test_an_inequality_level_of_the_strict_cascade_holds_the_row_against_a_lower
     assert J[0] @ zeta == pytest.approx(top.lower[0], abs=1e-6)  # ... and binds: the lower level asks for more
     free = HierarchicalSolver(n=ROBOT.nv).solve([lower]).zeta
     assert J[0] @ free < top.lower[0] - 0.1  # without it, the row is violated
+    below = HierarchicalSolver(n=ROBOT.nv).solve([lower, top]).zeta  # below the level that drives into the rock
+    assert towards @ below == pytest.approx(1.0, abs=1e-6) and J[0] @ below < top.lower[0] - 0.1
 
 
 # ------------------------------------------------------------------ scenario keys
@@ -297,3 +299,28 @@ def test_the_observations_point_jacobian_is_the_rate_of_a_point_fixed_to_the_bod
     direction = np.array([0.3, -0.4, 0.866])
     assert obs.point_rate_row(joint, point, direction) @ zeta == pytest.approx(direction @ rate, abs=1e-7)
     assert not obs.point_jacobian(0, point).any()  # a point of the world does not move
+
+
+@pytest.mark.slow  # loads the Falcon's meshes and differences 13 pairs along 12 coordinates
+def test_a_robot_of_meshes_gets_signed_distances_and_their_jacobian_on_the_convex_hulls():
+    from uvms_wbc.sim.components import load_robot
+
+    falcon = load_robot(load_scenario("falcon-bravo7"))  # example-robot-data's Falcon + Bravo 7: STL meshes
+    rock = Obstacle.sphere("rock", [-0.6, -1.3, -5.5], 0.1)
+    task = CollisionAvoidanceTask(falcon, [rock], influence_distance=10.0)
+    q = falcon.configuration(
+        position=[0.0, 0.0, -5.0], rpy=[0.05, -0.03, 0.1], joints=[-1.5708, 0.5, 2.5, 0.0, 1.5, 0.0]
+    )
+    observer, zero = KinematicObserver(falcon), np.zeros(falcon.nv)
+    d, J = task.distances(observer.observe(q, zero))
+    eps, fd = 1e-5, np.zeros_like(J)
+    for i in range(falcon.nv):
+        step = np.zeros(falcon.nv)
+        step[i] = eps
+        up = task.distances(observer.observe(pin.integrate(falcon.model, q, step), zero))[0]
+        down = task.distances(observer.observe(pin.integrate(falcon.model, q, -step), zero))[0]
+        fd[:, i] = (up - down) / (2 * eps)
+    assert np.all(np.isfinite(d)) and d.min() > 0.0 and len(d) == 13  # every geometry of the robot, apart
+    assert np.abs(J - fd).max() < 2e-3 and np.abs(fd).max() > 0.1
+    touching = Obstacle.sphere("touching", falcon.frame_placement(q, "link6").translation, 0.05)
+    assert CollisionAvoidanceTask(falcon, [touching], links=["link6"]).distances(observer.observe(q, zero))[0][0] < 0

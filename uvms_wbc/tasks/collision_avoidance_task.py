@@ -21,6 +21,8 @@ from uvms_wbc.tasks.task import Task, TaskContext
 
 #: the tolerance of coal's GJK and EPA iterations [m]
 GJK_TOLERANCE = 1e-10
+#: the same for a pair with a mesh's convex hull [m]
+HULL_TOLERANCE = 1e-8
 #: a clearance [m]: at most 10 m (beyond, an obstacle is no obstacle to an arm)
 CLEARANCE = within(0.0, 10.0, "m")
 
@@ -134,11 +136,13 @@ class CollisionAvoidanceTask(Task):
             gm.addCollisionPair(pin.CollisionPair(a, b))
         self.geometry_model = gm
         self.geometry_data = pin.GeometryData(gm)
-        for request in self.geometry_data.distanceRequests:
+        for request, (a, b) in zip(self.geometry_data.distanceRequests, pairs, strict=True):
             # our choice: GJK's and EPA's default tolerance (1e-6) moves the witness points enough to put the
             # Jacobian of a flat-faced pair (box, cylinder) off by a few percent; at 1e-10 it matches the finite
-            # differences of the distance to 1e-5 (tests/test_collision_avoidance.py)
-            request.gjk_tolerance = request.epa_tolerance = GJK_TOLERANCE
+            # differences of the distance to 1e-5 (tests/test_collision_avoidance.py). On a mesh's convex hull GJK
+            # can stall short of 1e-10 (a centimetre off on the Falcon's floaters): 1e-8 there.
+            hull = any(isinstance(gm.geometryObjects[i].geometry, coal.ConvexBase) for i in (a, b))
+            request.gjk_tolerance = request.epa_tolerance = HULL_TOLERANCE if hull else GJK_TOLERANCE
         #: the pairs' labels, ``"link2_0 / obstacle:rock"``, in row order
         self.pair_names = [f"{gm.geometryObjects[a].name} / {gm.geometryObjects[b].name}" for a, b in pairs]
         self._joints = [
