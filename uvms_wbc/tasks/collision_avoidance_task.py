@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import coal
 import numpy as np
@@ -18,6 +18,9 @@ from uvms_wbc.observation import KinematicObservation, KinematicObserver
 from uvms_wbc.suggestions import did_you_mean
 from uvms_wbc.tasks.registry import register_task
 from uvms_wbc.tasks.task import Task, TaskContext
+
+if TYPE_CHECKING:
+    from uvms_wbc.model import UVMS
 
 #: the tolerance of coal's GJK and EPA iterations [m]
 GJK_TOLERANCE = 1e-10
@@ -97,7 +100,7 @@ class CollisionAvoidanceTask(Task):
 
     def __init__(
         self,
-        robot,
+        robot: UVMS,
         obstacles: Sequence[Obstacle] = (),
         self_pairs: bool = False,
         links: Sequence[str] | None = None,
@@ -108,7 +111,8 @@ class CollisionAvoidanceTask(Task):
         name: str = "collision_avoidance",
     ):
         super().__init__(name, gain, max_rate)
-        self.min_distance, self.influence_distance = float(min_distance), float(influence_distance)
+        self.min_distance = _number(min_distance, f"task {name!r}: min_distance")
+        self.influence_distance = _number(influence_distance, f"task {name!r}: influence_distance")
         if not (math.isfinite(self.min_distance) and self.min_distance >= 0.0):
             raise ParameterError(f"task {name!r}: min_distance must be finite and >= 0, got {min_distance}")
         if not (math.isfinite(self.influence_distance) and self.influence_distance > self.min_distance):
@@ -226,7 +230,15 @@ class CollisionAvoidanceTask(Task):
         return out
 
 
-def _selected_geometries(robot, gm: pin.GeometryModel, links: Sequence[str] | None, name: str) -> list[int]:
+def _number(x: object, what: str) -> float:
+    """``x`` as a float; anything that is not a number raises :class:`ParameterError` naming ``what``."""
+    try:
+        return float(x)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ParameterError(f"{what}: expected a number, got {x!r}") from None
+
+
+def _selected_geometries(robot: UVMS, gm: pin.GeometryModel, links: Sequence[str] | None, name: str) -> list[int]:
     """The robot's geometry indices on ``links`` (all when ``None``); a name that is no link, or a link with no
     collision geometry, raises :class:`ParameterError` listing the links that have some."""
     model = robot.model
