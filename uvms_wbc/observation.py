@@ -100,6 +100,39 @@ class KinematicObservation:
             self._jacobians[key] = pin.getFrameJacobian(self.robot.model, data, fid, ref)
         return self._jacobians[key]
 
+    # ------------------------------------------------------------------ joints and geometry
+    def joint_jacobian(self, joint: int) -> np.ndarray:
+        """(6, nv) ``[p_dot; omega] = J zeta`` of Pinocchio joint ``joint``'s origin (0 = the world: zeros), both in
+        I (LOCAL_WORLD_ALIGNED); computed on first use and kept."""
+        cache = self.__dict__.setdefault("_joint_jacobians", {})
+        if joint not in cache:
+            cache[joint] = pin.getJointJacobian(self.robot.model, self._data(), joint, pin.LOCAL_WORLD_ALIGNED)
+        return cache[joint]
+
+    def point_jacobian(self, joint: int, point: np.ndarray) -> np.ndarray:
+        """(3, nv) ``p_dot = J zeta`` of the point ``point`` (3,) [m] in I, fixed to the body of Pinocchio joint
+        ``joint`` (0 = the world: zeros): ``J_lin - [p - o]_x J_ang`` with ``o`` the joint's origin in I."""
+        J = self.joint_jacobian(joint)
+        rx, ry, rz = (np.asarray(point, dtype=float) - self._data().oMi[joint].translation).tolist()
+        skew = np.array([[0.0, -rz, ry], [rz, 0.0, -rx], [-ry, rx, 0.0]])
+        return J[:3] - skew @ J[3:]
+
+    def point_rate_row(self, joint: int, point, direction) -> np.ndarray:
+        """(nv,) ``direction . p_dot = row zeta`` for the point ``point`` (3,) [m] in I fixed to the body of
+        joint ``joint``: ``direction^T J_lin + ((p - o) x direction)^T J_ang`` (one product, no (3, nv) matrix)."""
+        J = self.joint_jacobian(joint)
+        nx, ny, nz = (float(x) for x in direction)
+        ox, oy, oz = self._data().oMi[joint].translation.tolist()
+        px, py, pz = (float(x) for x in point)
+        rx, ry, rz = px - ox, py - oy, pz - oz
+        w = np.array([nx, ny, nz, ry * nz - rz * ny, rz * nx - rx * nz, rx * ny - ry * nx])
+        return w @ J
+
+    def update_geometry(self, geometry_model: pin.GeometryModel, geometry_data: pin.GeometryData) -> None:
+        """Place every object of ``geometry_model`` (built on this robot's model) at this observation's
+        configuration, in ``geometry_data.oMg`` (I)."""
+        pin.updateGeometryPlacements(self.robot.model, self._data(), geometry_model, geometry_data)
+
     # ------------------------------------------------------------------ pose
     @property
     def eta(self) -> np.ndarray:
