@@ -190,5 +190,5 @@ def test_joint_limit_bounds_tighten_near_a_limit(scene):
 def test_time_varying_reference_with_a_wrong_size_is_refused(scene):
     obs = scene.observe(scene.initial_configuration(), np.zeros(12))
     task = TangentialMomentsTask(lambda t: [0.86, 0.74, 0.0])
-    with pytest.raises(ShapeError, match="L_ps reference"):
+    with pytest.raises(ShapeError, match="tangential_moments reference"):
         task.level(obs, 1.0)

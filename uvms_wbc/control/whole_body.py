@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,6 +20,9 @@ from uvms_wbc.observation import KinematicObservation
 from uvms_wbc.solvers import Level
 from uvms_wbc.solvers.stack_solvers import make_stack_solver
 from uvms_wbc.tasks import Task
+
+if TYPE_CHECKING:
+    from uvms_wbc.model import UVMS
 
 __all__ = ["ACTUATION", "MODES", "Mode", "WholeBodyController", "WholeBodyOutput"]
 
@@ -142,6 +146,29 @@ class WholeBodyController:
         self._stack = make_stack_solver(mode.value, [*top, *stack], n, bounds, weights=self.weights,
                                         activation=activation, **solver_options)
 
+    @classmethod
+    def for_robot(cls, robot: UVMS, tasks: Mapping[str, Task] | Sequence[Task], stack: Sequence[str | Task],
+                  mode: str | Mode = "hwbc", weights: Mapping[str, float] | None = None,
+                  **options) -> WholeBodyController:
+        """The controller of ``robot``'s stack: ``n = robot.nv``, the hard bounds on zeta its velocity bounds,
+        and the actuation level from its thrusters (none without thrusters or when they span all six axes).
+
+        ``stack`` names the initial stack (task names or the tasks themselves, highest first); ``weights`` (OWBC)
+        default to each task's own ``weight``. ``options``: ``transition_duration``, ``activation``,
+        ``velocity_cost``, the solver's (e.g. ``damping``)."""
+        for key in ("n", "bounds", "actuation"):
+            if key in options:
+                raise ParameterError(f"for_robot takes {key} from the robot; use WholeBodyController(...) to "
+                                     "give it")
+        listed = list(tasks.values()) if isinstance(tasks, Mapping) else list(tasks)
+        named = dict(tasks) if isinstance(tasks, Mapping) else {t.name: t for t in listed}
+        if weights is None:
+            weights = {name: float(getattr(task, "weight", 1.0)) for name, task in named.items()}
+        b, thrusters = robot.bounds, robot.thrusters
+        return cls(named, [_task_name(s) for s in stack], mode, n=robot.nv,
+                   bounds=(b.velocity_lower, b.velocity_upper), weights=weights,
+                   actuation=thrusters.unactuated_basis if thrusters is not None else None, **options)
+
     @property
     def active(self) -> tuple[str, ...]:
         """The stack, highest first (with the actuation level on top when there is one)."""
@@ -159,20 +186,29 @@ class WholeBodyController:
         if name not in self.tasks:
             raise ParameterError(f"unknown task '{name}' (tasks: {', '.join(sorted(self.tasks))})")
 
-    def add(self, name: str, index: int, t: float, duration: float | None = None) -> None:
-        """Insert task ``name`` at priority ``index`` (0 = top, below the actuation level) at time ``t`` [s],
-        over ``duration`` [s] (default: ``transition_duration``; HWBC switches at once)."""
+    def add(self, task: str | Task, index: int | None = None, t: float = 0.0, duration: float | None = None
+            ) -> None:
+        """Insert ``task`` (a task of the controller, or its name) at priority ``index`` (0 = top, below the
+        actuation level; default: the bottom of the stack) at time ``t`` [s], over ``duration`` [s] (default:
+        ``transition_duration``; HWBC switches at once)."""
+        name = _task_name(task)
         self._known(name)
-        self._stack.add(name, self._top + index, self._duration(duration), t=t)
+        if not isinstance(task, str) and self.tasks[name] is not task:
+            raise ParameterError(f"add: another task object is named '{name}' in this controller")
+        if index is None:
+            index = len(self._stack.active_names) - self._top
+        self._stack.add(name, self._top + int(index), self._duration(duration), t=t)
 
-    def remove(self, name: str, t: float, duration: float | None = None) -> None:
-        """Remove task ``name`` at time ``t`` [s] over ``duration`` [s]."""
+    def remove(self, task: str | Task, t: float = 0.0, duration: float | None = None) -> None:
+        """Remove ``task`` (or the task of that name) at time ``t`` [s] over ``duration`` [s]."""
+        name = _task_name(task)
         self._known(name)
         self._stack.remove(name, self._duration(duration), t=t)
 
-    def swap(self, name_a: str, name_b: str, t: float, duration: float | None = None) -> None:
-        """Exchange the priorities of tasks ``name_a`` and ``name_b`` at time ``t`` [s] over ``duration`` [s]
+    def swap(self, task_a: str | Task, task_b: str | Task, t: float = 0.0, duration: float | None = None) -> None:
+        """Exchange the priorities of two tasks (or tasks by name) at time ``t`` [s] over ``duration`` [s]
         (OWBC: the order is only a list, weights decide)."""
+        name_a, name_b = _task_name(task_a), _task_name(task_b)
         self._known(name_a)
         self._known(name_b)
         self._stack.swap(name_a, name_b, self._duration(duration), t=t)
@@ -195,3 +231,12 @@ class WholeBodyController:
 
     def _unscale(self, z: np.ndarray) -> np.ndarray:
         return z if self._scale is None else z * self._scale
+
+
+def _task_name(task: str | Task) -> str:
+    """A task's name: the string itself, or a :class:`Task`'s ``name``."""
+    if isinstance(task, str):
+        return task
+    if isinstance(task, Task):
+        return task.name
+    raise ParameterError(f"expected a task or a task's name, got {type(task).__name__} {task!r}")

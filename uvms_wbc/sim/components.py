@@ -86,6 +86,10 @@ def build_tasks(scenario: Scenario, robot: UVMS, scene: Callable[[], Scene | Non
     where = _where(scenario)
     out = {}
     for spec in scenario.used_tasks:
+        if spec.instance is not None:          # made in Python: used as it is, its frame checked here
+            _check_frame(robot, spec, where)
+            out[spec.name] = spec.instance
+            continue
         try:
             out[spec.name] = spec.cls.build(context, name=spec.name, gain=spec.gain, max_rate=spec.max_rate,
                                             **spec.values)
@@ -110,7 +114,7 @@ def build_components(scenario: Scenario, controller: str | None = None, seed: in
     every_control = round(rates.plant / rates.control)
     tasks = build_tasks(sc, robot, lambda: scene)
     force_task = next((t.name for t in sc.used_tasks if t.type == "normal_force"), None)
-    force_ref = float(sc.task(force_task).values["force"]) if force_task else float("nan")
+    force_ref = _force_reference(sc, force_task) if force_task else float("nan")
     sensor = None
     if scene is not None:
         reference = force_ref if force_task else DEFAULT_SNR_REFERENCE
@@ -168,6 +172,24 @@ def _initial_configuration(sc: Scenario, robot: UVMS) -> np.ndarray:
         raise ParameterError(f"{_where(sc)}.initial.joints: {joints.size} angles for a robot with "
                              f"{robot.n_joints} joints")
     return robot.configuration(position=ini.position, rpy=ini.rpy, joints=joints)
+
+
+def _check_frame(robot: UVMS, spec, where: str) -> None:
+    """A task made in Python that names a frame: the frame is the robot's (else a named error, before the run)."""
+    frame = getattr(spec.instance, "frame", None)
+    if isinstance(frame, str | int):
+        try:
+            robot.frame_id(frame)
+        except UvmsWbcError as exc:
+            raise ParameterError(f"{where}.tasks '{spec.name}' ({spec.type}): {exc}") from exc
+
+
+def _force_reference(sc: Scenario, name: str) -> float:
+    """The force task's f* [N]: its ``force`` key, or for a task made in Python its reference at t = 0."""
+    spec = sc.task(name)
+    if spec.instance is not None:
+        return float(spec.instance.reference(0.0)[0])
+    return float(spec.values["force"])
 
 
 def _where(sc: Scenario) -> str:

@@ -30,8 +30,10 @@ stack's events and the contact change (:mod:`uvms_wbc.sim.schedule`), the rows a
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -46,6 +48,8 @@ from uvms_wbc.sim.run_metrics import RunEnd, run_metrics
 from uvms_wbc.sim.run_record import PHASES, STATUS, RowBlock, RunRecord
 from uvms_wbc.sim.scenario import Scenario
 from uvms_wbc.sim.schedule import Schedule
+from uvms_wbc.sim.task_scenario import Event, scenario_from_tasks
+from uvms_wbc.tasks import Task
 from uvms_wbc.vision import TargetNotVisibleError
 
 # (PHASES, STATUS, build_tasks and load_robot live in run_record and components: still importable from here)
@@ -94,6 +98,22 @@ class Simulation:
         # (true contact force + noise + filter), record (the rows, the bounds check)
         self.timing = {"model": 0.0, "solver": 0.0, "controller": 0.0, "integration": 0.0, "sensor": 0.0,
                        "record": 0.0}
+
+    @classmethod
+    def from_tasks(cls, robot: UVMS, tasks: Sequence[Task] | Mapping[str, Task], stack: Sequence[Task | str],
+                   events: Sequence[Event] = (), initial: Mapping[str, Any] | None = None, *,
+                   duration: float = 10.0, controller: str = "cwbc", seed: int = 0, model_error: float = 0.0,
+                   **options: Any) -> Simulation:
+        """A run of ``robot`` under a stack built in Python: ``tasks``, the initial ``stack`` (tasks or names,
+        highest first), :class:`~uvms_wbc.sim.task_scenario.Event` objects, ``initial`` (the ``[initial]``
+        table's keys: ``position`` [m], ``rpy_deg`` [deg], ``joints`` [rad]), ``duration`` [s], ``controller``,
+        ``seed`` and the controller model's relative error ``model_error``. ``options``: the ``[plant]`` table's
+        keys (``disturbance``, ``thruster_lag``, ...), ``name``, ``transition_duration``, ``rates`` and
+        ``velocity_controller`` (tables). The same scenario object a file gives is built and run: the same run
+        file, metrics and figures as the scenario written in TOML."""
+        scenario = scenario_from_tasks(tasks, stack, events, initial, duration=duration, controller=controller,
+                                       seed=seed, model_error=model_error, **options)
+        return cls(scenario, robot=robot)
 
     controller = _wired("controller", "The whole-body controller's mode: ``owbc``, ``hwbc`` or ``cwbc``.")
     seed = _wired("seed", "The run's seed (model error, sensor noise).")

@@ -37,9 +37,9 @@ class FieldOfViewTask(Task):
                 doc="d*: width of the zone inside the image edge where points are pushed back [normalized] (at "
                 "most 1, the half-width of a 90-degree field of view; the camera's own may allow less)"),)
 
-    def __init__(self, camera: PinholeCamera, buffer: float = 0.1, gain: float = 1.0, name: str = "L_c",
-                 max_rate: float | None = None):
-        super().__init__(name, gain, max_rate)
+    def __init__(self, camera: PinholeCamera, buffer: float = 0.1, gain: float = 1.0,
+                 max_rate: float | None = None, weight: float = 1.0, name: str = "field_of_view"):
+        super().__init__(name, gain, max_rate, weight)
         x_lo, x_hi, y_lo, y_hi = camera.normalized_bounds
         if buffer < 0.0 or 2.0 * buffer >= min(x_hi - x_lo, y_hi - y_lo):
             raise ParameterError(f"{name}: buffer {buffer} leaves no room inside the field of view")

@@ -62,8 +62,8 @@ class FrameOrientationTask(Task):
     keys = (Key("frame", "string", nonempty=True, doc="the frame (a URDF link or joint name)"), QUATERNION_KEY)
 
     def __init__(self, frame: str | None, quaternion: ReferenceLike, gain: float = 1.0,
-                 max_rate: float | None = None, name: str = "frame_orientation"):
-        super().__init__(name, gain, max_rate)
+                 max_rate: float | None = None, weight: float = 1.0, name: str = "frame_orientation"):
+        super().__init__(name, gain, max_rate, weight)
         self.frame = frame
         self.reference = Reference(quaternion, 4, f"{name} quaternion")
         self._unit: tuple[np.ndarray, pin.Quaternion] | None = None     # the last reference, normalised

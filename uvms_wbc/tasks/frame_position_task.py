@@ -33,8 +33,8 @@ class FramePositionTask(Task):
             Key("target", "vector", size=3, range=POSITION, doc="the point in I [m], within 10 km of its origin"))
 
     def __init__(self, frame: str, target: ReferenceLike, gain: float = 1.0, max_rate: float | None = None,
-                 name: str = "frame_position"):
-        super().__init__(name, gain, max_rate)
+                 weight: float = 1.0, name: str = "frame_position"):
+        super().__init__(name, gain, max_rate, weight)
         self.frame = frame
         self.reference = Reference(target, 3, f"{name} target")
 

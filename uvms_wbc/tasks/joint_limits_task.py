@@ -34,7 +34,10 @@ class JointLimitsTask(Task):
     qdot_max)`` (a velocity damper) for the joints ``joints`` (indices into the joint angles; default all).
     Bounds from :class:`~uvms_wbc.model.Bounds` (paper (6)-(7)); the floating base's part (the first
     ``6 + n`` minus ``n`` entries) is skipped, whatever the robot. Our choice: buffer ``d = 0.05 rad``,
-    ``lambda = 1 /s``."""
+    ``lambda = 1 /s``.
+
+    ``limits``: the robot (its :attr:`~uvms_wbc.model.UVMS.bounds`) or a :class:`~uvms_wbc.model.Bounds`;
+    ``joints``: indices, or with a robot also joint names."""
 
     summary = "L_jl: joint position and rate limits, a velocity damper (inequality, one row per joint)"
     level_unit = "rad/s"
@@ -44,11 +47,19 @@ class JointLimitsTask(Task):
             Key("buffer", "number", default=0.05, range=within(0.0, math.pi, "rad"),
                 doc="distance from each limit at which the damper starts [rad] (at most pi: half a turn)"))
 
-    def __init__(self, bounds: Bounds, buffer: float = 0.05, gain: float = 1.0, name: str = "L_jl",
-                 joints: Sequence[int] | None = None, max_rate: float | None = None):
-        super().__init__(name, gain, max_rate)
+    def __init__(self, limits: UVMS | Bounds, joints: Sequence[int | str] | None = None, buffer: float = 0.05,
+                 gain: float = 1.0, max_rate: float | None = None, weight: float = 1.0,
+                 name: str = "joint_limits"):
+        super().__init__(name, gain, max_rate, weight)
         self.buffer = float(buffer)
+        bounds = limits if isinstance(limits, Bounds) else getattr(limits, "bounds", None)
+        if not isinstance(bounds, Bounds):
+            raise ParameterError(f"{name}: the limits are a robot (UVMS) or its Bounds, got {type(limits).__name__}")
         n = bounds.velocity_lower.size - 6          # the bounds hold 6 vehicle entries, then the joints
+        if joints is not None and any(isinstance(j, str) for j in joints):
+            if isinstance(limits, Bounds):
+                raise ParameterError(f"{name}: joints by name need the robot, not its Bounds")
+            joints = joint_indices(limits, [str(j) for j in joints])
         self.joints = np.arange(n) if joints is None else np.asarray(joints, dtype=int)
         if self.joints.size == 0 or self.joints.min() < 0 or self.joints.max() >= n:
             raise ParameterError(f"{name}: joint indices {self.joints.tolist()} out of range for {n} joints")
@@ -62,7 +73,7 @@ class JointLimitsTask(Task):
               max_rate: float | None) -> Task:
         robot = context.robot
         idx = None if joints is None else joint_indices(robot, joints)
-        return cls(robot.bounds, buffer=buffer, gain=gain, name=name, joints=idx, max_rate=max_rate)
+        return cls(robot.bounds, idx, buffer=buffer, gain=gain, max_rate=max_rate, name=name)
 
     def compute_jacobian(self, obs: KinematicObservation) -> np.ndarray:
         nv = obs.v.size

@@ -51,8 +51,9 @@ class NormalForceTask(Task):
         return cls(force, **values)
 
     def __init__(self, reference: ReferenceLike = 10.0, gain: float = 0.0036,
-                 max_rate: float | None = None, row: str = "a_n", name: str = "L_f"):
-        super().__init__(name, gain, max_rate)
+                 max_rate: float | None = None, weight: float = 1.0, name: str = "normal_force", *,
+                 row: str = "a_n"):
+        super().__init__(name, gain, max_rate, weight)
         if row not in ROWS:
             raise ParameterError(f"{name}: unknown force row '{row}' (choose from {', '.join(ROWS)})")
         self.row = row

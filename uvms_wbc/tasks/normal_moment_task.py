@@ -38,8 +38,8 @@ class NormalMomentTask(Task):
         return cls(a_n, **values)
 
     def __init__(self, reference: ReferenceLike, gain: float = 0.7,
-                 max_rate: float | None = None, name: str = "L_pn"):
-        super().__init__(name, gain, max_rate)
+                 max_rate: float | None = None, weight: float = 1.0, name: str = "normal_moment"):
+        super().__init__(name, gain, max_rate, weight)
         self.reference = Reference(reference, 1, f"{name} reference")
 
     def compute_error(self, obs: VisionForceObservation, t: float) -> np.ndarray:

@@ -28,8 +28,8 @@ class OrientationTask(FrameOrientationTask):
     keys = (QUATERNION_KEY,)
 
     def __init__(self, reference: ReferenceLike, gain: float = 1.5,
-                 max_rate: float | None = None, name: str = "L_q"):
-        super().__init__(None, reference, gain, max_rate, name)
+                 max_rate: float | None = None, weight: float = 1.0, name: str = "ee_orientation"):
+        super().__init__(None, reference, gain, max_rate, weight, name)
 
     @classmethod
     def build(cls, context: TaskContext, *, quaternion, **values: Any) -> Task:

@@ -46,8 +46,8 @@ class PostureTask(Task):
                 doc="the same in degrees (give one of the two)"))
 
     def __init__(self, joints: ReferenceLike, gain: float = 1.0, max_rate: float | None = None,
-                 name: str = "posture", n_joints: int | None = None):
-        super().__init__(name, gain, max_rate)
+                 weight: float = 1.0, name: str = "posture", *, n_joints: int | None = None):
+        super().__init__(name, gain, max_rate, weight)
         size = n_joints if n_joints is not None else np.atleast_1d(joints).size
         self.reference = Reference(joints, size, f"{name} joints")
 

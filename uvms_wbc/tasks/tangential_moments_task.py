@@ -65,9 +65,10 @@ class TangentialMomentsTask(Task):
         value, derivative = circle(center, radius, rate, phase)
         return cls(value, rate=derivative if feedforward else None, **values)
 
-    def __init__(self, reference: ReferenceLike, gain: float = 1.5, max_rate: float | None = None, name: str = "L_ps",
+    def __init__(self, reference: ReferenceLike, gain: float = 1.5, max_rate: float | None = None,
+                 weight: float = 1.0, name: str = "tangential_moments", *,
                  rate: Callable[[float], ArrayLike] | None = None):
-        super().__init__(name, gain, max_rate)
+        super().__init__(name, gain, max_rate, weight)
         self.reference = Reference(reference, 2, f"{name} reference", rate)
 
     def compute_error(self, obs: VisionForceObservation, t: float) -> np.ndarray:

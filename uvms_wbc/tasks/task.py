@@ -85,7 +85,12 @@ class TaskContext:
 
 
 class Task(ABC):
-    """A task of the stack. ``name`` labels its level; ``gain`` is the paper's lambda [1/s].
+    """A task of the stack. ``name`` labels its level; ``gain`` is the paper's lambda [1/s]; ``weight`` is its
+    weight under OWBC (the strict controllers ignore it).
+
+    Every shipped task's constructor takes its arguments in one order: what it acts on (a frame, the joints,
+    the camera), its target, then ``gain``, ``max_rate``, ``weight`` and ``name`` (the type's name by default),
+    then keyword-only options.
 
     ``max_rate`` (optional) caps the norm of the reference rate ``lambda e`` (direction kept): far from its
     reference a proportional law asks for more speed than the vehicle has, and a stack whose every level is
@@ -115,14 +120,19 @@ class Task(ABC):
         key to the constructor; a task that needs the robot or the scene overrides it."""
         return cls(name=name, gain=gain, max_rate=max_rate, **values)
 
-    def __init__(self, name: str, gain: float, max_rate: float | None = None):
+    def __init__(self, name: str, gain: float, max_rate: float | None = None, weight: float = 1.0):
+        if not isinstance(name, str) or not name:
+            raise ParameterError(f"a task's name must be a non-empty string, got {name!r}")
         if not np.isfinite(gain) or gain < 0.0:
             raise ParameterError(f"task {name!r}: the gain must be finite and >= 0, got {gain}")
         if max_rate is not None and not max_rate > 0.0:
             raise ParameterError(f"task {name!r}: max_rate must be > 0, got {max_rate}")
+        if not (np.isfinite(weight) and weight > 0.0):
+            raise ParameterError(f"task {name!r}: the weight must be finite and > 0, got {weight}")
         self.name = name
         self.gain = float(gain)
         self.max_rate = None if max_rate is None else float(max_rate)
+        self.weight = float(weight)
         self._last_error: tuple[KinematicObservation, float, np.ndarray] | None = None
 
     @abstractmethod

@@ -39,8 +39,8 @@ class VehicleAttitudeTask(Task):
                 doc="pitch reference [rad], in (-pi/2, pi/2): the ZYX Euler rates are singular at +-pi/2"))
 
     def __init__(self, reference: ReferenceLike = (0.0, 0.0), gain: float = 1.0,
-                 max_rate: float | None = None, name: str = "L_pr"):
-        super().__init__(name, gain, max_rate)
+                 max_rate: float | None = None, weight: float = 1.0, name: str = "vehicle_attitude"):
+        super().__init__(name, gain, max_rate, weight)
         self.reference = Reference(reference, 2, f"{name} reference")
 
     @classmethod

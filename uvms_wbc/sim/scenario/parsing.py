@@ -158,9 +158,11 @@ def _parse_events(stack: Section, initial: tuple[str, ...], tasks: dict[str, Tas
     return tuple(events)
 
 
-def parse_table(raw: dict, text: str, path: Path | None, overridden: tuple[str, ...] = ()) -> Scenario:
+def parse_table(raw: dict, text: str, path: Path | None, overridden: tuple[str, ...] = (),
+                prebuilt: tuple[Task, ...] = ()) -> Scenario:
     """A scenario from its merged TOML table; ``text`` and ``path`` are kept as its source; ``overridden``: the
-    dotted keys set by ``--set`` (their errors name the override, not the file)."""
+    dotted keys set by ``--set`` (their errors name the override, not the file); ``prebuilt``: tasks made in
+    Python, taken in place of ``[[tasks]]`` tables (:func:`prebuilt_spec`)."""
     where = file_label(path)
     root = Section(raw, where, overridden=overridden)
     top = root.read_all(k for k in ROOT_KEYS if k.name != "name")
@@ -178,7 +180,7 @@ def parse_table(raw: dict, text: str, path: Path | None, overridden: tuple[str, 
 
     task_secs = []
     task_tables = root.tables("tasks")
-    if len(task_tables) > MAX_TASKS:
+    if len(task_tables) + len(prebuilt) > MAX_TASKS:
         raise ParameterError(f"{root.at('tasks')}: {len(task_tables)} tasks, at most {MAX_TASKS} (each is a level "
                              "of the stack's QP)")
     for i, t in enumerate(task_tables):
@@ -191,6 +193,11 @@ def parse_table(raw: dict, text: str, path: Path | None, overridden: tuple[str, 
         spec = _parse_task(sec)
         if spec.name in tasks:
             raise ParameterError(f"{sec.at('name')}: a second task named {show(spec.name)}")
+        tasks[spec.name] = spec
+    for i, task in enumerate(prebuilt):
+        spec = prebuilt_spec(task, f"{where}.tasks[{len(task_secs) + i}]")
+        if spec.name in tasks:
+            raise ParameterError(f"{where}.tasks: a second task named {show(spec.name)}")
         tasks[spec.name] = spec
 
     r = sections["rates"]
@@ -264,6 +271,17 @@ def parse_table(raw: dict, text: str, path: Path | None, overridden: tuple[str, 
         raise ParameterError(f"{where}.contact_change: there is no wall without a vision/force task")
     sc.check_duration(sc.duration, root.at("duration"))
     return sc
+
+
+def prebuilt_spec(task: Task, where: str) -> TaskSpec:
+    """The spec of a task made in Python: its name (checked as a file's), class, gain, max_rate and weight."""
+    if not isinstance(task, Task):
+        raise ParameterError(f"{where}: expected a Task, got {type(task).__name__} {task!r}")
+    problem = name_problem(task.name)
+    if problem is not None:
+        raise ParameterError(f"{where}: the task's name {show(task.name)} {problem}")
+    return TaskSpec(task.name, task.type_name or type(task).__name__, task.gain, task.max_rate,
+                    float(getattr(task, "weight", 1.0)), {}, task)
 
 
 def file_label(path: Path | None) -> str:

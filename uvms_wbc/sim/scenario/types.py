@@ -64,7 +64,8 @@ class Initial:
 
 @dataclass(frozen=True)
 class TaskSpec:
-    """One ``[[tasks]]`` table: the common keys and the type's own (``values``)."""
+    """One ``[[tasks]]`` table: the common keys and the type's own (``values``); or a task made in Python
+    (``instance``, :meth:`~uvms_wbc.sim.simulator.Simulation.from_tasks`), which the run uses as it is."""
 
     name: str
     type: str
@@ -72,11 +73,12 @@ class TaskSpec:
     max_rate: float | None
     weight: float
     values: dict[str, Any] = field(default_factory=dict)
+    instance: Task | None = field(default=None, compare=False, repr=False)
 
     @property
     def cls(self) -> type[Task]:
-        """The task class registered under this spec's type."""
-        return task_class(self.type)
+        """The task class registered under this spec's type (the instance's class for a task made in Python)."""
+        return type(self.instance) if self.instance is not None else task_class(self.type)
 
 
 @dataclass(frozen=True)
