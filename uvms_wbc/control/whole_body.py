@@ -196,7 +196,7 @@ class WholeBodyController:
         if not isinstance(task, str) and self.tasks[name] is not task:
             raise ParameterError(f"add: another task object is named '{name}' in this controller")
         if index is None:
-            index = len(self._stack.active_names) - self._top
+            index = len(self._stack.final_names) - self._top       # after the requests queued so far
         self._stack.add(name, self._top + int(index), self._duration(duration), t=t)
 
     def remove(self, task: str | Task, t: float = 0.0, duration: float | None = None) -> None:
