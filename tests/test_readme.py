@@ -19,18 +19,23 @@ def _block(marker: str) -> str:
     return m.group(1)
 
 
-def test_the_own_robot_example_is_under_30_lines_and_reaches_its_target():
+def test_the_own_robot_example_runs_in_15_lines_and_reaches_its_target(tmp_path):
     code = _block("example-own-robot").split("```python\n", 1)[1].rsplit("```", 1)[0]
-    assert len(code.strip().splitlines()) < 30
+    lines = code.strip().splitlines()
+    first = next(i for i, line in enumerate(lines) if "load_uvms(" in line)
+    assert len(lines) - first <= 15                      # from load_uvms to a run with its metrics
+    code = code.replace('"tests/data/', f'"{ROOT}/tests/data/')
     out, cwd = io.StringIO(), os.getcwd()
     try:
-        os.chdir(ROOT)
+        os.chdir(tmp_path)                                # its run folder goes under tmp_path/runs
         with contextlib.redirect_stdout(out):
             exec(compile(code, "README example", "exec"), {})
     finally:
         os.chdir(cwd)
     mm = float(re.search(r"end-effector (\d+\.\d) mm from its target", out.getvalue()).group(1))
-    assert mm < 10.0                                      # from 0.42 m away, in 5 s
+    assert mm < 10.0                                      # from 0.42 m away, in 6 s
+    run = tmp_path / "runs" / "own-robot"
+    assert {"run.h5", "metrics.json", "task_errors.png", "replay.html"} <= {f.name for f in run.iterdir()}
 
 
 def test_the_readme_links_to_the_generated_schema_page():
