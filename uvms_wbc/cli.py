@@ -7,72 +7,10 @@ import os
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from uvms_wbc import cli_args
 from uvms_wbc._version import __version__
 from uvms_wbc.control.modes import MODES
 from uvms_wbc.exceptions import ParameterError, UvmsWbcError
-
-
-def _cmd_info(args: argparse.Namespace) -> int:
-    from uvms_wbc.model import load_uvms
-    from uvms_wbc.sim import default_initial_state, free_decay
-
-    robot = load_uvms(args.urdf, args.params)
-    s = robot.summary()
-    print(f"uvms_wbc {__version__}: model summary")
-    print(f"  configuration nq = {s['nq']}, velocity nv = {s['nv']} (6 vehicle + {s['joints']} joints)")
-    print("  bodies (joint: mass):")
-    for name, mass in s["bodies"]:
-        print(f"    {name:<12s} {mass:8.2f} kg")
-    g = float(np.linalg.norm(robot.gravity_I))
-    print(f"  total mass {s['total_mass']:.2f} kg, weight {s['total_mass'] * g:.1f} N")
-    print(f"  displaced volume {s['displaced_volume']:.4f} m^3, buoyancy {s['buoyancy']:.1f} N, "
-          f"net buoyancy {s['net_buoyancy']:+.1f} N")
-    print(f"  hydrodynamic elements: {', '.join(s['hydro_elements'])}")
-    if s["thrusters"]:
-        print(f"  thrusters ({len(s['thrusters'])}, thrust map rank {s['thrust_map_rank']}): "
-              f"{', '.join(s['thrusters'])}")
-        cap = robot.bounds.effort_upper[:6]
-        print("  max wrench per axis [N, N m]: " + " ".join(f"{c:.0f}" for c in cap))
-    else:
-        print("  thrusters: none defined")
-    q, v = default_initial_state(robot)
-    _print_actuation_and_trim(robot, robot.joint_angles(q) if args.joints is None else args.joints)
-    trace = free_decay(robot, q, v, duration=args.duration)
-    print(f"\nfree decay for {args.duration:g} s from surge 0.5 m/s, yaw 0.2 rad/s, joints 0.3 rad/s (RK4, 1 ms):")
-    print(f"  {'t [s]':>6s} {'kinetic [J]':>12s} {'potential [J]':>14s} {'total [J]':>11s}")
-    for t, ke, pe, tot in zip(trace.t, trace.kinetic, trace.potential, trace.total, strict=True):
-        print(f"  {t:6.2f} {ke:12.4f} {pe:14.4f} {tot:11.4f}")
-    lost = trace.total[0] - trace.total[-1]
-    print(f"  dissipated by damping and friction: {lost:.4f} J "
-          f"({100 * lost / trace.kinetic[0]:.1f} % of the initial kinetic energy)")
-    return 0
-
-
-def _print_actuation_and_trim(robot, joints: np.ndarray) -> None:
-    from uvms_wbc.model.trim import trim_report, unactuated_axes
-
-    weak = [(name, frac) for name, frac in unactuated_axes(robot) if frac < 0.5]
-    if robot.thrusters is not None and robot.thrusters.rank < 6:
-        U = robot.thrusters.unactuated_basis
-        print(f"  unactuated wrench directions in B (left null space of the thrust map, {U.shape[1]}), "
-              "left to the restoring forces:")
-        for u in U.T:
-            print("    [" + " ".join(f"{x:+.3f}" for x in u) + "]  (Fx Fy Fz Mx My Mz)")
-        print("  mostly unactuated axes (actuated fraction < 0.5): "
-              + ", ".join(f"{name} {frac:.2f}" for name, frac in weak))
-    elif robot.thrusters is not None:
-        print("  fully actuated: the thrusters produce every body wrench")
-    trim = trim_report(robot, joints)
-    tilt = np.rad2deg(trim.equilibrium_tilt)
-    print(f"  trim at level, joints [{', '.join(f'{x:.3g}' for x in joints)}] rad: restoring moment roll "
-          f"{trim.moment_at_level[0]:+.2f} N m, pitch {trim.moment_at_level[1]:+.2f} N m; stiffness "
-          f"{trim.stiffness[0]:.1f}, {trim.stiffness[1]:.1f} N m/rad; equilibrium tilt {tilt[0]:+.1f}, "
-          f"{tilt[1]:+.1f} deg")
-    for text in trim.warnings:
-        print(f"  WARNING: {text}")
 
 
 def _print_metrics(label: str, m: dict) -> None:
@@ -222,13 +160,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = cli_args.Parser(prog="uvms-wbc", description=__doc__, epilog=cli_args.MAIN_EPILOG)
     parser.add_argument("--version", action="version", version=f"uvms_wbc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
-    info = sub.add_parser("info", help="summary of the model and a one-second free decay with its energy")
-    info.add_argument("--urdf", default=None, help="URDF of another UVMS (default: the paper's)")
-    info.add_argument("--params", default=None, help="its parameter file (TOML)")
-    info.add_argument("--duration", type=cli_args.duration, default=1.0, help="free-decay duration [s]")
-    info.add_argument("--joints", type=cli_args.float_list, default=None,
-                      help="arm posture of the trim check, comma-separated [rad] (default: the free decay's)")
-    info.set_defaults(func=_cmd_info)
+    from uvms_wbc.info_cli import add_info_parser
+
+    add_info_parser(sub)
 
     run = sub.add_parser("run", help="run a scenario (no argument: the paper's Sec. 5.4 CWBC vs HWBC comparison)",
                          epilog=cli_args.scenario_epilog("run"))

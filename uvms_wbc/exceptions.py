@@ -46,3 +46,8 @@ class MissingJointLimitError(ModelFileError):
 
 class MasslessBodyError(ModelFileError):
     """A joint moves no inertia, so the mass matrix is singular."""
+
+
+class RootJointError(ModelFileError):
+    """A URDF gives the vehicle a root joint of its own (a ``floating`` joint, a ``world`` link fixed to the
+    hull): the toolkit adds the vehicle's free-flyer joint itself."""

@@ -25,7 +25,7 @@ from uvms_wbc.model.parameters import ThrusterFrames, UVMSParameters, load_param
 from uvms_wbc.model.robot import UVMS
 from uvms_wbc.model.thruster_frames import layout_from_frames
 from uvms_wbc.model.urdf_builder import build_uvms_urdf
-from uvms_wbc.model.urdf_text import check_joint_limits
+from uvms_wbc.model.urdf_text import check_joint_limits, check_root
 
 DEFAULT_URDF = "uvms.urdf"
 DEFAULT_PARAMETERS = "uvms.toml"
@@ -99,6 +99,7 @@ def load_uvms(urdf: str | Path | None = None, params: str | Path | UVMSParameter
         params = load_parameters(params)
     text = urdf.read_text()
     check_joint_limits(text, urdf)
+    check_root(text, urdf)
     try:
         model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
     except (RuntimeError, ValueError) as exc:
