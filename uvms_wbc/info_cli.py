@@ -125,7 +125,8 @@ def _print_bodies(robot) -> None:
     for r in body_rows(robot):
         print(
             f"    {r.joint:<12s} [{', '.join(r.links)}]: {r.mass:.2f} kg ({r.mass_source}), {r.volume:.5f} m^3, "
-            f"{r.buoyancy:.1f} N ({r.volume_source}), net {r.buoyancy - r.mass * g:+.1f} N"
+            f"{r.buoyancy:.1f} N ({r.volume_source}), net {r.buoyancy - r.mass * g:+.1f} N; added mass and damping: "
+            f"{r.hydro_source}"
         )
 
 

@@ -19,8 +19,6 @@ from uvms_wbc.model.trim import TrimReport
 #: choice: 10 deg, where a camera or an arm's reach is visibly off; the trim report warns from 5 deg on an axis the
 #: thrusters cannot hold)
 TILT_WARNING = np.deg2rad(10.0)
-#: [m^3] volumes below this count as none (a body with no collision geometry)
-_NO_VOLUME = 1e-12
 
 
 @dataclass(frozen=True)
@@ -35,6 +33,7 @@ class BodyRow:
     volume: float
     buoyancy: float
     volume_source: str
+    hydro_source: str = ""          # where its added mass and damping come from
 
 
 def one_dof_joints(robot: UVMS) -> list[str]:
@@ -93,21 +92,25 @@ def body_rows(robot: UVMS) -> list[BodyRow]:
         links = tuple(f.name for f in m.frames if f.type == pin.FrameType.BODY and f.parentJoint == j)
         mine = [k for k in range(len(hydro.names)) if int(hydro.joint[k]) == j]
         volume = float(sum(hydro.volume[k] for k in mine))
+        tables = [(link, params.links.override(link)) for link in links if params.links.override(link)]
         if j == 1 and vehicle is not None:
-            volume_source = "[vehicle] buoyancy"
+            volume_source, hydro_source = "[vehicle] buoyancy", "[vehicle]"
             mass_source = "[vehicle] mass" if vehicle.mass is not None else "URDF <inertial>"
         else:
             mass_source = "URDF <inertial>"
-            volume_source = (
-                f"collision geometry ({len(mine)} cylinder estimate{'s' if len(mine) > 1 else ''})"
-                if mine
-                else "none (no collision geometry)"
-            )
-        if volume < _NO_VOLUME and not mine:
-            volume = 0.0
-        rows.append(
-            BodyRow(m.names[j], links, float(m.inertias[j].mass), mass_source, volume, rho * volume * g, volume_source)
-        )
+            cylinders = [k for k in mine if "[links." not in hydro.names[k]]
+            estimate = (f"collision geometry ({len(cylinders)} cylinder estimate{'s' if len(cylinders) > 1 else ''})"
+                        if cylinders else "none (no collision geometry)")
+            given = {key: [f"[links.{link}]" for link, o in tables if getattr(o, key) is not None]
+                     for key in ("volume", "center_of_buoyancy", "added_mass", "damping", "quadratic_damping")}
+            volume_source = (f"{', '.join(given['volume'])} volume" if given["volume"] else estimate) + (
+                f", centre from {', '.join(given['center_of_buoyancy'])}" if given["center_of_buoyancy"] else "")
+            parts = [f"{key.replace('_', ' ')} {', '.join(v)}" for key, v in given.items()
+                     if v and key in ("added_mass", "damping", "quadratic_damping")]
+            hydro_source = "; ".join(parts) + ("; the rest " if parts else "") + (
+                "cylinder estimate" if cylinders else "none")
+        rows.append(BodyRow(m.names[j], links, float(m.inertias[j].mass), mass_source, volume,
+                            rho * volume * g, volume_source, hydro_source))
     return rows
 
 

@@ -146,11 +146,13 @@ def build_elements(model: pin.Model, collision: pin.GeometryModel, params: UVMSP
     """One hydrodynamic element per collision geometry (the root body's replaced by ``[vehicle]``)."""
     rho, coeffs = params.water_density, params.links
     cylinders: list[tuple[str, int, hydro.Cylinder | None]] = []
+    links: list[str] = []                  # the link of each cylinder (for the [links.<link>] overrides)
     for go in collision.geometryObjects:
         j = int(go.parentJoint)
         if j == 1 and params.vehicle is not None:
             continue
         cylinders.append((go.name, j, _equivalent_cylinder(go)))
+        links.append(model.frames[int(go.parentFrame)].name)
     # split each body's mass over its elements by volume (for the axial added mass)
     volumes: dict[int, float] = {}
     for _, j, cyl in cylinders:
@@ -171,6 +173,24 @@ def build_elements(model: pin.Model, collision: pin.GeometryModel, params: UVMSP
         joints.append(j)
         placements.append(cyl.placement)
         added.append(a), lin.append(dl), quad.append(dq), vol.append(v), cob.append(np.zeros(3))
+    first = len(names) - len(cylinders)         # the index of the first cylinder's element
+    for link, o in coeffs.overrides:
+        mine = [first + i for i, name in enumerate(links) if name == link]
+        j, frame = _override_frame(model, params, link)
+        element = apply_link_override(o, frame, [placements[e] for e in mine], [vol[e] for e in mine],
+                                      [cob[e] for e in mine], link)
+        for e in mine:                      # what the table gives replaces the cylinders' estimate of it
+            if o.volume is not None or o.center_of_buoyancy is not None:
+                vol[e] = 0.0
+            for key, arrays, zero in (("added_mass", added, np.zeros((6, 6))), ("damping", lin, np.zeros(6)),
+                                      ("quadratic_damping", quad, np.zeros(6))):
+                if getattr(o, key) is not None:
+                    arrays[e] = zero
+        names.append(f"{link} [links.{link}]")
+        joints.append(j)
+        placements.append(frame)
+        added.append(element[0]), lin.append(element[1]), quad.append(element[2]), vol.append(element[3])
+        cob.append(element[4])
     if not names:
         raise ParameterError("the model has no collision geometry and no [vehicle] data: no hydrodynamics")
     return hydro.HydroElements(
@@ -178,6 +198,44 @@ def build_elements(model: pin.Model, collision: pin.GeometryModel, params: UVMSP
         added_mass=np.array(added), linear_damping=np.array(lin), quadratic_damping=np.array(quad),
         volume=np.array(vol, dtype=float), center_of_buoyancy=np.array(cob, dtype=float),
     )
+
+
+def _override_frame(model: pin.Model, params: UVMSParameters, link: str) -> tuple[int, pin.SE3]:
+    """The joint a ``[links.<link>]`` table's link moves with and the link frame in that joint's frame."""
+    bodies = [f for f in model.frames if f.type == pin.FrameType.BODY]
+    frame = next((f for f in bodies if f.name == link), None)
+    if frame is None:
+        raise ParameterError(f"[links.{link}]: no link '{link}' in the URDF (links: "
+                             f"{', '.join(f.name for f in bodies)})")
+    j = int(frame.parentJoint)
+    if j == 1 and params.vehicle is not None:
+        raise ParameterError(f"[links.{link}]: '{link}' is part of the vehicle body, whose hydrodynamics [vehicle] "
+                             "gives: set them there")
+    return j, frame.placement
+
+
+def apply_link_override(o, frame: pin.SE3, placements: list[pin.SE3], volumes: list[float],
+                        centres: list[np.ndarray], link: str):
+    """The element of a ``[links.<link>]`` table at the link frame: ``(M_A, D_l, D_q, V, r_b)``. A quantity the
+    table does not give is zero here (the link's cylinders keep their estimate of it); with a volume or a centre
+    of buoyancy given, the element carries the link's buoyancy: the table's volume (else the cylinders' total) at
+    its centre (else the cylinders' volume-weighted centre, in the link frame)."""
+    added = np.diag(o.added_mass) if o.added_mass is not None else np.zeros((6, 6))
+    lin = o.damping.copy() if o.damping is not None else np.zeros(6)
+    quad = o.quadratic_damping.copy() if o.quadratic_damping is not None else np.zeros(6)
+    volume, centre = 0.0, np.zeros(3)
+    if o.volume is not None or o.center_of_buoyancy is not None:
+        estimate = float(sum(volumes))
+        volume = float(o.volume) if o.volume is not None else estimate
+        if o.center_of_buoyancy is not None:
+            centre = np.asarray(o.center_of_buoyancy, float).copy()
+        elif estimate > 0.0:
+            in_joint = sum(v * p.act(c) for v, p, c in zip(volumes, placements, centres, strict=True)) / estimate
+            centre = frame.actInv(in_joint)
+        if o.volume is None and estimate <= 0.0:
+            raise ParameterError(f"[links.{link}].center_of_buoyancy: the link has no collision geometry to "
+                                 "estimate its volume from: give `volume` too")
+    return added, lin, quad, volume, centre
 
 
 def subtree_of(model: pin.Model, joint: int) -> set[int]:

@@ -45,12 +45,37 @@ class VehicleParameters:
 
 
 @dataclass(frozen=True)
+class LinkHydrostatics:
+    """``[links.<link>]``: one URDF link's own numbers, each replacing the geometry estimate of that quantity for
+    the link (``None``: the estimate stands). In the link's frame: ``volume`` [m^3] displaced,
+    ``center_of_buoyancy`` (3,) [m]; diagonal ``added_mass`` (6,) [kg x3, kg m^2 x3], linear ``damping`` (6,)
+    [N s/m x3, N m s x3] and ``quadratic_damping`` (6,) [N s^2/m^2 x3, N m s^2 x3] at the link frame's origin."""
+
+    volume: float | None = None
+    center_of_buoyancy: np.ndarray | None = None
+    added_mass: np.ndarray | None = None
+    damping: np.ndarray | None = None
+    quadratic_damping: np.ndarray | None = None
+
+    def given(self) -> tuple[str, ...]:
+        """The keys this table gives."""
+        return tuple(k for k in ("volume", "center_of_buoyancy", "added_mass", "damping", "quadratic_damping")
+                     if getattr(self, k) is not None)
+
+
+@dataclass(frozen=True)
 class LinkCoefficients:
-    """Coefficients of the cylinder hydrodynamic model applied to every link (SIMURV's)."""
+    """Coefficients of the cylinder hydrodynamic model applied to every link (SIMURV's), and the links whose own
+    numbers replace it (``overrides``: (link name, :class:`LinkHydrostatics`) pairs, from ``[links.<link>]``)."""
 
     axial_added_mass_ratio: float = 0.1   # axial added mass / link mass
     skin_friction: float = 0.4            # [N s/m per m^2 of side area]
     drag_coefficient: float = 0.6         # quadratic drag coefficient
+    overrides: tuple[tuple[str, LinkHydrostatics], ...] = ()
+
+    def override(self, link: str) -> LinkHydrostatics | None:
+        """The ``[links.<link>]`` numbers of ``link`` (``None`` if it has none)."""
+        return next((o for name, o in self.overrides if name == link), None)
 
 
 @dataclass(frozen=True)
@@ -195,13 +220,36 @@ def _arm(s: Section | None) -> tuple[ArmGeometry | None, np.ndarray | None]:
 def _links(s: Section | None) -> LinkCoefficients:
     if s is None:
         return LinkCoefficients()
+    d = LinkCoefficients()
+    overrides = tuple((key, _link_hydrostatics(s.section(key))) for key, value in s.data.items()
+                      if isinstance(value, dict))
     c = LinkCoefficients(
-        axial_added_mass_ratio=s.number("axial_added_mass_ratio", nonnegative=True),
-        skin_friction=s.number("skin_friction", nonnegative=True),
-        drag_coefficient=s.number("drag_coefficient", nonnegative=True),
+        axial_added_mass_ratio=s.number("axial_added_mass_ratio", d.axial_added_mass_ratio, nonnegative=True),
+        skin_friction=s.number("skin_friction", d.skin_friction, nonnegative=True),
+        drag_coefficient=s.number("drag_coefficient", d.drag_coefficient, nonnegative=True),
+        overrides=overrides,
     )
     s.finish()
     return c
+
+
+def _link_hydrostatics(s: Section) -> LinkHydrostatics:
+    """One ``[links.<link>]`` table (at least one key)."""
+    def vec(key: str, size: int, **kw) -> np.ndarray | None:
+        return s.vector(key, size, **kw) if s.has(key) else None
+
+    o = LinkHydrostatics(
+        volume=s.number("volume", nonnegative=True) if s.has("volume") else None,
+        center_of_buoyancy=vec("center_of_buoyancy", 3),
+        added_mass=vec("added_mass", 6, nonnegative=True),
+        damping=vec("damping", 6, nonnegative=True),
+        quadratic_damping=vec("quadratic_damping", 6, nonnegative=True),
+    )
+    s.finish()
+    if not o.given():
+        raise ParameterError(f"{s.where}: give at least one of volume, center_of_buoyancy, added_mass, damping, "
+                             "quadratic_damping")
+    return o
 
 
 _AXES = ("x", "y", "z", "-x", "-y", "-z")
