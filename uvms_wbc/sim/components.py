@@ -93,6 +93,7 @@ def build_tasks(scenario: Scenario, robot: UVMS, scene: Callable[[], Scene | Non
         try:
             out[spec.name] = spec.cls.build(context, name=spec.name, gain=spec.gain, max_rate=spec.max_rate,
                                             **spec.values)
+            out[spec.name].weight = spec.weight        # the file's OWBC weight, on the object too
         except UvmsWbcError as exc:
             raise ParameterError(f"{where}.tasks '{spec.name}' ({spec.type}): {exc}") from exc
     return out
@@ -147,13 +148,10 @@ def build_components(scenario: Scenario, controller: str | None = None, seed: in
 def _whole_body(sc: Scenario, robot: UVMS, tasks: Mapping[str, Task], mode: str) -> WholeBodyController:
     """The stack's solver: the scenario's initial stack, weights and settings, the robot's velocity bounds, and
     a top level on the directions the thrusters cannot push (when there are any)."""
-    b, thrusters = robot.bounds, robot.thrusters
-    return WholeBodyController(tasks, sc.stack.initial, mode, n=robot.nv,
-                               bounds=(b.velocity_lower, b.velocity_upper), weights=sc.weights,
-                               transition_duration=sc.stack.transition_duration,
-                               activation=sc.stack.activation, velocity_cost=sc.stack.velocity_cost,
-                               actuation=thrusters.unactuated_basis if thrusters is not None else None,
-                               damping=sc.stack.solver_damping)
+    return WholeBodyController.for_robot(robot, tasks, sc.stack.initial, mode, weights=sc.weights,
+                                         transition_duration=sc.stack.transition_duration,
+                                         activation=sc.stack.activation, velocity_cost=sc.stack.velocity_cost,
+                                         damping=sc.stack.solver_damping)
 
 
 def _make_scene(sc: Scenario, robot: UVMS) -> Scene:
