@@ -186,11 +186,11 @@ class WholeBodyController:
         if name not in self.tasks:
             raise ParameterError(f"unknown task '{name}' (tasks: {', '.join(sorted(self.tasks))})")
 
-    def add(self, task: str | Task, index: int | None = None, t: float = 0.0, duration: float | None = None
-            ) -> None:
+    def add(self, task: str | Task, index: int | None = None, duration: float | None = None,
+            t: float | None = None) -> None:
         """Insert ``task`` (a task of the controller, or its name) at priority ``index`` (0 = top, below the
-        actuation level; default: the bottom of the stack) at time ``t`` [s], over ``duration`` [s] (default:
-        ``transition_duration``; HWBC switches at once)."""
+        actuation level; default: the bottom of the stack) over ``duration`` [s] (default:
+        ``transition_duration``; HWBC switches at once), from time ``t`` [s] (default: the next step)."""
         name = _task_name(task)
         self._known(name)
         if not isinstance(task, str) and self.tasks[name] is not task:
@@ -199,15 +199,17 @@ class WholeBodyController:
             index = len(self._stack.final_names) - self._top       # after the requests queued so far
         self._stack.add(name, self._top + int(index), self._duration(duration), t=t)
 
-    def remove(self, task: str | Task, t: float = 0.0, duration: float | None = None) -> None:
-        """Remove ``task`` (or the task of that name) at time ``t`` [s] over ``duration`` [s]."""
+    def remove(self, task: str | Task, duration: float | None = None, t: float | None = None) -> None:
+        """Remove ``task`` (or the task of that name) over ``duration`` [s] from time ``t`` [s] (default: the next
+        step)."""
         name = _task_name(task)
         self._known(name)
         self._stack.remove(name, self._duration(duration), t=t)
 
-    def swap(self, task_a: str | Task, task_b: str | Task, t: float = 0.0, duration: float | None = None) -> None:
-        """Exchange the priorities of two tasks (or tasks by name) at time ``t`` [s] over ``duration`` [s]
-        (OWBC: the order is only a list, weights decide)."""
+    def swap(self, task_a: str | Task, task_b: str | Task, duration: float | None = None,
+             t: float | None = None) -> None:
+        """Exchange the priorities of two tasks (or tasks by name) over ``duration`` [s] from time ``t`` [s]
+        (default: the next step; OWBC: the order is only a list, weights decide)."""
         name_a, name_b = _task_name(task_a), _task_name(task_b)
         self._known(name_a)
         self._known(name_b)

@@ -84,11 +84,11 @@ class Schedule:
         """The event's change of the stack, from ``t`` [s] (over its duration, with CWBC)."""
         wbc = self._components.wbc
         if event.action == "add":
-            wbc.add(event.tasks[0], event.index, t, event.duration)
+            wbc.add(event.tasks[0], event.index, event.duration, t=t)
         elif event.action == "remove":
-            wbc.remove(event.tasks[0], t, event.duration)
+            wbc.remove(event.tasks[0], event.duration, t=t)
         else:
-            wbc.swap(event.tasks[0], event.tasks[1], t, event.duration)
+            wbc.swap(event.tasks[0], event.tasks[1], event.duration, t=t)
 
     # ------------------------------------------------------------------ the contact change
     def contact_after(self) -> ContactPlane | None:
