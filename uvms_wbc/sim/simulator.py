@@ -100,17 +100,19 @@ class Simulation:
                        "record": 0.0}
 
     @classmethod
-    def from_tasks(cls, robot: UVMS, tasks: Sequence[Task] | Mapping[str, Task], stack: Sequence[Task | str],
+    def from_tasks(cls, robot: UVMS, tasks: Sequence[Task] | Mapping[str, Task],
+                   stack: Sequence[Task | str] | None = None,
                    events: Sequence[Event] = (), initial: Mapping[str, Any] | None = None, *,
                    duration: float = 10.0, controller: str = "cwbc", seed: int = 0, model_error: float = 0.0,
                    **options: Any) -> Simulation:
-        """A run of ``robot`` under a stack built in Python: ``tasks``, the initial ``stack`` (tasks or names,
-        highest first), :class:`~uvms_wbc.sim.task_scenario.Event` objects, ``initial`` (the ``[initial]``
-        table's keys: ``position`` [m], ``rpy_deg`` [deg], ``joints`` [rad]), ``duration`` [s], ``controller``,
-        ``seed`` and the controller model's relative error ``model_error``. ``options``: the ``[plant]`` table's
-        keys (``disturbance``, ``thruster_lag``, ...), ``name``, ``transition_duration``, ``rates`` and
-        ``velocity_controller`` (tables). The same scenario object a file gives is built and run: the same run
-        file, metrics and figures as the scenario written in TOML."""
+        """A run of ``robot`` under a stack built in Python: ``tasks``, the initial ``stack`` (tasks or names, highest
+        first; default: ``tasks`` in their order; a task an event names joins the tasks),
+        :class:`~uvms_wbc.sim.task_scenario.Event` objects, ``initial`` (the ``[initial]`` table's keys: ``position``
+        [m], ``rpy_deg`` [deg], ``joints`` [rad]), ``duration`` [s], ``controller``, ``seed`` and the controller
+        model's relative error ``model_error``. ``options``: the ``[plant]`` table's keys (``disturbance``,
+        ``thruster_lag``, ...), ``name``, ``transition_duration``, ``rates`` and ``velocity_controller`` (tables).
+        The same scenario object a file gives is built and run: the same run file, metrics and figures as the
+        scenario written in TOML."""
         scenario = scenario_from_tasks(tasks, stack, events, initial, duration=duration, controller=controller,
                                        seed=seed, model_error=model_error, **options)
         return cls(scenario, robot=robot)

@@ -67,7 +67,7 @@ class Event:
 
 def scenario_from_tasks(
     tasks: Sequence[Task] | Mapping[str, Task],
-    stack: Sequence[Task | str],
+    stack: Sequence[Task | str] | None = None,
     events: Sequence[Event] = (),
     initial: Mapping[str, Any] | None = None,
     *,
@@ -81,14 +81,16 @@ def scenario_from_tasks(
     velocity_controller: Mapping[str, Any] | None = None,
     **plant_options: Any,
 ) -> Scenario:
-    """The :class:`~uvms_wbc.sim.scenario.Scenario` of a stack built in Python, read by the scenario files'
-    parser: ``tasks`` (every task the run may use; a task named by the stack or an event is added if missing),
-    ``stack`` the stack at t = 0 (tasks or names, highest first), ``events``, ``initial`` the ``[initial]``
-    table's keys (``position`` [m], ``rpy_deg`` [deg], ``joints`` [rad] or ``joints_deg``), ``duration`` [s],
-    ``controller``, ``seed``, ``model_error`` and ``plant_options`` the ``[plant]`` table's keys
-    (``disturbance``, ``thruster_lag``, ...), ``rates`` and ``velocity_controller`` those tables'. A bad value
-    raises the :class:`ParameterError` the file would (an event after the end, an unknown key, ...)."""
+    """The :class:`~uvms_wbc.sim.scenario.Scenario` of a stack built in Python, read by the scenario files' parser:
+    ``tasks`` (every task the run may use; a task named by the stack or an event is added if missing), ``stack`` the
+    stack at t = 0 (tasks or names, highest first; default: ``tasks`` in their order), ``events``, ``initial`` the
+    ``[initial]`` table's keys (``position`` [m], ``rpy_deg`` [deg], ``joints`` [rad] or ``joints_deg``),
+    ``duration`` [s], ``controller``, ``seed``, ``model_error`` and ``plant_options`` the ``[plant]`` table's keys
+    (``disturbance``, ``thruster_lag``, ...), ``rates`` and ``velocity_controller`` those tables'. A bad value raises
+    the :class:`ParameterError` the file would (an event after the end, an unknown key, ...)."""
     listed = list(tasks.values()) if isinstance(tasks, Mapping) else list(tasks)
+    if stack is None:
+        stack = list(listed)
     for extra in [*(s for s in stack if isinstance(s, Task)), *(t for ev in events for t in _event(ev).named_tasks())]:
         if not any(extra is t for t in listed):
             listed.append(extra)
