@@ -83,6 +83,9 @@ class StepLevels(Mapping[str, Level]):
 class WholeBodyController:
     """``tasks``: every task the run may use, by name; ``stack``: the initial order (highest first).
 
+    For a robot, :meth:`for_robot` fills ``n``, ``bounds`` and ``actuation`` from it (given by hand, a missing
+    ``actuation`` leaves an under-actuated vehicle without its actuation level).
+
     ``mode``: ``"owbc"`` (one weighted QP, ``weights`` by task name), ``"hwbc"`` (strict cascade, stack
     changes take effect at once) or ``"cwbc"`` (strict cascade, changes blended over ``transition_duration``
     seconds with the ``activation`` profile). ``bounds``: hard limits ``(lower, upper)`` on zeta.
