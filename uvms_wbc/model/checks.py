@@ -33,7 +33,7 @@ class BodyRow:
     volume: float
     buoyancy: float
     volume_source: str
-    hydro_source: str = ""          # where its added mass and damping come from
+    hydro_source: str = ""  # where its added mass and damping come from
 
 
 def one_dof_joints(robot: UVMS) -> list[str]:
@@ -99,18 +99,38 @@ def body_rows(robot: UVMS) -> list[BodyRow]:
         else:
             mass_source = "URDF <inertial>"
             cylinders = [k for k in mine if "[links." not in hydro.names[k]]
-            estimate = (f"collision geometry ({len(cylinders)} cylinder estimate{'s' if len(cylinders) > 1 else ''})"
-                        if cylinders else "none (no collision geometry)")
-            given = {key: [f"[links.{link}]" for link, o in tables if getattr(o, key) is not None]
-                     for key in ("volume", "center_of_buoyancy", "added_mass", "damping", "quadratic_damping")}
+            estimate = (
+                f"collision geometry ({len(cylinders)} cylinder estimate{'s' if len(cylinders) > 1 else ''})"
+                if cylinders
+                else "none (no collision geometry)"
+            )
+            given = {
+                key: [f"[links.{link}]" for link, o in tables if getattr(o, key) is not None]
+                for key in ("volume", "center_of_buoyancy", "added_mass", "damping", "quadratic_damping")
+            }
             volume_source = (f"{', '.join(given['volume'])} volume" if given["volume"] else estimate) + (
-                f", centre from {', '.join(given['center_of_buoyancy'])}" if given["center_of_buoyancy"] else "")
-            parts = [f"{key.replace('_', ' ')} {', '.join(v)}" for key, v in given.items()
-                     if v and key in ("added_mass", "damping", "quadratic_damping")]
-            hydro_source = "; ".join(parts) + ("; the rest " if parts else "") + (
-                "cylinder estimate" if cylinders else "none")
-        rows.append(BodyRow(m.names[j], links, float(m.inertias[j].mass), mass_source, volume,
-                            rho * volume * g, volume_source, hydro_source))
+                f", centre from {', '.join(given['center_of_buoyancy'])}" if given["center_of_buoyancy"] else ""
+            )
+            parts = [
+                f"{key.replace('_', ' ')} {', '.join(v)}"
+                for key, v in given.items()
+                if v and key in ("added_mass", "damping", "quadratic_damping")
+            ]
+            hydro_source = (
+                "; ".join(parts) + ("; the rest " if parts else "") + ("cylinder estimate" if cylinders else "none")
+            )
+        rows.append(
+            BodyRow(
+                m.names[j],
+                links,
+                float(m.inertias[j].mass),
+                mass_source,
+                volume,
+                rho * volume * g,
+                volume_source,
+                hydro_source,
+            )
+        )
     return rows
 
 
