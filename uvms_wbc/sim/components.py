@@ -87,9 +87,14 @@ def build_tasks(scenario: Scenario, robot: UVMS, scene: Callable[[], Scene | Non
     where = _where(scenario)
     out = {}
     for spec in scenario.used_tasks:
+        if spec.instance is not None:          # made in Python: used as it is, its frame checked here
+            _check_frame(robot, spec, where)
+            out[spec.name] = spec.instance
+            continue
         try:
             out[spec.name] = spec.cls.build(context, name=spec.name, gain=spec.gain, max_rate=spec.max_rate,
                                             **spec.values)
+            out[spec.name].weight = spec.weight        # the file's OWBC weight, on the object too
         except UvmsWbcError as exc:
             raise ParameterError(f"{where}.tasks '{spec.name}' ({spec.type}): {exc}") from exc
     return out
@@ -111,7 +116,7 @@ def build_components(scenario: Scenario, controller: str | None = None, seed: in
     every_control = round(rates.plant / rates.control)
     tasks = build_tasks(sc, robot, lambda: scene)
     force_task = next((t.name for t in sc.used_tasks if t.type == "normal_force"), None)
-    force_ref = float(sc.task(force_task).values["force"]) if force_task else float("nan")
+    force_ref = _force_reference(sc, force_task) if force_task else float("nan")
     sensor = None
     if scene is not None:
         reference = force_ref if force_task else DEFAULT_SNR_REFERENCE
@@ -144,13 +149,10 @@ def build_components(scenario: Scenario, controller: str | None = None, seed: in
 def _whole_body(sc: Scenario, robot: UVMS, tasks: Mapping[str, Task], mode: str) -> WholeBodyController:
     """The stack's solver: the scenario's initial stack, weights and settings, the robot's velocity bounds, and
     a top level on the directions the thrusters cannot push (when there are any)."""
-    b, thrusters = robot.bounds, robot.thrusters
-    return WholeBodyController(tasks, sc.stack.initial, mode, n=robot.nv,
-                               bounds=(b.velocity_lower, b.velocity_upper), weights=sc.weights,
-                               transition_duration=sc.stack.transition_duration,
-                               activation=sc.stack.activation, velocity_cost=sc.stack.velocity_cost,
-                               actuation=thrusters.unactuated_basis if thrusters is not None else None,
-                               damping=sc.stack.solver_damping)
+    return WholeBodyController.for_robot(robot, tasks, sc.stack.initial, mode, weights=sc.weights,
+                                         transition_duration=sc.stack.transition_duration,
+                                         activation=sc.stack.activation, velocity_cost=sc.stack.velocity_cost,
+                                         damping=sc.stack.solver_damping)
 
 
 def _make_scene(sc: Scenario, robot: UVMS) -> Scene:
@@ -169,6 +171,24 @@ def _initial_configuration(sc: Scenario, robot: UVMS) -> np.ndarray:
         raise ParameterError(f"{_where(sc)}.initial.joints: {joints.size} angles for a robot with "
                              f"{robot.n_joints} joints")
     return robot.configuration(position=ini.position, rpy=ini.rpy, joints=joints)
+
+
+def _check_frame(robot: UVMS, spec, where: str) -> None:
+    """A task made in Python that names a frame: the frame is the robot's (else a named error, before the run)."""
+    frame = getattr(spec.instance, "frame", None)
+    if isinstance(frame, str | int):
+        try:
+            robot.frame_id(frame)
+        except UvmsWbcError as exc:
+            raise ParameterError(f"{where}.tasks '{spec.name}' ({spec.type}): {exc}") from exc
+
+
+def _force_reference(sc: Scenario, name: str) -> float:
+    """The force task's f* [N]: its ``force`` key, or for a task made in Python its reference at t = 0."""
+    spec = sc.task(name)
+    if spec.instance is not None:
+        return float(spec.instance.reference(0.0)[0])
+    return float(spec.values["force"])
 
 
 def _where(sc: Scenario) -> str:
