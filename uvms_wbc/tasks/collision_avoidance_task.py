@@ -108,9 +108,10 @@ class CollisionAvoidanceTask(Task):
         influence_distance: float = 0.3,
         gain: float = 1.0,
         max_rate: float | None = None,
+        weight: float = 1.0,
         name: str = "collision_avoidance",
     ):
-        super().__init__(name, gain, max_rate)
+        super().__init__(name, gain, max_rate, weight)
         self.min_distance = _number(min_distance, f"task {name!r}: min_distance")
         self.influence_distance = _number(influence_distance, f"task {name!r}: influence_distance")
         if not (math.isfinite(self.min_distance) and self.min_distance >= 0.0):
