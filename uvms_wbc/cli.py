@@ -116,9 +116,9 @@ def _print_metrics(label: str, m: dict) -> None:
 
 
 def _scenario(args: argparse.Namespace):
-    """The scenario named on the command line with its ``--set KEY=VALUE`` overrides (one value each) and its
-    ``--urdf/--params`` in place of its ``[model]``."""
-    from uvms_wbc.sim.scenario import load_scenario, parse_assignment, with_model, with_overrides
+    """The scenario named on the command line (read after its ``--plugin`` files are loaded) with its
+    ``--set KEY=VALUE`` overrides (one value each) and its ``--urdf/--params`` in place of its ``[model]``."""
+    from uvms_wbc.sim.scenario import parse_assignment, with_model, with_overrides
 
     overrides = {}
     for text in getattr(args, "set", None) or []:
@@ -126,7 +126,7 @@ def _scenario(args: argparse.Namespace):
         if len(values) != 1:
             raise ParameterError(f"--set {text!r}: one value per key here; `uvms-wbc sweep` runs several")
         overrides[key] = values[0]
-    scenario = load_scenario(args.scenario)
+    scenario = cli_args.scenario_with_plugins(args.scenario, getattr(args, "plugin", None) or [])
     scenario = with_model(scenario, getattr(args, "urdf", None), getattr(args, "params", None))
     scenario = with_overrides(scenario, overrides)
     if getattr(args, "duration", None) is not None:      # what the record can hold at the scenario's rate
@@ -216,6 +216,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--urdf", default=None, help="URDF of another UVMS, in place of the scenario's [model] urdf")
     p.add_argument("--params", default=None, help="its parameter file, in place of [model] params")
+    cli_args.add_plugin_option(p)
 
 
 def build_parser() -> argparse.ArgumentParser:

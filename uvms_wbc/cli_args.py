@@ -168,3 +168,20 @@ def fail(message: str, code: int = 2) -> int:
     """Print ``uvms-wbc: error: message`` on one line of stderr and return ``code``."""
     print(f"uvms-wbc: error: {message}", file=sys.stderr)
     return code
+
+
+def add_plugin_option(p: argparse.ArgumentParser) -> None:
+    """``--plugin FILE.py|MODULE`` (repeatable): task plugins loaded before the scenario is read."""
+    p.add_argument("--plugin", action="append", default=[], metavar="FILE.py|MODULE",
+                   help="a Python file (relative to the working folder) or module that registers task types, "
+                        "loaded before the scenario's tasks are read, and on every sweep worker (repeatable)")
+
+
+def scenario_with_plugins(name: str, plugins: list[str]):
+    """The scenario ``name`` (shipped or a file) read after the ``--plugin`` entries are loaded, with them
+    added to its own (:func:`uvms_wbc.sim.scenario.with_plugins`)."""
+    from uvms_wbc.sim.scenario import load_scenario, with_plugins
+    from uvms_wbc.tasks.plugins import load_plugins
+
+    load_plugins(plugins, where="--plugin")          # their task types, before the file's tasks are read
+    return with_plugins(load_scenario(name), plugins)

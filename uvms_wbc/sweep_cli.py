@@ -49,7 +49,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """Run the sweep the options describe, print its summary; 0 if every case ran to its end, 1 if some
     failed, 130 if interrupted."""
     from uvms_wbc.sim.cluster import parse_jobs
-    from uvms_wbc.sim.scenario import load_scenario, parse_assignment
+    from uvms_wbc.sim.scenario import parse_assignment
     from uvms_wbc.sim.sweep import format_sweep, run_sweep
 
     seeds = parse_seeds(args.seeds) if args.seeds is not None else None
@@ -58,7 +58,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise ParameterError("--jobs is for the local cluster; with --scheduler the cluster's workers run the cases")
     duration = args.duration
     grid = dict(parse_assignment(text) for text in args.set)
-    scenario = load_scenario(args.scenario)
+    scenario = cli_args.scenario_with_plugins(args.scenario, args.plugin)
     if duration is not None:                   # against this scenario's record rate, as run and compare do
         scenario.check_duration(duration, "--duration")
     controllers = [c.strip().lower() for c in args.controllers.split(",")] if args.controllers else None
@@ -107,6 +107,7 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="worker processes of the local cluster (default: the number of cores)")
     p.add_argument("--out", type=cli_args.out_folder, default=None,
                    help="output folder (default: runs/sweep-<scenario>)")
+    cli_args.add_plugin_option(p)
     p.add_argument("--retry-failed", action="store_true", help="run the cases recorded as failed again")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)

@@ -9,7 +9,7 @@ Only this module reads the scenario's sections: the rest of the simulator reads 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -25,6 +25,7 @@ from uvms_wbc.scene import Scene
 from uvms_wbc.sim.plant import Plant
 from uvms_wbc.sim.scenario import Event, Scenario
 from uvms_wbc.tasks import Task, TaskContext
+from uvms_wbc.tasks.plugins import load_plugins
 
 #: the reference force [N] the sensor's SNR refers to when no force task sets one (the paper's f*)
 DEFAULT_SNR_REFERENCE = 10.0
@@ -65,6 +66,8 @@ class RunComponents:
     events: tuple[Event, ...]
     disturbance: tuple[float, float]        # f_d's amplitude A [N] and angular frequency w [rad/s]
     contact_change: ContactChange | None
+    #: the scenario's own settling bands by task name (``[[tasks]] tolerance``; the others: the types' defaults)
+    tolerances: Mapping[str, float] = field(default_factory=dict)
 
     def observe(self, q: np.ndarray, v: np.ndarray, force: float | None = None) -> KinematicObservation:
         """The observation the tasks read at ``(q, v)``: kinematic, or the paper's vision/force one (with the
@@ -82,6 +85,7 @@ def build_tasks(scenario: Scenario, robot: UVMS, scene: Callable[[], Scene | Non
                 ) -> dict[str, Task]:
     """The tasks the scenario's stack uses, by name, made by their registered classes from their keys. ``scene``
     (the paper's set-up) is a function that returns it, called only if a task needs it."""
+    load_plugins(scenario.plugins)
     context = TaskContext(robot, scene if scene is not None else (lambda: None))
     where = _where(scenario)
     out = {}
@@ -99,6 +103,7 @@ def build_components(scenario: Scenario, controller: str | None = None, seed: in
     """Every part of a run of ``scenario``: ``controller``, ``seed`` and ``duration`` [s] override the
     scenario's; ``robot`` the UVMS to simulate (default: the scenario's ``[model]``)."""
     sc = scenario
+    load_plugins(sc.plugins)          # their task types, in this process too (a sweep's worker, say)
     mode = as_mode(controller or sc.controller).value
     seed = sc.seed if seed is None else int(seed)
     duration = sc.duration if duration is None else float(duration)
@@ -137,7 +142,7 @@ def build_components(scenario: Scenario, controller: str | None = None, seed: in
         plant=plant, dt=dt, every_control=every_control, every_stack=round(rates.plant / rates.stack),
         every_record=round(rates.plant / rates.record), initial_stack=tuple(sc.stack.initial),
         events=tuple(sc.stack.events), disturbance=(float(A), float(w)),
-        contact_change=sc.contact_change if scene is not None else None)
+        contact_change=sc.contact_change if scene is not None else None, tolerances=sc.tolerances)
 
 
 def _whole_body(sc: Scenario, robot: UVMS, tasks: Mapping[str, Task], mode: str) -> WholeBodyController:

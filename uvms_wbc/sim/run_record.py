@@ -143,15 +143,15 @@ class RowBlock:
 class RunRecord:
     """Every row of one run of ``steps`` plant steps, by channel, and, with ``path``, its run file (written as
     the rows come, a flush's worth at a time). ``references``: where the set-up's reference rows come from;
-    ``tolerances``: each task's settling band by name, where it is not its type's default
-    (:attr:`tolerances`, which the metrics read)."""
+    ``tolerances``: each task's settling band by name, where it is not its type's default, on top of the
+    scenario's own (``components.tolerances``; together :attr:`tolerances`, which the metrics read)."""
 
     def __init__(self, components: RunComponents, steps: int, path: Path | None = None,
                  references: References | None = None, tolerances: Mapping[str, float] | None = None):
         c = self._components = components
         layout = channels(c)
         #: each task's settling band by name, in its error's unit (None: the task has none)
-        self.tolerances: dict[str, float | None] = task_tolerances(c.tasks, tolerances)
+        self.tolerances: dict[str, float | None] = task_tolerances(c.tasks, {**c.tolerances, **(tolerances or {})})
         self.recorder = (RunRecorder(path, layout, run_attributes(c, self.tolerances)) if path is not None
                          else None)
         rows = -(-steps // c.every_record)

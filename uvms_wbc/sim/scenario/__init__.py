@@ -21,7 +21,7 @@ re-exported here.
 """
 
 from uvms_wbc.sim.scenario.files import builtin_scenarios, load_scenario, parse_scenario
-from uvms_wbc.sim.scenario.overrides import parse_assignment, parse_value, with_model, with_overrides
+from uvms_wbc.sim.scenario.overrides import parse_assignment, parse_value, with_model, with_overrides, with_plugins
 from uvms_wbc.sim.scenario.schema import (
     ACTIONS,
     EVENT_KEYS,
@@ -49,5 +49,5 @@ __all__ = [
     "ACTIONS", "EVENT_KEYS", "OPTIONAL_SECTIONS", "ROOT_KEYS", "SECTIONS", "SIGNALS", "TASK_KEYS", "Condition",
     "Event", "Initial", "ModelSection", "PlantSection", "Rates", "Scenario", "Stack", "Study", "TaskSpec",
     "VelocityControllerSection", "builtin_scenarios", "load_scenario", "parse_assignment", "parse_scenario",
-    "parse_value", "with_model", "with_overrides",
+    "parse_value", "with_model", "with_overrides", "with_plugins",
 ]

@@ -16,6 +16,7 @@ from uvms_wbc.package_data import scenarios_dir
 from uvms_wbc.sim.scenario.parsing import file_label, parse_table
 from uvms_wbc.sim.scenario.types import Scenario
 from uvms_wbc.suggestions import did_you_mean
+from uvms_wbc.tasks.plugins import is_file_entry
 
 
 def builtin_scenarios() -> dict[str, Path]:
@@ -83,6 +84,11 @@ def raw_scenario(text: str, path: Path | None, seen: tuple[str, ...] = ()) -> di
                 _check_file_name(model[key], f"{where}.model.{key}")
                 shipped = resolve_package_path(model[key])
                 model[key] = str(shipped if shipped is not None else (path.parent / model[key]).resolve())
+    plugins = raw.get("plugins")
+    if isinstance(plugins, list):         # .py files relative to the file that lists them (checked when read)
+        folder = path.parent if path is not None else None
+        raw["plugins"] = [str(_plugin_path(p, folder)) if isinstance(p, str) and is_file_entry(p.strip()) else p
+                          for p in plugins]
     base_name = raw.pop("extends", None)
     if base_name is None:
         return raw
@@ -104,9 +110,18 @@ def raw_scenario(text: str, path: Path | None, seen: tuple[str, ...] = ()) -> di
         raw["name"] = path.stem if path is not None else f"{base_name}-variant"
     base = raw_scenario(read_text(base_path), base_path, (*seen, base_name))
     try:
-        return _merge(base, raw)
+        merged = _merge(base, raw)
     except RecursionError:
         raise ParameterError(f"{where}: tables nested too deep to merge with {show(base_name)}") from None
+    if isinstance(base.get("plugins"), list) and isinstance(raw.get("plugins"), list):
+        merged["plugins"] = base["plugins"] + [p for p in raw["plugins"] if p not in base["plugins"]]
+    return merged
+
+
+def _plugin_path(entry: str, folder: Path | None) -> Path:
+    """A plugin file's path, relative ones against the folder of the scenario file that lists it."""
+    p = Path(entry.strip()).expanduser()
+    return (p if p.is_absolute() else (folder if folder is not None else Path.cwd()) / p).resolve()
 
 
 def _check_file_name(text: str, where: str) -> None:

@@ -1,12 +1,13 @@
 """What the command line changes on a scenario: ``--set KEY=VALUE[,VALUE...]`` (:func:`parse_assignment`,
 :func:`parse_value`), applied to the scenario's text and read again through every check
-(:func:`with_overrides`), and ``--urdf/--params/--vision``, another robot for the same scenario
-(:func:`with_model`).
+(:func:`with_overrides`), ``--urdf/--params/--vision``, another robot for the same scenario
+(:func:`with_model`), and ``--plugin``, task plugins on top of the file's (:func:`with_plugins`).
 """
 
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Iterable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,7 @@ from uvms_wbc.exceptions import ModelFileError, ParameterError
 from uvms_wbc.sim.scenario.files import raw_scenario
 from uvms_wbc.sim.scenario.parsing import parse_table
 from uvms_wbc.sim.scenario.types import ModelSection, Scenario
+from uvms_wbc.tasks.plugins import load_plugins
 
 
 def parse_value(text: str) -> object:
@@ -94,7 +96,19 @@ def with_overrides(scenario: Scenario, overrides: dict[str, object]) -> Scenario
         _apply_override(raw, key, value)
     keys = tuple(scenario.overrides) + tuple(overrides.items())
     parsed = parse_table(raw, scenario.source_text, scenario.source, overridden=tuple(k for k, _ in keys))
-    return replace(parsed, model=_keep_model(parsed.model, scenario.model), overrides=keys)
+    plugins = tuple(dict.fromkeys(parsed.plugins + scenario.plugins))   # --plugin's survive the re-read
+    return replace(parsed, model=_keep_model(parsed.model, scenario.model), overrides=keys, plugins=plugins)
+
+
+def with_plugins(scenario: Scenario, entries: Iterable[str], base: Path | None = None) -> Scenario:
+    """The scenario with the task plugins ``entries`` (the command line's ``--plugin``: ``.py`` files relative
+    to ``base``, default the working folder, or module names) loaded here and added to its own, so that every
+    process that builds its runs loads them too. Load them before the scenario's file is read when its tasks
+    need them (:func:`uvms_wbc.tasks.plugins.load_plugins`)."""
+    added = load_plugins(entries, base, "--plugin")
+    if not added:
+        return scenario
+    return replace(scenario, plugins=tuple(dict.fromkeys(scenario.plugins + added)))
 
 
 def _keep_model(parsed: ModelSection, given: ModelSection) -> ModelSection:

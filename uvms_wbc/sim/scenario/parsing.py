@@ -33,6 +33,7 @@ from uvms_wbc.sim.scenario.types import (
     VelocityControllerSection,
 )
 from uvms_wbc.tasks import Task, task_class
+from uvms_wbc.tasks.plugins import load_plugins
 
 _CONDITION = re.compile(r"^\s*([A-Za-z_][\w]*(?:\.error)?)\s*(<=|>=|<|>)\s*([-+0-9.eE]+)\s*$")
 
@@ -63,7 +64,11 @@ def _parse_task(sec: Section) -> TaskSpec:
     cls = task_class(common["type"], sec.at("type"))
     values = sec.read_all(cls.keys)
     sec.finish()
-    return TaskSpec(common["name"], common["type"], common["gain"], common["max_rate"], common["weight"], values)
+    if common["tolerance"] is not None and cls.compute_error is Task.compute_error:
+        raise ParameterError(f"{sec.at('tolerance')}: a '{common['type']}' task has no error to settle (an "
+                             "inequality task): a settling band is for equality tasks")
+    return TaskSpec(common["name"], common["type"], common["gain"], common["max_rate"], common["weight"], values,
+                    common["tolerance"])
 
 
 def _parse_condition(text: str, where: str, tasks: dict[str, TaskSpec], vision: bool) -> Condition:
@@ -174,6 +179,8 @@ def parse_table(raw: dict, text: str, path: Path | None, overridden: tuple[str, 
             raise ParameterError(f"{root.at('compare')}: unknown controller {show(c)} (choose from {', '.join(MODES)})")
     if len(set(top["compare"])) != len(top["compare"]):
         raise ParameterError(f"{root.at('compare')}: a controller listed twice in {top['compare']}")
+    # the plugins register their task types before any task is read
+    plugins = load_plugins(top["plugins"], path.parent if path is not None else None, root.at("plugins"))
     sections = {key: _section(root, key) for key in SECTIONS if key != "stack"}
 
     task_secs = []
@@ -255,7 +262,7 @@ def parse_table(raw: dict, text: str, path: Path | None, overridden: tuple[str, 
         name=name, description=top["description"], duration=top["duration"], seed=top["seed"],
         controller=top["controller"], compare=tuple(top["compare"]), model=model, rates=rates, plant=plant,
         initial=initial, tasks=tuple(tasks.values()), stack=stack, velocity_controller=velocity,
-        contact_change=change, study=study, source_text=text, source=path,
+        contact_change=change, study=study, source_text=text, source=path, plugins=plugins,
     )
     if sc.needs_vision and initial.features is None:
         raise ParameterError(f"{where}.initial: a vision/force task needs `features` (the features seen at t = 0, "

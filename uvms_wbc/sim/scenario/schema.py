@@ -17,6 +17,9 @@ from uvms_wbc.tasks.normal_moment_task import NORMAL_MOMENT
 from uvms_wbc.tasks.posture_task import JOINT_ANGLE, JOINT_ANGLE_DEG, MAX_JOINTS
 from uvms_wbc.tasks.tangential_moments_task import TANGENTIAL_MOMENT
 
+#: how many plugins a scenario may list (our choice, far beyond any use)
+MAX_PLUGINS = 32
+
 #: the top-level keys of a scenario file
 ROOT_KEYS = (
     Key("name", "name", doc="the scenario's name (run folders are named after it); default: the file's stem"),
@@ -28,6 +31,10 @@ ROOT_KEYS = (
     Key("controller", "string", default="cwbc", choices=MODES, doc="the controller `uvms-wbc run` uses"),
     Key("compare", "strings", default=("cwbc", "hwbc", "owbc"), min_len=1, max_len=len(MODES),
         doc="the controllers `uvms-wbc compare` runs, each once"),
+    Key("plugins", "strings", default=(), max_len=MAX_PLUGINS,
+        doc="task plugins loaded before the tasks are read: `.py` files (relative to this file) or module names "
+        "(`mypackage.tasks`) that register task types (docs/guide/own-task.md); a file that extends another "
+        "adds its plugins to the other's"),
 )
 
 #: every section of a scenario but [[tasks]] and [[stack.events]], with its keys; a section not given takes
@@ -137,6 +144,11 @@ TASK_KEYS = (
     Key("weight", "number", default=1.0, range=above(0.0, 1e8),
         doc="its weight under OWBC (at most 1e8: the QP's actuation level weighs 1000 times the largest, and "
         "double precision resolves little beyond 1e12)"),
+    Key("tolerance", "number", default=None, range=above(0.0, 1e4),
+        doc="the band on the norm of the task's error, in its unit (m, rad, ...), within which the run's metrics "
+        "count it as settled (`tasks.<name>.settling_time`); default: its type's band (the figures-and-metrics "
+        "page lists them; a type without one gets no settling time); equality tasks only; at most 1e4, far beyond "
+        "any error a task of a UVMS settles in"),
 )
 
 #: what an event may do to the stack

@@ -64,7 +64,8 @@ class Initial:
 
 @dataclass(frozen=True)
 class TaskSpec:
-    """One ``[[tasks]]`` table: the common keys and the type's own (``values``)."""
+    """One ``[[tasks]]`` table: the common keys and the type's own (``values``); ``tolerance``: its settling
+    band in its error's unit (``None``: its type's default)."""
 
     name: str
     type: str
@@ -72,6 +73,7 @@ class TaskSpec:
     max_rate: float | None
     weight: float
     values: dict[str, Any] = field(default_factory=dict)
+    tolerance: float | None = None
 
     @property
     def cls(self) -> type[Task]:
@@ -163,6 +165,7 @@ class Scenario:
     source_text: str = ""
     source: Path | None = None
     overrides: tuple[tuple[str, object], ...] = ()   # (dotted key, value) applied on top of the file's text
+    plugins: tuple[str, ...] = ()        # task plugins: absolute .py paths and module names (loaded when built)
 
     # ------------------------------------------------------------------ views
     def task(self, name: str) -> TaskSpec:
@@ -193,6 +196,12 @@ class Scenario:
     def weights(self) -> dict[str, float]:
         """Each task's OWBC weight by task name."""
         return {t.name: t.weight for t in self.tasks}
+
+    @property
+    def tolerances(self) -> dict[str, float]:
+        """The settling bands the file gives (``tolerance``), by task name, in each task's error unit; a task
+        without one takes its type's default (:attr:`uvms_wbc.tasks.Task.settling_tolerance`)."""
+        return {t.name: t.tolerance for t in self.tasks if t.tolerance is not None}
 
     @property
     def gains(self) -> dict[str, float]:
