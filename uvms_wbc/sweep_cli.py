@@ -71,15 +71,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"\nuvms-wbc sweep: interrupted; the finished cases are in {out / 'cases.jsonl'}: run the same "
               "command again to resume", file=sys.stderr)
         return INTERRUPTED
+    plots = []
     if table["rows"]:
         from uvms_wbc.viz.sweep_plots import plot_sweep
 
-        plot_sweep(table, out)
+        plots = plot_sweep(table, out)
     md = format_sweep(table)
     print(md[: md.index("### Every case")] if "### Every case" in md else md)
     c = table["counts"]
     print(f"{c['done']} done, {c['failed']} failed, {c['skipped']} skipped (already in cases.jsonl); "
-          f"sweep.md, sweep.json, sweep_<metric>.png and cases.jsonl in {out}")
+          f"sweep.md, sweep.json, {len(plots)} box plots (sweep_<metric>.png, one per metric) and cases.jsonl "
+          f"in {out}")
     return 0 if c["failed"] == 0 else 1
 
 

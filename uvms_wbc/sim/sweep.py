@@ -32,14 +32,16 @@ from typing import Any
 from uvms_wbc import strict_json
 from uvms_wbc.control.modes import MODES
 from uvms_wbc.exceptions import ParameterError, UvmsWbcError
-from uvms_wbc.sim.experiments import cases, format_number
+from uvms_wbc.sim.experiments import cases
 from uvms_wbc.sim.scenario import Scenario, with_overrides
 from uvms_wbc.sim.simulator import RunResult, Simulation
+from uvms_wbc.sim.sweep_stats import format_value, stack_metrics
 from uvms_wbc.sim.sweep_store import CaseStore, case_key, finished, scenario_hash
 
 METRICS = ("rmse", "settling_time", "settling_time_smoothed", "overshoot", "rise_time", "settled_at")
 ROW_METRICS = (*METRICS, "force_mean_last_2s")
-"""The numbers of one case: the contact-force metrics from the insertion of L_f and the mean of the last 2 s."""
+"""The force numbers of one case of a stack with a force task: the contact-force metrics from the insertion of
+L_f and the mean of the last 2 s (every case also has its stack's: :func:`~uvms_wbc.sim.sweep_stats.stack_metrics`)."""
 Quantities = Callable[[RunResult], dict[str, float]]
 """Per-run numbers computed on a worker from a finished run's arrays and metrics (see the module doc)."""
 RETRIES = 1
@@ -111,9 +113,14 @@ def run_case(scenario: Scenario, controller: str, seed: int, duration: float | N
             metrics = metrics or getattr(sim, "metrics", {})
     except UvmsWbcError as exc:
         status, reason = "failed", f"{type(exc).__name__}: {exc}"
-    force = metrics.get("force", {})
-    row: dict[str, Any] = {k: force.get(k, float("nan")) for k in METRICS}
-    row["force_mean_last_2s"] = metrics.get("force_mean_last_2s", float("nan"))
+    row: dict[str, Any] = {}
+    if has_force_task(scenario):
+        force = metrics.get("force", {})
+        row.update({k: force.get(k, float("nan")) for k in METRICS})
+        row["force_mean_last_2s"] = metrics.get("force_mean_last_2s", float("nan"))
+    values, labels = stack_metrics(metrics)         # every stack's: tasks, levels, events, vehicle, thrusters
+    row.update(values)
+    row["labels"] = labels
     row["complete"] = bool(metrics.get("complete", False)) and status == "done"
     row["stop_reason"] = reason
     row["status"] = status
@@ -121,6 +128,19 @@ def run_case(scenario: Scenario, controller: str, seed: int, duration: float | N
     if quantities is not None:
         row["quantities"] = extra
     return row
+
+
+def has_force_task(scenario: Scenario) -> bool:
+    """Whether the scenario's stack uses a normal-force task (then its cases carry the force metrics)."""
+    return bool(scenario.tasks_of_type("normal_force"))
+
+
+def sweep_metrics(scenario: Scenario, rows: Sequence[dict]) -> list[str]:
+    """The metrics of a sweep's table: the force's (:data:`ROW_METRICS`) where the stack has a force task, then
+    every per-stack metric a case gave (:func:`~uvms_wbc.sim.sweep_stats.stack_metrics`), in first-seen order."""
+    force = list(ROW_METRICS) if has_force_task(scenario) else []
+    seen = dict.fromkeys(k for r in rows for k in r.get("labels") or {})
+    return force + [k for k in seen if k not in force]
 
 
 def _failed_row(reason: str) -> dict[str, Any]:
@@ -238,27 +258,34 @@ def sweep_table(scenario: Scenario, keys: list[str], runs: Sequence[SweepCase], 
     for case in runs:
         record = records.get(case.key)
         if record is not None:
-            rows.append({**case.describe(), **{k: v for k, v in record.items() if k not in ("key", *case.describe())}})
+            rows.append({**case.describe(), **{k: v for k, v in record.items()
+                                               if k not in ("key", "labels", *case.describe())},
+                         "labels": record.get("labels") or {}})
     done = sum(r["status"] == "done" for r in rows)
     counts = {"cases": len(runs), "done": done, "failed": len(rows) - done, "missing": len(runs) - len(rows)}
-    return {"scenario": scenario.name, "keys": keys, "rows": rows, "counts": counts,
-            "summary": summarize(rows, keys, ROW_METRICS), "paired": paired_ratios(rows, keys, ROW_METRICS)}
+    metrics = sweep_metrics(scenario, rows)
+    labels = {k: v for r in reversed(rows) for k, v in r.pop("labels").items()}
+    return {"scenario": scenario.name, "keys": keys, "rows": rows, "counts": counts, "metrics": metrics,
+            "labels": labels, "force": has_force_task(scenario),
+            "summary": summarize(rows, keys, metrics), "paired": paired_ratios(rows, keys, metrics)}
 
 
 def _cell(x) -> str:
     """Numbers as the compare table writes them; a swept string, integer or array as it is."""
-    return format_number(x) if isinstance(x, float) else str(x)
+    return format_value(x) if isinstance(x, float) else str(x)
 
 
 def format_cases(table: dict) -> str:
     """The sweep's cases as a Markdown table, one row per case."""
+    from uvms_wbc.sim.sweep_stats import metric_label
+
     keys = table["keys"]
-    head = [*keys, "seed", "run", "RMSE (N)", "ST (s)", "ST, 1 s mean (s)", "OS (N)", "rise to 90 % (s)",
-            "settled at (s)", "mean f, last 2 s (N)", "complete"]
+    metrics = table.get("metrics", ROW_METRICS)
+    head = [*keys, "seed", "run", *(metric_label(table, m) for m in metrics), "complete"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in table["rows"]:
         cells = [_cell(r[k]) for k in keys] + [str(r["seed"]), r["label"]]
-        cells += [_cell(r[k]) for k in ROW_METRICS]
+        cells += [_cell(r.get(m, float("nan"))) for m in metrics]
         cells.append("yes" if r["complete"] else f"no: {r['stop_reason']}")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -269,8 +296,11 @@ def format_sweep(table: dict) -> str:
     from uvms_wbc.sim.sweep_stats import format_paired, format_summary
 
     c = table["counts"]
-    head = (f"Sweep of `{table['scenario']}`: contact-force metrics from the insertion of L_f (true force); "
-            f"{c['cases']} cases: {c['done']} done, {c['failed']} failed"
+    what = ("contact-force metrics from the insertion of L_f (true force), then every stack's"
+            if table.get("force", True) else "every stack's metrics")
+    head = (f"Sweep of `{table['scenario']}`: {what} (tasks' errors and settling times, levels' residuals, "
+            f"events' command jumps, vehicle attitude, thrusters); {c['cases']} cases: {c['done']} done, "
+            f"{c['failed']} failed"
             + (f", {c['missing']} not run yet" if c["missing"] else "") + ".")
     parts = [head, "", format_summary(table), format_paired(table), "### Every case", "", format_cases(table)]
     return "\n".join(p for p in parts if p is not None)

@@ -12,8 +12,10 @@ Methods (our choices; the paper reports single runs):
   the seeds, fixed random state so a table reproduces): a ratio is skewed and a ratio's mean is dominated by
   its smallest denominators, so the median and a distribution-free interval suit it better than t.
 
-Only cases that ran to their end count (a run that stopped early is reported apart); a metric's ``n`` is the
-number of its finite values (a settling time that never happened is NaN and not counted).
+The metrics are the contact force's where the stack has a force task, and for every stack the per-task,
+per-level and per-event numbers of :func:`stack_metrics`. Only cases that ran to their end count (a run that
+stopped early is reported apart); a metric's ``n`` is the number of its finite values (a settling time that
+never happened is NaN and not counted).
 """
 
 from __future__ import annotations
@@ -28,6 +30,53 @@ from scipy import stats
 CONFIDENCE = 0.95
 BOOTSTRAP_RESAMPLES = 9999
 BOOTSTRAP_SEED = 0
+
+
+def stack_metrics(metrics: dict) -> tuple[dict[str, float], dict[str, str]]:
+    """The numbers a run's ``metrics.json`` (:func:`uvms_wbc.sim.run_metrics.run_metrics`) gives for every
+    stack, flattened to one case's row, and each one's label with its unit:
+
+    - ``tasks.<name>.rms_error``, ``.final_error`` (the task's error unit), ``.settling_time`` [s];
+    - ``levels.<name>.max_residual`` (the level's units);
+    - ``events.<i>.max_command_jump`` (m/s and rad/s, inf-norm), the i-th logged event;
+    - ``vehicle.roll_range_deg``, ``vehicle.pitch_range_deg``: max - min over the run [deg];
+    - ``thrusters.saturated_fraction``: the fraction of rows with a thruster at its limit.
+
+    A value the run has not (None: never happened, or no rows) is NaN."""
+    values: dict[str, float] = {}
+    labels: dict[str, str] = {}
+
+    def put(key: str, value: object, label: str) -> None:
+        values[key] = float(value) if isinstance(value, int | float) and not isinstance(value, bool) else math.nan
+        labels[key] = label
+
+    for name, t in (metrics.get("tasks") or {}).items():
+        unit = f" ({t['unit']})" if t.get("unit") else ""
+        put(f"tasks.{name}.rms_error", t.get("rms_error"), f"{name}: RMS error{unit}")
+        put(f"tasks.{name}.final_error", t.get("final_error"), f"{name}: final error{unit}")
+        band = t.get("tolerance")
+        within = f", band {band:g}{' ' + t['unit'] if t.get('unit') else ''}" if isinstance(band, float) else ""
+        put(f"tasks.{name}.settling_time", t.get("settling_time"), f"{name}: ST (s{within})")
+    for name, level in (metrics.get("levels") or {}).items():
+        put(f"levels.{name}.max_residual", level.get("max_residual"), f"level {name}: largest residual")
+    for i, event in enumerate(metrics.get("events") or ()):
+        if "max_command_jump" in event:
+            put(f"events.{i}.max_command_jump", event["max_command_jump"],
+                f"event {i} ({event.get('what', '?')}): largest command jump (m/s, rad/s)")
+    vehicle = metrics.get("vehicle") or {}
+    for axis in ("roll", "pitch"):
+        span = vehicle.get(f"{axis}_range_deg")
+        width = span[1] - span[0] if isinstance(span, list) and len(span) == 2 and None not in span else None
+        put(f"vehicle.{axis}_range_deg", width, f"vehicle {axis} range, max - min (deg)")
+    if "thrusters" in metrics:
+        put("thrusters.saturated_fraction", metrics["thrusters"].get("saturated_fraction"),
+            "fraction of rows with a thruster at its limit")
+    return values, labels
+
+
+def metric_label(table: dict, metric: str) -> str:
+    """How tables and figures name a metric: the label its rows gave, else the force metrics' names."""
+    return (table.get("labels") or {}).get(metric) or METRIC_NAMES.get(metric, metric)
 
 
 def t_interval(values: Sequence[float], confidence: float = CONFIDENCE) -> list[float] | None:
@@ -81,7 +130,7 @@ def summarize(rows: Sequence[dict], keys: Sequence[str], metrics: Sequence[str])
         first = group[0]
         out.append({**{k: first[k] for k in keys}, "label": first["label"], "controller": first["controller"],
                     "n": len(done), "failed": len(group) - len(done), "seeds": [r["seed"] for r in done],
-                    "metrics": {m: describe([r[m] for r in done]) for m in metrics}})
+                    "metrics": {m: describe([r.get(m) for r in done]) for m in metrics}})
     return out
 
 
@@ -100,7 +149,7 @@ def paired_ratios(rows: Sequence[dict], keys: Sequence[str], metrics: Sequence[s
         for other in names[1:]:
             common = sorted(set(labels[base]) & set(labels[other]))
             for m in metrics:
-                pairs = [(s, labels[other][s][m], labels[base][s][m]) for s in common]
+                pairs = [(s, labels[other][s].get(m), labels[base][s].get(m)) for s in common]
                 per_seed = [[s, a / b] for s, a, b in pairs if _finite(a) and _finite(b) and b != 0]
                 ratios = [r for _, r in per_seed]
                 out.append({**dict(zip(keys, values, strict=True)), "numerator": other, "denominator": base,
@@ -120,12 +169,16 @@ METRIC_NAMES = {"rmse": "RMSE (N)", "settling_time": "ST (s)", "settling_time_sm
                 "force_mean_last_2s": "mean f, last 2 s (N)"}
 
 
-def _num(x: float | None, digits: int = 2) -> str:
-    return "-" if x is None or x != x else f"{x:.{digits}f}"
+def format_value(x: float | None, digits: int = 2) -> str:
+    """A table's number: ``-`` for None or NaN, else ``digits`` decimals; a small value (a task's error in m, a
+    residual) in ``digits + 1`` significant digits."""
+    if x is None or x != x:
+        return "-"
+    return f"{x:.{digits}f}" if x == 0 or abs(x) >= 10.0 ** -digits else f"{x:.{digits + 1}g}"
 
 
 def _interval(ci: list[float] | None, digits: int = 2) -> str:
-    return "-" if ci is None else f"[{_num(ci[0], digits)}, {_num(ci[1], digits)}]"
+    return "-" if ci is None else f"[{format_value(ci[0], digits)}, {format_value(ci[1], digits)}]"
 
 
 def _values(entry: dict, keys: Sequence[str]) -> list[str]:
@@ -139,9 +192,10 @@ def format_summary(table: dict) -> str:
     lines = ["### Over the seeds", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for g in table["summary"]:
         for m, d in g["metrics"].items():
-            lines.append("| " + " | ".join([*_values(g, keys), g["label"], METRIC_NAMES.get(m, m),
-                                            f"{d['n']} of {g['n']}", _num(d["mean"]), _interval(d["ci95"]),
-                                            _num(d["std"]), _num(d["min"]), _num(d["max"])]) + " |")
+            cells = [*_values(g, keys), g["label"], metric_label(table, m), f"{d['n']} of {g['n']}",
+                     format_value(d["mean"]), _interval(d["ci95"]), format_value(d["std"]), format_value(d["min"]),
+                     format_value(d["max"])]
+            lines.append("| " + " | ".join(cells) + " |")
     failed = [g for g in table["summary"] if g["failed"]]
     for g in failed:
         lines.append(f"\n{g['label']} {' '.join(_values(g, keys))}: {g['failed']} case(s) failed (see below)")
@@ -157,8 +211,8 @@ def format_paired(table: dict) -> str | None:
     lines = ["### Paired by seed", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for p in table["paired"]:
         lines.append("| " + " | ".join([*_values(p, keys), f"{p['numerator']} / {p['denominator']}",
-                                        METRIC_NAMES.get(p["metric"], p["metric"]), str(p["n"]), _num(p["median"]),
-                                        _interval(p["ci95"]), _num(p["min"]), _num(p["max"])]) + " |")
+                                        metric_label(table, p["metric"]), str(p["n"]), format_value(p["median"]),
+                                        _interval(p["ci95"]), format_value(p["min"]), format_value(p["max"])]) + " |")
     for p in table["paired"]:
         if p["metric"] == "overshoot" and p["per_seed"]:
             where = "".join(f", {k} = {p[k]}" for k in keys)

@@ -1,5 +1,7 @@
 """Box plots of a sweep (:func:`plot_sweep`): one PNG per metric, ``sweep_<metric>.png``, one box per group of
-cases (the overridden values and the run label) over the seeds that ran to their end, every case drawn as a dot.
+cases (the overridden values and the run label) over the seeds that ran to their end, every case drawn as a dot;
+the metrics are the sweep table's: the force's where the stack has a force task, and every stack's per-task,
+per-level and per-event numbers.
 
 Matplotlib through :class:`matplotlib.figure.Figure` (the Agg canvas): no pyplot state, no display.
 """
@@ -12,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from uvms_wbc.sim.sweep_stats import METRIC_NAMES
+from uvms_wbc.sim.sweep_stats import metric_label
 
 DPI = 120
 
@@ -23,7 +25,8 @@ def _group_label(entry: dict, keys: list[str]) -> str:
 
 
 def plot_sweep(table: dict, out_dir: str | Path) -> list[Path]:
-    """Write ``sweep_<metric>.png`` for every metric of the summary with a finite value; return the paths."""
+    """Write ``sweep_<metric>.png`` for every metric of the summary (one with no finite value in any case says
+    so on its figure); return the paths."""
     out = Path(out_dir)
     keys = table["keys"]
     groups = table["summary"]
@@ -35,18 +38,20 @@ def plot_sweep(table: dict, out_dir: str | Path) -> list[Path]:
             rows = [r for r in done if r["label"] == g["label"] and all(r[k] == g[k] for k in keys)]
             data.append([r[metric] for r in rows if r[metric] is not None and math.isfinite(r[metric])])
             labels.append(f"{_group_label(g, keys)}\n(n = {len(data[-1])})")
-        if not any(data):
-            continue
-        fig = Figure(figsize=(max(4.5, 1.3 * len(data) + 1.5), 4.0), dpi=DPI)
+        fig = Figure(figsize=(max(5.5, 1.3 * len(data) + 1.5), 4.0), dpi=DPI)
         ax = fig.add_subplot()
         ax.boxplot([d if d else [np.nan] for d in data], showmeans=True)
         ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=8)
         rng = np.random.default_rng(0)            # horizontal jitter of the dots only
         for i, d in enumerate(data, 1):
             ax.plot(i + rng.uniform(-0.12, 0.12, len(d)), d, ".", color="0.35", alpha=0.6, markersize=4)
-        ax.set_ylabel(METRIC_NAMES.get(metric, metric))
-        ax.set_title(f"{table['scenario']}: {METRIC_NAMES.get(metric, metric)} over the seeds\n"
-                     "(box: quartiles, whiskers: 1.5 IQR, triangle: mean, dots: cases)", fontsize=9)
+        if not any(data):            # drawn all the same: the figure says that no case has the value
+            ax.text(0.5, 0.5, "no case has a finite value\n(never happened in these runs)", ha="center",
+                    va="center", transform=ax.transAxes, fontsize=9, color="0.3")
+        name = metric_label(table, metric)
+        ax.set_ylabel(name if len(name) <= 40 else name.rsplit(": ", 1)[-1], fontsize=8)
+        ax.set_title(f"{table['scenario']}: {name}\nover the seeds "
+                     "(box: quartiles, whiskers: 1.5 IQR, triangle: mean, dots: cases)", fontsize=8)
         ax.grid(True, axis="y", alpha=0.3)
         fig.tight_layout()
         path = out / f"sweep_{metric}.png"
