@@ -44,10 +44,28 @@ def _plain(x: Any) -> Any:
 
 def scenario_hash(scenario: Scenario) -> str:
     """16 hex digits of the SHA-256 of every parameter of ``scenario`` as its file (and any file it extends)
-    resolves them: an edit to either that changes a value changes the hash, a comment does not."""
+    resolves them, and of its plugin files' bytes: an edit to either that changes a value, or to a plugin,
+    changes the hash; a comment in the scenario does not."""
     params = {f.name: _plain(getattr(scenario, f.name)) for f in dataclasses.fields(scenario)
               if f.name not in _NOT_PARAMETERS}
+    # keys added later enter only when used, so that the cases of a scenario without them keep their keys
+    if scenario.plugins:
+        params["plugin_files"] = [_file_digest(p) for p in scenario.plugins if p.endswith(".py")]
+    else:
+        del params["plugins"]
+    for task in params["tasks"]:
+        if task.get("tolerance") is None:
+            task.pop("tolerance", None)
     return hashlib.sha256(json.dumps(params, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _file_digest(path: str) -> str:
+    """The SHA-256 of a plugin file's bytes (an edit to the task's code changes the cases' keys); "" if it
+    cannot be read here (the case then fails on its worker, naming the file)."""
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return ""
 
 
 def case_key(scenario_digest: str, overrides: Mapping[str, Any], seed: int, label: str,

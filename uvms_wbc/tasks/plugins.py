@@ -17,6 +17,7 @@ from __future__ import annotations
 import hashlib
 import importlib
 import importlib.util
+import os
 import re
 import sys
 import traceback
@@ -42,9 +43,11 @@ def is_file_entry(entry: str) -> bool:
 
 
 def resolve_plugin(entry: object, base: Path | None = None, where: str = "plugins") -> str:
-    """One plugin entry as loaded: a ``.py`` file as its absolute path (relative ones against the folder
+    """One plugin entry (a string or a path) as loaded: a ``.py`` file as its absolute path (relative ones against the folder
     ``base``, default the working folder), a module name as it is. Anything else raises :class:`PluginError`
     naming ``where``."""
+    if isinstance(entry, os.PathLike):
+        entry = os.fspath(entry)
     if not isinstance(entry, str) or not entry.strip():
         raise PluginError(f"{where}: expected a .py file or a module name, got {entry!r}")
     text = entry.strip()
