@@ -63,7 +63,7 @@ target_link_libraries(_sim PRIVATE pinocchio::pinocchio_default Eigen3::Eigen)
 # without importing `pinocchio` first.
 set_target_properties(_sim PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib" BUILD_RPATH_USE_ORIGIN ON)
 install(TARGETS _sim LIBRARY DESTINATION uvms_wbc)
-# The robot models and the example scripts (with the example plugin scenario's TOML) ship inside the package (found as uvms_wbc/_models by
-# uvms_wbc.package_data and as uvms_wbc/_examples by `uvms-wbc examples`).
+# The robot models and the example scripts (and the example plugin's scenario file) ship inside the package
+# (found as uvms_wbc/_models by uvms_wbc.package_data and as uvms_wbc/_examples by `uvms-wbc examples`).
 install(DIRECTORY models/ DESTINATION uvms_wbc/_models)
 install(DIRECTORY examples/ DESTINATION uvms_wbc/_examples FILES_MATCHING PATTERN "*.py" PATTERN "*.toml")
