@@ -463,3 +463,21 @@ def test_the_bench_section_times_a_serial_sweep_no_faster_than_its_cases():
               "configs": {"1": one, "2": {**one, "workers": 2}}, "parallel_efficiency": 0.5}
     md = format_section(result)
     assert "## Sweep throughput" in md and "efficiency with 2 workers: **50 %**" in md
+
+
+@pytest.mark.slow
+def test_a_plugin_given_on_the_command_line_reaches_the_workers_of_a_running_cluster(tmp_path, scheduler):
+    """The `dask worker` processes never read the scenario: they load the plugin from the cases they get."""
+    address, _ = scheduler
+    example = ROOT / "examples" / "task_plugin"
+    scenario = tmp_path / "floor.toml"                   # the example without its `plugins` key
+    scenario.write_text((example / "half_space.toml").read_text().replace('plugins = ["half_space.py"]', ""))
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "uvms_wbc.cli", "sweep", str(scenario), "--plugin",
+                        str(example / "half_space.py"), "--scheduler", address, "--seeds", "1,2", "--controllers",
+                        "hwbc", "--duration", "1", "--quiet", "--out", str(out)],
+                       capture_output=True, text=True, timeout=TIMEOUT, env=ENV, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    rows = _cases(out)
+    assert sorted(r["seed"] for r in rows) == [1, 2] and all(r["status"] == "done" for r in rows)
+    assert all(r["levels.floor.max_residual"] < 1e-6 and r["tasks.reach.final_error"] > 0 for r in rows)
