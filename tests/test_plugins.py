@@ -30,6 +30,20 @@ BAD = ROOT / "tests" / "data" / "plugins"
 FLOOR = 5.4          # [m] the example's floor: z <= 5.4 (NED, z down)
 
 
+@pytest.fixture(autouse=True)
+def _registry_as_it_was():
+    """Each test's plugins leave the task registry (and the cache of loaded plugins) as they found it: the
+    other tests of the session see the shipped types only."""
+    from uvms_wbc.tasks import plugins
+
+    types, loaded = dict(TASK_TYPES), dict(plugins._LOADED)
+    yield
+    TASK_TYPES.clear()
+    TASK_TYPES.update(types)
+    plugins._LOADED.clear()
+    plugins._LOADED.update(loaded)
+
+
 def _kinematic_text(tmp_path: Path, plugin_line: str) -> Path:
     """A scenario file in ``tmp_path`` that uses the type ``half_space`` and lists ``plugin_line`` (or none)."""
     text = SCENARIO.read_text().replace('plugins = ["half_space.py"]', plugin_line)
