@@ -49,7 +49,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """Run the sweep the options describe, print its summary; 0 if every case ran to its end, 1 if some
     failed, 130 if interrupted."""
     from uvms_wbc.sim.cluster import parse_jobs
-    from uvms_wbc.sim.scenario import load_scenario, parse_assignment
+    from uvms_wbc.sim.scenario import parse_assignment
     from uvms_wbc.sim.sweep import format_sweep, run_sweep
 
     seeds = parse_seeds(args.seeds) if args.seeds is not None else None
@@ -58,7 +58,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise ParameterError("--jobs is for the local cluster; with --scheduler the cluster's workers run the cases")
     duration = args.duration
     grid = dict(parse_assignment(text) for text in args.set)
-    scenario = load_scenario(args.scenario)
+    scenario = cli_args.scenario_with_plugins(args.scenario, args.plugin)
     if duration is not None:                   # against this scenario's record rate, as run and compare do
         scenario.check_duration(duration, "--duration")
     controllers = [c.strip().lower() for c in args.controllers.split(",")] if args.controllers else None
@@ -71,15 +71,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"\nuvms-wbc sweep: interrupted; the finished cases are in {out / 'cases.jsonl'}: run the same "
               "command again to resume", file=sys.stderr)
         return INTERRUPTED
+    plots = []
     if table["rows"]:
         from uvms_wbc.viz.sweep_plots import plot_sweep
 
-        plot_sweep(table, out)
+        plots = plot_sweep(table, out)
     md = format_sweep(table)
     print(md[: md.index("### Every case")] if "### Every case" in md else md)
     c = table["counts"]
     print(f"{c['done']} done, {c['failed']} failed, {c['skipped']} skipped (already in cases.jsonl); "
-          f"sweep.md, sweep.json, sweep_<metric>.png and cases.jsonl in {out}")
+          f"sweep.md, sweep.json, {len(plots)} box plots (sweep_<metric>.png, one per metric) and cases.jsonl "
+          f"in {out}")
     return 0 if c["failed"] == 0 else 1
 
 
@@ -107,6 +109,7 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="worker processes of the local cluster (default: the number of cores)")
     p.add_argument("--out", type=cli_args.out_folder, default=None,
                    help="output folder (default: runs/sweep-<scenario>)")
+    cli_args.add_plugin_option(p)
     p.add_argument("--retry-failed", action="store_true", help="run the cases recorded as failed again")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)

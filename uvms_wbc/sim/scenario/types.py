@@ -67,7 +67,8 @@ class Initial:
 @dataclass(frozen=True)
 class TaskSpec:
     """One ``[[tasks]]`` table: the common keys and the type's own (``values``); or a task made in Python
-    (``instance``, :meth:`~uvms_wbc.sim.simulator.Simulation.from_tasks`), which the run uses as it is."""
+    (``instance``, :meth:`~uvms_wbc.sim.simulator.Simulation.from_tasks`), which the run uses as it is.
+    ``tolerance``: its settling band in its error's unit (``None``: its type's default)."""
 
     name: str
     type: str
@@ -76,6 +77,7 @@ class TaskSpec:
     weight: float
     values: dict[str, Any] = field(default_factory=dict)
     instance: Task | None = field(default=None, compare=False, repr=False)
+    tolerance: float | None = None
 
     @property
     def cls(self) -> type[Task]:
@@ -168,6 +170,7 @@ class Scenario:
     source: Path | None = None
     overrides: tuple[tuple[str, object], ...] = ()   # (dotted key, value) applied on top of the file's text
     obstacles: tuple[Obstacle, ...] = ()             # [[obstacles]], in the order given
+    plugins: tuple[str, ...] = ()        # task plugins: absolute .py paths and module names (loaded when built)
 
     # ------------------------------------------------------------------ views
     def task(self, name: str) -> TaskSpec:
@@ -198,6 +201,12 @@ class Scenario:
     def weights(self) -> dict[str, float]:
         """Each task's OWBC weight by task name."""
         return {t.name: t.weight for t in self.tasks}
+
+    @property
+    def tolerances(self) -> dict[str, float]:
+        """The settling bands the file gives (``tolerance``), by task name, in each task's error unit; a task
+        without one takes its type's default (:attr:`uvms_wbc.tasks.Task.settling_tolerance`)."""
+        return {t.name: t.tolerance for t in self.tasks if t.tolerance is not None}
 
     @property
     def gains(self) -> dict[str, float]:
