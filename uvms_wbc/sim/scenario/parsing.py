@@ -69,7 +69,7 @@ def _parse_task(sec: Section) -> TaskSpec:
         raise ParameterError(f"{sec.at('tolerance')}: a '{common['type']}' task has no error to settle (an "
                              "inequality task): a settling band is for equality tasks")
     return TaskSpec(common["name"], common["type"], common["gain"], common["max_rate"], common["weight"], values,
-                    common["tolerance"])
+                    tolerance=common["tolerance"])
 
 
 def _parse_condition(text: str, where: str, tasks: dict[str, TaskSpec], vision: bool) -> Condition:
