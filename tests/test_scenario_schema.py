@@ -44,7 +44,8 @@ def _error(capsys, argv):
 BAD = {
     "unknown task type": (('type = "frame_position"', 'type = "frame_pos"'),
                           r"mine.toml.tasks\[3\] \('reach'\).type: unknown task type 'frame_pos' .*known types: "
-                          r"collision_avoidance, ee_orientation, field_of_view, frame_orientation, frame_position, joint_limits"),
+                          r"collision_avoidance, ee_orientation, field_of_view, frame_orientation, frame_position, "
+                          r"joint_limits"),
     "event after the end": (("at = 5.0", "at = 9.0"),
                             r"mine.toml.stack.events\[2\].at: 9 s is after the run's end \(8 s\)"),
     "swap of a task not in the stack": (('tasks = ["reach", "posture"]', 'tasks = ["reach", "gripper"]'),

@@ -43,9 +43,9 @@ def is_file_entry(entry: str) -> bool:
 
 
 def resolve_plugin(entry: object, base: Path | None = None, where: str = "plugins") -> str:
-    """One plugin entry (a string or a path) as loaded: a ``.py`` file as its absolute path (relative ones against the folder
-    ``base``, default the working folder), a module name as it is. Anything else raises :class:`PluginError`
-    naming ``where``."""
+    """One plugin entry (a string or a path) as loaded: a ``.py`` file as its absolute path (relative ones
+    against the folder ``base``, default the working folder), a module name as it is. Anything else raises
+    :class:`PluginError` naming ``where``."""
     if isinstance(entry, os.PathLike):
         entry = os.fspath(entry)
     if not isinstance(entry, str) or not entry.strip():
