@@ -124,8 +124,22 @@ def test_an_output_that_fails_after_a_complete_run_leaves_the_others(monkeypatch
     monkeypatch.setattr("uvms_wbc.viz.outputs.plot_run", lambda run_dir: (_ for _ in ()).throw(OSError("disk")))
     monkeypatch.setattr("uvms_wbc.viz.outputs.write_replay_html", lambda run_dir: written.append(run_dir))
     said: list[str] = []
-    run_outputs(plots=True, replay=True, say=said.append)(tmp_path)
+    run_outputs(plots=True, replay=True, say=said.append, parallel=False)(tmp_path)   # the patches: this process
     assert written == [tmp_path] and len(said) == 1 and "OSError: disk" in said[0]
+
+
+def test_the_figure_worker_reports_its_failure_like_this_process(tmp_path):
+    """Figures drawn in the worker process (parallel to the replay): a figure step that fails there is one
+    warning line too, and so is the replay that fails here; the report line says what was written."""
+    said: list[str] = []
+    lines: list[str] = []
+    (tmp_path / "metrics.json").write_text("{}")                  # a folder without a run file
+    run_outputs(plots=True, replay=True, say=said.append, report=lines.append, parallel=True)(tmp_path)
+    assert len(said) == 2, said
+    figures = next(s for s in said if "the figures not written" in s)       # the replay, written here, fails first
+    assert "(RunFileError" in figures and "no run.h5 in the run folder" in figures
+    assert "replay.html not written (RunFileError" in next(s for s in said if s is not figures)
+    assert lines and lines[0].startswith("outputs: 0 figures in ")
 
 
 def test_the_metrics_of_a_run_shorter_than_the_trailing_mean():

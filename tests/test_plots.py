@@ -181,3 +181,32 @@ def test_bad_run_folders_raise_named_errors(tmp_path):
     (tmp_path / "junk" / "run.h5").write_bytes(b"\x00" * 512)
     with pytest.raises(RunFileError, match="unreadable run file"):
         plot_comparison({"a": tmp_path / "junk"}, tmp_path / "x.png")
+
+
+def test_the_figures_draw_the_runs_own_samples_decimated(tmp_path, robot, monkeypatch):
+    """A run of 6000 rows: each line of commands.png holds only samples of the run (its times and values at
+    those times), at most two per pixel column, with each column's minimum and maximum of the run's channel;
+    ``full=True`` draws every row."""
+    run_dir = make_synthetic_run(tmp_path / "long", duration=30.0, dt=0.005, robot=robot)
+    run = load_replay_run(run_dir)
+    figures: dict[str, Figure] = {}
+    monkeypatch.setattr(plot_style, "save", lambda fig, path: figures.setdefault(path.name, fig) and path)
+    plot_run(run_dir, out_dir=tmp_path / "figs")
+    zeta = run["zeta_ref"]
+    assert len(run.t) > 4 * COLUMNS
+    lines = {ln.get_label(): ln for ln in figures["commands.png"].axes[0].get_lines()}
+    edges = np.linspace(run.t[0], run.t[-1], COLUMNS + 1)
+    column = np.clip(np.searchsorted(edges, run.t, side="right") - 1, 0, COLUMNS - 1)
+    for i, name in enumerate(("u", "v", "w")):
+        x, y = lines[name].get_xdata(), lines[name].get_ydata()
+        rows = np.searchsorted(run.t, x)
+        assert np.array_equal(run.t[rows], x) and np.array_equal(zeta[rows, i], y)      # the run's own samples
+        assert len(x) <= 2 * COLUMNS + 2
+        col = column[rows]
+        for c in np.unique(column):
+            assert y[col == c].min() == zeta[column == c, i].min()
+            assert y[col == c].max() == zeta[column == c, i].max()
+    figures.clear()
+    plot_run(run_dir, out_dir=tmp_path / "full", full=True)
+    u = next(ln for ln in figures["commands.png"].axes[0].get_lines() if ln.get_label() == "u")
+    assert np.array_equal(u.get_xdata(), run.t) and np.array_equal(u.get_ydata(), zeta[:, 0])

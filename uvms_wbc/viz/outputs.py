@@ -1,14 +1,75 @@
 """What the command line writes next to a run file: the figures and the offline replay (callbacks for
-:func:`uvms_wbc.sim.experiments.run_one` and :func:`~uvms_wbc.sim.experiments.compare`)."""
+:func:`uvms_wbc.sim.experiments.run_one` and :func:`~uvms_wbc.sim.experiments.compare`).
+
+With both wanted and two cores or more, the figures are drawn in a worker process while this process writes
+``replay.html`` (matplotlib is not thread-safe across figures, so a process, not a thread). The worker is
+started when :func:`run_outputs` is called, before the run, and imports matplotlib and sets it up then, while
+the run is simulated; it is kept for the next run of the process (a comparison's) and ends with the process.
+It is spawned (a fresh interpreter, given this process's ``sys.path``: the same ``uvms_wbc``), not forked
+from a process that may hold threads.
+"""
 
 from __future__ import annotations
 
+import atexit
+import os
 import sys
+import time
+import warnings
 from collections.abc import Callable
+from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 
 from uvms_wbc.viz.plots import plot_comparisons, plot_run
 from uvms_wbc.viz.replay import write_replay_html
+
+_POOL: ProcessPoolExecutor | None = None
+
+
+def cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
+
+
+def _warm_up() -> None:
+    """The worker's start: matplotlib imported and set up once (backend, style, font cache)."""
+    from uvms_wbc.viz.plot_style import warm_up
+
+    warm_up()
+
+
+def _figures_in_worker(run_dir: Path) -> tuple[list[Path], list[str], str | None]:
+    """``plot_run(run_dir)`` in the worker: the paths, the warnings' messages and the error (or None)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            paths = plot_run(run_dir)
+        except Exception as exc:          # reported by the parent, as a failure in the parent would be
+            return [], [str(w.message) for w in caught], f"{type(exc).__name__}: {exc}"
+    return paths, [str(w.message) for w in caught], None
+
+
+def _pool() -> ProcessPoolExecutor | None:
+    """The figure worker (started on the first call), or None where it cannot start."""
+    global _POOL
+    if _POOL is None:
+        import multiprocessing
+
+        try:
+            _POOL = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"), initializer=_warm_up)
+            _POOL.submit(int)           # start it now: it warms up while the caller simulates
+        except (OSError, RuntimeError):
+            _POOL = None
+            return None
+        atexit.register(_POOL.shutdown, wait=False, cancel_futures=True)
+    return _POOL
+
+
+def _size(nbytes: int) -> str:
+    return f"{nbytes / 1e6:.1f} MB" if nbytes >= 1e5 else f"{nbytes / 1e3:.0f} kB"
 
 
 def warn(message: str) -> None:
@@ -16,22 +77,61 @@ def warn(message: str) -> None:
     print(f"uvms-wbc: warning: {message}", file=sys.stderr)
 
 
-def run_outputs(plots: bool = True, replay: bool = True,
-                say: Callable[[str], None] = warn) -> Callable[[Path], None] | None:
-    """``f(run_dir)`` writing the PNG figures and/or ``replay.html`` (``None`` if neither is wanted).
+def run_outputs(plots: bool = True, replay: bool = True, say: Callable[[str], None] = warn,
+                report: Callable[[str], None] | None = print, parallel: bool | None = None
+                ) -> Callable[[Path], None] | None:
+    """``f(run_dir)`` writing the PNG figures and/or ``replay.html`` (``None`` if neither is wanted), and
+    reporting one line through ``report`` (what was written, the replay's size, the time it took).
 
-    The run file is the result: an output that fails is reported through ``say`` (one line naming the output
-    and the error) and the others are still written; nothing is raised."""
+    ``parallel`` (default: with both outputs and two cores or more) draws the figures in a worker process while
+    the replay is written (the module doc). The run file is the result: an output that fails is reported
+    through ``say`` (one line naming the output and the error) and the others are still written; nothing is
+    raised."""
     if not plots and not replay:
         return None
-    steps = ([("the figures", plot_run)] if plots else []) + ([("replay.html", write_replay_html)] if replay else [])
+    if parallel is None:
+        parallel = plots and replay and cores() >= 2
+    pool = _pool() if parallel else None
 
     def write(run_dir: Path) -> None:
-        for what, step in steps:
+        start = time.perf_counter()
+        figures: list[Path] = []
+        pending: Future | None = None
+        if plots and pool is not None:
             try:
-                step(run_dir)
+                pending = pool.submit(_figures_in_worker, Path(run_dir))
+            except RuntimeError:            # the worker is gone (shut down or broken): draw them here
+                pending = None
+        if plots and pending is None:
+            try:
+                figures = plot_run(run_dir)
             except Exception as exc:          # any failure of an output: the run and its other outputs stand
-                say(f"{run_dir}: {what} not written ({type(exc).__name__}: {exc})")
+                say(f"{run_dir}: the figures not written ({type(exc).__name__}: {exc})")
+        page = None
+        if replay:
+            try:
+                page = write_replay_html(run_dir)
+            except Exception as exc:
+                say(f"{run_dir}: replay.html not written ({type(exc).__name__}: {exc})")
+        if pending is not None:
+            try:
+                figures, messages, error = pending.result()
+            except Exception as exc:          # the worker died: draw them here
+                figures, messages, error = [], [], None
+                try:
+                    figures = plot_run(run_dir)
+                except Exception as inner:
+                    error = f"{type(inner).__name__}: {inner} (after the figure worker failed: {exc})"
+            for message in messages:
+                warnings.warn(message, RuntimeWarning, stacklevel=2)
+            if error is not None:
+                say(f"{run_dir}: the figures not written ({error})")
+        if report is not None:
+            parts = [f"{len(figures)} figures"] if plots else []
+            if isinstance(page, Path) and page.is_file():
+                parts.append(f"replay.html {_size(page.stat().st_size)}")
+            if parts:
+                report(f"outputs: {', '.join(parts)} in {time.perf_counter() - start:.2f} s")
 
     return write
 

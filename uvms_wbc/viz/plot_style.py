@@ -11,6 +11,7 @@ where it breaks the line.
 
 from __future__ import annotations
 
+import contextvars
 import functools
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -31,6 +32,8 @@ DPI = 120
 WIDTH = 8.0
 #: the pixel columns of a figure: the most points a line of it needs per extremum (:func:`decimate`)
 COLUMNS = int(WIDTH * DPI)
+#: zlib level of the PNGs: 1 writes them in a third of the time of the default 6, about 1.3 times larger
+PNG_COMPRESSION = 1
 #: legible at 100 %: 9 pt text, 8 pt ticks and legends at 120 dpi
 STYLE = {"font.size": 9.0, "axes.titlesize": 9.0, "axes.labelsize": 9.0, "legend.fontsize": 8.0,
          "xtick.labelsize": 8.0, "ytick.labelsize": 8.0, "figure.titlesize": 10.0, "lines.linewidth": 1.2,
@@ -67,6 +70,32 @@ def _matplotlib() -> tuple[Any, Any, Any]:
 
 
 F = TypeVar("F", bound=Callable[..., Any])
+_FULL = contextvars.ContextVar("full_resolution", default=False)
+
+
+@contextmanager
+def full_resolution() -> Iterator[None]:
+    """Lines drawn from every sample (no :func:`decimate`) while in effect (``uvms-wbc plot --full``)."""
+    token = _FULL.set(True)
+    try:
+        yield
+    finally:
+        _FULL.reset(token)
+
+
+def warm_up() -> None:
+    """Import matplotlib and fill its caches once per process (the fonts, the mathtext of log tick labels, the
+    Agg canvas): a small figure with a log axis and a legend, drawn and dropped."""
+    _, Figure, FigureCanvasAgg = _matplotlib()
+    with _styled():
+        fig = Figure(figsize=(2.0, 1.5), dpi=DPI)
+        FigureCanvasAgg(fig)
+        ax = fig.subplots()
+        ax.plot([0.0, 1.0], [1e-3, 1.0], label="x [m]")
+        ax.set_yscale("log")
+        ax.legend()
+        fig.suptitle("warm-up — x")
+        fig.canvas.draw()
 
 
 def styled(draw: F) -> F:
@@ -89,17 +118,22 @@ def _styled() -> Iterator[None]:
 def figure(rows: int, height: float = 2.3) -> tuple[Figure, list[Axes]]:
     """A figure :data:`WIDTH` inches wide on the Agg canvas with ``rows`` panels sharing the time axis."""
     _, Figure, FigureCanvasAgg = _matplotlib()
-    fig = Figure(figsize=(WIDTH, 1.0 + height * rows), layout="constrained")
+    fig = Figure(figsize=(WIDTH, 1.0 + height * rows))          # margins set by plot_layout.fit on saving
     FigureCanvasAgg(fig)
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     return fig, list(axes)
 
 
 def save(fig: Figure, path: Path) -> Path:
-    """Write ``fig`` as a PNG at :data:`DPI` (its folder made if needed)."""
+    """Write ``fig`` as a PNG at :data:`DPI` (its folder made if needed), its margins fitted to its texts
+    (:func:`uvms_wbc.viz.plot_layout.fit`); zlib level :data:`PNG_COMPRESSION`."""
+    from uvms_wbc.viz.plot_layout import fit
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI)
+    fig.set_dpi(DPI)
+    fit(fig)
+    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESSION})
     return path
 
 
@@ -127,8 +161,9 @@ def decimate(x: np.ndarray, y: np.ndarray, columns: int = COLUMNS) -> tuple[np.n
 
 
 def line(ax: Axes, x: np.ndarray, y: np.ndarray, **style: Any) -> Any:
-    """``ax.plot`` of the decimated series (:func:`decimate`); returns the line."""
-    xd, yd = decimate(x, y)
+    """``ax.plot`` of the decimated series (:func:`decimate`; every sample under :func:`full_resolution`);
+    returns the line."""
+    xd, yd = (np.asarray(x, float), np.asarray(y, float)) if _FULL.get() else decimate(x, y)
     return ax.plot(xd, yd, **style)[0]
 
 

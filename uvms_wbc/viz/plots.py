@@ -23,7 +23,7 @@ from uvms_wbc.viz.paper_plots import (
     insertion_times,
     plot_comparison,
 )
-from uvms_wbc.viz.plot_style import PlotError
+from uvms_wbc.viz.plot_style import PlotError, full_resolution
 from uvms_wbc.viz.run_data import ReplayRun, load_replay_run
 from uvms_wbc.viz.stack_plots import plot_task_error_comparison
 
@@ -41,11 +41,14 @@ TASK_COMPARISON = "task_errors_comparison.png"
 FORCE_COMPARISON = "force_comparison.png"
 
 
-def plot_run(run_dir: str | Path, out_dir: str | Path | None = None) -> list[Path]:
+def plot_run(run_dir: str | Path, out_dir: str | Path | None = None, full: bool = False) -> list[Path]:
     """Write the figures of one run into ``out_dir`` (default: the run folder) and return their paths: the
     stack's figures, and the paper's where its vision/force set-up ran (the module doc). A figure whose
     channels the run lacks is skipped with a warning naming the channel; a missing, partial or corrupt run
-    raises :class:`~uvms_wbc.sim.recorder.RunFileError`."""
+    raises :class:`~uvms_wbc.sim.recorder.RunFileError`. ``full``: every sample drawn (no decimation)."""
+    if full:
+        with full_resolution():
+            return plot_run(run_dir, out_dir)
     run = load_replay_run(run_dir)
     out = Path(out_dir) if out_dir is not None else run.path.parent
     out.mkdir(parents=True, exist_ok=True)

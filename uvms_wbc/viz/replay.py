@@ -14,9 +14,14 @@ What is drawn (node names under ``/meshcat/replay``):
 - ``labels``: the active stack and the level in transition as text sprites (the only text the live viewer
   shows); the static file adds an HTML panel in step with the animation clock (:mod:`uvms_wbc.viz.overlay`).
 
-Playback uses ``meshcat.animation.Animation``: one frame every ``1 / fps`` s of sim time, so the time slider
-reads sim time from the first row. Every animated node has its pose set inside ``Animation.at_frame``
-(``MeshcatVisualizer.display`` inside a frame records nothing).
+Playback is one meshcat animation (:class:`~uvms_wbc.viz.scene_capture.Tracks`): one frame every ``1 / fps`` s
+of sim time, so the time slider reads sim time from the first row; positions are kept to 0.1 mm and quaternions
+and scales to 1e-5 (:mod:`uvms_wbc.viz.scene_capture`). Every animated node has its pose set inside
+``Tracks.at_frame`` (``MeshcatVisualizer.display`` inside a frame records nothing).
+
+The offline file is written without a meshcat server: the scene's commands are captured in this process
+(:class:`~uvms_wbc.viz.scene_capture.CaptureWindow`) and the page is built from them as meshcat's server
+builds its static page; only the live replay (:func:`serve_replay`) starts a server.
 
 Viewer frame V: meshcat is z-up, the run's frame I is NED (z down) unless its ``world_frame`` attribute is
 ``"ENU"``. The root node maps I into V with ``p_V = R_V_I (p_I - c_I)``, ``R_V_I = diag(1, -1, -1)`` for NED,
@@ -30,9 +35,9 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import meshcat
-import meshcat.animation
 import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
@@ -42,6 +47,7 @@ from uvms_wbc.viz import scene_geometry as geo
 from uvms_wbc.viz.meshcat_server import start_visualizer
 from uvms_wbc.viz.overlay import inject_overlay, overlay_payload
 from uvms_wbc.viz.run_data import ReplayRun, RobotModels, frame_rows, load_replay_run
+from uvms_wbc.viz.scene_capture import AnimationCommand, CaptureWindow, Tracks
 from uvms_wbc.viz.stack_state import StackState, stack_state
 
 DEFAULT_FPS = 30.0
@@ -126,9 +132,11 @@ def _tool_positions(run: ReplayRun, robot: RobotModels, q: np.ndarray) -> np.nda
 
 
 def build_replay(run: str | Path | ReplayRun, vis: meshcat.Visualizer, fps: float = DEFAULT_FPS,
-                 force_scale: float = FORCE_SCALE, play: bool = True) -> Replay:
+                 force_scale: float = FORCE_SCALE, play: bool = True, exact: bool = False) -> Replay:
     """Draw ``run`` (a run folder, its ``run.h5`` or a loaded :class:`ReplayRun`) into ``vis`` and load its
-    animation. Raises :class:`RunFileError` for a missing, partial or corrupt run (see
+    animation (``exact``: values unrounded, see :mod:`uvms_wbc.viz.scene_capture`).
+
+    Raises :class:`RunFileError` for a missing, partial or corrupt run (see
     :func:`~uvms_wbc.viz.run_data.load_replay_run`)."""
     if not 0 < fps <= MAX_FPS:
         raise ParameterError(f"fps must be in (0, {MAX_FPS:g}], got {fps}")
@@ -212,7 +220,7 @@ def build_replay(run: str | Path | ReplayRun, vis: meshcat.Visualizer, fps: floa
 
     labels = _draw_labels(root["labels"], run, state, centre, up_I, span)
 
-    anim = meshcat.animation.Animation(default_framerate=fps)
+    anim = Tracks(fps, exact=exact)
     model, data = robot.model, robot.model.createData()
     vmodel, vdata = robot.visual_model, robot.visual_model.createData()
     names = [visualizer.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in vmodel.geometryObjects]
@@ -240,7 +248,7 @@ def build_replay(run: str | Path | ReplayRun, vis: meshcat.Visualizer, fps: floa
             if tool_ref is not None and np.all(np.isfinite(tool_ref[r])):
                 frame[f"{ROOT}/tool_ref"].set_transform(geo.homogeneous(p=tool_ref[r]))
             labels.animate(frame, r)
-    vis.set_animation(anim, play=play, repetitions=1)
+    vis.window.send(AnimationCommand(anim, play=play, repetitions=1))
     payload = overlay_payload(run, state, rows, fps)
     return Replay(run, rows, fps, vis, visualizer, state, payload, R_V_I, centre)
 
@@ -263,7 +271,7 @@ class _Switch:
     def __init__(self) -> None:
         self._last: dict[str, bool] = {}
 
-    def set(self, frame: meshcat.animation.AnimationFrameVisualizer, path: str, value: bool) -> None:
+    def set(self, frame: Any, path: str, value: bool) -> None:
         if self._last.get(path) is not value:
             self._last[path] = value
             frame[path].set_property("visible", "boolean", value)
@@ -278,7 +286,7 @@ class _Labels:
         self.state, self.order_nodes, self.transition_nodes, self.bar = state, order_nodes, transition_nodes, bar
         self.switch = _Switch()
 
-    def animate(self, frame: meshcat.animation.AnimationFrameVisualizer, row: int) -> None:
+    def animate(self, frame: Any, row: int) -> None:
         if self.state is None:
             return
         base = f"{ROOT}/labels"
@@ -348,28 +356,28 @@ def _stop_visualizer(vis: meshcat.Visualizer) -> None:
         vis.window.zmq_socket.close(linger=0)
 
 
-def replay_html(run: str | Path | ReplayRun, fps: float = DEFAULT_FPS, force_scale: float = FORCE_SCALE) -> str:
-    """The replay of ``run`` as one self-contained HTML page (meshcat's ``static_html`` plus the overlay)."""
+def replay_html(run: str | Path | ReplayRun, fps: float = DEFAULT_FPS, force_scale: float = FORCE_SCALE,
+                exact: bool = False) -> str:
+    """The replay of ``run`` as one self-contained HTML page (meshcat's viewer and the scene's commands, captured
+    without a server, plus the overlay); ``exact``: the animation's values unrounded."""
     run = run if isinstance(run, ReplayRun) else load_replay_run(run)
-    vis = _start_visualizer()
-    try:
-        replay = build_replay(run, vis, fps=fps, force_scale=force_scale)
-        page = vis.static_html()
-    finally:
-        _stop_visualizer(vis)
-    return inject_overlay(page, replay.payload)
+    vis = meshcat.Visualizer(window=CaptureWindow())
+    replay = build_replay(run, vis, fps=fps, force_scale=force_scale, exact=exact)
+    return inject_overlay(vis.window.static_html(), replay.payload)
 
 
-def write_replay_html(run_dir: str | Path, html_path: str | Path | None = None, fps: float = DEFAULT_FPS) -> Path:
+def write_replay_html(run_dir: str | Path, html_path: str | Path | None = None, fps: float = DEFAULT_FPS,
+                      exact: bool = False) -> Path:
     """Write the replay of the run in ``run_dir`` to ``html_path`` (default ``RUN_DIR/replay.html``): one
-    file that plays offline in a browser, with no server (the viewer's JavaScript is inlined).
+    file that plays offline in a browser, with no server (the viewer's JavaScript is inlined). ``exact``: the
+    animation's values unrounded (float64; with ``fps = MAX_FPS``, the full-resolution replay).
 
     Open ``replay.html#t=4.5`` to start paused at 4.5 s of sim time. A run that stopped early replays up to its
     last row and says so in the overlay. Raises :class:`RunFileError` for a missing, partial or corrupt run.
     """
     run = load_replay_run(run_dir)
     out = Path(html_path) if html_path is not None else run.path.parent / "replay.html"
-    page = replay_html(run, fps=fps)
+    page = replay_html(run, fps=fps, exact=exact)
     out.parent.mkdir(parents=True, exist_ok=True)
     partial = out.with_name(f".{out.name}.partial")
     try:                                     # written whole or not at all (a full disk leaves no torn file)

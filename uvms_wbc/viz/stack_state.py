@@ -91,13 +91,14 @@ def stack_state(run: ReplayRun) -> StackState | None:
     orders: list[tuple[int, ...]] = []
     order = np.empty(k, dtype=int)
     index: dict[tuple[int, ...], int] = {}
-    for r in range(k):
-        active = np.flatnonzero(pos[r] >= 0)
-        key = tuple(int(j) for j in active[np.argsort(pos[r, active], kind="stable")])
+    changes = np.flatnonzero(np.concatenate([[True], (pos[1:] != pos[:-1]).any(axis=1)])) if k else []
+    for a, b in zip(changes, [*changes[1:], k], strict=True):       # rows a..b-1 share one level_position
+        active = np.flatnonzero(pos[a] >= 0)
+        key = tuple(int(j) for j in active[np.argsort(pos[a, active], kind="stable")])
         if key not in index:
             index[key] = len(orders)
             orders.append(key)
-        order[r] = index[key]
+        order[a:b] = index[key]
 
     transitions: list[tuple[int, ...]] = [()]
     in_transition = np.zeros(k, dtype=int)
