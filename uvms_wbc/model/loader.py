@@ -8,10 +8,16 @@ parameter file; a ``[vehicle]`` section replaces the estimate for the root body 
 link fixed to it, which Pinocchio merges into one body). Thrusters are listed in the parameter
 file or read from URDF frames. Any URDF of a vehicle with a serial arm loads this way; without a parameter
 file the defaults of :class:`~uvms_wbc.model.parameters.UVMSParameters` apply.
+
+The parsed URDF (its Pinocchio model and geometry models) is cached per process, keyed by the text's SHA-256
+(so by the file's content, whatever its path or modification time) and the mesh folders:
+:func:`parsed_model` and :func:`parsed_geometry` return copies, so a caller that changes its model (the
+vehicle's inertia, gravity) never changes the cached one.
 """
 
 from __future__ import annotations
 
+import hashlib
 import importlib.metadata
 from dataclasses import replace
 from pathlib import Path
@@ -78,6 +84,45 @@ def resolve_package_path(text: str) -> Path | None:
                          "package://example-robot-data/...)")
 
 
+_MODELS: dict[str, pin.Model] = {}
+_GEOMETRIES: dict[tuple[str, tuple[str, ...], str], pin.GeometryModel] = {}
+CACHE_SIZE = 16
+"""Parsed URDFs kept per process (the oldest is dropped beyond this)."""
+
+
+def _key(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _keep(cache: dict, key: object, value: object) -> None:
+    if len(cache) >= CACHE_SIZE:
+        cache.pop(next(iter(cache)))
+    cache[key] = value
+
+
+def parsed_model(text: str) -> pin.Model:
+    """A copy of the free-flyer Pinocchio model of the URDF ``text`` (parsed once per process). Raises
+    Pinocchio's RuntimeError / ValueError for a text it cannot parse (nothing is cached then)."""
+    key = _key(text)
+    model = _MODELS.get(key)
+    if model is None:
+        model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
+        _keep(_MODELS, key, model)
+    return pin.Model(model)
+
+
+def parsed_geometry(text: str, kind: pin.GeometryType, package_dirs: list[str]) -> pin.GeometryModel:
+    """A copy of the ``kind`` (COLLISION or VISUAL) geometry of the URDF ``text`` on its model, meshes found
+    in ``package_dirs`` (built once per process and mesh folders)."""
+    key = (_key(text), tuple(str(d) for d in package_dirs), str(kind))
+    geometry = _GEOMETRIES.get(key)
+    if geometry is None:
+        model = parsed_model(text)
+        geometry = pin.buildGeomFromUrdfString(model, text, kind, package_dirs=list(package_dirs))
+        _keep(_GEOMETRIES, key, geometry)
+    return geometry.copy()
+
+
 def load_uvms(urdf: str | Path | None = None, params: str | Path | UVMSParameters | None = None, *,
               package_dirs: list[str | Path] | None = None) -> UVMS:
     """Load a UVMS. With no arguments: the paper's vehicle and arm (``models/uvms.urdf`` and ``uvms.toml``).
@@ -100,7 +145,7 @@ def load_uvms(urdf: str | Path | None = None, params: str | Path | UVMSParameter
     text = urdf.read_text()
     check_joint_limits(text, urdf)
     try:
-        model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
+        model = parsed_model(text)
     except (RuntimeError, ValueError) as exc:
         raise ModelFileError(f"{urdf}: not a valid URDF: {exc}") from exc
     if model.nv <= 6:
@@ -113,8 +158,8 @@ def load_uvms(urdf: str | Path | None = None, params: str | Path | UVMSParameter
 
     dirs = mesh_package_dirs(package_dirs)
     try:
-        collision = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.COLLISION, package_dirs=dirs)
-        visual = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.VISUAL, package_dirs=dirs)
+        collision = parsed_geometry(text, pin.GeometryType.COLLISION, dirs)
+        visual = parsed_geometry(text, pin.GeometryType.VISUAL, dirs)
     except (RuntimeError, ValueError, OSError) as exc:
         raise ModelFileError(f"{urdf}: geometry could not be loaded: {exc}") from exc
     elements = build_elements(model, collision, params)

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from uvms_wbc.model.loader import mesh_package_dirs
+from uvms_wbc.model.loader import mesh_package_dirs, parsed_geometry, parsed_model
 from uvms_wbc.sim.recorder import Run, RunFileError, load_run
 
 #: Channels without which nothing can be replayed.
@@ -128,7 +128,7 @@ class ReplayRun:
         urdf = self.attrs.get("urdf")
         if isinstance(urdf, str) and urdf.strip():
             try:
-                model = pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
+                model = parsed_model(urdf)          # cached per process: the run's own URDF parsed once
             except (RuntimeError, ValueError) as exc:
                 raise RunFileError(f"{self.path}: attribute 'urdf' is not a usable URDF: {exc}") from exc
             visual = self._visual_geometry(model, urdf)
@@ -153,7 +153,7 @@ class ReplayRun:
         dirs = mesh_package_dirs()
         for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION):
             try:
-                geometry = pin.buildGeomFromUrdfString(model, urdf, kind, package_dirs=dirs)
+                geometry = parsed_geometry(urdf, kind, dirs)
             except (RuntimeError, ValueError, OSError) as exc:
                 problem = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
                 continue
