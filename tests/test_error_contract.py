@@ -139,7 +139,7 @@ def test_the_figure_worker_reports_its_failure_like_this_process(tmp_path):
     figures = next(s for s in said if "the figures not written" in s)       # the replay, written here, fails first
     assert "(RunFileError" in figures and "no run.h5 in the run folder" in figures
     assert "replay.html not written (RunFileError" in next(s for s in said if s is not figures)
-    assert lines and lines[0].startswith("outputs: 0 figures in ")
+    assert lines and lines[0].startswith("outputs: 0 figures (") and " in " in lines[0]
 
 
 def test_the_metrics_of_a_run_shorter_than_the_trailing_mean():

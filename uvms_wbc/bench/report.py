@@ -43,6 +43,7 @@ class BenchOptions:
     closed_loop: bool = True
     memory: bool = True
     sweep: bool = True                   # the sweep's throughput (with the closed loop only)
+    user_runs: bool = True               # whole commands with outputs, start-up (with the closed loop only)
     plots: bool = True
     budget_s: float | None = None
 
@@ -140,6 +141,13 @@ def run_report(options: BenchOptions, out_dir: str | Path | None = None, log: An
         say("sweep throughput: a local dask cluster of 1, then 2 workers ...")
         report["sweep"] = run_sweep_throughput(options.quick)
         report["parts_s"]["sweep"] = time.perf_counter() - t0
+    if options.closed_loop and options.user_runs:
+        from uvms_wbc.bench.user_runs import run_user_runs
+
+        t0 = time.perf_counter()
+        say("a user's commands: two moving-contact runs with outputs, the default run, start-up ...")
+        report["user_runs"] = run_user_runs(options.quick)
+        report["parts_s"]["user_runs"] = time.perf_counter() - t0
     if options.plots and out_dir is not None:
         from uvms_wbc.bench.plots import plot_scaling
 
@@ -247,6 +255,14 @@ def evaluate_goals(report: dict[str, Any]) -> list[dict[str, Any]]:
                                f"{rtf:.1f}x instead of 20x ({20.0 / rtf:.2f}x short)",
                                f"moving-contact, {run.get('controller')}, {run.get('duration', 0):.0f} s simulated "
                                f"in {run.get('wall_time', 0):.1f} s{note}", why))
+    if report.get("user_runs"):
+        from uvms_wbc.bench.user_runs import goals as user_goals
+
+        for g in user_goals(report["user_runs"]):
+            goals.append(_goal(g["goal"], g["target"], g["measured"], g["met"],
+                               f"{g['measured']:.1f}x instead of {g['target']}", g["detail"],
+                               "see the section 'A user's commands': the fixed cost per run (start-up, set-up, "
+                               "outputs' constant part) and the outputs' share of each run"))
     fit = lv.get("fits", {}).get("hwbc")
     if fit:
         b = fit["exponent"]

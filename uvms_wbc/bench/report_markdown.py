@@ -278,9 +278,19 @@ def section_peers(report: dict[str, Any]) -> list[str]:
     return L
 
 
+def section_user_runs(report: dict[str, Any]) -> list[str]:
+    """``## A user's commands`` (:func:`uvms_wbc.bench.user_runs.format_section`), as one entry."""
+    if not report.get("user_runs"):
+        return []
+    from uvms_wbc.bench.user_runs import format_section
+
+    return [format_section(report["user_runs"])]
+
+
 def format_markdown(report: dict[str, Any]) -> str:
     """The report as Markdown: goals, head to head, scaling, closed loop, memory, sweep, peers."""
     sections = [section_header(report), section_goals(report), section_paper_stack(report),
                 section_weighted_ik(report), section_scaling(report, "levels"), section_scaling(report, "variables"),
-                section_closed_loop(report), section_memory(report), section_sweep(report), section_peers(report)]
+                section_closed_loop(report), section_memory(report), section_sweep(report), section_user_runs(report),
+                section_peers(report)]
     return "\n".join(line for lines in sections for line in lines) + "\n"

@@ -41,15 +41,17 @@ def _warm_up() -> None:
     warm_up()
 
 
-def _figures_in_worker(run_dir: Path) -> tuple[list[Path], list[str], str | None]:
-    """``plot_run(run_dir)`` in the worker: the paths, the warnings' messages and the error (or None)."""
+def _figures_in_worker(run_dir: Path) -> tuple[list[Path], list[str], str | None, float]:
+    """``plot_run(run_dir)`` in the worker: the paths, the warnings' messages, the error (or None) and the
+    time it took [s]."""
+    start = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
             paths = plot_run(run_dir)
         except Exception as exc:          # reported by the parent, as a failure in the parent would be
-            return [], [str(w.message) for w in caught], f"{type(exc).__name__}: {exc}"
-    return paths, [str(w.message) for w in caught], None
+            return [], [str(w.message) for w in caught], f"{type(exc).__name__}: {exc}", time.perf_counter() - start
+    return paths, [str(w.message) for w in caught], None, time.perf_counter() - start
 
 
 def _pool() -> ProcessPoolExecutor | None:
@@ -97,25 +99,30 @@ def run_outputs(plots: bool = True, replay: bool = True, say: Callable[[str], No
         start = time.perf_counter()
         figures: list[Path] = []
         pending: Future | None = None
+        took = {"figures": float("nan"), "replay": float("nan")}
         if plots and pool is not None:
             try:
                 pending = pool.submit(_figures_in_worker, Path(run_dir))
             except RuntimeError:            # the worker is gone (shut down or broken): draw them here
                 pending = None
         if plots and pending is None:
+            began = time.perf_counter()
             try:
                 figures = plot_run(run_dir)
             except Exception as exc:          # any failure of an output: the run and its other outputs stand
                 say(f"{run_dir}: the figures not written ({type(exc).__name__}: {exc})")
+            took["figures"] = time.perf_counter() - began
         page = None
         if replay:
+            began = time.perf_counter()
             try:
                 page = write_replay_html(run_dir)
             except Exception as exc:
                 say(f"{run_dir}: replay.html not written ({type(exc).__name__}: {exc})")
+            took["replay"] = time.perf_counter() - began
         if pending is not None:
             try:
-                figures, messages, error = pending.result()
+                figures, messages, error, took["figures"] = pending.result()
             except Exception as exc:          # the worker died: draw them here
                 figures, messages, error = [], [], None
                 try:
@@ -127,9 +134,9 @@ def run_outputs(plots: bool = True, replay: bool = True, say: Callable[[str], No
             if error is not None:
                 say(f"{run_dir}: the figures not written ({error})")
         if report is not None:
-            parts = [f"{len(figures)} figures"] if plots else []
+            parts = [f"{len(figures)} figures ({took['figures']:.2f} s)"] if plots else []
             if isinstance(page, Path) and page.is_file():
-                parts.append(f"replay.html {_size(page.stat().st_size)}")
+                parts.append(f"replay.html {_size(page.stat().st_size)} ({took['replay']:.2f} s)")
             if parts:
                 report(f"outputs: {', '.join(parts)} in {time.perf_counter() - start:.2f} s")
 
