@@ -210,3 +210,23 @@ def test_the_figures_draw_the_runs_own_samples_decimated(tmp_path, robot, monkey
     plot_run(run_dir, out_dir=tmp_path / "full", full=True)
     u = next(ln for ln in figures["commands.png"].axes[0].get_lines() if ln.get_label() == "u")
     assert np.array_equal(u.get_xdata(), run.t) and np.array_equal(u.get_ydata(), zeta[:, 0])
+
+
+def test_the_workers_write_every_figure_of_the_run_beside_the_replay(runs, tmp_path):
+    """run_outputs in parallel (figures in the worker processes, the replay here): every figure and replay.html
+    are written, and the one report line names them."""
+    import shutil
+
+    from uvms_wbc.viz.outputs import run_outputs
+
+    folder = tmp_path / "copy"
+    shutil.copytree(runs["CWBC"], folder)
+    lines: list[str] = []
+    said: list[str] = []
+    run_outputs(plots=True, replay=True, say=said.append, report=lines.append, parallel=True)(folder)
+    assert said == []
+    assert sorted(p.name for p in folder.glob("*.png")) == sorted(FIGURES)
+    for name in FIGURES:
+        _not_blank(folder / name)
+    assert (folder / "replay.html").stat().st_size > 0.5e6
+    assert len(lines) == 1 and lines[0].startswith(f"outputs: {len(FIGURES)} figures (") and "replay.html" in lines[0]

@@ -1,12 +1,13 @@
 """What the command line writes next to a run file: the figures and the offline replay (callbacks for
 :func:`uvms_wbc.sim.experiments.run_one` and :func:`~uvms_wbc.sim.experiments.compare`).
 
-With both wanted and two cores or more, the figures are drawn in a worker process while this process writes
-``replay.html`` (matplotlib is not thread-safe across figures, so a process, not a thread). The worker is
-started when :func:`run_outputs` is called, before the run, and imports matplotlib and sets it up then, while
-the run is simulated; it is kept for the next run of the process (a comparison's) and ends with the process.
-It is spawned (a fresh interpreter, given this process's ``sys.path``: the same ``uvms_wbc``), not forked
-from a process that may hold threads.
+With both wanted and two cores or more, the figures are drawn in two worker processes (the stack's figures in
+one, the paper's in the other) while this process writes ``replay.html`` (matplotlib is not thread-safe across
+figures, so processes, not threads). The workers are started when :func:`run_outputs` is called, before the
+run, and import matplotlib and set it up then, while the run is simulated; they are kept for the next run of
+the process (a comparison's) and end with it. They come from a fork server (a fresh interpreter given this
+process's ``sys.path``, so the same ``uvms_wbc``, that imports the figure modules once and forks the workers
+from that single-threaded state), never forked from this process, which may hold threads.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 
-from uvms_wbc.viz.plots import plot_comparisons, plot_run
+from uvms_wbc.viz.plots import FIGURES, PAPER_FIGURES, STACK_FIGURES, plot_comparisons, plot_run
 from uvms_wbc.viz.replay import write_replay_html
 
 _POOL: ProcessPoolExecutor | None = None
@@ -41,29 +42,41 @@ def _warm_up() -> None:
     warm_up()
 
 
-def _figures_in_worker(run_dir: Path) -> tuple[list[Path], list[str], str | None, float]:
-    """``plot_run(run_dir)`` in the worker: the paths, the warnings' messages, the error (or None) and the
-    time it took [s]."""
+WORKERS = 2
+"""Figure workers: the stack's figures and the paper's, about the same work each."""
+GROUPS = (tuple(STACK_FIGURES), tuple(PAPER_FIGURES))
+"""The figures each worker draws (by file name)."""
+PRELOAD = ["uvms_wbc.viz.plots", "matplotlib.figure", "matplotlib.backends.backend_agg", "h5py"]
+"""What the fork server imports once for every worker."""
+
+
+def _figures_in_worker(run_dir: Path, only: tuple[str, ...] | None = None
+                       ) -> tuple[list[Path], list[str], str | None, float]:
+    """``plot_run(run_dir, only=only)`` in a worker: the paths, the warnings' messages, the error (or None)
+    and the time it took [s]."""
     start = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            paths = plot_run(run_dir)
+            paths = plot_run(run_dir, only=only)
         except Exception as exc:          # reported by the parent, as a failure in the parent would be
             return [], [str(w.message) for w in caught], f"{type(exc).__name__}: {exc}", time.perf_counter() - start
     return paths, [str(w.message) for w in caught], None, time.perf_counter() - start
 
 
 def _pool() -> ProcessPoolExecutor | None:
-    """The figure worker (started on the first call), or None where it cannot start."""
+    """The figure workers (started on the first call), or None where they cannot start."""
     global _POOL
     if _POOL is None:
         import multiprocessing
 
         try:
-            _POOL = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"), initializer=_warm_up)
-            _POOL.submit(int)           # start it now: it warms up while the caller simulates
-        except (OSError, RuntimeError):
+            context = multiprocessing.get_context("forkserver")
+            context.set_forkserver_preload(PRELOAD)
+            _POOL = ProcessPoolExecutor(WORKERS, mp_context=context, initializer=_warm_up)
+            for _ in range(WORKERS):
+                _POOL.submit(int)       # start them now: they warm up while the caller simulates
+        except (OSError, RuntimeError, ValueError):
             _POOL = None
             return None
         atexit.register(_POOL.shutdown, wait=False, cancel_futures=True)
@@ -98,14 +111,14 @@ def run_outputs(plots: bool = True, replay: bool = True, say: Callable[[str], No
     def write(run_dir: Path) -> None:
         start = time.perf_counter()
         figures: list[Path] = []
-        pending: Future | None = None
+        pending: list[Future] = []
         took = {"figures": float("nan"), "replay": float("nan")}
         if plots and pool is not None:
             try:
-                pending = pool.submit(_figures_in_worker, Path(run_dir))
-            except RuntimeError:            # the worker is gone (shut down or broken): draw them here
-                pending = None
-        if plots and pending is None:
+                pending = [pool.submit(_figures_in_worker, Path(run_dir), group) for group in GROUPS]
+            except RuntimeError:            # the workers are gone (shut down or broken): draw them here
+                pending = []
+        if plots and not pending:
             began = time.perf_counter()
             try:
                 figures = plot_run(run_dir)
@@ -120,18 +133,26 @@ def run_outputs(plots: bool = True, replay: bool = True, say: Callable[[str], No
             except Exception as exc:
                 say(f"{run_dir}: replay.html not written ({type(exc).__name__}: {exc})")
             took["replay"] = time.perf_counter() - began
-        if pending is not None:
-            try:
-                figures, messages, error, took["figures"] = pending.result()
-            except Exception as exc:          # the worker died: draw them here
-                figures, messages, error = [], [], None
+        if pending:
+            figures, messages, errors, times = [], [], [], []
+            for job, group in zip(pending, GROUPS, strict=True):
                 try:
-                    figures = plot_run(run_dir)
-                except Exception as inner:
-                    error = f"{type(inner).__name__}: {inner} (after the figure worker failed: {exc})"
+                    paths, said, error, took_s = job.result()
+                except Exception as exc:          # the worker died: draw its figures here
+                    paths, said, error, took_s = [], [], None, float("nan")
+                    try:
+                        paths = plot_run(run_dir, only=group)
+                    except Exception as inner:
+                        error = f"{type(inner).__name__}: {inner} (after the figure worker failed: {exc})"
+                figures += paths
+                messages += [m for m in said if m not in messages]
+                errors += [error] if error is not None and error not in errors else []
+                times.append(took_s)
+            took["figures"] = max(times)
+            figures = sorted(figures, key=lambda p: list(FIGURES).index(p.name) if p.name in FIGURES else 99)
             for message in messages:
                 warnings.warn(message, RuntimeWarning, stacklevel=2)
-            if error is not None:
+            for error in errors:
                 say(f"{run_dir}: the figures not written ({error})")
         if report is not None:
             parts = [f"{len(figures)} figures ({took['figures']:.2f} s)"] if plots else []

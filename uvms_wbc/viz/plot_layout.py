@@ -22,6 +22,8 @@ PAD = 0.06
 """[in] space between the measured pieces and around the figure's edge."""
 RIGHT = 0.18
 """[in] right margin (the last x tick label reaches past the panel's edge)."""
+MINOR_DECADES = 4.0
+"""A log axis spanning more decades than this gets no minor ticks (unlabelled, 8 per decade: noise)."""
 SPACE = 0.15
 """[in] vertical space between two panels."""
 
@@ -62,6 +64,19 @@ def _ylabel_extent(fig: Figure, label: Any, renderer: Any) -> float:
     return w if abs(label.get_rotation() % 180.0 - 90.0) > 45.0 else h
 
 
+def _trim_minor_ticks(ax: Axes) -> None:
+    """No minor ticks on a log y axis spanning more than :data:`MINOR_DECADES` decades."""
+    import math
+
+    from matplotlib.ticker import NullLocator
+
+    if ax.get_yscale() != "log":
+        return
+    lo, hi = sorted(ax.get_ylim())
+    if lo > 0 and math.log10(hi / lo) > MINOR_DECADES:
+        ax.yaxis.set_minor_locator(NullLocator())
+
+
 def _points(name: str) -> float:
     """An rcParams length [pt] in inches."""
     from matplotlib import rcParams
@@ -75,6 +90,8 @@ def fit(fig: Figure) -> None:
     renderer = fig.canvas.get_renderer()
     width, height = fig.get_size_inches()
     axes = [ax for ax in fig.axes if ax.get_visible()]
+    for ax in axes:
+        _trim_minor_ticks(ax)
     ytick = _points("ytick.major.size") + _points("ytick.major.pad")
     left = PAD
     for ax in axes:

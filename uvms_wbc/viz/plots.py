@@ -12,7 +12,7 @@ set up once per process, and every line is drawn from decimated data (:mod:`uvms
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from pathlib import Path
 
 from uvms_wbc.viz import paper_plots, stack_plots
@@ -41,21 +41,23 @@ TASK_COMPARISON = "task_errors_comparison.png"
 FORCE_COMPARISON = "force_comparison.png"
 
 
-def plot_run(run_dir: str | Path, out_dir: str | Path | None = None, full: bool = False) -> list[Path]:
+def plot_run(run_dir: str | Path, out_dir: str | Path | None = None, full: bool = False,
+             only: Collection[str] | None = None) -> list[Path]:
     """Write the figures of one run into ``out_dir`` (default: the run folder) and return their paths: the
     stack's figures, and the paper's where its vision/force set-up ran (the module doc). A figure whose
     channels the run lacks is skipped with a warning naming the channel; a missing, partial or corrupt run
-    raises :class:`~uvms_wbc.sim.recorder.RunFileError`. ``full``: every sample drawn (no decimation)."""
+    raises :class:`~uvms_wbc.sim.recorder.RunFileError`. ``full``: every sample drawn (no decimation);
+    ``only``: just these of :data:`FIGURES` (by file name)."""
     if full:
         with full_resolution():
-            return plot_run(run_dir, out_dir)
+            return plot_run(run_dir, out_dir, only=only)
     run = load_replay_run(run_dir)
     out = Path(out_dir) if out_dir is not None else run.path.parent
     out.mkdir(parents=True, exist_ok=True)
     written = []
     vision = "camera" in run.attrs
     for name, draw in FIGURES.items():
-        if name in PAPER_FIGURES and not vision:
+        if (name in PAPER_FIGURES and not vision) or (only is not None and name not in only):
             continue
         try:
             written.append(draw(run, out / name))
