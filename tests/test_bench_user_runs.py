@@ -23,11 +23,13 @@ def test_the_slope_and_the_fixed_cost_of_two_runs(monkeypatch):
 
     def fake(args, cwd):
         d = args[args.index("--duration") + 1]
+        user_runs.CPU["last"] = 2.0 * walls[d]  # CPU time twice the wall: two busy cores
         return walls[d], f"outputs: 9 figures (0.3 s), replay.html 1.0 MB (0.2 s) in 0.{d} s\n"
 
     monkeypatch.setattr(user_runs, "_timed", fake)
     got = user_runs.measure_runs(".", (5.0, 30.0))
     assert got["slope_rtf"] == pytest.approx(20.0) and got["fixed_s"] == pytest.approx(2.75)
+    assert got["cpu_slope_rtf"] == pytest.approx(10.0)  # 25 s / (8.5 s - 6 s)
     assert [r["outputs_s"] for r in got["runs"]] == [[0.5], [0.3]]
     result = {
         "startup": {
@@ -46,4 +48,4 @@ def test_the_slope_and_the_fixed_cost_of_two_runs(monkeypatch):
     goals = user_runs.goals(result)
     assert [g["met"] for g in goals] == [True, False]  # 20x meets >= 20x; 5x misses >= 6x
     text = user_runs.format_section(result)
-    assert "| 5 | 3.00 | 1.7 | 0.50 | 1.0 |" in text and "**20.0x**" in text and "**12.00 s**" in text
+    assert "| 5 | 3.00 | 6.00 | 1.7 | 0.50 | 1.0 |" in text and "**20.0x**" in text and "**12.00 s**" in text

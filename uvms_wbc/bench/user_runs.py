@@ -62,13 +62,29 @@ def _env() -> dict[str, str]:
     return env
 
 
+CPU = {"last": float("nan")}
+"""CPU time [s] (user + system) of the last command and the processes it waited for (:func:`_timed`)."""
+
+
+def _children_cpu() -> float:
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - not on Windows
+        return float("nan")
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def _timed(args: list[str], cwd: str) -> tuple[float, str]:
-    """Wall time [s] and stdout of ``python -P ARGS`` in ``cwd`` (a failure raises with its stderr)."""
+    """Wall time [s] and stdout of ``python -P ARGS`` in ``cwd`` (a failure raises with its stderr); its CPU
+    time goes to ``CPU["last"]``."""
+    cpu = _children_cpu()
     start = time.perf_counter()
     done = subprocess.run(
         [sys.executable, "-P", *args], cwd=cwd, env=_env(), capture_output=True, text=True, timeout=900, check=False
     )
     wall = time.perf_counter() - start
+    CPU["last"] = _children_cpu() - cpu
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(args)} exited with {done.returncode}: {done.stderr.strip()[-400:]}")
     return wall, done.stdout
@@ -92,32 +108,38 @@ def measure_startup(cwd: str, repeats: int = 3) -> dict[str, Any]:
     return {"import_process_s": imp, "help_process_s": helps, **setup}
 
 
-def measure_runs(cwd: str, durations: tuple[float, float]) -> dict[str, Any]:
-    """The two moving-contact CWBC runs with all outputs and the real-time factor by the slope."""
-    runs = []
-    for d in durations:
-        wall, out = _timed(
-            [
-                "-m",
-                "uvms_wbc",
-                "run",
-                "moving-contact",
-                "--controller",
-                "cwbc",
-                "--duration",
-                f"{d:g}",
-                "--out",
-                f"mc{d:g}",
-                "--quiet",
-            ],
-            cwd,
-        )
-        runs.append({"duration": d, "wall_s": wall, **_outputs_line(out)})
+def measure_runs(cwd: str, durations: tuple[float, float], repeats: int = 1) -> dict[str, Any]:
+    """The two moving-contact CWBC runs with all outputs, each ``repeats`` times (interleaved: short, long,
+    short, ...; the fastest of each kept, the least disturbed by other load), and the real-time factor by the
+    slope."""
+    best: dict[float, dict[str, Any]] = {}
+    for _ in range(max(1, repeats)):
+        for d in durations:
+            wall, out = _timed(
+                [
+                    "-m",
+                    "uvms_wbc",
+                    "run",
+                    "moving-contact",
+                    "--controller",
+                    "cwbc",
+                    "--duration",
+                    f"{d:g}",
+                    "--out",
+                    f"mc{d:g}",
+                    "--quiet",
+                ],
+                cwd,
+            )
+            if d not in best or wall < best[d]["wall_s"]:
+                best[d] = {"duration": d, "wall_s": wall, "cpu_s": CPU["last"], **_outputs_line(out)}
+    runs = [best[d] for d in durations]
     (a, b) = runs
     slope = (b["duration"] - a["duration"]) / (b["wall_s"] - a["wall_s"])
     return {
         "runs": runs,
         "slope_rtf": slope,
+        "cpu_slope_rtf": (b["duration"] - a["duration"]) / (b["cpu_s"] - a["cpu_s"]),
         "fixed_s": a["wall_s"] - a["duration"] / slope,
         "command": "uvms-wbc run moving-contact --controller cwbc --duration D --out DIR --quiet",
     }
@@ -128,6 +150,7 @@ def measure_default_run(cwd: str) -> dict[str, Any]:
     wall, out = _timed(["-m", "uvms_wbc", "run", "--out", "default", "--quiet"], cwd)
     return {
         "wall_s": wall,
+        "cpu_s": CPU["last"],
         "simulated_s": 60.0,
         "speed": 60.0 / wall,
         **_outputs_line(out),
@@ -135,17 +158,20 @@ def measure_default_run(cwd: str) -> dict[str, Any]:
     }
 
 
-def run_user_runs(quick: bool = False) -> dict[str, Any]:
-    """Every measurement of this module (quick: shorter runs, no default run)."""
+def run_user_runs(quick: bool = False, repeats: int | None = None) -> dict[str, Any]:
+    """Every measurement of this module (quick: shorter runs once each, no default run; else each run
+    ``repeats`` times, default 3, the fastest kept)."""
+    repeats = (1 if quick else 3) if repeats is None else repeats
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     with tempfile.TemporaryDirectory() as tmp:
         result = {
             "startup": measure_startup(tmp),
-            "slope": measure_runs(tmp, QUICK_DURATIONS if quick else DURATIONS),
+            "slope": measure_runs(tmp, QUICK_DURATIONS if quick else DURATIONS, repeats),
             "default_run": None if quick else measure_default_run(tmp),
         }
     return {
         **result,
+        "repeats": repeats,
         "quick": quick,
         "cores": os.cpu_count(),
         "load_average_start": load,
@@ -189,25 +215,29 @@ def format_section(result: dict[str, Any]) -> str:
         "Whole commands timed as fresh processes (outputs and start-up included; "
         f"{result['cores']} cores, 1-minute load average {result['load_average_start']:.1f} at the start, "
         f"{result['load_average_end']:.1f} at the end).\n",
-        f"`{slope['command']}`:\n",
-        "| simulated [s] | wall [s] | real-time factor | outputs [s] | replay.html [MB] |",
-        "|---|---|---|---|---|",
+        f"`{slope['command']}` (each duration {result.get('repeats', 1)} times, interleaved, the fastest kept):\n",
+        "| simulated [s] | wall [s] | CPU [s] | real-time factor | outputs [s] | replay.html [MB] |",
+        "|---|---|---|---|---|---|",
     ]
     for r in slope["runs"]:
         outs = ", ".join(f"{t:.2f}" for t in r["outputs_s"]) or "-"
         size = ", ".join(f"{m:.1f}" for m in r["replay_mb"]) or "-"
-        lines.append(f"| {r['duration']:g} | {r['wall_s']:.2f} | {r['duration'] / r['wall_s']:.1f} | {outs} | {size} |")
+        cpu = r.get("cpu_s", float("nan"))
+        lines.append(
+            f"| {r['duration']:g} | {r['wall_s']:.2f} | {cpu:.2f} | {r['duration'] / r['wall_s']:.1f} | {outs} | "
+            f"{size} |"
+        )
     lines.append(
         f"\nReal-time factor by the slope: **{slope['slope_rtf']:.1f}x** (fixed cost "
-        f"{slope['fixed_s']:.2f} s per run).\n"
+        f"{slope['fixed_s']:.2f} s per run); by the CPU time of the command's processes (user + system): "
+        f"{slope.get('cpu_slope_rtf', float('nan')):.1f}x.\n"
     )
     d = result.get("default_run")
     if d:
         lines.append(
             f"`{d['command']}` (two 30 s runs with outputs, the comparison's table and figures): "
-            f"**{d['wall_s']:.2f} s**, {d['speed']:.1f}x the 60 s simulated; outputs per run "
-            + ", ".join(f"{t:.2f} s" for t in d["outputs_s"])
-            + ".\n"
+            f"**{d['wall_s']:.2f} s**, {d['speed']:.1f}x the 60 s simulated ({d.get('cpu_s', float('nan')):.2f} s "
+            "CPU); outputs per run " + ", ".join(f"{t:.2f} s" for t in d["outputs_s"]) + ".\n"
         )
     lines.append(
         f'Start-up: `python -c "import uvms_wbc"` {s["import_process_s"]:.2f} s, `uvms-wbc --help` '
@@ -226,13 +256,14 @@ def main(argv: list[str] | None = None) -> int:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--quick", action="store_true", help="2 s and 6 s runs, no default run")
+    parser.add_argument("--repeats", type=int, default=None, help="runs of each duration, the fastest kept (3)")
     parser.add_argument("--json", default=None, help="also write the measurements to this JSON file")
     parser.add_argument("--root", default=None, help="time the uvms_wbc package in this folder (default: this one)")
     args = parser.parse_args(argv)
     if args.root:
         global ROOT
         ROOT = str(Path(args.root).resolve())
-    result = run_user_runs(args.quick)
+    result = run_user_runs(args.quick, args.repeats)
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=1))
     print(format_section(result))
