@@ -63,7 +63,8 @@ def _env() -> dict[str, str]:
 
 
 CPU = {"last": float("nan")}
-"""CPU time [s] (user + system) of the last command and the processes it waited for (:func:`_timed`)."""
+"""CPU time [s] (user + system) of the last command and the processes it waited for (:func:`_timed`); processes
+it did not wait for (the figure workers of :mod:`uvms_wbc.viz.outputs` and their fork server) are not counted."""
 
 
 def _children_cpu() -> float:
@@ -229,8 +230,9 @@ def format_section(result: dict[str, Any]) -> str:
         )
     lines.append(
         f"\nReal-time factor by the slope: **{slope['slope_rtf']:.1f}x** (fixed cost "
-        f"{slope['fixed_s']:.2f} s per run); by the CPU time of the command's processes (user + system): "
-        f"{slope.get('cpu_slope_rtf', float('nan')):.1f}x.\n"
+        f"{slope['fixed_s']:.2f} s per run); by CPU time (user + system of the processes the command waited "
+        "for: the figure workers and their fork server are not among them, so where they ran this is an upper "
+        f"bound): {slope.get('cpu_slope_rtf', float('nan')):.1f}x.\n"
     )
     d = result.get("default_run")
     if d:
