@@ -104,11 +104,23 @@ def fit(fig: Figure) -> None:
         top += (1.0 - title.get_position()[1]) * height
         top += _text_size(fig, title.get_text(), title.get_fontproperties(), renderer)[1] + PAD
     bottom = PAD
-    for legend in fig.legends:
+    for i, legend in enumerate(list(fig.legends)):
         legend.set_loc("lower center")
         legend.set_bbox_to_anchor((0.5, 0.0), transform=fig.transFigure)
-        while legend._ncols > 1 and legend.get_window_extent(renderer).width / fig.dpi > width - 2 * PAD:
-            legend.set_ncols(legend._ncols - 1)  # a legend wider than the figure: fewer columns
+        ncols = legend._ncols
+        while ncols > 1 and legend.get_window_extent(renderer).width / fig.dpi > width - 2 * PAD:
+            ncols -= 1  # wider than the figure: the same entries in fewer columns (a legend is laid out once)
+            handles, labels = legend.legend_handles, [t.get_text() for t in legend.get_texts()]
+            legend.remove()
+            legend = fig.legend(
+                handles,
+                labels,
+                loc="lower center",
+                ncols=ncols,
+                bbox_to_anchor=(0.5, 0.0),
+                bbox_transform=fig.transFigure,
+            )
+            fig.legends.insert(i, fig.legends.pop())
         bottom = max(bottom, legend.get_window_extent(renderer).y1 / fig.dpi + PAD)
     if axes:
         last = axes[-1]
