@@ -21,8 +21,10 @@ if __name__ == "__main__":
 
     print(f"import of uvms_wbc.viz: {time.perf_counter() - start:.2f} s")
     out = tempfile.mkdtemp()
-    for what, step in (("figures", lambda: plots.plot_run(run, out)),
-                       ("replay.html", lambda: replay.write_replay_html(run, os.path.join(out, "replay.html")))):
+    for what, step in (
+        ("figures", lambda: plots.plot_run(run, out)),
+        ("replay.html", lambda: replay.write_replay_html(run, os.path.join(out, "replay.html"))),
+    ):
         for _ in range(2):
             cpu, wall = time.process_time(), time.perf_counter()
             step()
