@@ -24,6 +24,7 @@ from uvms_wbc.replay_cli import add_replay_parser
 from uvms_wbc.sim.recorder import RunFileError, RunRecorder
 from uvms_wbc.viz import build_replay, frame_rows, load_replay_run, serve_replay, stack_state, write_replay_html
 from uvms_wbc.viz.overlay import DATA_ID
+from uvms_wbc.viz.scene_capture import POSITION_STEP, UNIT_STEP
 from uvms_wbc.viz.screenshot import dump_dom, find_chromium, replay_url, screenshot
 
 DURATION, DT = 6.0, 0.01
@@ -150,8 +151,9 @@ def test_the_animation_records_every_moving_part(run_dir):
     f = run["force_true"][replay.rows]
     visible = _steps(force[".visible"], n_frames)
     assert not visible[0] and visible[-1] and np.array_equal(visible, f > 1e-6)
-    assert force[".scale"][-1]["value"][1] == pytest.approx(0.02 * f[-1])
-    assert np.allclose(force[".position"][-1]["value"], run["p_tool"][-1])
+    # (to the replay's precision: positions rounded to 0.1 mm, scales to 1e-5)
+    assert force[".scale"][-1]["value"][1] == pytest.approx(0.02 * f[-1], abs=0.5 * UNIT_STEP + 1e-12)
+    assert np.allclose(force[".position"][-1]["value"], run["p_tool"][-1], rtol=0, atol=0.5 * POSITION_STEP + 1e-12)
     # the stack sprites: one per order, switched where the stack changes; alpha to 0.1 while in transition
     stacks = [_steps(tracks[f"/meshcat/replay/labels/stack{i}"][".visible"], n_frames) for i in range(2)]
     state = replay.state
@@ -416,3 +418,4 @@ def test_the_live_viewer_renders_in_headless_chromium(chromium, run_dir, tmp_pat
         server.close()
     hull = (shot[..., 0] > 0.7) & (shot[..., 1] > 0.5) & (shot[..., 2] < 0.35)
     assert shot.std() > 0.05 and hull[150:620, 150:870].mean() > 0.05, "the live viewer shows no robot"
+
