@@ -34,7 +34,7 @@ find_package(proxsuite 0.7 CONFIG REQUIRED COMPONENTS proxsuite)
 
 # NOMINSIZE: nanobind's default -Os made the QPs ~1.8x slower than ProxSuite's own wheel.
 nanobind_add_module(_core NB_STATIC NOMINSIZE cpp/bindings.cpp cpp/level_qp.cpp cpp/linalg.cpp cpp/held_rows.cpp
-  cpp/qp_pool.cpp cpp/chain.cpp cpp/cascade.cpp)
+  cpp/qp_pool.cpp cpp/chain.cpp cpp/cascade.cpp cpp/active_set.cpp)
 target_link_libraries(_core PRIVATE proxsuite::proxsuite Eigen3::Eigen)
 # Our choice: compile for the building machine's instruction set (pip builds from source where it installs).
 # ProxSuite's Python wheel picks its AVX2/AVX-512 build at run time; without these flags Eigen falls back to

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -74,6 +75,34 @@ struct DoubleBuffer {
   Py_ssize_t shape(int i) const { return view.shape[i]; }
 };
 
+// The package's ShapeError (set_error_types): a cascade state of another solver's n is refused with it.
+PyObject* g_shape_error = nullptr;
+
+// Are J (m x n), lower and upper (m) C-contiguous float64 arrays (numpy.ndarray exactly) with J finite, no NaN in
+// the bounds, lower <= upper and no lower = +inf nor upper = -inf? Level's checked constructor: one pass here; on
+// false it takes its slow path, which names what is wrong.
+PyObject* g_ndarray_type = nullptr;
+
+bool level_arrays_ok(PyObject* oJ, PyObject* olo, PyObject* ohi) {
+  if (g_ndarray_type != nullptr) {
+    const PyTypeObject* t = reinterpret_cast<PyTypeObject*>(g_ndarray_type);
+    if (Py_TYPE(oJ) != t || Py_TYPE(olo) != t || Py_TYPE(ohi) != t) return false;
+  }
+  DoubleBuffer J, lo, hi;
+  if (!J.get(oJ, 2) || !lo.get(olo, 1) || !hi.get(ohi, 1)) return false;
+  const Py_ssize_t m = J.shape(0), n = J.shape(1);
+  if (lo.shape(0) != m || hi.shape(0) != m) return false;
+  const double* pJ = J.data();
+  double acc = 0.0;  // inf or NaN anywhere in J makes the product-sum NaN
+  for (Py_ssize_t k = 0; k < m * n; ++k) acc += pJ[k] * 0.0;
+  if (acc != 0.0) return false;
+  const double *pl = lo.data(), *ph = hi.data();
+  const double inf = std::numeric_limits<double>::infinity();
+  for (Py_ssize_t i = 0; i < m; ++i)
+    if (!(pl[i] <= ph[i]) || pl[i] == inf || ph[i] == -inf) return false;  // also false on a NaN
+  return true;
+}
+
 // The Python Level class (set_level_type): every entry of a stack must be one (nullptr: not set, any object with
 // J, lower, upper is read). Checked here so that the wrapper needs no per-call Python loop over the levels.
 PyObject* g_level_type = nullptr;
@@ -117,6 +146,26 @@ NB_MODULE(_core, m) {
         g_level_type = type.ptr();
       },
       nb::arg("level_type"), "The class every entry of a stack given to Cascade.advance must be an instance of.");
+  m.def(
+      "set_error_types",
+      [](nb::handle shape_error) {
+        if (!PyType_Check(shape_error.ptr())) throw nb::type_error("set_error_types: expected a class");
+        Py_XDECREF(g_shape_error);
+        Py_INCREF(shape_error.ptr());
+        g_shape_error = shape_error.ptr();
+      },
+      nb::arg("shape_error"), "The exception class a cascade state of another solver's n is refused with.");
+  {
+    nb::object nd = nb::module_::import_("numpy").attr("ndarray");
+    g_ndarray_type = nd.ptr();
+    Py_INCREF(g_ndarray_type);
+  }
+  m.def(
+      "level_arrays_ok", [](nb::handle J, nb::handle lower, nb::handle upper) {
+        return level_arrays_ok(J.ptr(), lower.ptr(), upper.ptr());
+      },
+      "Are J (m x n), lower, upper (m) C-contiguous float64 numpy arrays with J finite, no NaN in the bounds, "
+      "lower <= upper, no lower = +inf and no upper = -inf? (Level's checked constructor, in one pass.)");
   m.attr("STATUS_SOLVED") = uvms_wbc::status_solved();
   m.attr("STATUS_MAX_ITER") = uvms_wbc::status_max_iter();
   m.def("status_name", &uvms_wbc::status_name, nb::arg("status"), "Name of a ProxSuite status integer.");
@@ -175,6 +224,7 @@ NB_MODULE(_core, m) {
       .def("copy", [](const CascadeState& s) { return CascadeState(s); }, "An independent copy (a branch).")
       .def_prop_ro("z", [](const CascadeState& s) { return Eigen::VectorXd(s.z); }, "The current point (copy).")
       .def_prop_ro("free_dim", &CascadeState::free_dim, "Dimension of the directions still free.")
+      .def_ro("n", &CascadeState::n, "The variables of the solver whose begin() made it.")
       .def_ro("depth", &CascadeState::depth)
       .def_prop_ro("methods", [](const CascadeState& s) {
         std::vector<std::string> out;
@@ -249,7 +299,11 @@ NB_MODULE(_core, m) {
       .def_rw("rank_tol", &CascadeOptions::rank_tol,
               "Singular values <= rank_tol * max(1, s_max) fix no direction (relative, dimensionless).")
       .def_rw("violation_tol", &CascadeOptions::violation_tol,
-              "An inequality row with |w*| above this is frozen as an equality (rows' units).");
+              "An inequality row with |w*| above this is frozen as an equality (rows' units).")
+      .def_rw("active_set", &CascadeOptions::active_set,
+              "With closed_form: binding rows (a level's own inequality rows, the rows above at the final "
+              "minimum-norm point) by the primal active set, warm-started from the last call's held set, "
+              "KKT-certified; a QP only when the certificate fails.");
 
   nb::class_<Cascade>(m, "Cascade",
                       "The strict-priority cascade of a stack of levels, on warm-started ProxSuite level QPs.")
@@ -267,6 +321,13 @@ NB_MODULE(_core, m) {
           "advance",
           [](Cascade& c, const CascadeState& st, const nb::sequence& levels, const std::string& branch,
              bool minimum_norm) {
+            if (st.n != c.n || st.z.size() != c.n) {
+              const std::string msg = "cascade: the state was begun by a solver of n = " + std::to_string(st.n) +
+                                      " variables, this one has n = " + std::to_string(c.n) +
+                                      " (begin it with this solver's begin())";
+              PyErr_SetString(g_shape_error != nullptr ? g_shape_error : PyExc_ValueError, msg.c_str());
+              throw nb::python_error();
+            }
             load_levels(c, levels);
             const size_t k = nb::len(levels);
             nb::gil_scoped_release release;
@@ -278,5 +339,10 @@ NB_MODULE(_core, m) {
       .def_prop_ro("workspace_count", &Cascade::workspace_count)
       .def_ro("workspaces_built", &Cascade::workspaces_built)
       .def_ro("held_rows_accepted", &Cascade::held_rows_accepted,
-              "Levels solved in closed form with the binding rows above held (no QP), since construction.");
+              "Levels solved in closed form with the binding rows above held (no QP), since construction.")
+      .def_ro("active_set_accepted", &Cascade::active_set_accepted,
+              "Levels with inequality rows and final levels solved by the active set (no QP), since construction.")
+      .def_ro("active_set_warm", &Cascade::active_set_warm,
+              "Active-set solves (held rows included) certified on the last call's held set, since construction.")
+      .def_prop_ro("n", [](const Cascade& c) { return c.n; }, "The number of variables.");
 }

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <stdexcept>
 
 #include "cascade_internal.hpp"
 #include "level_residual.hpp"
@@ -62,6 +63,7 @@ Cascade::~Cascade() = default;
 
 CascadeState Cascade::begin() const {
   CascadeState st;
+  st.n = n;
   st.z = z0_;
   st.C.resize(0, n);
   return st;
@@ -70,6 +72,7 @@ CascadeState Cascade::begin() const {
 void Cascade::reset() {
   ws_.clear();
   chain_failed_.clear();
+  held_sets_.clear();
 }
 
 int Cascade::rank(const VectorXd& s) const {
@@ -161,7 +164,7 @@ void Cascade::push(CascadeState& st, const LevelRows& level, const std::string& 
       const VectorXd w = slack(level.JI * zc, level.lI, level.uI);
       append_rows(st, level.JI, VectorXd((level.lI + w).array() - tol), VectorXd((level.uI + w).array() + tol));
     }
-  } else if (opt.closed_form && dec != nullptr && held_rows_level(st, level, *dec, zc)) {
+  } else if (opt.closed_form && dec != nullptr && !level.has_ineq() && held_rows_level(st, level, key, zc)) {
     // closed form with the binding rows above held (the level has equality rows only)
     st.z = zc;
     st.methods.push_back(METHOD_CLOSED_FORM);
@@ -169,11 +172,17 @@ void Cascade::push(CascadeState& st, const LevelRows& level, const std::string& 
     st.iters.push_back(0);
     ++held_;
   } else {
-    int status = 0;
+    int status = LEVEL_SOLVED;
     long iters = 0;
-    VectorXd zq = level_qp(st, level, key, dec, status, iters);
+    VectorXd zq;
+    if (opt.closed_form && opt.active_set && level.has_ineq() && active_set_level(st, level, key, zq)) {
+      st.methods.push_back(METHOD_CLOSED_FORM);  // no QP: the active set's KKT point
+      ++active_;
+    } else {
+      zq = level_qp(st, level, key, dec, status, iters);
+      st.methods.push_back(METHOD_QP);
+    }
     st.z = zq;
-    st.methods.push_back(METHOD_QP);
     st.statuses.push_back(status);
     st.iters.push_back(iters);
     if (level.has_ineq()) {
@@ -220,6 +229,8 @@ void Cascade::finish(CascadeState& st, const std::string& branch) {
     const VectorXd zc = st.full ? VectorXd(VectorXd::Zero(n)) : VectorXd(st.z - st.N * (st.N.transpose() * st.z));
     if (opt.closed_form && certify_all(st, zc)) {
       z = zc;
+    } else if (opt.closed_form && opt.active_set && active_set_final(st, branch, z)) {
+      ++active_;  // the rows above that bind at the minimum-norm point held, no QP
     } else {
       z = final_qp(st, branch);
     }
@@ -251,6 +262,8 @@ void CascadeState::resolve_basis() {
 
 CascadeState Cascade::advance(const CascadeState& st_in, const std::vector<LevelRows>& levels, size_t count,
                               const std::string& branch, bool minimum_norm) {
+  if (st_in.n != n || st_in.z.size() != n)
+    throw std::invalid_argument("cascade: the state was begun by a solver of another n");
   CascadeState resolved;
   if (st_in.basis_pending) {
     resolved = st_in;
@@ -277,6 +290,7 @@ CascadeState Cascade::advance_levels(const CascadeState& st, const std::vector<L
   CascadeState nw = st;
   const long qps = nw.qp_count;
   held_ = 0;
+  active_ = 0;
   try {
     // the chain's SVDs hold while the level pass keeps the chain's free subspace
     bool on_chain = have_cache;
@@ -302,6 +316,7 @@ CascadeState Cascade::advance_levels(const CascadeState& st, const std::vector<L
   // answer (the chain then certifies it at a quarter of the pass's cost), and a failed attempt costs ~2 us.
   chain_failed_[ck] = nw.qp_count > qps;
   held_rows_accepted += held_;
+  active_set_accepted += active_;
   return nw;
 }
 

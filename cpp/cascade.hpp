@@ -48,6 +48,7 @@ struct Failure {
 /// What the levels solved so far leave: the current point z, an orthonormal basis N of the directions still
 /// free (full = all of R^n), and the inequality rows C with relaxed bounds [cl, cu]; one log entry per level.
 struct CascadeState {
+  int n = -1;  // the variables of the Cascade that began it (Cascade::advance refuses a state of another n)
   Eigen::VectorXd z;
   bool full = true;
   Eigen::MatrixXd N;  // n x d when !full
@@ -82,6 +83,7 @@ struct CascadeOptions {
   double feasibility_tol = 1e-8;   // widening of the rows above and the bounds; the certificates' tolerance
   double rank_tol = 1e-9;          // singular values <= rank_tol * max(1, s_max) fix no direction (relative)
   double violation_tol = 1e-7;     // an inequality row with |w*| above this is frozen as an equality
+  bool active_set = true;          // binding rows by the warm-started primal active set before a QP (closed_form)
 };
 
 class Cascade {
@@ -96,13 +98,16 @@ class Cascade {
   CascadeState begin() const;
   /// Solve `levels` below `st` (left as is) on the warm-started QPs of `branch`; with minimum_norm the final
   /// minimum-norm level too. A failed QP leaves failure.failed set in the returned state.
-  /// `count` levels of `levels` (the first ones) are used.
+  /// `count` levels of `levels` (the first ones) are used. A state that another Cascade's begin() made (another
+  /// n) is refused (std::invalid_argument).
   CascadeState advance(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count,
                        const std::string& branch, bool minimum_norm);
   void reset();
   int workspace_count() const { return static_cast<int>(ws_.size()); }
   long workspaces_built = 0;
   long held_rows_accepted = 0;  // levels solved in closed form with binding rows held, since construction
+  long active_set_accepted = 0;  // levels (own inequality rows) and final levels solved by the active set
+  long active_set_warm = 0;      // of the active-set solves, those certified on the held set of the last call
   std::vector<LevelRows> buffers;  // the levels of the current call (the bindings fill them in place)
 
   const int n;
@@ -131,10 +136,19 @@ class Cascade {
              std::vector<Svd>& cache, CascadeState& out) const;
   // held_rows.cpp: the rows above in the free coordinates, the held-rows active set
   bool reduced_rows(const CascadeState& st, Rows& out) const;
+  bool held_set_point_svd(const Eigen::MatrixXd& M, const Eigen::VectorXd& e, const Rows& rows,
+                          const std::vector<signed char>& held, Eigen::VectorXd& y) const;
   bool held_set_point(const Eigen::MatrixXd& M, const Eigen::VectorXd& e, const Rows& rows,
                       const std::vector<signed char>& held, Eigen::VectorXd& y) const;
-  bool held_rows_step(const Eigen::MatrixXd& M, const Eigen::VectorXd& e, const Rows& rows, Eigen::VectorXd& y) const;
-  bool held_rows_level(const CascadeState& st, const LevelRows& level, const Svd& dec, Eigen::VectorXd& zc) const;
+  bool held_rows_step(const Eigen::MatrixXd& M, const Eigen::VectorXd& e, const Rows& rows, Eigen::VectorXd& y,
+                      std::vector<signed char>& held) const;
+  bool held_rows_level(const CascadeState& st, const LevelRows& level, const Key& key, Eigen::VectorXd& zc);
+  // active_set.cpp: the warm-started active set (the held set of the last call tried first), a level's own
+  // inequality rows as rows of the active set (slacks as variables), the final minimum-norm level's
+  bool held_solve(const Key& key, const Eigen::MatrixXd& M, const Eigen::VectorXd& e, const Rows& rows,
+                  Eigen::VectorXd& y);
+  bool active_set_level(const CascadeState& st, const LevelRows& level, const Key& key, Eigen::VectorXd& zq);
+  bool active_set_final(const CascadeState& st, const std::string& branch, Eigen::VectorXd& z);
   // qp_pool.cpp: the level and final QPs, the workspace pool and its retry policy
   Eigen::VectorXd level_qp(CascadeState& st, const LevelRows& level, const Key& key, const Svd* dec, int& status,
                            long& iters);
@@ -149,7 +163,9 @@ class Cascade {
   std::vector<int> bounded_;
   std::map<Key, std::unique_ptr<LevelQP>> ws_;
   std::map<Key, bool> chain_failed_;
+  std::map<Key, std::vector<signed char>> held_sets_;  // the certified held set of the last call, by key
   long held_ = 0;  // levels (and final levels) certified with held rows in this call
+  long active_ = 0;  // levels and final levels solved by the active set in this call
 };
 
 }  // namespace uvms_wbc
