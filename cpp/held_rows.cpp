@@ -3,7 +3,8 @@
 // whose least-squares step crosses them (held_rows_level: a primal active set, held_rows_step, ending on its
 // held set's minimum-norm point, held_set_point, accepted only on its KKT conditions). Mirrors
 // _reduced_rows, _held_rows_level, _held_rows_step and _held_set_point of the oracle tests/_python_cascade.py
-// (which factors with numpy's SVD where held_rows_step uses one-sided Jacobi rotations).
+// (which factors with numpy's SVD where held_rows_step and held_set_point use one-sided Jacobi rotations: the
+// same points and multipliers to rounding, at a fraction of LAPACK's cost on these small matrices).
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -102,7 +103,7 @@ bool Cascade::reduced_rows(const CascadeState& st, Rows& out) const {
 // rounding, stationarity, every held row's multiplier of the right sign). The active set below ends with this
 // point of its final held set when it is certified (it is the same point up to null(A) and null(M), and the
 // one the level QP's tolerance would also leave), its own otherwise.
-bool Cascade::held_set_point(const MatrixXd& M, const VectorXd& e, const Rows& rows,
+bool Cascade::held_set_point_svd(const MatrixXd& M, const VectorXd& e, const Rows& rows,
                              const std::vector<signed char>& held, VectorXd& y) const {
   const int d = static_cast<int>(M.cols());
   const int m = static_cast<int>(rows.G.rows());
@@ -154,22 +155,86 @@ bool Cascade::held_set_point(const MatrixXd& M, const VectorXd& e, const Rows& r
   return true;
 }
 
+// The same point by one-sided Jacobi factorisations (with active_set; without it, the LAPACK version above, so
+// that active_set = False is the cascade as it was to the bit).
+bool Cascade::held_set_point(const MatrixXd& M, const VectorXd& e, const Rows& rows,
+                             const std::vector<signed char>& held, VectorXd& y) const {
+  const int d = static_cast<int>(M.cols());
+  const int m = static_cast<int>(rows.G.rows());
+  if (!opt.active_set) return held_set_point_svd(M, e, rows, held, y);
+  const double tol = opt.feasibility_tol;
+  int k = 0;
+  for (int i = 0; i < m; ++i) k += held[i] != 0;
+  if (k == 0 || k > d) return false;
+  MatrixXd AT(d, k);
+  VectorXd b(k);
+  std::vector<int> idx(k);
+  for (int i = 0, j = 0; i < m; ++i)
+    if (held[i]) {
+      AT.col(j) = rows.G.row(i).transpose();
+      b[j] = held[i] > 0 ? rows.hi[i] : rows.lo[i];
+      idx[j++] = i;
+    }
+  // A^T = Q diag(sA) VA^T (one-sided Jacobi; the first rA columns of Q made orthonormal): A^+ = Q diag(1/sA) VA^T
+  MatrixXd Q = AT, VA;
+  VectorXd sA;
+  jacobi_columns(Q, VA, sA);
+  const int rA = rank(sA);
+  if (rA == 0) return false;
+  for (int j = 0; j < rA; ++j) {
+    Eigen::Ref<VectorXd> q = Q.col(j);
+    q /= sA[j];
+    project_out(Q, j, q);
+    q /= q.norm();
+  }
+  const auto Qr = Q.leftCols(rA);
+  const auto Vr = VA.leftCols(rA);
+  const auto sr = sA.head(rA).array();
+  const VectorXd yp = Qr * ((Vr.transpose() * b).array() / sr).matrix();
+  if (((AT.transpose() * yp - b).cwiseAbs().array() > tol).any()) return false;  // held rows that contradict
+  y = yp;
+  if (rA < d) {
+    // the least-squares step on the rest in null(A), minimum norm: (M P)^+ (e - M yp), P = I - Qr Qr^T
+    MatrixXd B = M.transpose(), V;
+    VectorXd sv;
+    for (Eigen::Index j = 0; j < B.cols(); ++j) project_out(Q, rA, B.col(j));
+    jacobi_columns(B, V, sv);
+    const int r = rank(sv);
+    const VectorXd res = e - M * yp;
+    for (int j = 0; j < r; ++j) y.noalias() += B.col(j) * (V.col(j).dot(res) / (sv[j] * sv[j]));
+  }
+  const VectorXd g = M.transpose() * (M * y - e);
+  const VectorXd lam = -(Vr * ((Qr.transpose() * g).array() / sr).matrix());
+  const double gscale = 1.0 + g.cwiseAbs().maxCoeff() + e.cwiseAbs().maxCoeff();
+  if ((g + AT * lam).cwiseAbs().maxCoeff() > 1e-9 * gscale) return false;
+  const double lam_tol = 1e-10 * (1.0 + lam.cwiseAbs().maxCoeff());
+  for (int j = 0; j < k; ++j) {
+    const double signed_lam = held[idx[j]] > 0 ? lam[j] : -lam[j];  // >= 0 at an optimum
+    if (signed_lam < -lam_tol) return false;
+  }
+  const VectorXd v = rows.G * y;
+  for (int i = 0; i < m; ++i)
+    if (v[i] - rows.hi[i] - kRound > 0.0 || rows.lo[i] - kRound - v[i] > 0.0) return false;
+  return true;
+}
+
 // The closed form with binding rows held: min ||M y - e||^2 over lo <= G y <= hi, by a primal active set from
-// y = 0 (feasible: the current point meets every row above): each step goes to the minimiser on the rows held so
+// the y given (feasible: y = 0 for a level, the current point meeting every row above; `held` returns the final
+// held set): each step goes to the minimiser on the rows held so
 // far, shortened at the first row it would cross (which is then held at that bound); at a minimiser a held row
 // whose multiplier has the wrong sign is released. Accepted only when its KKT conditions hold: every row within
 // rounding of its bounds, stationarity M^T (M y - e) + A^T lambda = 0 on the held rows A, and every multiplier
 // of the right sign. Returns false (the caller solves the QP) when that does not happen within the iterations.
 // The factorisations are one-sided Jacobi SVDs (jacobi_columns): y and lambda are unique, whatever the basis.
-bool Cascade::held_rows_step(const MatrixXd& M, const VectorXd& e, const Rows& rows, VectorXd& y) const {
+bool Cascade::held_rows_step(const MatrixXd& M, const VectorXd& e, const Rows& rows, VectorXd& y,
+                             std::vector<signed char>& held) const {
   const int d = static_cast<int>(M.cols());
   const int m = static_cast<int>(rows.G.rows());
   // our choice: 4 + 2 m steps (every row held once and released once, and a margin); the paper's stacks need
   // at most 8 and a QP is cheaper than many more
   const int max_steps = 4 + 2 * m;
-  std::vector<signed char> held(m, 0);  // +1 held at hi, -1 held at lo
-  std::vector<int> order;                // the held rows, in the order they were taken
-  y = VectorXd::Zero(d);
+  held.assign(m, 0);      // +1 held at hi, -1 held at lo
+  std::vector<int> order;  // the held rows, in the order they were taken
   MatrixXd AT, VA, B, V, Q;
   VectorXd sA, s;
   bool at_min = false;
@@ -256,7 +321,7 @@ bool Cascade::held_rows_step(const MatrixXd& M, const VectorXd& e, const Rows& r
   return false;
 }
 
-bool Cascade::held_rows_level(const CascadeState& st, const LevelRows& level, const Svd& dec, VectorXd& zc) const {
+bool Cascade::held_rows_level(const CascadeState& st, const LevelRows& level, const Key& key, VectorXd& zc) {
   if (level.has_ineq()) return false;  // own inequality rows (slacks): the QP
   Rows rows;
   if (!reduced_rows(st, rows)) return false;
@@ -274,9 +339,13 @@ bool Cascade::held_rows_level(const CascadeState& st, const LevelRows& level, co
     M.swap(Ma);
     e.swap(ea);
   }
-  (void)dec;
-  VectorXd y;
-  if (!held_rows_step(M, e, rows, y)) return false;
+  VectorXd y = VectorXd::Zero(d);
+  if (opt.active_set) {
+    if (!held_solve(key, M, e, rows, y)) return false;
+  } else {
+    std::vector<signed char> held;
+    if (!held_rows_step(M, e, rows, y, held)) return false;
+  }
   zc = st.full ? VectorXd(st.z + y) : VectorXd(st.z + st.N * y);
   clip(zc);
   return certify_all(st, zc);

@@ -35,6 +35,10 @@ class SolverOptions:
             closed-form certificate and of the bounds.
         rank_tol: singular values below ``rank_tol * max(1, s_max)`` do not fix a direction.
         violation_tol: an inequality row with ``|w*| > violation_tol`` is frozen as an equality.
+        active_set: with ``closed_form``, solve the rows that bind (a level's own inequality rows, the rows
+            above that a level's step or the final minimum-norm point crosses) by a primal active set
+            warm-started from the held set of the last call, accepted only on its KKT conditions; a QP only
+            when they fail. False: those levels go to ProxSuite (the cascade before the active set).
     """
 
     damping: float = 0.0
@@ -45,14 +49,15 @@ class SolverOptions:
     feasibility_tol: float = 1e-8
     rank_tol: float = 1e-9
     violation_tol: float = 1e-7
+    active_set: bool = True
 
     def __post_init__(self) -> None:
         put = object.__setattr__
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if f.name == "closed_form":
+            if f.name in ("closed_form", "active_set"):
                 if not isinstance(value, bool | np.bool_):
-                    raise SolverOptionError(f"closed_form must be True or False, got {value!r}")
+                    raise SolverOptionError(f"{f.name} must be True or False, got {value!r}")
                 put(self, f.name, bool(value))
             elif f.name == "max_iter":
                 if isinstance(value, bool) or not isinstance(value, int | np.integer) \
