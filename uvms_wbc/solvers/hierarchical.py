@@ -79,7 +79,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from uvms_wbc._core import STATUS_MAX_ITER as _STATUS_MAX_ITER
-from uvms_wbc._core import Cascade, CascadeState, level_residual_norm, set_level_type, status_name
+from uvms_wbc._core import Cascade, CascadeState, level_residual_norm, set_error_types, set_level_type, status_name
 from uvms_wbc.exceptions import ShapeError
 from uvms_wbc.solvers.diagnostics import Diagnostics, SolveResult
 from uvms_wbc.solvers.exceptions import (
@@ -99,6 +99,8 @@ Bounds = tuple[ArrayLike, ArrayLike] | None
 # The compiled cascade rejects a stack entry that is not a Level (a TypeError that ``advance`` turns into the
 # StackError naming it), so ``solve`` needs no Python loop over the levels; the column count it checks as well.
 set_level_type(Level)
+# A cascade state begun by a solver of another n is refused with the package's ShapeError (in the compiled core).
+set_error_types(ShapeError)
 
 __all__ = ["Bounds", "CascadeState", "HierarchicalSolver", "check_bounds", "check_levels", "infer_n", "solve_hierarchy"]
 

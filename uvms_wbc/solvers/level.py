@@ -10,13 +10,12 @@ zero inside the bounds, signed outside them.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from uvms_wbc._core import level_residual_norm
+from uvms_wbc._core import level_arrays_ok, level_residual_norm
 from uvms_wbc.exceptions import ShapeError
 from uvms_wbc.solvers.exceptions import BoundsOrderError
 from uvms_wbc.validation import as_matrix, as_vector
@@ -29,26 +28,34 @@ def _bound_vector(x: ArrayLike, m: int, what: str) -> np.ndarray:
     return np.array(as_vector(x, m, what, allow_inf=True), dtype=float)
 
 
-def _plain(J: object, lower: object, upper: object) -> bool:
-    """float64 arrays of matching shapes with a finite J and NaN-free bounds (the common case)."""
-    if not (type(J) is np.ndarray and type(lower) is np.ndarray and type(upper) is np.ndarray):
-        return False
-    if J.dtype != np.float64 or lower.dtype != np.float64 or upper.dtype != np.float64 or J.ndim != 2:
-        return False
-    m = J.shape[0]
-    if lower.shape != (m,) or upper.shape != (m,):
-        return False
-    return math.isfinite(float(J.sum())) and not math.isnan(float(lower.sum())) and not math.isnan(float(upper.sum()))
+def _checked_arrays(J: ArrayLike, lower: ArrayLike, upper: ArrayLike, name: object
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The slow path of Level's constructor: any array-like converted to fresh float arrays and checked, raising
+    the error that names the argument (ShapeError, NonFiniteError, BoundsOrderError)."""
+    label = f"level {name!r}" if name else "level"
+    Jm = np.array(as_matrix(J, (None, None), f"{label} J"), dtype=float)
+    m = Jm.shape[0]
+    lo = _bound_vector(lower, m, f"{label} lower")
+    hi = _bound_vector(upper, m, f"{label} upper")
+    if m and not ((lo <= hi).all() and float(lo.max()) < np.inf and float(hi.min()) > -np.inf):
+        bad = (lo > hi) | (lo == np.inf) | (hi == -np.inf)
+        i = int(np.argmax(bad))
+        raise BoundsOrderError(f"{label} row {i}: lower={lo[i]} > upper={hi[i]} (or an unsatisfiable infinite bound)")
+    return Jm, lo, hi
 
 
-@dataclass(frozen=True, slots=True, eq=False, repr=False)
+@dataclass(frozen=True, slots=True, eq=False, repr=False, init=False)
 class Level:
     """Rows ``lower <= J zeta <= upper`` of one priority level (``J``: m x n, bounds: m).
 
     Validated at construction: ``J`` must be a finite 2-D array, ``lower``/``upper`` vectors of
     length m (or scalars) with no NaN, ``lower <= upper`` row by row, no ``lower = +inf`` and no
     ``upper = -inf``. Raises :class:`~uvms_wbc.exceptions.ShapeError`,
-    :class:`~uvms_wbc.exceptions.NonFiniteError` or :class:`BoundsOrderError`.
+    :class:`~uvms_wbc.exceptions.NonFiniteError` or :class:`BoundsOrderError`, naming the argument.
+    Float64 numpy arrays of the right shapes are checked in one pass of the compiled core
+    (:func:`uvms_wbc._core.level_arrays_ok`, about 1 us per level with the copies); anything else (lists,
+    other dtypes, scalar bounds) is converted and checked in Python. :meth:`unchecked` skips both, for
+    trusted callers.
 
     The arrays are copied and made read-only, so a level cannot change under a solver.
     """
@@ -57,30 +64,16 @@ class Level:
     lower: np.ndarray
     upper: np.ndarray
     name: str = ""
-    _blocks: tuple | None = field(init=False, default=None)
+    _blocks: tuple | None = field(default=None)
     """(equality mask, J_E, b_E, J_I, l_I, u_I), split on first use: the compiled cascade reads J and the
     bounds alone, so a level built per step and handed to it is never split."""
 
-    def __post_init__(self) -> None:
-        J, lower, upper = self.J, self.lower, self.upper
-        if _plain(J, lower, upper):
-            # Fast path for the per-step case (float64 arrays of the right shapes): the finiteness
-            # test through sums accepts exactly what the helpers accept (a NaN or +-Inf in J makes
-            # its sum non-finite; a NaN in a bound makes its sum NaN), so only the cost changes.
-            J, lower, upper = J.copy(), lower.copy(), upper.copy()
+    def __init__(self, J: ArrayLike, lower: ArrayLike, upper: ArrayLike, name: str = "") -> None:
+        if level_arrays_ok(J, lower, upper):
+            # float64 arrays of the right shapes, J finite, bounds ordered (checked in one compiled pass)
+            J, lower, upper = J.copy(), lower.copy(), upper.copy()  # type: ignore[union-attr]
         else:
-            label = f"level {self.name!r}" if self.name else "level"
-            J = np.array(as_matrix(J, (None, None), f"{label} J"), dtype=float)
-            m = J.shape[0]
-            lower = _bound_vector(lower, m, f"{label} lower")
-            upper = _bound_vector(upper, m, f"{label} upper")
-        if J.shape[0] and not ((lower <= upper).all() and float(lower.max()) < np.inf and float(upper.min()) > -np.inf):
-            bad = (lower > upper) | (lower == np.inf) | (upper == -np.inf)
-            i = int(np.argmax(bad))
-            label = f"level {self.name!r}" if self.name else "level"
-            raise BoundsOrderError(
-                f"{label} row {i}: lower={lower[i]} > upper={upper[i]} (or an unsatisfiable infinite bound)"
-            )
+            J, lower, upper = _checked_arrays(J, lower, upper, name)
         J.setflags(write=False)
         lower.setflags(write=False)
         upper.setflags(write=False)
@@ -88,8 +81,8 @@ class Level:
         put(self, "J", J)
         put(self, "lower", lower)
         put(self, "upper", upper)
-        if type(self.name) is not str:
-            put(self, "name", str(self.name))
+        put(self, "name", name if type(name) is str else str(name))
+        put(self, "_blocks", None)
 
     def _split(self) -> tuple:
         """The rows split into the equality block (J_E, b_E) and the inequality block, made once."""
