@@ -58,7 +58,9 @@ def test_warm_started_over_a_sequence_of_steps_it_stays_equal(case, drift):
     """Persistent solvers over slowly moving bounds (rows start and stop binding): the kept QPs, the
     skipped whole-chain attempts and the cached SVDs must not change the answer."""
     n, levels, bounds = case
-    a, b = HierarchicalSolver(n, bounds), PythonHierarchicalSolver(n, bounds)
+    # active_set=False: the oracle solves a level's binding rows by QP; the active set (more accurate than a QP at
+    # eps_abs, tests/test_solver_active_set.py) is checked against the references there
+    a, b = HierarchicalSolver(n, bounds, active_set=False), PythonHierarchicalSolver(n, bounds)
     for k in range(6):
         shift = drift * np.sin(0.7 * k)
         stack = [Level(lev.J, lev.lower + shift, lev.upper + shift, lev.name) for lev in levels]
@@ -72,7 +74,7 @@ def test_warm_started_over_a_sequence_of_steps_it_stays_equal(case, drift):
 @given(case=stacks(max_levels=5))
 def test_damped_cascades_are_equal(case):
     n, levels, bounds = case
-    _equal(HierarchicalSolver(n, bounds, damping=1e-3).solve(levels),
+    _equal(HierarchicalSolver(n, bounds, damping=1e-3, active_set=False).solve(levels),
            PythonHierarchicalSolver(n, bounds, damping=1e-3).solve(levels))
 
 
@@ -80,7 +82,7 @@ def test_damped_cascades_are_equal(case):
 @given(case=stacks(max_levels=5), alpha=st.sampled_from([0.0, 0.3, 0.7, 1.0]))
 def test_the_transition_steps_on_the_compiled_engine_equal_the_python_cascade(case, alpha):
     n, levels, bounds = case
-    compiled, oracle = ContinuousSolver(n, bounds), PythonContinuousSolver(n, bounds)
+    compiled, oracle = ContinuousSolver(n, bounds, active_set=False), PythonContinuousSolver(n, bounds)
     for s in (compiled, oracle):  # the same order of calls: each branch warm-starts from its own past
         s.results = [s.insert(levels[:-1], 0, levels[-1], alpha), s.remove(levels, len(levels) - 1, alpha)]
         if len(levels) > 1:
@@ -112,7 +114,7 @@ def test_a_failed_qp_raises_the_same_error_as_the_python_cascade():
     errors = []
     for cls in (HierarchicalSolver, PythonHierarchicalSolver):
         with pytest.raises(SolverError) as info:
-            cls(n, max_iter=1, accept_tol=0.0).solve(levels)
+            cls(n, max_iter=1, accept_tol=0.0, active_set=False).solve(levels)  # the QPs, not the active set
         errors.append(info.value)
     a, b = errors
     assert isinstance(a, IterationLimitError) and type(a) is type(b)
@@ -139,7 +141,7 @@ def test_a_state_left_by_a_minimum_norm_advance_advances_again_as_the_python_cas
     builds the basis first. Its free dimension (the rank decisions of the one-sided Jacobi SVDs) and what the next
     levels make of it must be the Python cascade's (LAPACK SVDs)."""
     n, levels, bounds = case
-    a, b = HierarchicalSolver(n, bounds), PythonHierarchicalSolver(n, bounds)
+    a, b = HierarchicalSolver(n, bounds, active_set=False), PythonHierarchicalSolver(n, bounds)  # QPs, as the oracle
     head, tail = levels[: len(levels) // 2 + 1], levels[len(levels) // 2 + 1 :]
     sa, sb = a.advance(a.begin(), head, minimum_norm=True), b.advance(b.begin(), head, minimum_norm=True)
     assert sa.free_dim == sb.free_dim
@@ -203,7 +205,7 @@ def test_the_compiled_residual_norm_is_the_numpy_one(case, seed):
 
 
 _OPTION_NAMES = ("damping", "closed_form", "eps_abs", "max_iter", "accept_tol", "feasibility_tol", "rank_tol",
-                 "violation_tol")
+                 "violation_tol", "active_set")
 
 
 def test_the_cascade_options_default_to_the_solvers_and_carry_its_settings():
@@ -214,7 +216,7 @@ def test_the_cascade_options_default_to_the_solvers_and_carry_its_settings():
         assert getattr(o, name) == getattr(defaults, name), name
         assert getattr(_core.CascadeOptions, name).__doc__, name  # every field documented
     given_ = {"damping": 1e-3, "closed_form": False, "eps_abs": 1e-8, "max_iter": 57, "accept_tol": 1e-5,
-              "feasibility_tol": 1e-7, "rank_tol": 1e-8, "violation_tol": 1e-6}
+              "feasibility_tol": 1e-7, "rank_tol": 1e-8, "violation_tol": 1e-6, "active_set": False}
     solver = HierarchicalSolver(3, **given_)
     o = solver.options.core()
     assert {name: getattr(o, name) for name in _OPTION_NAMES} == given_
