@@ -104,3 +104,49 @@ def test_an_equality_target_of_the_wrong_length_is_named():
         Level.equality(np.eye(2), [1.0, 2.0, 3.0], "E")
     with pytest.raises(ShapeError, match="J"):
         Level.equality(np.ones((2, 2, 2)), [1.0, 2.0], "E")
+
+
+def test_the_compiled_check_accepts_exactly_what_the_rules_accept():
+    """_core.level_arrays_ok (the checked constructor's one pass) against the rules written out with numpy, on
+    float64 arrays with a NaN or an infinity planted in J or a bound, or a bound order broken; and a level built
+    through it equals one built by the Python path, copied and read-only."""
+    from uvms_wbc._core import level_arrays_ok
+
+    rng = np.random.default_rng(11)
+    bad_seen = good_seen = 0
+    for _ in range(400):
+        m, n = int(rng.integers(0, 5)), int(rng.integers(1, 6))
+        J = rng.standard_normal((m, n))
+        lo, hi = -rng.random(m), rng.random(m)
+        if m and rng.random() < 0.7:
+            what = int(rng.integers(6))
+            i = int(rng.integers(m))
+            if what == 0:
+                J[i, int(rng.integers(n))] = rng.choice([np.nan, np.inf, -np.inf])
+            elif what == 1:
+                lo[i] = np.nan
+            elif what == 2:
+                hi[i] = np.nan
+            elif what == 3:
+                lo[i], hi[i] = 1.0, -1.0
+            elif what == 4:
+                lo[i] = hi[i] = np.inf
+            else:
+                lo[i] = -np.inf  # allowed: one-sided
+        rules = bool(np.isfinite(J).all() and not np.isnan(lo).any() and not np.isnan(hi).any()
+                     and (lo <= hi).all() and not (lo == np.inf).any() and not (hi == -np.inf).any())
+        assert level_arrays_ok(J, lo, hi) is rules
+        bad_seen += not rules
+        good_seen += rules
+        if rules and m:
+            lev = Level(J, lo, hi, "L")
+            ref = Level(J.tolist(), lo.tolist(), hi.tolist(), "L")  # the Python path (lists)
+            for a, b, src in ((lev.J, ref.J, J), (lev.lower, ref.lower, lo), (lev.upper, ref.upper, hi)):
+                np.testing.assert_array_equal(a, b)
+                assert not a.flags.writeable and not np.shares_memory(a, src)
+    assert bad_seen > 100 and good_seen > 100
+    # shapes and types the pass refuses (the Python path then names what is wrong or converts)
+    assert not level_arrays_ok(np.ones((2, 3)), np.zeros(3), np.ones(3))
+    assert not level_arrays_ok(np.ones((2, 3)).T, np.zeros(3), np.ones(3))  # not C-contiguous
+    assert not level_arrays_ok(np.ones((2, 3), dtype=np.float32), np.zeros(2), np.ones(2))
+    assert not level_arrays_ok([[1.0]], [0.0], [1.0])
