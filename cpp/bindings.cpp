@@ -37,6 +37,18 @@ Array1 view(Eigen::VectorXd& v) {
 }
 
 
+// A fresh float64 numpy array holding v: numpy.empty and one copy (nanobind's Eigen caster exports through
+// numpy.asarray and a capsule, ~10x the cost for a vector of 12; the log is read once per solve).
+nb::object to_numpy(const Eigen::VectorXd& v) {
+  static nb::object empty = nb::module_::import_("numpy").attr("empty");
+  nb::object a = empty(static_cast<size_t>(v.size()));
+  Py_buffer view;
+  if (PyObject_GetBuffer(a.ptr(), &view, PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) != 0) throw nb::python_error();
+  if (v.size() > 0) std::memcpy(view.buf, v.data(), sizeof(double) * static_cast<size_t>(v.size()));
+  PyBuffer_Release(&view);
+  return a;
+}
+
 // The method tags of uvms_wbc.solvers.diagnostics.
 const char* method_name(int c) {
   switch (c) {
@@ -222,7 +234,7 @@ NB_MODULE(_core, m) {
   nb::class_<CascadeState>(m, "CascadeState",
                            "What the levels solved so far leave (a value: copy() branches a cascade).")
       .def("copy", [](const CascadeState& s) { return CascadeState(s); }, "An independent copy (a branch).")
-      .def_prop_ro("z", [](const CascadeState& s) { return Eigen::VectorXd(s.z); }, "The current point (copy).")
+      .def_prop_ro("z", [](const CascadeState& s) { return to_numpy(s.z); }, "The current point (copy).")
       .def_prop_ro("free_dim", &CascadeState::free_dim, "Dimension of the directions still free.")
       .def_ro("n", &CascadeState::n, "The variables of the solver whose begin() made it.")
       .def_ro("depth", &CascadeState::depth)
@@ -244,12 +256,14 @@ NB_MODULE(_core, m) {
       .def_ro("top_residual", &CascadeState::top_residual,
               "||w|| of the first level of the advance that made this state, at its z (-1: none).")
       .def_prop_ro("log", [](const CascadeState& s) {
-        std::vector<std::string> methods, statuses;
-        methods.reserve(s.methods.size());
-        statuses.reserve(s.statuses.size());
-        for (int c : s.methods) methods.emplace_back(method_name(c));
-        for (int c : s.statuses) statuses.emplace_back(c == uvms_wbc::LEVEL_INACCURATE ? "inaccurate" : "solved");
-        return nb::make_tuple(Eigen::VectorXd(s.z), methods, statuses, s.iters, s.total_iterations, s.qp_count,
+        // the tags as shared Python strings (made once): the log is read once per solve
+        static const nb::str cf(method_name(uvms_wbc::METHOD_CLOSED_FORM)), qp(method_name(uvms_wbc::METHOD_QP)),
+            em(method_name(uvms_wbc::METHOD_EMPTY)), ok("solved"), inacc("inaccurate");
+        nb::list methods, statuses;
+        for (int c : s.methods)
+          methods.append(c == uvms_wbc::METHOD_CLOSED_FORM ? cf : (c == uvms_wbc::METHOD_QP ? qp : em));
+        for (int c : s.statuses) statuses.append(c == uvms_wbc::LEVEL_INACCURATE ? inacc : ok);
+        return nb::make_tuple(to_numpy(s.z), methods, statuses, s.iters, s.total_iterations, s.qp_count,
                               s.top_residual);
       }, "(z, methods, statuses, iters, total_iterations, qp_count, top_residual) in one call.")
       .def_prop_ro("failed", [](const CascadeState& s) { return s.failure.failed; })

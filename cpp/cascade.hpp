@@ -1,7 +1,7 @@
 // The strict-priority cascade (HWBC, paper Algorithm 1) in one call: null spaces, the certified closed-form
 // path, the warm-started level QPs (LevelQP) as the fallback, the retry policy, and the per-level log the
 // Python side reports. The formulation is the one uvms_wbc/solvers/hierarchical.py's module docstring
-// documents. Sources: cascade.cpp (orchestration), chain.cpp, held_rows.cpp, qp_pool.cpp, linalg.cpp.
+// documents. Sources: cascade.cpp (orchestration), chain.cpp, held_rows.cpp, active_set.cpp, qp_pool.cpp, linalg.cpp.
 //
 // A CascadeState is a value: copying it branches a cascade (the CWBC transition steps solve several stacks
 // below one shared, solved prefix). ProxSuite's headers stay out of this header (see level_qp.hpp).

@@ -35,13 +35,21 @@ Formulation (our choice; exact up to the tolerances below):
   which is then held at that bound; a held row whose multiplier has the wrong sign is released
   (our choice: at most 4 + 2 m steps for m rows). It ends on its held set's minimum-norm point
   and is certified only if its KKT conditions hold (every row within tolerance, stationarity,
-  every held row's multiplier of the right sign). The others go to ProxSuite. (The final minimum-norm level
-  gets the plain certificate only: our choice, it keeps a QP where the rows above bind there.)
+  every held row's multiplier of the right sign). A level with inequality rows of its own whose
+  closed-form point is not certified is solved the same way in closed form (``active_set=True``, the
+  default): the level QP below, ``min ||J_E N y - e||^2 + ||w||^2`` with the slacks ``w`` as variables,
+  by the primal active set from ``y = 0`` and ``w`` the current point's slack (feasible), certified on
+  the same KKT conditions (primal feasibility of every row of the level and of the rows above,
+  stationarity, multiplier signs); so is the final minimum-norm level when its point crosses rows above.
+  Each (branch, level position) keeps the held set it was certified on, and the next call tries that
+  set first (its point and certificate: one factorisation, no iteration), which is what a control
+  loop's slowly moving stack needs. Only when no certificate holds does the level go to ProxSuite.
   While rows keep binding, the whole-chain attempt is skipped for that stack until a level-by-level
   pass needs no QP again (a pass with held rows only does not skip it: rows that a level's own step
   crosses often do not bind at the answer, which the chain then certifies). With
   ``closed_form=False`` every level and the final minimum-norm level are QPs. Both modes give the
-  same answer (the tests check it).
+  same answer (the tests check it). With ``active_set=False`` the levels with inequality rows and the
+  final level go to ProxSuite as before the active set (the answers differ by the QPs' tolerance).
 - The level QP is posed in the free coordinates, ``zeta = zeta_cur + N y``, over ``x = (y, w_I)``::
 
       min  ||J_E N y - e||^2 + ||w_I||^2 + damping ||zeta_cur + N y||^2      (e = b - J_E zeta_cur)
@@ -62,10 +70,11 @@ Formulation (our choice; exact up to the tolerances below):
   the previous zeta instead, flagged.)
 - Implementation: the whole cascade of one call (null spaces, the certified closed-form path, the level
   QPs and their retry policy, the per-level log) runs in the compiled core (``uvms_wbc._core.Cascade``,
-  sources cpp/cascade.cpp, cpp/chain.cpp, cpp/held_rows.cpp, cpp/qp_pool.cpp, cpp/linalg.cpp); a level's
-  ``J, lower, upper`` are copied straight into buffers it owns. A cascade state
+  sources cpp/cascade.cpp, cpp/chain.cpp, cpp/held_rows.cpp, cpp/active_set.cpp, cpp/qp_pool.cpp,
+  cpp/linalg.cpp); a level's ``J, lower, upper`` are copied straight into buffers it owns. A cascade state
   (``uvms_wbc._core.CascadeState``) is a value: :meth:`HierarchicalSolver.advance` leaves its input as is,
-  so the CWBC transition steps branch below a shared solved prefix.
+  so the CWBC transition steps branch below a shared solved prefix. A state knows the n of the solver
+  whose ``begin`` made it, and ``advance`` refuses one of another n (:class:`~uvms_wbc.exceptions.ShapeError`).
 """
 
 from __future__ import annotations
