@@ -74,8 +74,11 @@ def test_warm_started_over_a_sequence_of_steps_it_stays_equal(case, drift):
 @given(case=stacks(max_levels=5))
 def test_damped_cascades_are_equal(case):
     n, levels, bounds = case
+    # 3e-8 as in the warm-started test: ProxSuite's QPs at eps_abs = 1e-9 on both sides (seen: 2.6e-8 on a level
+    # residual of 1.9e-3, on an example this test's source draws; the compiled cascade with active_set=False
+    # equals the one before the active set to 1e-15 on 300 damped random stacks)
     _equal(HierarchicalSolver(n, bounds, damping=1e-3, active_set=False).solve(levels),
-           PythonHierarchicalSolver(n, bounds, damping=1e-3).solve(levels))
+           PythonHierarchicalSolver(n, bounds, damping=1e-3).solve(levels), tol=3e-8)
 
 
 @SETTINGS
