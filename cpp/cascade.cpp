@@ -314,7 +314,9 @@ CascadeState Cascade::advance_levels(const CascadeState& st, const std::vector<L
   // pass gets through without a QP again (each level is still certified). Our choice: a pass that needed held
   // rows only does not skip the next attempt: rows crossed by a level's own step often do not bind at the
   // answer (the chain then certifies it at a quarter of the pass's cost), and a failed attempt costs ~2 us.
-  chain_failed_[ck] = nw.qp_count > qps;
+  // A level whose own inequality rows the active set had to solve (they bind at its answer) fails the chain the
+  // same way while they bind: skipped too.
+  chain_failed_[ck] = nw.qp_count > qps || active_ > 0;
   held_rows_accepted += held_;
   active_set_accepted += active_;
   return nw;

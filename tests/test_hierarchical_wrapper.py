@@ -146,7 +146,7 @@ def test_a_failed_qp_names_its_level_below_a_solved_prefix():
     with pytest.raises(IterationLimitError) as first:
         qp_only.advance(qp_only.begin(), [_hard_level("alone", 2.0)], "main", minimum_norm=True)
     assert (first.value.level_index, first.value.level_name) == (0, "alone")
-    s = HierarchicalSolver(3, max_iter=1, accept_tol=0.0)
+    s = HierarchicalSolver(3, max_iter=1, accept_tol=0.0, active_set=False)  # B to ProxSuite, not the active set
     st = s.advance(s.begin(), [Level.equality([[1.0, 0.0, 0.0]], [1.0], "A")])
     with pytest.raises(IterationLimitError) as below:
         s.advance(st, [_hard_level("B"), Level.equality(np.eye(3), [1.0, 2.0, 3.0], "C")], "side")

@@ -268,8 +268,8 @@ def test_levels_are_named_by_their_keys():
 
 def test_a_failed_solve_holds_the_previous_zeta_when_asked():
     eq = Level.equality([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], [1.0, 2.0], "E")
-    tight = Level([[1.0, 1.0, 1.0]], [-0.1], [0.1], "T")  # active: needs a QP
-    opts = {"max_iter": 1, "accept_tol": 0.0}
+    tight = Level([[1.0, 1.0, 1.0]], [-0.1], [0.1], "T")  # active: needs a QP (with the active set off)
+    opts = {"max_iter": 1, "accept_tol": 0.0, "active_set": False}
     hold = TransitionStack(["T", "E"], n=3, on_failure="hold", **opts)
     loose = Level([[1.0, 1.0, 1.0]], [-10.0], [10.0], "T")  # inactive: closed form, no QP
     first = hold.step(0.0, {"T": loose, "E": eq})

@@ -9,7 +9,9 @@ from typing import Any
 from uvms_wbc.bench.peers.common import CASADI_PLUGINS, QPSOLVERS_BACKENDS
 
 _NOT_BESIDE_PIN4 = {
-    "tsid": "TSID: no wheel works beside pin 4.1 (and it has only two strict levels)",
+    "tsid": "TSID: no wheel works beside pin 4.1 (pip would replace pin 4.1.0 by 3.7.0 for tsid 1.7.1's wheel, "
+            "and tsid 1.10's source build fails), and its HQP solvers take one hard and one weighted level, not a "
+            "strict stack of six",
     "placo": "PlaCo 0.10 pins pin==3.8.0, so it cannot share this environment with pin 4.1",
 }
 
