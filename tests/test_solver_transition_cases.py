@@ -47,8 +47,11 @@ def test_a_swap_opens_the_infinite_side_by_its_formula(alpha, open_scale):
     res = ContinuousSolver(1, open_scale=open_scale).swap([LI, LJ], 0, alpha)
     z = res.zeta
     assert z[0] == pytest.approx(_swap_by_hand(alpha, open_scale), abs=1e-7)
-    # L_cj asks for more than L_ci allows: a QP decides, and the step reports it
-    assert res.diagnostics.qp_count >= 1 and res.diagnostics.total_iterations >= 1
+    # L_cj asks for more than L_ci allows: the active set decides, without a QP; with it off a QP, the same answer
+    assert res.diagnostics.qp_count == 0
+    off = ContinuousSolver(1, open_scale=open_scale, active_set=False).swap([LI, LJ], 0, alpha)
+    assert off.diagnostics.qp_count >= 1 and off.diagnostics.total_iterations >= 1
+    assert off.zeta[0] == pytest.approx(z[0], abs=1e-7)
     assert solve_swap([LI, LJ], 0, alpha, open_scale=open_scale)[0] == pytest.approx(z[0], abs=1e-9)
 
 
@@ -236,7 +239,7 @@ def _failing():
 
 def test_raise_means_raise_even_after_good_steps_and_hold_needs_a_previous_zeta():
     eq, tight, loose = _failing()
-    opts = {"max_iter": 1, "accept_tol": 0.0}
+    opts = {"max_iter": 1, "accept_tol": 0.0, "active_set": False}  # T to ProxSuite (the active set solves it)
     strict = TransitionStack(["T", "E"], n=3, **opts)
     strict.step(0.0, {"T": loose, "E": eq})
     with pytest.raises(IterationLimitError):
@@ -250,7 +253,7 @@ def test_raise_means_raise_even_after_good_steps_and_hold_needs_a_previous_zeta(
 def test_a_held_step_reports_the_transition_it_belongs_to(kind):
     eq, tight, loose = _failing()
     other = Level.equality([[0.0, 0.0, 1.0]], [0.5], "P")
-    opts = {"max_iter": 1, "accept_tol": 0.0}
+    opts = {"max_iter": 1, "accept_tol": 0.0, "active_set": False}  # T to ProxSuite (the active set solves it)
     names = ["T", "E", "P"] if kind in ("remove", "swap") else ["T", "E"]
     stack = (DirectStack(names, n=3, on_failure="hold", **opts) if kind == "direct"
              else TransitionStack(names, n=3, on_failure="hold", activation="linear", **opts))
