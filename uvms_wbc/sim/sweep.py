@@ -32,9 +32,10 @@ from typing import Any
 from uvms_wbc import strict_json
 from uvms_wbc.control.modes import MODES
 from uvms_wbc.exceptions import ParameterError, UvmsWbcError
+from uvms_wbc.sim.case_setup import case_simulation
 from uvms_wbc.sim.experiments import cases, format_number
 from uvms_wbc.sim.scenario import Scenario, with_overrides
-from uvms_wbc.sim.simulator import RunResult, Simulation
+from uvms_wbc.sim.simulator import RunResult
 from uvms_wbc.sim.sweep_store import CaseStore, case_key, finished, scenario_hash
 
 METRICS = ("rmse", "settling_time", "settling_time_smoothed", "overshoot", "rise_time", "settled_at")
@@ -92,6 +93,8 @@ def run_case(scenario: Scenario, controller: str, seed: int, duration: float | N
              quantities: Quantities | None = None) -> dict[str, Any]:
     """One case's metrics and status (the task a worker runs; top level so that it pickles by reference).
 
+    The robot comes from this process's set-ups (:func:`~uvms_wbc.sim.case_setup.case_simulation`: loaded
+    once per ``[model]``, every per-case part built fresh, so the run is the one a fresh process makes).
     ``status`` is ``done`` for a run to its end, ``failed`` for one that stopped early or could not start
     (``stop_reason`` says why; the metrics of a stopped run cover what it ran). Other exceptions propagate to the
     client, which records them as failed too. With ``quantities``, the row also holds ``quantities(result)``
@@ -100,7 +103,7 @@ def run_case(scenario: Scenario, controller: str, seed: int, duration: float | N
     metrics: dict = {}
     extra: dict[str, float] = {}
     try:
-        sim = Simulation(scenario, controller=controller, seed=seed, duration=duration)
+        sim = case_simulation(scenario, controller, seed, duration)
         try:
             result = sim.run()
             metrics = result.metrics
