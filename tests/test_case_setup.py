@@ -12,8 +12,9 @@ import pytest
 
 import uvms_wbc
 from uvms_wbc.model.loader import DEFAULT_PARAMETERS, model_dir
-from uvms_wbc.sim import case_setup
+from uvms_wbc.sim import case_setup, warm_up
 from uvms_wbc.sim.scenario import load_scenario, with_overrides
+from uvms_wbc.sim.simulator import Simulation
 from uvms_wbc.sim.sweep import run_case
 
 DURATION = 4.6  # [s] L_f enters at ~4.1 s: the transition, the contact and the force sensor are all exercised
@@ -63,8 +64,8 @@ def test_a_case_on_a_reused_setup_writes_the_fresh_run_file(tmp_path, controller
     case_setup.clear_setups()
     before = case_setup.setup_counts()
     # another controller and seed first, on the same robot: whatever a run leaves behind would show below
-    case_setup.case_simulation(sc, other, 7, DURATION).run()
-    sim = case_setup.case_simulation(sc, controller, 3, DURATION)
+    Simulation(sc, other, 7, DURATION, robot=case_setup.cached_robot(sc)).run()
+    sim = Simulation(sc, controller, 3, DURATION, robot=case_setup.cached_robot(sc))
     after = case_setup.setup_counts()
     assert (after["built"] - before["built"], after["reused"] - before["reused"]) == (1, 1)
     reused = tmp_path / "reused"
@@ -84,7 +85,7 @@ def test_a_case_on_a_reused_setup_writes_the_fresh_run_file(tmp_path, controller
 
 def _datasets_of_seed(tmp_path: Path, sc, controller: str, seed: int) -> dict[str, np.ndarray]:
     out = tmp_path / f"seed{seed}"
-    case_setup.case_simulation(sc, controller, seed, DURATION).run(out)
+    Simulation(sc, controller, seed, DURATION, robot=case_setup.cached_robot(sc)).run(out)
     return _datasets(out / "run.h5")
 
 
@@ -115,3 +116,13 @@ def test_the_robot_is_kept_per_model_file(tmp_path):
     assert case_setup.cached_robot(other) is not mine
     case_setup.clear_setups()
     assert case_setup.cached_robot(sc) is not robot
+
+
+def test_background_imports_import_and_swallow_a_missing_module():
+    name = "uvms_wbc.sim.schema_doc"
+    sys.modules.pop(name, None)
+    thread = warm_up.import_in_background(["uvms_wbc.no_such_module", name])
+    thread.join(60)
+    assert not thread.is_alive() and thread.daemon
+    assert name in sys.modules  # the one after the missing one was still imported
+    assert "uvms_wbc.no_such_module" not in sys.modules

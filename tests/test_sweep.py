@@ -172,7 +172,7 @@ class _FakeSimulation:
 
     calls: ClassVar[list] = []
 
-    def __init__(self, scenario, controller, seed, duration):
+    def __init__(self, scenario, controller, seed, duration, robot=None):
         self.seed, self.controller = seed, controller
         self.metrics = {"complete": False, "force": {"rmse": 9.0}}
 

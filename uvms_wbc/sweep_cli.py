@@ -51,6 +51,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from uvms_wbc.sim.cluster import parse_jobs
     from uvms_wbc.sim.scenario import load_scenario, parse_assignment
     from uvms_wbc.sim.sweep import format_sweep, run_sweep
+    from uvms_wbc.sim.warm_up import import_in_background
 
     seeds = parse_seeds(args.seeds) if args.seeds is not None else None
     jobs = parse_jobs(args.jobs)
@@ -63,6 +64,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         scenario.check_duration(duration, "--duration")
     controllers = [c.strip().lower() for c in args.controllers.split(",")] if args.controllers else None
     out = Path(args.out) if args.out else Path("runs") / f"sweep-{scenario.name}"
+    import_in_background(("uvms_wbc.viz.sweep_plots",))          # while the cases run: the box plots' imports
     try:
         table = run_sweep(scenario, grid, seeds=seeds, controllers=controllers, duration=duration, out_dir=out,
                           scheduler=args.scheduler, jobs=jobs, progress=not args.quiet,

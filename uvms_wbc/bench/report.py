@@ -146,6 +146,10 @@ def run_report(options: BenchOptions, out_dir: str | Path | None = None, log: An
         out = Path(out_dir)
         report["plots"] = [str(plot_scaling(report["scaling_levels"], out / "scaling_levels.png")),
                            str(plot_scaling(report["scaling_variables"], out / "scaling_variables.png"))]
+        if report.get("sweep", {}).get("command"):
+            from uvms_wbc.bench.sweep_timeline import plot_timeline
+
+            report["plots"].append(str(plot_timeline(report["sweep"]["command"], out / "sweep_timeline.png")))
     report["machine"]["load_average_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     report["goals"] = evaluate_goals(report)
     report["total_s"] = time.perf_counter() - t_start

@@ -60,13 +60,17 @@ def measure(workers: int, cases: int, duration: float) -> dict[str, Any]:
 
 
 def run_sweep_throughput(quick: bool = False) -> dict[str, Any]:
-    """Both configurations and the efficiency ``rate(2) / (2 rate(1))``."""
+    """Both configurations, the efficiency ``rate(2) / (2 rate(1))``, and the one-worker sweep command end to
+    end (``command``: :func:`uvms_wbc.bench.sweep_timeline.measure_command`)."""
+    from uvms_wbc.bench.sweep_timeline import measure_command
+
     size = QUICK if quick else FULL
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     configs = {str(n): measure(n, size["cases"], size["duration"]) for n in WORKERS}
     one, two = configs["1"]["cases_per_min"], configs["2"]["cases_per_min"]
     return {**size, "scenario": "transition", "controller": "hwbc", "configs": configs,
-            "parallel_efficiency": two / (2.0 * one), "cores": os.cpu_count(), "load_average_start": load}
+            "parallel_efficiency": two / (2.0 * one), "cores": os.cpu_count(), "load_average_start": load,
+            "command": measure_command(quick)}
 
 
 def format_section(result: dict[str, Any]) -> str:
@@ -90,6 +94,11 @@ def format_section(result: dict[str, Any]) -> str:
                  + (f"; {result.get('cores')} cores, 1-minute load average {load:.1f} at the start: a case's own "
                     "run time with 2 workers against 1 shows what the other load took" if load is not None else "")
                  + ".\n")
+    if result.get("command"):
+        from uvms_wbc.bench.sweep_timeline import format_timeline
+
+        lines += ["### One worker, end to end\n", format_timeline(result["command"])]
+        lines.append("![sweep timeline](sweep_timeline.png)\n")
     return "\n".join(lines) + "\n"
 
 

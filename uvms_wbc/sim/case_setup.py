@@ -1,4 +1,4 @@
-"""A sweep worker's set-ups, built once and reused by every case it runs (:func:`case_simulation`).
+"""A sweep worker's set-ups, built once and reused by every case it runs (:func:`cached_robot`).
 
 What a case can share with the cases before it is what no run changes: the robot loaded from the scenario's
 ``[model]`` (the URDF parsed, the Pinocchio model and its data, the hydrodynamic elements, its compiled
@@ -20,7 +20,6 @@ from pathlib import Path
 from uvms_wbc.model import UVMS
 from uvms_wbc.sim.components import load_robot
 from uvms_wbc.sim.scenario import Scenario
-from uvms_wbc.sim.simulator import Simulation
 
 MAX_ROBOTS = 4
 """Robots kept per process (our choice: a sweep over ``[model]`` files keeps a few; each is a few MiB)."""
@@ -61,11 +60,6 @@ def cached_robot(scenario: Scenario) -> UVMS:
         _robots.move_to_end(key)
         _counts["reused"] += 1
     return robot
-
-
-def case_simulation(scenario: Scenario, controller: str, seed: int, duration: float | None) -> Simulation:
-    """One case's simulation on this process's robot for ``scenario`` (its per-case parts built fresh)."""
-    return Simulation(scenario, controller=controller, seed=seed, duration=duration, robot=cached_robot(scenario))
 
 
 def setup_counts() -> dict[str, int]:

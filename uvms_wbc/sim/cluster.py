@@ -147,7 +147,7 @@ def open_client(scheduler: str | None = None, jobs: int | None = None) -> Iterat
         # the scheduler serves HTTP in any case: on 127.0.0.1 and a free port, like every other socket here
         cluster = LocalCluster(n_workers=parse_jobs(jobs), threads_per_worker=1, processes=True, host="127.0.0.1",
                                dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
-                               preload=["uvms_wbc.sim.worker_setup"])
+                               preload=["uvms_wbc.sim.worker_setup", "uvms_wbc.sim.warm_up"])
     except (OSError, RuntimeError) as exc:
         raise ClusterError(f"cannot start a local dask cluster: {exc}") from None
     try:

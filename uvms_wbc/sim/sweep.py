@@ -32,10 +32,10 @@ from typing import Any
 from uvms_wbc import strict_json
 from uvms_wbc.control.modes import MODES
 from uvms_wbc.exceptions import ParameterError, UvmsWbcError
-from uvms_wbc.sim.case_setup import case_simulation
+from uvms_wbc.sim.case_setup import cached_robot
 from uvms_wbc.sim.experiments import cases, format_number
 from uvms_wbc.sim.scenario import Scenario, with_overrides
-from uvms_wbc.sim.simulator import RunResult
+from uvms_wbc.sim.simulator import RunResult, Simulation
 from uvms_wbc.sim.sweep_store import CaseStore, case_key, finished, scenario_hash
 
 METRICS = ("rmse", "settling_time", "settling_time_smoothed", "overshoot", "rise_time", "settled_at")
@@ -93,8 +93,8 @@ def run_case(scenario: Scenario, controller: str, seed: int, duration: float | N
              quantities: Quantities | None = None) -> dict[str, Any]:
     """One case's metrics and status (the task a worker runs; top level so that it pickles by reference).
 
-    The robot comes from this process's set-ups (:func:`~uvms_wbc.sim.case_setup.case_simulation`: loaded
-    once per ``[model]``, every per-case part built fresh, so the run is the one a fresh process makes).
+    The robot is this process's for the scenario's ``[model]`` (:func:`~uvms_wbc.sim.case_setup.cached_robot`:
+    loaded once, every per-case part built fresh, so the run is the one a fresh process makes).
     ``status`` is ``done`` for a run to its end, ``failed`` for one that stopped early or could not start
     (``stop_reason`` says why; the metrics of a stopped run cover what it ran). Other exceptions propagate to the
     client, which records them as failed too. With ``quantities``, the row also holds ``quantities(result)``
@@ -103,7 +103,7 @@ def run_case(scenario: Scenario, controller: str, seed: int, duration: float | N
     metrics: dict = {}
     extra: dict[str, float] = {}
     try:
-        sim = case_simulation(scenario, controller, seed, duration)
+        sim = Simulation(scenario, controller, seed, duration, robot=cached_robot(scenario))
         try:
             result = sim.run()
             metrics = result.metrics
@@ -172,6 +172,7 @@ def run_sweep(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, *,
     printing (cases skipped, the dashboard's address). A ``KeyboardInterrupt`` cancels the cases in flight and
     propagates; what finished is on disk."""
     from uvms_wbc.sim.cluster import check_workers, dashboard_link, open_client
+    from uvms_wbc.sim.warm_up import import_in_background
 
     out = Path(out_dir)
     store = CaseStore(out)
@@ -185,6 +186,7 @@ def run_sweep(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, *,
     if skip:
         say(f"sweep: {len(skip)} of {len(runs)} cases already in {store.path}: skipped")
     if todo:
+        import_in_background(("uvms_wbc.sim.sweep_stats",))      # the table's, needed once the cases are in
         with nullcontext(client) if client is not None else open_client(scheduler, jobs) as using:
             link = dashboard_link(using, local=scheduler is None) if client is None else None
             if link:
