@@ -8,7 +8,7 @@ worker is read again. Everything a run changes or draws from its seed is built f
 :func:`~uvms_wbc.sim.components.build_components`: the controller's perturbed model (the model error drawn from
 the case's seed), the sensor and its noise stream, the tasks, the stack and its transitions, the solvers and
 their warm starts, the plant and its state, the record. A case run on a reused set-up therefore writes the run
-file the same case writes in a fresh process, channel for channel (``tests/test_case_setup.py`` checks it bit for
+file the same case writes in a fresh process, channel for channel (``tests/test_sweep_execution.py`` checks it bit for
 bit, for CWBC and HWBC). Building those per-case parts costs about 2 % of a 30 s case; the robot was the rest.
 """
 

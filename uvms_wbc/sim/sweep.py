@@ -7,9 +7,12 @@
 
 Each combination of values is applied to the scenario's TOML text with
 :func:`~uvms_wbc.sim.scenario.overrides.with_overrides`, so a misspelled key or a bad value is refused before
-anything runs. Every case goes to the cluster as one task (:func:`run_case`); the client writes each result to
-``cases.jsonl`` as it arrives (:mod:`uvms_wbc.sim.sweep_store`), and the same command run again skips what is
-there. A worker that dies mid-case loses that case's progress only: the scheduler runs it again elsewhere.
+anything runs. The cases go to the cluster in tasks (:func:`run_chunk`): one case each when a case runs for a
+second or more, several in a row when they are short (:func:`chunk_size`: dask's few milliseconds per task stay
+under 1 % of a task); each case's row reaches the client as that case finishes, and the client writes it to
+``cases.jsonl`` at once (:mod:`uvms_wbc.sim.sweep_store`), so the same command run again skips what is there.
+A worker keeps the robot it loaded for the next cases (:mod:`uvms_wbc.sim.case_setup`). A worker that dies
+mid-task loses that task's unfinished cases only: the scheduler runs the task again elsewhere.
 No run folders are written: a case worth keeping is one ``uvms-wbc run --set ... --seed N`` away.
 
 A sweep given ``quantities`` (a top-level function of a :class:`~uvms_wbc.sim.simulator.RunResult`, so that it
@@ -21,6 +24,8 @@ quantities this way).
 from __future__ import annotations
 
 import itertools
+import math
+import queue
 import time
 import uuid
 from collections.abc import Callable, Mapping, Sequence
@@ -44,7 +49,15 @@ ROW_METRICS = (*METRICS, "force_mean_last_2s")
 Quantities = Callable[[RunResult], dict[str, float]]
 """Per-run numbers computed on a worker from a finished run's arrays and metrics (see the module doc)."""
 RETRIES = 1
-"""Extra tries of a case that raised an unexpected exception on its worker (see :func:`submit_and_collect`)."""
+"""Extra tries of a case that raised an unexpected exception on its worker (see :func:`run_chunk`)."""
+TASK_TARGET_S = 1.0
+"""[s] the least estimated run time of one task of several cases (see :func:`chunk_size`; our choice)."""
+WALL_PER_SIMULATED_S = 0.04
+"""[s per simulated s] a case's estimated run time: the closed loop at 25x real time (benchmarks/RESULTS.md)."""
+TASKS_PER_WORKER = 4
+"""Tasks per worker at least, so that the last round of a sweep keeps every worker busy (our choice)."""
+POLL_S = 0.05
+"""[s] how often the client looks at its tasks between two cases' rows (a result with no event for a case)."""
 
 
 @dataclass(frozen=True)
@@ -205,33 +218,99 @@ def run_sweep(scenario: Scenario, grid: Mapping[str, Sequence] | None = None, *,
     return table
 
 
-def submit_and_collect(client: Any, todo: list[SweepCase], duration: float | None, store: CaseStore,
-                        bar: Progress, quantities: Quantities | None = None) -> None:
-    """One task per case on ``client``; each result appended to ``store`` the moment it arrives."""
-    from distributed import as_completed
+def chunk_size(todo: Sequence[SweepCase], duration: float | None, workers: int) -> int:
+    """Cases per task: enough that a task's estimated run time is at least :data:`TASK_TARGET_S` (dask's cost per
+    task, a few ms, then stays under 1 % of it), few enough that each worker still gets
+    :data:`TASKS_PER_WORKER` tasks (the last round stays balanced). A 30 s case is a task of its own."""
+    if not todo:
+        return 1
+    simulated = sum(duration if duration is not None else c.scenario.duration for c in todo) / len(todo)
+    by_cost = math.ceil(TASK_TARGET_S / max(WALL_PER_SIMULATED_S * simulated, 1e-6))
+    by_balance = len(todo) // (max(workers, 1) * TASKS_PER_WORKER)
+    return max(1, min(by_cost, by_balance))
 
-    tag = uuid.uuid4().hex[:8]
-    # A worker that dies mid-case is the scheduler's to handle: it runs the case again on another worker (up to
-    # its `distributed.scheduler.allowed-failures`, 3 by default, then KilledWorker, recorded as failed).
-    # `retries` is for a case that raised something other than a named error (out of memory, a full disk on one
-    # machine): once more, perhaps elsewhere, before it is recorded as failed.
-    futures = {client.submit(run_case, c.scenario, c.controller, c.seed, duration, quantities, retries=RETRIES,
-                             key=f"{c.label}-seed{c.seed}-{c.key[:8]}-{tag}"): c for c in todo}
-    pending = set(futures)
-    try:
-        for future in as_completed(futures, loop=client.loop):
-            pending.discard(future)
-            case = futures[future]
+
+def run_chunk(cases: Sequence[tuple[str, Scenario, str, int]], duration: float | None,
+              quantities: Quantities | None, topic: str | None) -> dict[str, dict[str, Any]]:
+    """Several cases in a row on one worker (the task of :func:`submit_and_collect`): ``(key, scenario,
+    controller, seed)`` each, its row (:func:`run_case`) sent to the client on ``topic`` as it finishes (a
+    distributed event) and all of them returned by key. A case that raises something other than a named error
+    is tried :data:`RETRIES` more times, then its row says it failed and why."""
+    log = None
+    if topic is not None:
+        from distributed import get_worker
+
+        log = get_worker().log_event
+    rows = {}
+    for key, scenario, controller, seed in cases:
+        for attempt in range(RETRIES + 1):
             try:
-                row = future.result()
-            except Exception as exc:     # a bug in the case, or a worker that kept dying: record it, go on
+                row = run_case(scenario, controller, seed, duration, quantities)
+                break
+            except Exception as exc:  # a bug in the case: once more, then recorded as failed
                 row = _failed_row(f"{type(exc).__name__}: {exc}")
+                if attempt == RETRIES:
+                    break
+        rows[key] = row
+        if log is not None:
+            log(topic, {"key": key, "row": row})
+    return rows
+
+
+def submit_and_collect(client: Any, todo: list[SweepCase], duration: float | None, store: CaseStore,
+                       bar: Progress, quantities: Quantities | None = None) -> None:
+    """The cases on ``client`` in tasks of :func:`chunk_size` cases (:func:`run_chunk`); each case's row appended
+    to ``store`` the moment it arrives, from the task's event for it or else from the task's result."""
+    tag = uuid.uuid4().hex[:8]
+    topic = f"uvms-wbc-sweep-{tag}"
+    size = chunk_size(todo, duration, sum(client.nthreads().values()))
+    # A worker that dies mid-task is the scheduler's to handle: it runs the task again on another worker (up to
+    # its `distributed.scheduler.allowed-failures`, 3 by default, then KilledWorker, recorded as failed); the
+    # cases it had already sent are not recorded twice.
+    arrived: queue.SimpleQueue = queue.SimpleQueue()
+    remaining = {c.key: c for c in todo}
+    futures: dict[Any, list[SweepCase]] = {}
+
+    def record(key: str, row: dict[str, Any]) -> None:
+        case = remaining.pop(key, None)
+        if case is not None:
             store.append({"key": case.key, **case.describe(), **row})
             bar.add(row["status"])
-            future.release()
+
+    # subscribed before any task goes: the scheduler gets the two in this order, so it forwards every case's event
+    client.subscribe_topic(topic, lambda event: arrived.put(event[1]))
+    try:
+        for i in range(0, len(todo), size):
+            chunk = todo[i:i + size]
+            first = chunk[0]
+            name = f"{first.label}-seed{first.seed}-{first.key[:8]}" + (f"-{len(chunk)}" if len(chunk) > 1 else "")
+            items = [(c.key, c.scenario, c.controller, c.seed) for c in chunk]
+            futures[client.submit(run_chunk, items, duration, quantities, topic, key=f"{name}-{tag}")] = chunk
+        pending = set(futures)
+        while remaining:
+            try:
+                msg = arrived.get(timeout=POLL_S)
+                record(msg["key"], msg["row"])
+                continue
+            except queue.Empty:
+                pass
+            for future in [f for f in pending if f.done()]:
+                pending.discard(future)
+                try:
+                    rows = future.result()
+                except Exception as exc:  # a worker that kept dying, or a task that could not run: its cases fail
+                    rows = {c.key: _failed_row(f"{type(exc).__name__}: {exc}") for c in futures[future]}
+                while not arrived.empty():  # the task's own events first, in the order its cases ran
+                    msg = arrived.get()
+                    record(msg["key"], msg["row"])
+                for key, row in rows.items():
+                    record(key, row)
+                future.release()
     finally:
-        if pending:                      # interrupted: give the cluster its workers back
-            client.cancel(list(pending))
+        client.unsubscribe_topic(topic)
+        running = [f for f in futures if not f.done()]
+        if running:  # interrupted: give the cluster its workers back
+            client.cancel(running)
 
 
 def sweep_table(scenario: Scenario, keys: list[str], runs: Sequence[SweepCase], records: Mapping[str, dict]) -> dict:

@@ -1,10 +1,13 @@
-"""A sweep worker's reused set-ups (uvms_wbc.sim.case_setup): a case run on a robot that other cases have run
-on writes the run file a fresh process writes for it, every dataset bit for bit, for CWBC and HWBC."""
+"""How a sweep runs its cases: a worker's reused set-ups (uvms_wbc.sim.case_setup) write the run file a fresh
+process writes, every dataset bit for bit, for CWBC and HWBC; short cases batched per task, rows still per case."""
 
+import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
+from typing import ClassVar
 
 import h5py
 import numpy as np
@@ -15,7 +18,7 @@ from uvms_wbc.model.loader import DEFAULT_PARAMETERS, model_dir
 from uvms_wbc.sim import case_setup, warm_up
 from uvms_wbc.sim.scenario import load_scenario, with_overrides
 from uvms_wbc.sim.simulator import Simulation
-from uvms_wbc.sim.sweep import run_case
+from uvms_wbc.sim.sweep import chunk_size, run_case, run_chunk, run_sweep, sweep_cases
 
 DURATION = 4.6  # [s] L_f enters at ~4.1 s: the transition, the contact and the force sensor are all exercised
 ROOT = Path(uvms_wbc.__file__).resolve().parents[1]
@@ -126,3 +129,78 @@ def test_background_imports_import_and_swallow_a_missing_module():
     assert not thread.is_alive() and thread.daemon
     assert name in sys.modules  # the one after the missing one was still imported
     assert "uvms_wbc.no_such_module" not in sys.modules
+
+
+# ---------------------------------------------------------------- cases per task
+
+
+def _cases(n: int, duration: float):
+    sc = with_overrides(load_scenario("transition"), {"duration": duration})
+    return sweep_cases(sc, seeds=list(range(1, n + 1)), controllers=["hwbc"])
+
+
+def test_chunk_size_keeps_long_cases_alone_and_batches_short_ones():
+    # 30 s cases: 1.2 s each by the estimate (0.04 s per simulated s), above the 1 s target: one per task
+    assert chunk_size(_cases(8, 30.0), None, 1) == 1
+    # 0.5 s cases: 0.02 s each, 50 fill a second; 100 cases on 2 workers keep 4 tasks each: 100 // 8 = 12
+    assert chunk_size(_cases(100, 0.5), None, 2) == 12
+    assert chunk_size(_cases(100, 0.5), 30.0, 2) == 1  # the sweep's --duration decides, not the scenario's
+    assert chunk_size(_cases(3, 0.5), None, 4) == 1  # fewer cases than the workers want tasks
+    assert chunk_size([], None, 1) == 1
+
+
+class _Ordered:
+    """Stands in for the closed loop; its n-th run waits until the client has written n - 1 rows (so a batch
+    that sent its rows only at its end would stall here), seed 4 raises a bug every time."""
+
+    folder: Path
+    calls: ClassVar[list] = []
+    sizes: ClassVar[list] = []
+
+    def __init__(self, scenario, controller, seed, duration, robot=None):
+        self.seed = seed
+        self.metrics = {}
+
+    def run(self):
+        before = len(_Ordered.calls)
+        _Ordered.calls.append(self.seed)
+        path = _Ordered.folder / "cases.jsonl"
+        deadline = time.monotonic() + 60.0
+        while (len(path.read_text().splitlines()) if path.exists() else 0) < len(
+            set(_Ordered.calls[:before]) - {self.seed}
+        ):
+            if time.monotonic() > deadline:
+                raise RuntimeError("the rows before this case never reached the client")
+            time.sleep(0.01)
+        if self.seed == 4:
+            raise RuntimeError("a bug")
+        return type("R", (), {"metrics": {"complete": True, "force": {"rmse": float(self.seed)}}})()
+
+
+def test_short_cases_run_batched_with_their_rows_written_one_by_one(tmp_path, monkeypatch):
+    from distributed import Client, LocalCluster
+
+    monkeypatch.setattr("uvms_wbc.sim.sweep.Simulation", _Ordered)
+    _Ordered.folder, _Ordered.calls = tmp_path, []
+    _Ordered.sizes = []
+
+    def counted(cases, *args):  # (pickled by value: it writes to the class, not to a local list)
+        _Ordered.sizes.append(len(cases))
+        return run_chunk(cases, *args)
+
+    monkeypatch.setattr("uvms_wbc.sim.sweep.run_chunk", counted)
+    sc = load_scenario("transition")
+    seeds = list(range(1, 13))
+    assert chunk_size(sweep_cases(sc, seeds=seeds, controllers=["hwbc"], duration=0.5), 0.5, 1) == 3
+    with (
+        LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address="127.0.0.1:0") as cl,
+        Client(cl, set_as_default=False) as client,
+    ):
+        table = run_sweep(sc, seeds=seeds, controllers=["hwbc"], duration=0.5, out_dir=tmp_path, client=client)
+    assert _Ordered.sizes == [3, 3, 3, 3]  # 4 tasks of 3 cases
+    lines = (tmp_path / "cases.jsonl").read_text().splitlines()
+    assert len(lines) == 12 and len({json.loads(line)["key"] for line in lines}) == 12
+    assert _Ordered.calls == [*range(1, 5), 4, *range(5, 13)]  # seed 4 tried twice (RETRIES = 1), in its task
+    assert [(r["seed"], r["status"]) for r in table["rows"]] == [(s, "failed" if s == 4 else "done") for s in seeds]
+    assert table["rows"][3]["stop_reason"] == "RuntimeError: a bug"
+    assert [r["rmse"] for r in table["rows"] if r["seed"] != 4] == [float(s) for s in seeds if s != 4]
