@@ -204,3 +204,50 @@ def test_short_cases_run_batched_with_their_rows_written_one_by_one(tmp_path, mo
     assert [(r["seed"], r["status"]) for r in table["rows"]] == [(s, "failed" if s == 4 else "done") for s in seeds]
     assert table["rows"][3]["stop_reason"] == "RuntimeError: a bug"
     assert [r["rmse"] for r in table["rows"] if r["seed"] != 4] == [float(s) for s in seeds if s != 4]
+
+
+# ---------------------------------------------------------------- the bench's timeline of one sweep command
+
+
+def test_the_timeline_table_shares_the_wall_time_and_draws_every_case(tmp_path):
+    from uvms_wbc.bench.sweep_timeline import format_timeline, plot_timeline
+
+    phases = {
+        "interpreter start": 0.5,
+        "imports, case list": 1.5,
+        "cluster start": 2.0,
+        "cases: run in the worker": 12.0,
+        "cases: the rest": 0.5,
+        "end: cluster closed, table, box plots": 3.0,
+        "exit": 0.5,
+    }
+    cases = [
+        {"label": "cwbc", "seed": 1, "run_s": 6.0, "gap_s": 0.4},
+        {"label": "hwbc", "seed": 1, "run_s": 6.0, "gap_s": 0.1},
+    ]
+    result = {
+        "command": "uvms-wbc sweep x",
+        "wall_s": 20.0,
+        "simulated_s": 60.0,
+        "sim_s_per_wall_s": 3.0,
+        "phases": phases,
+        "cases": cases,
+    }
+    text = format_timeline(result)
+    assert "60 simulated s in 20.0 s: **3.0 simulated s per wall s**" in text
+    assert "| cases: run in the worker | 12.00 | 60 % |" in text and "| cluster start | 2.00 | 10 % |" in text
+    assert "0.40 s after its run time" in text and "each later one 100 ms" in text
+    png = plot_timeline(result, tmp_path / "t.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.slow
+def test_the_sweep_command_timeline_adds_up_to_its_wall_time():
+    from uvms_wbc.bench.sweep_timeline import measure_command
+
+    r = measure_command(quick=True)
+    assert len(r["cases"]) == 4 and r["simulated_s"] == 12.0
+    assert sum(r["phases"].values()) == pytest.approx(r["wall_s"], rel=1e-9)
+    assert all(s >= 0.0 for s in r["phases"].values())
+    assert r["phases"]["cases: run in the worker"] == pytest.approx(sum(c["run_s"] for c in r["cases"]))
+    assert r["sim_s_per_wall_s"] == pytest.approx(12.0 / r["wall_s"])
