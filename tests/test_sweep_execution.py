@@ -251,3 +251,38 @@ def test_the_sweep_command_timeline_adds_up_to_its_wall_time():
     assert all(s >= 0.0 for s in r["phases"].values())
     assert r["phases"]["cases: run in the worker"] == pytest.approx(sum(c["run_s"] for c in r["cases"]))
     assert r["sim_s_per_wall_s"] == pytest.approx(12.0 / r["wall_s"])
+
+
+class _Quick:
+    """A run that ends at once with one metric."""
+
+    def __init__(self, scenario, controller, seed, duration, robot=None):
+        self.seed = seed
+
+    def run(self):
+        return type("R", (), {"metrics": {"complete": True, "force": {"rmse": float(self.seed)}}})()
+
+
+def test_a_row_an_event_cannot_carry_still_comes_back_with_the_task(monkeypatch):
+    import distributed
+
+    sent = []
+
+    class Worker:
+        def log_event(self, topic, msg):
+            if any(isinstance(v, np.integer) for v in msg["row"].get("quantities", {}).values()):
+                raise TypeError("Message must be msgpack serializable")
+            sent.append((topic, msg["key"]))
+
+    monkeypatch.setattr("uvms_wbc.sim.sweep.Simulation", _Quick)
+    monkeypatch.setattr(distributed, "get_worker", lambda: Worker())
+    sc = load_scenario("transition")
+    cases = [("a", sc, "hwbc", 1), ("b", sc, "hwbc", 2)]
+    rows = run_chunk(cases, 0.5, _seed_quantity, "topic")
+    assert sent == [("topic", "a")]  # seed 2's quantity is a numpy integer: no event, but its row is returned
+    assert rows["b"]["quantities"] == {"n": 2} and rows["a"]["rmse"] == 1.0 and rows["b"]["status"] == "done"
+
+
+def _seed_quantity(result) -> dict:
+    rmse = result.metrics["force"]["rmse"]
+    return {"n": np.int64(rmse) if rmse == 2.0 else int(rmse)}

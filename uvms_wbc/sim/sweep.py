@@ -243,17 +243,18 @@ def run_chunk(cases: Sequence[tuple[str, Scenario, str, int]], duration: float |
         log = get_worker().log_event
     rows = {}
     for key, scenario, controller, seed in cases:
-        for attempt in range(RETRIES + 1):
+        for _ in range(RETRIES + 1):
             try:
                 row = run_case(scenario, controller, seed, duration, quantities)
                 break
             except Exception as exc:  # a bug in the case: once more, then recorded as failed
                 row = _failed_row(f"{type(exc).__name__}: {exc}")
-                if attempt == RETRIES:
-                    break
         rows[key] = row
         if log is not None:
-            log(topic, {"key": key, "row": row})
+            try:
+                log(topic, {"key": key, "row": row})
+            except TypeError:  # a value msgpack cannot carry (a numpy integer quantity): the result brings it
+                pass
     return rows
 
 
