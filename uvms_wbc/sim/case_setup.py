@@ -9,7 +9,7 @@ worker is read again. Everything a run changes or draws from its seed is built f
 the case's seed), the sensor and its noise stream, the tasks, the stack and its transitions, the solvers and
 their warm starts, the plant and its state, the record. A case run on a reused set-up therefore writes the run
 file the same case writes in a fresh process, channel for channel (``tests/test_sweep_execution.py`` checks it bit for
-bit, for CWBC and HWBC). Building those per-case parts costs about 2 % of a 30 s case; the robot was the rest.
+bit, for CWBC and HWBC). Those per-case parts take 15-30 ms to build (1-2 % of a 30 s case); the robot took 16 ms more.
 """
 
 from __future__ import annotations
