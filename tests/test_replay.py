@@ -275,10 +275,20 @@ def test_a_diverged_tail_is_cut_and_optional_parts_are_noted(tmp_path, run_dir):
     window = RecordingWindow()
     replay = build_replay(run, meshcat.Visualizer(window=window))
     notes = " | ".join(replay.run.notes)
-    for what in ("'urdf' missing: drawing the default robot", "'wall_point_I' missing", "'target_points_I' missing",
-                 "'force_true' missing", "'level_position' missing", "'p_tool_ref' missing"):
+    for what in ("'urdf' missing: drawing the default robot", "'level_position' missing"):
         assert what in notes
+    # a run without the vision set-up has no wall, target or force to miss: no note on them, none in the legend
+    for what in ("wall_point_I", "target_points_I", "force_true", "p_tool_ref", "camera"):
+        assert what not in notes
+    assert [item["text"] for item in replay.payload["legend"]] == ["tool tip path (p_tool)"]
     assert replay.payload["order"] is None and replay.run["q"].shape == (40, 13)
+    # with a force channel the run had the vision/force set-up: what of it is missing is noted
+    force = src["force_true"][:50]
+    channels["force_true"] = ((), "f8", lambda k: force[k])
+    vision = _write_run(tmp_path / "vision", channels, 50)
+    notes = " | ".join(build_replay(load_replay_run(vision), meshcat.Visualizer(window=RecordingWindow())).run.notes)
+    for what in ("'wall_point_I' missing", "'target_points_I' missing", "'p_tool_ref' missing"):
+        assert what in notes
 
 
 # ---------------------------------------------------------------------- live server, CLI

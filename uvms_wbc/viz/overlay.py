@@ -18,6 +18,7 @@ from __future__ import annotations
 import html as html_lib
 import json
 import math
+from collections.abc import Collection
 from typing import Any
 
 import numpy as np
@@ -52,15 +53,17 @@ def _events(run: ReplayRun) -> list[dict[str, Any]]:
     return sorted(out, key=lambda e: e["t"])
 
 
-def overlay_payload(run: ReplayRun, state: StackState | None, rows: np.ndarray, fps: float) -> dict[str, Any]:
-    """The per-frame data of the overlay (frame ``k`` shows row ``rows[k]``, at animation time ``k / fps``)."""
+def overlay_payload(run: ReplayRun, state: StackState | None, rows: np.ndarray, fps: float,
+                    legend: Collection[int] | None = None) -> dict[str, Any]:
+    """The per-frame data of the overlay (frame ``k`` shows row ``rows[k]``, at animation time ``k / fps``);
+    ``legend``: the colours of the parts drawn (default: every part of the legend)."""
     t = run.t
     payload: dict[str, Any] = {
         "fps": fps, "title": run.title(), "status": run.status_line(), "complete": run.complete,
         "notes": list(run.notes), "t": _clean(t[rows], 3),
         "events": _events(run),
         "status_names": {str(k): v for k, v in STATUS_NAMES.items()},
-        "legend": [{"color": color_name(c), "text": text} for c, _, text in LEGEND],
+        "legend": [{"color": color_name(c), "text": text} for c, _, text in LEGEND if legend is None or c in legend],
     }
     for name in ("force_true", "force_measured", "force_ref"):
         a = run.get(name)

@@ -122,7 +122,8 @@ def _tool_positions(run: ReplayRun, robot: RobotModels, q: np.ndarray) -> np.nda
     if robot.tool_frame_id is None:
         run.notes.append("no 'p_tool' channel and no tool frame: tool path and force arrow not drawn")
         return None
-    run.notes.append("no 'p_tool' channel: tool tip taken from the robot's tool frame")
+    if run.has_vision:
+        run.notes.append("no 'p_tool' channel: tool tip taken from the robot's tool frame")
     data = robot.model.createData()
     out = np.empty((len(q), 3))
     for k, qk in enumerate(q):
@@ -155,7 +156,7 @@ def build_replay(run: str | Path | ReplayRun, vis: meshcat.Visualizer, fps: floa
     if tool_ref is not None and tool_ref.shape != (len(q), 3):
         run.notes.append(f"channel 'p_tool_ref' has shape {tool_ref.shape}: reference path not drawn")
         tool_ref = None
-    elif tool_ref is None:
+    elif tool_ref is None and run.has_vision:
         run.notes.append("channel 'p_tool_ref' missing: reference path not drawn")
     wall_point = run.vector_attr("wall_point_I", 3)
     wall_normal = run.vector_attr("wall_normal_I", 3)
@@ -165,7 +166,7 @@ def build_replay(run: str | Path | ReplayRun, vis: meshcat.Visualizer, fps: floa
             targets = np.asarray(run.attrs["target_points_I"], float).reshape(-1, 3)
         except (TypeError, ValueError):
             run.notes.append("attribute 'target_points_I' is not an (N, 3) list: targets not drawn")
-    else:
+    elif run.has_vision:
         run.notes.append("attribute 'target_points_I' missing: targets not drawn")
     T_E_C, bounds = _camera_mount(run)
 
@@ -213,7 +214,7 @@ def build_replay(run: str | Path | ReplayRun, vis: meshcat.Visualizer, fps: floa
         run.notes.append("the robot has no end-effector frame named by 'ee_frame': field of view not drawn")
     force = run.get("force_true")
     show_force = force is not None and tool is not None and wall_normal is not None and force.ndim == 1
-    if force is None:
+    if force is None and run.has_vision:
         run.notes.append("channel 'force_true' missing: no force arrow")
     if show_force:
         geo.draw_force_arrow(root["force"])
@@ -249,7 +250,10 @@ def build_replay(run: str | Path | ReplayRun, vis: meshcat.Visualizer, fps: floa
                 frame[f"{ROOT}/tool_ref"].set_transform(geo.homogeneous(p=tool_ref[r]))
             labels.animate(frame, r)
     vis.window.send(AnimationCommand(anim, play=play, repetitions=1))
-    payload = overlay_payload(run, state, rows, fps)
+    drawn = {geo.TOOL_PATH_COLOR: tool is not None, geo.TOOL_REF_PATH_COLOR: tool_ref is not None,
+             geo.FORCE_COLOR: show_force, geo.FRUSTUM_COLOR: draw_camera,
+             geo.TARGET_COLOR: targets is not None and len(targets) > 0}
+    payload = overlay_payload(run, state, rows, fps, legend=[c for c, on in drawn.items() if on])
     return Replay(run, rows, fps, vis, visualizer, state, payload, R_V_I, centre)
 
 

@@ -24,6 +24,8 @@ from uvms_wbc.sim.recorder import Run, RunFileError, load_run
 
 #: Channels without which nothing can be replayed.
 REQUIRED_CHANNELS = ("t", "q")
+#: Attributes a run with the vision/force set-up writes (the wall, the target, the camera mount).
+VISION_ATTRS = ("wall_point_I", "wall_normal_I", "target_points_I", "camera_l_c_E", "camera_quaternion_E_C")
 
 
 @dataclass
@@ -106,10 +108,18 @@ class ReplayRun:
         names = [str(n) for n in raw] if isinstance(raw, list) else []
         return names[:count] + [f"{prefix}{i}" for i in range(len(names), count)]
 
+    @property
+    def has_vision(self) -> bool:
+        """Whether the run had the vision/force set-up (a wall, a target, a camera): what is missing of it is
+        then worth a note; a kinematic run has none of it to miss."""
+        return any(name in self.attrs for name in VISION_ATTRS) or self.has("force_true")
+
     def vector_attr(self, name: str, size: int) -> np.ndarray | None:
-        """A numeric attribute of ``size`` entries, or None (with a note) when absent or malformed."""
+        """A numeric attribute of ``size`` entries, or None (with a note) when absent or malformed; an absent
+        one is noted only in a run with the vision set-up (:attr:`has_vision`)."""
         if name not in self.attrs:
-            self.notes.append(f"attribute '{name}' missing: not drawn")
+            if self.has_vision:
+                self.notes.append(f"attribute '{name}' missing: not drawn")
             return None
         try:
             value = np.asarray(self.attrs[name], dtype=float).reshape(-1)

@@ -10,8 +10,8 @@ the same rules in this process, so a replay's page is written with no server sub
 
 :class:`Tracks` records an animation as meshcat's ``Animation`` does (``at_frame(vis, k)``, then
 ``frame[path].set_transform(T)`` / ``set_property(name, jstype, value)``) but keeps the samples as arrays; its
-command (:class:`AnimationCommand`) lowers to meshcat's dictionaries (for a server window) and packs itself
-straight from the arrays (for :class:`CaptureWindow`), since the animation is nearly all of a replay.
+command (:class:`AnimationCommand`) lowers to meshcat's dictionaries, sent as they are to a server window and
+packed by the C ``msgpack`` library for :class:`CaptureWindow` (the animation is nearly all of a replay).
 
 Precision of the animation (what a browser shows, at a tenth of the file): positions are rounded to
 :data:`POSITION_STEP` (0.1 mm), quaternions and every other vector (scales) to :data:`UNIT_STEP` (1e-5), and
@@ -21,11 +21,11 @@ the keys' values are packed as float32 (7 significant digits, below either step 
 from __future__ import annotations
 
 import base64
-import struct
 from collections import defaultdict
 from importlib import resources
 from typing import Any
 
+import msgpack
 import numpy as np
 import umsgpack
 
@@ -35,97 +35,16 @@ UNIT_STEP = 1e-5
 """[-] quaternions, scales and other vectors of the animation are rounded to this step."""
 
 
-# ---------------------------------------------------------------------- msgpack
-def _head(n: int, fix: int, fix_max: int, code16: int) -> bytes:
-    """A msgpack array or map header of ``n`` entries."""
-    if n <= fix_max:
-        return bytes([fix | n])
-    if n < 1 << 16:
-        return struct.pack(">BH", code16, n)
-    return struct.pack(">BI", code16 + 1, n)
-
-
-def _str(s: str) -> bytes:
-    raw = s.encode("utf-8")
-    n = len(raw)
-    if n < 32:
-        return bytes([0xA0 | n]) + raw
-    if n < 1 << 8:
-        return struct.pack(">BB", 0xD9, n) + raw
-    if n < 1 << 16:
-        return struct.pack(">BH", 0xDA, n) + raw
-    return struct.pack(">BI", 0xDB, n) + raw
-
-
-def pack(obj: Any) -> bytes:
-    """``obj`` in msgpack (dicts, lists, tuples, str, bool, None, int, float, bytes, ``umsgpack.Ext`` and
-    :class:`_Keys`); decodes to what ``umsgpack.packb(obj)`` does."""
-    out: list[bytes] = []
-    _pack_into(obj, out)
-    return b"".join(out)
-
-
-def _pack_into(obj: Any, out: list[bytes]) -> None:
-    if isinstance(obj, _Keys):
-        out.append(obj.packed())
-    elif isinstance(obj, dict):
-        out.append(_head(len(obj), 0x80, 15, 0xDE))
-        for key, value in obj.items():
-            _pack_into(key, out)
-            _pack_into(value, out)
-    elif isinstance(obj, list | tuple):
-        out.append(_head(len(obj), 0x90, 15, 0xDC))
-        for value in obj:
-            _pack_into(value, out)
-    elif isinstance(obj, str):
-        out.append(_str(obj))
-    elif obj is None or isinstance(obj, bool):
-        out.append(b"\xc0" if obj is None else b"\xc3" if obj else b"\xc2")
-    elif isinstance(obj, int | float | np.number | bytes | umsgpack.Ext):
-        out.append(umsgpack.packb(obj.item() if isinstance(obj, np.number) else obj))
-    else:
-        raise TypeError(f"cannot pack {type(obj).__name__}")
-
-
 class _Keys:
-    """The keys ``[{"time": frame, "value": [v0, v1, ...]}]`` of one track, packed from arrays: frames (K,)
-    and values (K, d) as float32."""
+    """The keys ``[{"time": frame, "value": [v0, v1, ...]}]`` of one track, kept as arrays: frames (K,) and
+    values (K, d) until the command is lowered."""
 
     def __init__(self, frames: np.ndarray, values: np.ndarray, exact: bool = False) -> None:
         self.frames, self.values, self.exact = frames, values, exact
 
     def lower(self) -> list[dict]:
-        return [{"time": int(f), "value": [float(x) for x in v]} for f, v in zip(self.frames, self.values, strict=True)]
-
-    def packed(self) -> bytes:
-        k, d = self.values.shape
-        if d > 15 or (k and int(self.frames.max()) >= 1 << 16):
-            return pack(self.lower())
-        record = np.dtype(
-            [
-                ("map", "u1"),
-                ("tkey", "S5"),
-                ("tcode", "u1"),
-                ("time", ">u2"),
-                ("vkey", "S6"),
-                ("arr", "u1"),
-                ("v", [("code", "u1"), ("x", ">f4")], (d,)),
-            ]
-        )
-        keys = np.zeros(k, record)
-        keys["map"], keys["tkey"], keys["tcode"] = 0x82, b"\xa4time", 0xCD
-        keys["time"], keys["vkey"], keys["arr"] = self.frames, b"\xa5value", 0x90 | d
-        keys["v"]["code"], keys["v"]["x"] = 0xCA, self.values
-        if self.exact:  # float64 values: the same records, 8-byte floats
-            record = np.dtype(
-                [(n, record.fields[n][0]) for n in record.names[:-1]] + [("v", [("code", "u1"), ("x", ">f8")], (d,))]
-            )
-            exact = np.zeros(k, record)
-            for name in record.names[:-1]:
-                exact[name] = keys[name]
-            exact["v"]["code"], exact["v"]["x"] = 0xCB, self.values
-            keys = exact
-        return _head(k, 0x90, 15, 0xDC) + keys.tobytes()
+        """meshcat's ``[{"time": frame, "value": [...]}]``."""
+        return [{"time": f, "value": v} for f, v in zip(self.frames.tolist(), self.values.tolist(), strict=True)]
 
 
 # ---------------------------------------------------------------------- animation
@@ -227,7 +146,7 @@ class Tracks:
 
 class AnimationCommand:
     """meshcat's ``set_animation`` command of :class:`Tracks`: ``lower()`` gives meshcat's dictionary (plain
-    lists, for any window), ``packed()`` the same in msgpack straight from the arrays."""
+    lists, for any window), ``packed()`` the same in msgpack."""
 
     def __init__(self, tracks: Tracks, play: bool = True, repetitions: int = 1) -> None:
         self.tracks, self.play, self.repetitions = tracks, play, repetitions
@@ -250,8 +169,9 @@ class AnimationCommand:
         return data
 
     def packed(self) -> bytes:
-        """The command in msgpack."""
-        return pack(self._data())
+        """The lowered command in msgpack (the C ``msgpack`` library: the animation is nearly all of a replay),
+        its floats as float32 unless the tracks are exact."""
+        return msgpack.packb(self.lower(), use_single_float=not self.tracks.exact)
 
 
 # ---------------------------------------------------------------------- window and page
