@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "cascade.hpp"
+#include "error_translator.hpp"
 #include "level_qp.hpp"
 #include "level_residual.hpp"
 #include "linalg.hpp"
@@ -107,6 +108,7 @@ void load_levels(uvms_wbc::Cascade& c, const nb::sequence& levels) {
 }  // namespace
 
 NB_MODULE(_core, m) {
+  uvms_wbc::register_error_translator();
   m.doc() = "uvms_wbc's compiled core: ProxSuite dense QPs kept and warm-started across calls.";
   m.def(
       "set_level_type",

@@ -5,6 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+
+#include "errors.hpp"
 
 namespace uvms_wbc {
 
@@ -36,8 +39,31 @@ const char* status_name(int status) {
 int status_solved() { return static_cast<int>(pq::QPSolverOutput::PROXQP_SOLVED); }
 int status_max_iter() { return static_cast<int>(pq::QPSolverOutput::PROXQP_MAX_ITER_REACHED); }
 
+namespace {
+
+// The sizes and settings of a LevelQP, checked before any buffer is sized by them; returns d. The dense QP holds
+// (d + s) x (d + s + nc) doubles in H and C (and ProxSuite as many again): at most kMaxEntries of them.
+int checked_sizes(int d, int s, int nc, double eps_abs, int max_iter) {
+  constexpr long long kMaxEntries = 50'000'000;   // 400 MB per matrix
+  if (d < 0 || s < 0 || nc < 0)
+    throw ParameterError("LevelQP: d, s and nc must be >= 0, got " + std::to_string(d) + ", " + std::to_string(s) +
+                         ", " + std::to_string(nc));
+  if (nc < s)
+    throw ShapeError("LevelQP: needs nc >= s rows (one per slack), got d = " +
+                     std::to_string(d) + ", s = " + std::to_string(s) + ", nc = " + std::to_string(nc));
+  const long long n = static_cast<long long>(d) + s;
+  if (n * (n + nc) > kMaxEntries)
+    throw ParameterError("LevelQP: a dense QP of " + std::to_string(n) + " variables and " + std::to_string(nc) +
+                         " rows is too large (at most " + std::to_string(kMaxEntries) + " matrix entries)");
+  check_non_negative(eps_abs, "LevelQP: eps_abs");
+  check_count(max_iter, 1, 1'000'000, "LevelQP: max_iter");
+  return d;
+}
+
+}  // namespace
+
 LevelQP::LevelQP(int d_, int s_, int nc_, double eps_abs, int max_iter, bool bcl_update)
-    : d(d_),
+    : d(checked_sizes(d_, s_, nc_, eps_abs, max_iter)),
       s(s_),
       nc(nc_),
       H(RowMatrix::Zero(d_ + s_, d_ + s_)),
