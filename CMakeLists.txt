@@ -55,14 +55,25 @@ install(TARGETS _core LIBRARY DESTINATION uvms_wbc)
 # heavy translation units). No -march=native here: the module shares Eigen objects with the wheel's library,
 # which was built without it, and mixed SIMD flags can change their memory layout.
 find_package(pinocchio 4.1.0 EXACT CONFIG REQUIRED)
-nanobind_add_module(_sim NB_STATIC NOMINSIZE cpp/sim/bindings_sim.cpp cpp/sim/dynamics.cpp cpp/sim/model_io.cpp
-  cpp/sim/plant.cpp cpp/sim/velocity_controller.cpp cpp/sim/allocation.cpp cpp/sim/inner_loop.cpp
+nanobind_add_module(_sim NB_STATIC NOMINSIZE cpp/sim/bindings_sim.cpp cpp/sim/bindings_camera.cpp
+  cpp/sim/dynamics.cpp cpp/sim/model_io.cpp cpp/sim/plant.cpp cpp/sim/velocity_controller.cpp cpp/sim/allocation.cpp cpp/sim/inner_loop.cpp
   cpp/sim/camera.cpp)
 target_link_libraries(_sim PRIVATE pinocchio::pinocchio_default Eigen3::Eigen)
 # Pinocchio's libraries from the environment the module is installed in (site-packages/cmeel.prefix/lib),
 # without importing `pinocchio` first.
 set_target_properties(_sim PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib" BUILD_RPATH_USE_ORIGIN ON)
 install(TARGETS _sim LIBRARY DESTINATION uvms_wbc)
+# A build for finding memory errors and undefined behaviour in the compiled modules (not for use): both
+# modules with AddressSanitizer and UndefinedBehaviorSanitizer. Python must load the ASan runtime first
+# (LD_PRELOAD); .ci/sanitize builds this, stages it and runs a part of the fast test subset under it.
+option(UVMS_WBC_SANITIZE "build _core and _sim with -fsanitize=address,undefined" OFF)
+if(UVMS_WBC_SANITIZE)
+  foreach(target _core _sim)
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
+      -fno-sanitize-recover=undefined)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endforeach()
+endif()
 # The robot models and the example scripts ship inside the package (found as uvms_wbc/_models by
 # uvms_wbc.package_data and as uvms_wbc/_examples by `uvms-wbc examples`).
 install(DIRECTORY models/ DESTINATION uvms_wbc/_models)

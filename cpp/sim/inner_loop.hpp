@@ -56,6 +56,7 @@ class InnerLoop {
   LoopReport advance(long k0, long k1, long total, const Eigen::VectorXd& zeta_ref, const double* noise, int count,
                      bool check_bounds, RowBlock& rows);
   ControlStep last;        // the last control step
+  const Plant& plant() const { return plant_; }
 
  private:
   void sample(const double* noise, int count, int& used);

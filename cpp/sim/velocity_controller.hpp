@@ -30,6 +30,7 @@ class VelocityController {
   bool step(const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Eigen::VectorXd& zeta_ref, double dt,
             ControlStep& out);
   void reset();
+  const Dynamics& model() const { return model_; }
   Eigen::VectorXd integral;
 
  private:
