@@ -59,6 +59,10 @@ std::vector<HydroElement> elements(Ints joint, Stack3 action, Stack3 added, Stac
 
 Mask mask(const BoolArray& a) { return a.matrix(); }
 
+Eigen::Map<const Eigen::VectorXd> as_vector(const Doubles& x) {
+  return {x.data(), static_cast<Eigen::Index>(x.shape(0))};
+}
+
 // The most steps one InnerLoop.advance call runs (1000 s at 1 kHz): a caller loops over longer runs, and a
 // wrong count (10**12) is refused instead of running for days or allocating its rows.
 constexpr long kMaxAdvanceSteps = 1000000;
@@ -160,9 +164,10 @@ NB_MODULE(_sim, m) {
             check_size(hi, k, "Allocator: max_thrust");
             check_finite_array(matrix, "Allocator: matrix");
             check_finite_array(inverse, "Allocator: inverse");
-            check_finite_array(lo, "Allocator: min_thrust");
-            check_finite_array(hi, "Allocator: max_thrust");
-            if (!(lo.array() < hi.array()).all()) throw ParameterError("Allocator: min_thrust < max_thrust needed");
+            // +-inf limits: an unlimited thruster
+            if (lo.hasNaN() || hi.hasNaN()) throw NonFiniteError("Allocator: a thrust limit is NaN");
+            if (!(lo.array() < hi.array()).all() || (lo.array() == INFINITY).any() || (hi.array() == -INFINITY).any())
+              throw ParameterError("Allocator: min_thrust < max_thrust needed (no +inf lower or -inf upper limit)");
             check_non_negative(eps, "Allocator: eps");
             check_non_negative(sat_tol, "Allocator: sat_tol");
             check_non_negative(tol, "Allocator: tol");
@@ -198,7 +203,8 @@ NB_MODULE(_sim, m) {
         check_finite_array(A, "bounded_least_squares: A");
         check_finite_array(b, "bounded_least_squares: b");
         if (lo.hasNaN() || hi.hasNaN()) throw NonFiniteError("bounded_least_squares: a bound is NaN");
-        if (!(lo.array() < hi.array()).all()) throw ParameterError("bounded_least_squares: bounds must have lower < upper");
+        if (!(lo.array() < hi.array()).all())
+          throw ParameterError("bounded_least_squares: bounds must have lower < upper");
         check_non_negative(tol, "bounded_least_squares: tol");
         check_count(max_iter, 1, kMaxIterations, "bounded_least_squares: max_iter");
         Eigen::VectorXd x;
@@ -361,7 +367,8 @@ NB_MODULE(_sim, m) {
       .def(
           "schedule_contact_change",
           [](InnerLoop& l, long step, const Eigen::Vector3d& point, double stiffness, double damping) {
-            check_count(step, 0, std::numeric_limits<long>::max(), "InnerLoop.schedule_contact_change: step");
+            check_count(step, -1, std::numeric_limits<long>::max(),
+                        "InnerLoop.schedule_contact_change: step (-1: none)");
             check_finite_array(point, "InnerLoop.schedule_contact_change: point");
             check_non_negative(stiffness, "InnerLoop.schedule_contact_change: stiffness");
             check_non_negative(damping, "InnerLoop.schedule_contact_change: damping");
@@ -372,8 +379,7 @@ NB_MODULE(_sim, m) {
           "begin_step",
           [](InnerLoop& l, long k, Doubles noise) {
             check_count(k, 0, std::numeric_limits<long>::max(), "InnerLoop.begin_step: k");
-            check_finite_array(Eigen::Map<const Eigen::VectorXd>(noise.data(), static_cast<Eigen::Index>(noise.shape(0))),
-                               "InnerLoop.begin_step: noise");
+            check_finite_array(as_vector(noise), "InnerLoop.begin_step: noise");
             int used = 0;
             const bool changed = l.begin_step(k, noise.data(), static_cast<int>(noise.shape(0)), used);
             if (used != static_cast<int>(noise.shape(0))) throw std::invalid_argument("force sensor: unused noise draws");
@@ -393,8 +399,7 @@ NB_MODULE(_sim, m) {
             check_count(total, k1, std::numeric_limits<long>::max(), "InnerLoop.advance: total (>= k1)");
             check_size(zeta_ref, l.plant().v().size(), "InnerLoop.advance: zeta_ref");
             check_finite_array(zeta_ref, "InnerLoop.advance: zeta_ref");
-            check_finite_array(Eigen::Map<const Eigen::VectorXd>(noise.data(), static_cast<Eigen::Index>(noise.shape(0))),
-                               "InnerLoop.advance: noise");
+            check_finite_array(as_vector(noise), "InnerLoop.advance: noise");
             RowBlock rows;
             LoopReport rep;
             {
@@ -427,7 +432,8 @@ NB_MODULE(_sim, m) {
       .def(
           "set_bounds",
           [](InnerLoop& l, Eigen::VectorXd lo, Eigen::VectorXd hi, Eigen::VectorXd speed) {
-            if (lo.hasNaN() || hi.hasNaN() || speed.hasNaN()) throw NonFiniteError("InnerLoop.set_bounds: a bound is NaN");
+            if (lo.hasNaN() || hi.hasNaN() || speed.hasNaN())
+              throw NonFiniteError("InnerLoop.set_bounds: a bound is NaN");
             l.set_bounds(std::move(lo), std::move(hi), std::move(speed));
           },
           nb::arg("pose_lower"), nb::arg("pose_upper"), nb::arg("speed_limit"));
