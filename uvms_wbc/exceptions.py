@@ -24,8 +24,12 @@ class ShapeError(UvmsWbcError, ValueError):
     """An array argument has the wrong shape."""
 
 
+class DTypeError(ShapeError):
+    """An array argument is not real numbers (complex, strings, ``None``, objects)."""
+
+
 class NonFiniteError(UvmsWbcError, ValueError):
-    """An array argument holds NaN or Inf."""
+    """An array argument holds NaN or Inf, or a result overflowed (a state that became non-finite)."""
 
 
 class QuaternionNormError(UvmsWbcError, ValueError):
