@@ -19,6 +19,7 @@ from uvms_wbc.observation import KinematicObservation
 from uvms_wbc.solvers import Level
 from uvms_wbc.solvers.stack_solvers import make_stack_solver
 from uvms_wbc.tasks import Task
+from uvms_wbc.validation import as_count, as_scalar
 
 __all__ = ["ACTUATION", "MODES", "Mode", "WholeBodyController", "WholeBodyOutput"]
 
@@ -153,7 +154,9 @@ class WholeBodyController:
         return self._actuation is not None
 
     def _duration(self, duration: float | None) -> float:
-        return self.transition_duration if duration is None else float(duration)
+        if duration is None:
+            return self.transition_duration
+        return as_scalar(duration, "WholeBodyController: duration [s]", low=0.0)
 
     def _known(self, name: str) -> None:
         if name not in self.tasks:
@@ -163,6 +166,7 @@ class WholeBodyController:
         """Insert task ``name`` at priority ``index`` (0 = top, below the actuation level) at time ``t`` [s],
         over ``duration`` [s] (default: ``transition_duration``; HWBC switches at once)."""
         self._known(name)
+        index = as_count(index, "WholeBodyController.add: index")
         self._stack.add(name, self._top + index, self._duration(duration), t=t)
 
     def remove(self, name: str, t: float, duration: float | None = None) -> None:

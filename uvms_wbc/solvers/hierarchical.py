@@ -91,8 +91,8 @@ from uvms_wbc.solvers.exceptions import (
     StackError,
 )
 from uvms_wbc.solvers.level import Level
-from uvms_wbc.solvers.options import SolverOptions
-from uvms_wbc.validation import as_vector
+from uvms_wbc.solvers.options import MAX_VARIABLES, SolverOptions
+from uvms_wbc.validation import as_vector, short_repr
 
 Bounds = tuple[ArrayLike, ArrayLike] | None
 
@@ -174,8 +174,8 @@ class HierarchicalSolver:
 
     def __init__(self, n: int, bounds: Bounds = None, *, options: SolverOptions | None = None,
                  **keywords: Any) -> None:
-        if not isinstance(n, int | np.integer) or isinstance(n, bool) or n < 1:
-            raise ShapeError(f"n must be a positive integer, got {n!r}")
+        if not isinstance(n, int | np.integer) or isinstance(n, bool) or not 1 <= n <= MAX_VARIABLES:
+            raise ShapeError(f"n must be an integer in [1, {MAX_VARIABLES}], got {short_repr(n)}")
         if options is not None and keywords:
             raise SolverOptionError(f"give options or keywords {sorted(keywords)}, not both")
         self.options = options if options is not None else SolverOptions.from_keywords(keywords)

@@ -19,13 +19,13 @@ from numpy.typing import ArrayLike
 from uvms_wbc._core import level_residual_norm
 from uvms_wbc.exceptions import ShapeError
 from uvms_wbc.solvers.exceptions import BoundsOrderError
-from uvms_wbc.validation import as_matrix, as_vector
+from uvms_wbc.validation import as_matrix, as_scalar, as_vector
 
 
 def _bound_vector(x: ArrayLike, m: int, what: str) -> np.ndarray:
     """A bound as a fresh float vector of length ``m``; a scalar is broadcast to every row."""
-    if np.ndim(x) == 0:
-        x = np.full(m, float(x))  # type: ignore[arg-type]
+    if x is None or isinstance(x, str | bytes) or np.ndim(x) == 0:    # None and strings named, not float()'d
+        x = np.full(m, as_scalar(x, what, allow_inf=True))
     return np.array(as_vector(x, m, what, allow_inf=True), dtype=float)
 
 

@@ -4,7 +4,6 @@ compiled cascade's :class:`uvms_wbc._core.CascadeOptions` (:meth:`SolverOptions.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -12,10 +11,17 @@ from typing import Any
 import numpy as np
 
 from uvms_wbc._core import CascadeOptions
+from uvms_wbc.exceptions import UvmsWbcError
 from uvms_wbc.solvers.exceptions import SolverOptionError
+from uvms_wbc.validation import as_scalar, short_repr
 
 MAX_ITER_LIMIT = 1_000_000
 """Our bound on ``max_iter``: a QP that needs more than a million iterations per control step has failed."""
+
+MAX_VARIABLES = 2000
+"""The most variables ``n`` a stack solver takes: the cascade is dense (n x n matrices per level), and a
+whole-body controller of more than two thousand variables is not one; a larger ``n`` is refused instead of
+allocating gigabytes."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,13 +63,14 @@ class SolverOptions:
             elif f.name == "max_iter":
                 if isinstance(value, bool) or not isinstance(value, int | np.integer) \
                         or not 1 <= value <= MAX_ITER_LIMIT:
-                    raise SolverOptionError(f"max_iter must be an integer in [1, {MAX_ITER_LIMIT}], got {value!r}")
+                    raise SolverOptionError(
+                        f"max_iter must be an integer in [1, {MAX_ITER_LIMIT}], got {short_repr(value)}")
                 put(self, f.name, int(value))
             else:
-                if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating) \
-                        or not math.isfinite(value) or value < 0.0:
-                    raise SolverOptionError(f"{f.name} must be a finite number >= 0, got {value!r}")
-                put(self, f.name, float(value))
+                try:
+                    put(self, f.name, as_scalar(value, f.name, low=0.0))
+                except UvmsWbcError:
+                    raise SolverOptionError(f"{f.name} must be a finite number >= 0, got {short_repr(value)}") from None
 
     @classmethod
     def from_keywords(cls, options: Mapping[str, Any]) -> SolverOptions:

@@ -27,6 +27,8 @@ from uvms_wbc._core import STATUS_SOLVED as _STATUS_SOLVED
 from uvms_wbc._core import LevelQP, status_name
 from uvms_wbc.solvers.diagnostics import INACCURATE, SOLVED
 from uvms_wbc.solvers.exceptions import IterationLimitError, SolverError
+from uvms_wbc.solvers.options import MAX_ITER_LIMIT
+from uvms_wbc.validation import as_count, as_scalar
 
 Key = tuple[str, int | str]
 
@@ -69,9 +71,9 @@ class QPPool:
     """The class of new workspaces (tests may put another implementation of the same interface here)."""
 
     def __init__(self, eps_abs: float, max_iter: int, accept_tol: float) -> None:
-        self.eps_abs = float(eps_abs)
-        self.max_iter = int(max_iter)
-        self.accept_tol = float(accept_tol)
+        self.eps_abs = as_scalar(eps_abs, "QPPool: eps_abs", low=0.0)
+        self.max_iter = as_count(max_iter, "QPPool: max_iter", low=1, high=MAX_ITER_LIMIT)
+        self.accept_tol = as_scalar(accept_tol, "QPPool: accept_tol", low=0.0)
         self._ws: dict[Key, Workspace] = {}
         self.workspaces_built = 0
         """ProxSuite QP objects built so far (``init`` calls): constant while the stack's sizes are."""

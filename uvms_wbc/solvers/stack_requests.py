@@ -17,10 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uvms_wbc.exceptions import NonFiniteError
+from uvms_wbc.exceptions import UvmsWbcError
 from uvms_wbc.solvers.diagnostics import Diagnostics, SolveResult
 from uvms_wbc.solvers.exceptions import SolverError, SolverOptionError, StackError, UnknownLevelError
 from uvms_wbc.solvers.level import Level
+from uvms_wbc.validation import as_scalar
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,10 +114,14 @@ class QueuedStack:
         name = str(name)
         if name in self._projected:
             raise StackError(f"level {name!r} is already in the stack {self._projected}")
-        if not 0 <= int(index) <= len(self._projected):
+        if isinstance(index, bool | np.bool_) or not isinstance(index, int | np.integer):
+            raise StackError(f"add: index must be an integer position in the stack, got {type(index).__name__} "
+                             f"{index!r}")
+        index = int(index)
+        if not 0 <= index <= len(self._projected):
             raise StackError(f"add index {index} out of range for a stack of {len(self._projected)} levels")
-        self._queue.append(Request("add", name, "", int(index), self._duration(duration), self._time(t)))
-        self._projected.insert(int(index), name)
+        self._queue.append(Request("add", name, "", index, self._duration(duration), self._time(t)))
+        self._projected.insert(index, name)
 
     def remove(self, name: str, duration: float, t: float | None = None) -> None:
         """Remove level ``name`` over ``duration`` [s], from time ``t`` [s]."""
@@ -142,27 +147,21 @@ class QueuedStack:
 
     @staticmethod
     def _duration(duration: float) -> float:
-        d = float(duration)
-        if not math.isfinite(d) or d < 0.0:
-            raise SolverOptionError(f"duration must be a finite number >= 0 [s], got {duration!r}")
-        return d
+        try:
+            return as_scalar(duration, "duration [s]", low=0.0)
+        except UvmsWbcError as e:
+            raise SolverOptionError(str(e)) from None
 
     @staticmethod
     def _time(t: float | None) -> float:
         if t is None:
             return -math.inf
-        tt = float(t)
-        if math.isnan(tt):
-            raise NonFiniteError("t must not be NaN")
-        return tt
+        return as_scalar(t, "t [s] of a request")
 
     @staticmethod
     def step_time(t: float) -> float:
-        """``t`` [s] as a float; NaN refused."""
-        t = float(t)
-        if math.isnan(t):
-            raise NonFiniteError("t must not be NaN")
-        return t
+        """``t`` [s] as a float; NaN, Inf and what is not a real number refused."""
+        return as_scalar(t, "step: t [s]")
 
     def apply_due(self, t: float) -> list[str]:
         """Apply at once, in order, every queued request whose time has come; their labels."""

@@ -8,6 +8,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.solvers.activation import Activation, get_activation, transition_alpha
 from uvms_wbc.solvers.diagnostics import SolveResult
 from uvms_wbc.solvers.hierarchical import Bounds
@@ -68,6 +69,7 @@ class TransitionStack(QueuedStack):
     ) -> None:
         super().__init__(names, on_failure=on_failure)
         self._running: _Running | None = None
+        self._t_last = -math.inf                        # the last step's time [s], for a running transition
         self._blending: tuple[str, ...] = ()            # the levels the last step blended
         self._blend_stack: tuple[str, ...] | None = None   # and the stack that places them (None: the active)
         self._profile = get_activation(activation)
@@ -106,6 +108,10 @@ class TransitionStack(QueuedStack):
     def step(self, t: float, levels_by_name: Mapping[str, Level]) -> SolveResult:
         """Solve the stack at time ``t`` [s] with the current levels; advance any transition."""
         t = self.step_time(t)
+        if self._running is not None and t < self._t_last:
+            raise ParameterError(f"step: t = {t:g} s is before the previous step's t = {self._t_last:g} s inside "
+                                 f"the running transition ({self.transition}): time must not go backwards")
+        self._t_last = t
         if self._running is None:
             self._start(t)
         run = self._running

@@ -22,13 +22,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from uvms_wbc.exceptions import NonFiniteError, ShapeError
+from uvms_wbc.exceptions import NonFiniteError, ShapeError, UvmsWbcError
 from uvms_wbc.solvers.diagnostics import CLOSED_FORM, QP, SOLVED, Diagnostics, SolveResult
 from uvms_wbc.solvers.exceptions import SolverOptionError
 from uvms_wbc.solvers.hierarchical import Bounds, bound_rows, check_bounds, check_levels, infer_n
 from uvms_wbc.solvers.level import Level
-from uvms_wbc.solvers.options import SolverOptions
+from uvms_wbc.solvers.options import MAX_VARIABLES, SolverOptions
 from uvms_wbc.solvers.qp_pool import QPPool, Workspace
+from uvms_wbc.validation import as_scalar, short_repr
 
 
 def _row_weights(levels: Sequence[Level], weights: Sequence[float | ArrayLike]) -> list[np.ndarray]:
@@ -59,10 +60,12 @@ class WeightedSolver:
     """
 
     def __init__(self, n: int, bounds: Bounds = None, *, regularization: float = 1e-6, **options: Any) -> None:
-        if not np.isfinite(regularization) or regularization < 0.0:
-            raise SolverOptionError(f"regularization must be a finite number >= 0, got {regularization!r}")
-        if not isinstance(n, int | np.integer) or isinstance(n, bool) or n < 1:
-            raise ShapeError(f"n must be a positive integer, got {n!r}")
+        try:
+            regularization = as_scalar(regularization, "WeightedSolver: regularization", low=0.0)
+        except UvmsWbcError as e:
+            raise SolverOptionError(f"regularization must be a finite number >= 0: {e}") from None
+        if not isinstance(n, int | np.integer) or isinstance(n, bool) or not 1 <= n <= MAX_VARIABLES:
+            raise ShapeError(f"n must be an integer in [1, {MAX_VARIABLES}], got {short_repr(n)}")
         checked = SolverOptions.from_keywords(options)           # the cascade's settings, checked as it checks them
         self.n = int(n)
         self.bounds = check_bounds(bounds, self.n)
