@@ -58,10 +58,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from uvms_wbc import _sim
-from uvms_wbc.exceptions import ParameterError, ThrusterAllocationError
+from uvms_wbc.exceptions import ParameterError, ShapeError, ThrusterAllocationError
 from uvms_wbc.model.robot import UVMS
 from uvms_wbc.model.thrusters import Allocation
 from uvms_wbc.sim.compiled import compiled_dynamics, joint_friction
+from uvms_wbc.validation import as_count, as_real_array, as_scalar, as_vector
 
 
 @dataclass(frozen=True)
@@ -83,15 +84,14 @@ class VelocityController:
         if model.thrusters is None:
             raise ParameterError("the velocity controller needs thrusters: give [thrusters] in the parameter file")
         nv = model.nv
+        omega = as_scalar(omega, "VelocityController: omega [rad/s]", low=0.0)
+        omega_joints = as_scalar(omega_joints, "VelocityController: omega_joints [rad/s]", low=0.0)
         w = np.concatenate([np.full(6, omega), np.full(nv - 6, omega_joints)])
         self.model = model
-        self.kp = np.broadcast_to(np.asarray(2.0 * w if kp is None else kp, float), (nv,)).copy()
-        self.ki = np.broadcast_to(np.asarray(w**2 if ki is None else ki, float), (nv,)).copy()
-        if np.any(self.kp < 0) or np.any(self.ki < 0):
-            raise ParameterError("velocity controller gains must be >= 0")
-        if int(model_every) < 1:
-            raise ParameterError(f"model_every must be >= 1, got {model_every}")
-        self.model_every = int(model_every)   # evaluate M^, n^_0 every this many steps, hold them between
+        self.kp = _gains(2.0 * w if kp is None else kp, nv, "kp")
+        self.ki = _gains(w**2 if ki is None else ki, nv, "ki")
+        # evaluate M^, n^_0 every this many steps, hold them between
+        self.model_every = as_count(model_every, "VelocityController: model_every", low=1, high=1_000_000)
         thrusters = model.thrusters
         # no columns on a fully actuated vehicle: no projection, the rank-6 arithmetic as it always was
         unactuated = np.zeros((6, 0)) if thrusters.fully_actuated else thrusters.unactuated_basis
@@ -116,10 +116,25 @@ class VelocityController:
 
     def step(self, q: np.ndarray, v: np.ndarray, zeta_ref: np.ndarray, dt: float) -> ControlOutput:
         """The generalized forces for one control period ``dt`` [s]."""
-        ok, tau, tau_req, thrust, thrust_sat, saturated = self.core.step(q, v, zeta_ref, float(dt))
+        q = self.model.check_configuration(q)
+        v = self.model.check_velocity(v)
+        zeta_ref = self.model.check_velocity(zeta_ref, "VelocityController.step: zeta_ref")
+        dt = as_scalar(dt, "VelocityController.step: dt [s]", low=0.0, low_open=True)
+        ok, tau, tau_req, thrust, thrust_sat, saturated = self.core.step(q, v, zeta_ref, dt)
         if not ok:
             raise ThrusterAllocationError("thrust allocation did not converge")
         wrench = tau[:6].copy()
         alloc = Allocation(thrust, wrench, tau_req[:6].copy(), thrust_sat,
                            float(np.linalg.norm(wrench - tau_req[:6])))
         return ControlOutput(tau, tau_req, thrust, alloc, saturated)
+
+
+def _gains(x: object, nv: int, name: str) -> np.ndarray:
+    """A gain (a scalar or (nv,)) as a fresh (nv,) vector of finite values >= 0 [1/s or 1/s^2]."""
+    arr = as_real_array(x, f"VelocityController: {name}")
+    if arr.ndim > 1 or arr.size not in (1, nv):
+        raise ShapeError(f"VelocityController: {name} must be a scalar or have shape ({nv},), got {arr.shape}")
+    arr = as_vector(np.broadcast_to(arr, (nv,)).copy(), nv, f"VelocityController: {name}")
+    if np.any(arr < 0):
+        raise ParameterError(f"VelocityController: {name}: gains must be >= 0, got {arr.min():g}")
+    return arr

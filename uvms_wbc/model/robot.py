@@ -208,7 +208,7 @@ class UVMS:
     def _checked_dynamics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`dynamics` of a checked ``(q, v)``: compiled, then tested for an overflow."""
         M, n = self._core_dynamics().compute(q, v)
-        if not (np.isfinite(M).all() and np.isfinite(n).all()):
+        if not (np.isfinite(M).all() and _abs_max(n) < _HUGE):      # NaN compares False
             raise NonFiniteError(f"dynamics: M or n overflows at this state (|v| up to {np.abs(v).max():.3g}): "
                                  "the velocity is far beyond anything physical")
         return M, n
@@ -245,7 +245,12 @@ class UVMS:
         rhs -= n
         if f is not None:
             rhs += self._core_dynamics().frame(q, self.ee_frame_id)[1].T @ f
-        return np.linalg.solve(M, rhs)
+        a = np.linalg.solve(M, rhs)
+        if not _abs_max(a) < _HUGE:
+            raise NonFiniteError(f"forward_dynamics: the acceleration overflows at this state (|v| up to "
+                                 f"{np.abs(v).max():.3g}, |tau| up to {np.abs(rhs + n).max():.3g}): far beyond "
+                                 "anything physical")
+        return a
 
     def kinetic_energy(self, q, v) -> float:
         """``v^T M v / 2`` [J], added mass included."""
@@ -326,3 +331,13 @@ def _plain_vector(x: object, size: int) -> bool:
 #: path) and the sum without ndarray.sum's Python wrapper
 _F64 = np.dtype(np.float64)
 _sum = np.add.reduce
+
+
+def _abs_max(x: np.ndarray) -> float:
+    """The largest ``|x_i|``."""
+    return float(np.maximum.reduce(np.abs(x), axis=None))
+
+
+#: the largest |n| or |zeta_dot| taken as a result [N, N m; m/s^2, rad/s^2]: about the square root of the
+#: float64 range (1.8e308), beyond which a product of two such terms overflows; no physical state comes near it
+_HUGE = 1e150

@@ -36,11 +36,15 @@ from uvms_wbc import _sim
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.model.robot import UVMS
 from uvms_wbc.sim.compiled import compiled_dynamics
-from uvms_wbc.validation import as_vector
+from uvms_wbc.validation import as_scalar, as_vector
 
 ExternalWrench = Callable[[UVMS, np.ndarray], np.ndarray]
 
 INTEGRATORS = ("semi-implicit-euler", "rk4")
+
+MAX_STEP = 1.0
+"""The longest step [s] :meth:`Plant.step` takes: a plant step longer than a second is no simulation step
+(the compiled step refuses it too)."""
 
 
 class Plant:
@@ -57,10 +61,10 @@ class Plant:
         self._no_friction = robot.with_options(friction=False)
         q = robot.check_configuration(q).copy()
         v = robot.check_velocity(v).copy()
-        if method not in INTEGRATORS:
+        if not isinstance(method, str) or method not in INTEGRATORS:
             raise ParameterError(f"unknown integrator '{method}' (choose from {', '.join(INTEGRATORS)})")
         self.method = method
-        self.thruster_lag = float(thruster_lag)
+        self.thruster_lag = as_scalar(thruster_lag, "Plant: thruster_lag", low=0.0)
         self.dynamics = compiled_dynamics(robot, friction=False)   # its friction vector is the plant's F
         tool = robot.tool_frame_id if robot.tool_frame_id is not None else -1
         self.core = _sim.Plant(self.dynamics, robot.ee_frame_id, tool, q, v, INTEGRATORS.index(method),
@@ -96,11 +100,17 @@ class Plant:
     def step(self, tau: np.ndarray, external: ExternalWrench | None, dt: float) -> None:
         """Advance the state by ``dt`` [s] under generalized forces ``tau`` and the wrench ``external`` gives at the
         start state, both held over the step; the vehicle part of ``tau`` goes through the thrusters'
-        first-order lag when ``thruster_lag`` > 0."""
-        tau = np.asarray(tau, float)
+        first-order lag when ``thruster_lag`` > 0.
+
+        ``dt`` must be in (0, :data:`MAX_STEP`]; ``tau`` (nv,) and the wrench real and finite. A step whose state
+        becomes non-finite raises :class:`~uvms_wbc.exceptions.NonFiniteError` naming the channel (``q`` or
+        ``v``) and leaves the plant at the state it started from."""
+        dt = as_scalar(dt, "Plant.step: dt", low=0.0, low_open=True, high=MAX_STEP)
+        tau = as_vector(tau, self.robot.nv, "Plant.step: tau")
         f = np.zeros(6)
         if external is not None:
             r, q = self._no_friction, self.core.q
             pin.computeJointJacobians(r.model, r.data, q)      # what frame_state reads
-            f = np.asarray(external(r, self.core.v), float)
-        self.core.step(tau, f, float(dt))
+            f = as_vector(external(r, self.core.v), 6, "Plant.step: the wrench of external")
+        self.core.step(tau, f, dt)
+
