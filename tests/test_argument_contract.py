@@ -154,3 +154,27 @@ def test_time_may_not_go_backwards_inside_a_transition():
     for t in (float("inf"), "1.0", None):
         with pytest.raises(UvmsWbcError, match=r"t"):
             stack.step(t, lev)
+
+
+def test_foreign_errors_of_the_solvers_are_named_ones():
+    from uvms_wbc.solvers import HierarchicalSolver, SolverOptions, solve_hierarchy
+    from uvms_wbc.solvers.exceptions import SolverOptionError
+    from uvms_wbc.solvers.qp_pool import QPPool
+
+    lev = Level.equality(np.eye(1, 2), 0.5, "a")
+    # a generator of levels is read once (it raised nanobind's "incompatible function arguments")
+    np.testing.assert_allclose(solve_hierarchy(x for x in [lev]), [0.5, 0.0], atol=1e-12)
+    np.testing.assert_allclose(HierarchicalSolver(2).solve(x for x in [lev]).zeta, [0.5, 0.0], atol=1e-12)
+    with pytest.raises(ParameterError, match=r"levels must be a sequence"):
+        solve_hierarchy(5)
+    for bad in ({"damping": 10**400}, {"max_iter": 2**40}, {"max_iter": 1.5}, {"eps_abs": "1e-9"}):
+        with pytest.raises(SolverOptionError):
+            SolverOptions(**bad)
+    with pytest.raises(ParameterError, match=r"QPPool: max_iter"):
+        QPPool(1e-9, 1.5, 1e-6)
+    for n in (True, 2.0, 10**7):
+        with pytest.raises(ShapeError, match=r"n must be an integer"):
+            HierarchicalSolver(n)
+    for bound in (None, "x", 10**400):
+        with pytest.raises(UvmsWbcError, match=r"lower"):
+            Level(np.eye(1, 2), bound, 1.0)

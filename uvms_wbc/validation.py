@@ -136,6 +136,16 @@ def as_count(x: object, name: str, *, low: int = 0, high: int | None = None) -> 
     return value
 
 
+def as_sequence(x: object, name: str) -> list | tuple:
+    """``x`` as a list or tuple (returned as it is), another iterable (a generator) read once into a list; a
+    string or what is not iterable raises :class:`ParameterError` naming ``name``."""
+    if type(x) is list or type(x) is tuple:
+        return x
+    if isinstance(x, str | bytes) or not hasattr(x, "__iter__"):
+        raise ParameterError(f"{name} must be a sequence, got {type(x).__name__} {short_repr(x)}")
+    return list(x)  # type: ignore[call-overload]
+
+
 def short_repr(x: object) -> str:
     """``repr(x)``, cut to 40 characters (a huge integer or a long string stays readable)."""
     text = repr(x)

@@ -92,7 +92,7 @@ from uvms_wbc.solvers.exceptions import (
 )
 from uvms_wbc.solvers.level import Level
 from uvms_wbc.solvers.options import MAX_VARIABLES, SolverOptions
-from uvms_wbc.validation import as_vector, short_repr
+from uvms_wbc.validation import as_sequence, as_vector, short_repr
 
 Bounds = tuple[ArrayLike, ArrayLike] | None
 
@@ -202,6 +202,7 @@ class HierarchicalSolver:
     def solve(self, levels: Sequence[Level]) -> SolveResult:
         """Solve the strict cascade of ``levels`` (highest priority first); return zeta and diagnostics."""
         t0 = time.perf_counter()
+        levels = as_sequence(levels, "solve: levels")
         # advance checks every entry (a Level of n columns) in the compiled core, naming a bad one
         st = self.advance(self.begin(), levels, "main", minimum_norm=True)
         z, methods, statuses, iters, total_iterations, qp_count, top_residual = st.log
@@ -326,5 +327,6 @@ def solve_hierarchy(
     ``options`` go to :class:`HierarchicalSolver` (``damping``, ``closed_form``, ``eps_abs``, ...).
     For diagnostics, or to reuse workspaces across control steps, use ``HierarchicalSolver.solve``.
     """
+    levels = as_sequence(levels, "solve_hierarchy: levels")
     n = infer_n(levels, n)
     return HierarchicalSolver(n, bounds, **options).solve(levels).zeta
