@@ -178,3 +178,31 @@ def test_foreign_errors_of_the_solvers_are_named_ones():
     for bound in (None, "x", 10**400):
         with pytest.raises(UvmsWbcError, match=r"lower"):
             Level(np.eye(1, 2), bound, 1.0)
+
+
+class _Fixed:
+    """A task whose level is ``zeta_i = target`` whatever the observation."""
+
+    def __init__(self, name: str, i: int, target: float, n: int = 7) -> None:
+        self.name = name
+        self._level = Level.equality(np.eye(1, n, i), target, name)
+
+    def level(self, obs, t):
+        return self._level
+
+
+@pytest.mark.parametrize("mode", ["hwbc", "cwbc", "owbc"])
+def test_whole_body_controller_add_takes_an_integer_index_and_a_real_duration(mode):
+    from uvms_wbc.control.whole_body import WholeBodyController
+
+    tasks = {"a": _Fixed("a", 0, 1.0), "b": _Fixed("b", 1, 2.0)}
+    weights = {"a": 1.0, "b": 1.0} if mode == "owbc" else None
+    wbc = WholeBodyController(tasks, ["a"], mode, n=7, weights=weights)
+    for index in (1.7, True, "1", None):
+        with pytest.raises(ParameterError, match=r"WholeBodyController.add: index"):
+            wbc.add("b", index, t=0.0)
+    for duration in (-1.0, float("nan"), "1"):
+        with pytest.raises(UvmsWbcError, match=r"duration"):
+            wbc.add("b", 1, t=0.0, duration=duration)
+    wbc.add("b", np.int64(1), t=0.0, duration=0.0)  # a numpy integer is an index
+    assert wbc._stack.final_names[-1] == "b"
