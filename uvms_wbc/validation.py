@@ -10,6 +10,7 @@ real numbers within a stated range and counts are integers (``True`` is not a co
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -136,12 +137,12 @@ def as_count(x: object, name: str, *, low: int = 0, high: int | None = None) -> 
     return value
 
 
-def as_sequence(x: object, name: str) -> list | tuple:
-    """``x`` as a list or tuple (returned as it is), another iterable (a generator) read once into a list; a
-    string or what is not iterable raises :class:`ParameterError` naming ``name``."""
-    if type(x) is list or type(x) is tuple:
+def as_sequence(x: object, name: str) -> Sequence:
+    """``x`` if it is a sequence (a list, a tuple; also a string, whose entries the caller then names), another
+    iterable (a generator) read once into a list; what is not iterable raises :class:`ParameterError`."""
+    if type(x) is list or type(x) is tuple or isinstance(x, Sequence):
         return x
-    if isinstance(x, str | bytes) or not hasattr(x, "__iter__"):
+    if not hasattr(x, "__iter__"):
         raise ParameterError(f"{name} must be a sequence, got {type(x).__name__} {short_repr(x)}")
     return list(x)  # type: ignore[call-overload]
 
