@@ -20,6 +20,7 @@ from uvms_wbc.observation import KinematicObservation
 from uvms_wbc.solvers import Level
 from uvms_wbc.solvers.stack_solvers import make_stack_solver
 from uvms_wbc.tasks import Task
+from uvms_wbc.validation import as_count, as_scalar
 
 if TYPE_CHECKING:
     from uvms_wbc.model import UVMS
@@ -183,7 +184,9 @@ class WholeBodyController:
         return self._actuation is not None
 
     def _duration(self, duration: float | None) -> float:
-        return self.transition_duration if duration is None else float(duration)
+        if duration is None:
+            return self.transition_duration
+        return as_scalar(duration, "WholeBodyController: duration [s]", low=0.0)
 
     def _known(self, name: str) -> None:
         if name not in self.tasks:
@@ -200,7 +203,8 @@ class WholeBodyController:
             raise ParameterError(f"add: another task object is named '{name}' in this controller")
         if index is None:
             index = len(self._stack.final_names) - self._top       # after the requests queued so far
-        self._stack.add(name, self._top + int(index), self._duration(duration), t=t)
+        index = as_count(index, "WholeBodyController.add: index")
+        self._stack.add(name, self._top + index, self._duration(duration), t=t)
 
     def remove(self, task: str | Task, duration: float | None = None, t: float | None = None) -> None:
         """Remove ``task`` (or the task of that name) over ``duration`` [s] from time ``t`` [s] (default: the next

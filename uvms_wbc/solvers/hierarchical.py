@@ -100,8 +100,8 @@ from uvms_wbc.solvers.exceptions import (
     StackError,
 )
 from uvms_wbc.solvers.level import Level
-from uvms_wbc.solvers.options import SolverOptions
-from uvms_wbc.validation import as_vector
+from uvms_wbc.solvers.options import MAX_VARIABLES, SolverOptions
+from uvms_wbc.validation import as_sequence, as_vector, short_repr
 
 Bounds = tuple[ArrayLike, ArrayLike] | None
 
@@ -185,8 +185,8 @@ class HierarchicalSolver:
 
     def __init__(self, n: int, bounds: Bounds = None, *, options: SolverOptions | None = None,
                  **keywords: Any) -> None:
-        if not isinstance(n, int | np.integer) or isinstance(n, bool) or n < 1:
-            raise ShapeError(f"n must be a positive integer, got {n!r}")
+        if not isinstance(n, int | np.integer) or isinstance(n, bool) or not 1 <= n <= MAX_VARIABLES:
+            raise ShapeError(f"n must be an integer in [1, {MAX_VARIABLES}], got {short_repr(n)}")
         if options is not None and keywords:
             raise SolverOptionError(f"give options or keywords {sorted(keywords)}, not both")
         self.options = options if options is not None else SolverOptions.from_keywords(keywords)
@@ -213,6 +213,7 @@ class HierarchicalSolver:
     def solve(self, levels: Sequence[Level]) -> SolveResult:
         """Solve the strict cascade of ``levels`` (highest priority first); return zeta and diagnostics."""
         t0 = time.perf_counter()
+        levels = as_sequence(levels, "solve: levels")
         # advance checks every entry (a Level of n columns) in the compiled core, naming a bad one
         st = self.advance(self.begin(), levels, "main", minimum_norm=True)
         z, methods, statuses, iters, total_iterations, qp_count, top_residual = st.log
@@ -337,5 +338,6 @@ def solve_hierarchy(
     ``options`` go to :class:`HierarchicalSolver` (``damping``, ``closed_form``, ``eps_abs``, ...).
     For diagnostics, or to reuse workspaces across control steps, use ``HierarchicalSolver.solve``.
     """
+    levels = as_sequence(levels, "solve_hierarchy: levels")
     n = infer_n(levels, n)
     return HierarchicalSolver(n, bounds, **options).solve(levels).zeta
