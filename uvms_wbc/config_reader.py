@@ -57,9 +57,25 @@ def loads_toml(text: str, where: str) -> dict[str, Any]:
         raise ModelFileError(f"{where}: malformed TOML: arrays or inline tables nested too deep to read") from None
 
 
+def is_file(path: Path, what: str = "file") -> bool:
+    """Whether ``path`` is a file; a path the system cannot even look up (a name part over 255 bytes, a
+    permission denied on a folder) raises :class:`ModelFileError` naming ``what`` and the reason, where
+    ``Path.is_file`` would raise a bare ``OSError``."""
+    try:
+        return path.is_file()
+    except OSError as exc:
+        raise ModelFileError(f"{what} {short_path(path)}: cannot look it up: {exc.strerror or exc}") from None
+
+
+def short_path(path: Path, limit: int = 80) -> str:
+    """``path`` as text, cut to ``limit`` characters (a path too long for the system fills no screen)."""
+    text = str(path)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def read_bytes(path: Path, what: str = "file") -> bytes:
     """The bytes of the file at ``path``; a missing or unreadable file raises :class:`ModelFileError`."""
-    if not path.is_file():
+    if not is_file(path, what):
         raise ModelFileError(f"{what} not found: {path}")
     try:
         return path.read_bytes()

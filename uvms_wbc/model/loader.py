@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from uvms_wbc.config_reader import is_file
 from uvms_wbc.exceptions import MasslessBodyError, ModelFileError, ParameterError
 from uvms_wbc.model import hydrodynamics as hydro
 from uvms_wbc.model.parameters import ThrusterFrames, UVMSParameters, load_parameters
@@ -136,7 +137,7 @@ def load_uvms(urdf: str | Path | None = None, params: str | Path | UVMSParameter
         if params is None:
             params = model_dir() / DEFAULT_PARAMETERS
     urdf = Path(urdf)
-    if not urdf.is_file():
+    if not is_file(urdf, "URDF"):
         raise ModelFileError(f"URDF not found: {urdf}")
     if params is None:
         params = UVMSParameters()

@@ -9,7 +9,7 @@ from __future__ import annotations
 import unicodedata
 from pathlib import Path
 
-from uvms_wbc.config_reader import decode_toml_text, loads_toml, read_bytes, show
+from uvms_wbc.config_reader import decode_toml_text, is_file, loads_toml, read_bytes, show
 from uvms_wbc.exceptions import ModelFileError, ParameterError
 from uvms_wbc.model.loader import resolve_package_path
 from uvms_wbc.package_data import scenarios_dir
@@ -32,7 +32,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         path = shipped[str(name_or_path)]
     else:
         path = Path(name_or_path)
-        if not path.is_file():
+        if not is_file(path, "scenario file"):
             raise ModelFileError(f"no scenario {show(str(name_or_path))}{did_you_mean(str(name_or_path), shipped)}: "
                                  f"not a file, and not one of {', '.join(sorted(shipped))}")
     return parse_scenario(read_text(path), path)
@@ -128,7 +128,7 @@ def raw_scenario(text: str, path: Path | None, seen: tuple[str, ...] = ()) -> di
                              f"(at {show(base_name)})")
     shipped = builtin_scenarios()
     base_path = shipped.get(base_name) or ((path.parent if path else Path.cwd()) / base_name)
-    if not base_path.is_file():
+    if not is_file(base_path, f"{where}.extends:"):
         hint = did_you_mean(base_name, shipped)
         raise ModelFileError(f"{where}.extends: no scenario {show(base_name)}{hint}: not a file next to it, and not "
                              f"one of the shipped {', '.join(sorted(shipped))}")

@@ -12,6 +12,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from uvms_wbc.config_reader import is_file
 from uvms_wbc.exceptions import ModelFileError, ParameterError
 from uvms_wbc.sim.scenario.files import raw_scenario
 from uvms_wbc.sim.scenario.parsing import parse_table
@@ -131,6 +132,6 @@ def with_model(scenario: Scenario, urdf: str | Path | None = None, params: str |
     if vision is not None:
         m = replace(m, vision=Path(vision).resolve())
     for label, p in (("--urdf", m.urdf), ("--params", m.params), ("--vision", m.vision)):
-        if p is not None and not p.is_file():
+        if p is not None and not is_file(p, f"{label}:"):
             raise ModelFileError(f"{label}: no file {p}")
     return replace(scenario, model=m)
