@@ -115,7 +115,9 @@ def run_outputs(plots: bool = True, replay: bool = True, say: Callable[[str], No
         took = {"figures": float("nan"), "replay": float("nan")}
         if plots and pool is not None:
             try:
-                pending = [pool.submit(_figures_in_worker, Path(run_dir), group) for group in GROUPS]
+                # absolute: the workers were started earlier and need not share this process's folder
+                folder = Path(run_dir).resolve()
+                pending = [pool.submit(_figures_in_worker, folder, group) for group in GROUPS]
             except RuntimeError:            # the workers are gone (shut down or broken): draw them here
                 pending = []
         if plots and not pending:
