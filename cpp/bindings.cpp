@@ -106,9 +106,9 @@ bool level_arrays_ok(PyObject* oJ, PyObject* olo, PyObject* ohi) {
   const Py_ssize_t m = J.shape(0), n = J.shape(1);
   if (lo.shape(0) != m || hi.shape(0) != m) return false;
   const double* pJ = J.data();
-  double acc = 0.0;  // inf or NaN anywhere in J makes the product-sum NaN
-  for (Py_ssize_t k = 0; k < m * n; ++k) acc += pJ[k] * 0.0;
-  if (acc != 0.0) return false;
+  double acc = 0.0;  // inf or NaN anywhere in J, or entries whose squares overflow (the solvers square J)
+  for (Py_ssize_t k = 0; k < m * n; ++k) acc += pJ[k] * pJ[k];
+  if (!std::isfinite(acc)) return false;
   const double *pl = lo.data(), *ph = hi.data();
   const double inf = std::numeric_limits<double>::infinity();
   for (Py_ssize_t i = 0; i < m; ++i)
@@ -178,7 +178,8 @@ NB_MODULE(_core, m) {
       "level_arrays_ok", [](nb::handle J, nb::handle lower, nb::handle upper) {
         return level_arrays_ok(J.ptr(), lower.ptr(), upper.ptr());
       },
-      "Are J (m x n), lower, upper (m) C-contiguous float64 numpy arrays with J finite, no NaN in the bounds, "
+      nb::arg("J").none(), nb::arg("lower").none(), nb::arg("upper").none(),
+      "Are J (m x n), lower, upper (m) C-contiguous float64 numpy arrays with J finite (its squares too), no NaN in the bounds, "
       "lower <= upper, no lower = +inf and no upper = -inf? (Level's checked constructor, in one pass.)");
   m.attr("STATUS_SOLVED") = uvms_wbc::status_solved();
   m.attr("STATUS_MAX_ITER") = uvms_wbc::status_max_iter();

@@ -98,6 +98,46 @@ bool Cascade::reduced_rows(const CascadeState& st, Rows& out) const {
   return true;
 }
 
+namespace {
+
+// The held rows of lo <= G y <= hi (held[i] = +1 at its upper bound, -1 at its lower, 0 free) as the rows of
+// A (k x d), their bounds b and their indices; false when none is held or more than d are (no point holds them).
+bool gather_held(const MatrixXd& G, const VectorXd& lo, const VectorXd& hi, const std::vector<signed char>& held,
+                 int d, MatrixXd& A, VectorXd& b, std::vector<int>& idx) {
+  const int m = static_cast<int>(G.rows());
+  int k = 0;
+  for (int i = 0; i < m; ++i) k += held[i] != 0;
+  if (k == 0 || k > d) return false;
+  A.resize(k, d);
+  b.resize(k);
+  idx.resize(k);
+  for (int i = 0, j = 0; i < m; ++i)
+    if (held[i]) {
+      A.row(j) = G.row(i);
+      b[j] = held[i] > 0 ? hi[i] : lo[i];
+      idx[j++] = i;
+    }
+  return true;
+}
+
+// The rest of the KKT conditions of a held set's point y with multipliers lam (one per held row): every held
+// row's multiplier of the sign its bound asks, every row within its bounds (to rounding).
+bool signs_and_rows_hold(const MatrixXd& G, const VectorXd& lo, const VectorXd& hi,
+                         const std::vector<signed char>& held, const std::vector<int>& idx, const VectorXd& lam,
+                         const VectorXd& y) {
+  const double lam_tol = 1e-10 * (1.0 + lam.cwiseAbs().maxCoeff());
+  for (int j = 0; j < static_cast<int>(idx.size()); ++j) {
+    const double signed_lam = held[idx[j]] > 0 ? lam[j] : -lam[j];  // >= 0 at an optimum
+    if (signed_lam < -lam_tol) return false;
+  }
+  const VectorXd v = G * y;
+  for (int i = 0; i < static_cast<int>(G.rows()); ++i)
+    if (v[i] - hi[i] - kRound > 0.0 || lo[i] - kRound - v[i] > 0.0) return false;
+  return true;
+}
+
+}  // namespace
+
 // The point of a held set as the minimum-norm choice: the held rows A y = b (their bounds) by A^+ b, then the
 // least-squares step on the rest in null(A), minimum norm; true if its KKT conditions hold (every row within
 // rounding, stationarity, every held row's multiplier of the right sign). The active set below ends with this
@@ -106,20 +146,11 @@ bool Cascade::reduced_rows(const CascadeState& st, Rows& out) const {
 bool Cascade::held_set_point_svd(const MatrixXd& M, const VectorXd& e, const Rows& rows,
                              const std::vector<signed char>& held, VectorXd& y) const {
   const int d = static_cast<int>(M.cols());
-  const int m = static_cast<int>(rows.G.rows());
   const double tol = opt.feasibility_tol;
-  int k = 0;
-  for (int i = 0; i < m; ++i) k += held[i] != 0;
-  if (k == 0 || k > d) return false;
-  MatrixXd A(k, d);
-  VectorXd b(k);
-  std::vector<int> idx(k);
-  for (int i = 0, j = 0; i < m; ++i)
-    if (held[i]) {
-      A.row(j) = rows.G.row(i);
-      b[j] = held[i] > 0 ? rows.hi[i] : rows.lo[i];
-      idx[j++] = i;
-    }
+  MatrixXd A;
+  VectorXd b;
+  std::vector<int> idx;
+  if (!gather_held(rows.G, rows.lo, rows.hi, held, d, A, b, idx)) return false;
   MatrixXd UA, VA;
   VectorXd sA;
   full_svd(A, UA, sA, VA);
@@ -144,15 +175,7 @@ bool Cascade::held_set_point_svd(const MatrixXd& M, const VectorXd& e, const Row
   const VectorXd lam = -(UA.leftCols(rA) * ((VA.leftCols(rA).transpose() * g).array() / sA.head(rA).array()).matrix());
   const double gscale = 1.0 + g.cwiseAbs().maxCoeff() + e.cwiseAbs().maxCoeff();
   if ((g + A.transpose() * lam).cwiseAbs().maxCoeff() > 1e-9 * gscale) return false;
-  const double lam_tol = 1e-10 * (1.0 + lam.cwiseAbs().maxCoeff());
-  for (int j = 0; j < k; ++j) {
-    const double signed_lam = held[idx[j]] > 0 ? lam[j] : -lam[j];  // >= 0 at an optimum
-    if (signed_lam < -lam_tol) return false;
-  }
-  const VectorXd v = rows.G * y;
-  for (int i = 0; i < m; ++i)
-    if (v[i] - rows.hi[i] - kRound > 0.0 || rows.lo[i] - kRound - v[i] > 0.0) return false;
-  return true;
+  return signs_and_rows_hold(rows.G, rows.lo, rows.hi, held, idx, lam, y);
 }
 
 // The same point by one-sided Jacobi factorisations (with active_set; without it, the LAPACK version above, so
@@ -160,21 +183,13 @@ bool Cascade::held_set_point_svd(const MatrixXd& M, const VectorXd& e, const Row
 bool Cascade::held_set_point(const MatrixXd& M, const VectorXd& e, const Rows& rows,
                              const std::vector<signed char>& held, VectorXd& y) const {
   const int d = static_cast<int>(M.cols());
-  const int m = static_cast<int>(rows.G.rows());
   if (!opt.active_set) return held_set_point_svd(M, e, rows, held, y);
   const double tol = opt.feasibility_tol;
-  int k = 0;
-  for (int i = 0; i < m; ++i) k += held[i] != 0;
-  if (k == 0 || k > d) return false;
-  MatrixXd AT(d, k);
-  VectorXd b(k);
-  std::vector<int> idx(k);
-  for (int i = 0, j = 0; i < m; ++i)
-    if (held[i]) {
-      AT.col(j) = rows.G.row(i).transpose();
-      b[j] = held[i] > 0 ? rows.hi[i] : rows.lo[i];
-      idx[j++] = i;
-    }
+  MatrixXd A;
+  VectorXd b;
+  std::vector<int> idx;
+  if (!gather_held(rows.G, rows.lo, rows.hi, held, d, A, b, idx)) return false;
+  const MatrixXd AT = A.transpose();
   // A^T = Q diag(sA) VA^T (one-sided Jacobi; the first rA columns of Q made orthonormal): A^+ = Q diag(1/sA) VA^T
   MatrixXd Q = AT, VA;
   VectorXd sA;
@@ -207,15 +222,7 @@ bool Cascade::held_set_point(const MatrixXd& M, const VectorXd& e, const Rows& r
   const VectorXd lam = -(Vr * ((Qr.transpose() * g).array() / sr).matrix());
   const double gscale = 1.0 + g.cwiseAbs().maxCoeff() + e.cwiseAbs().maxCoeff();
   if ((g + AT * lam).cwiseAbs().maxCoeff() > 1e-9 * gscale) return false;
-  const double lam_tol = 1e-10 * (1.0 + lam.cwiseAbs().maxCoeff());
-  for (int j = 0; j < k; ++j) {
-    const double signed_lam = held[idx[j]] > 0 ? lam[j] : -lam[j];  // >= 0 at an optimum
-    if (signed_lam < -lam_tol) return false;
-  }
-  const VectorXd v = rows.G * y;
-  for (int i = 0; i < m; ++i)
-    if (v[i] - rows.hi[i] - kRound > 0.0 || rows.lo[i] - kRound - v[i] > 0.0) return false;
-  return true;
+  return signs_and_rows_hold(rows.G, rows.lo, rows.hi, held, idx, lam, y);
 }
 
 // The closed form with binding rows held: min ||M y - e||^2 over lo <= G y <= hi, by a primal active set from

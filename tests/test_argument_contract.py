@@ -198,7 +198,7 @@ def test_whole_body_controller_add_takes_an_integer_index_and_a_real_duration(mo
     tasks = {"a": _Fixed("a", 0, 1.0), "b": _Fixed("b", 1, 2.0)}
     weights = {"a": 1.0, "b": 1.0} if mode == "owbc" else None
     wbc = WholeBodyController(tasks, ["a"], mode, n=7, weights=weights)
-    for index in (1.7, True, "1", None):
+    for index in (1.7, True, "1", -1):
         with pytest.raises(ParameterError, match=r"WholeBodyController.add: index"):
             wbc.add("b", index, t=0.0)
     for duration in (-1.0, float("nan"), "1"):

@@ -297,7 +297,7 @@ def test_overriding_an_overridden_scenario_keeps_both_sets_of_keys():
 
 def test_a_file_name_too_long_for_the_system_is_one_named_error(tmp_path, capsys):
     """A name part over 255 bytes makes the lookup itself fail (ENAMETOOLONG): a named error, not an OSError."""
-    with pytest.raises(ModelFileError, match="scenario file y+\\.\\.\\.: cannot look it up: File name too long"):
+    with pytest.raises(ModelFileError, match=r"scenario file y+\.\.\.: cannot look it up: File name too long"):
         load_scenario("y" * 300)
     path = tmp_path / "long.toml"
     path.write_text(f'extends = "{"x" * 300}.toml"\n')

@@ -150,3 +150,12 @@ def test_the_compiled_check_accepts_exactly_what_the_rules_accept():
     assert not level_arrays_ok(np.ones((2, 3)).T, np.zeros(3), np.ones(3))  # not C-contiguous
     assert not level_arrays_ok(np.ones((2, 3), dtype=np.float32), np.zeros(2), np.ones(2))
     assert not level_arrays_ok([[1.0]], [0.0], [1.0])
+
+
+@pytest.mark.parametrize("J", [np.full((2, 3), 1e155), [[1.0, -2e154, 0.0], [0.0, 1.0, 2.0]]])
+def test_a_jacobian_whose_squares_overflow_is_refused_by_name(J):
+    """Entries beyond about 1.3e154 are finite, but the solvers square J: refused, not a silent zeta = 0."""
+    with pytest.raises(NonFiniteError, match=r"level 'big' J: entries up to .* overflow when squared"):
+        Level(J, np.zeros(2), np.ones(2), name="big")
+    ok = Level(np.full((2, 3), 1e150), np.zeros(2), np.ones(2))       # large but squarable: kept
+    assert ok.J[0, 0] == 1e150

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from uvms_wbc._core import level_arrays_ok, level_residual_norm
-from uvms_wbc.exceptions import ShapeError
+from uvms_wbc.exceptions import NonFiniteError, ShapeError
 from uvms_wbc.solvers.exceptions import BoundsOrderError
 from uvms_wbc.validation import as_matrix, as_scalar, as_vector
 
@@ -34,6 +34,12 @@ def _checked_arrays(J: ArrayLike, lower: ArrayLike, upper: ArrayLike, name: obje
     the error that names the argument (ShapeError, NonFiniteError, BoundsOrderError)."""
     label = f"level {name!r}" if name else "level"
     Jm = np.array(as_matrix(J, (None, None), f"{label} J"), dtype=float)
+    with np.errstate(over="ignore"):
+        squares_finite = bool(np.isfinite(np.dot(Jm.ravel(), Jm.ravel())))
+    if not squares_finite:
+        big = float(np.abs(Jm).max())
+        raise NonFiniteError(f"{label} J: entries up to {big:.3g} overflow when squared (the solvers square J; "
+                             "scale the task's rows)")
     m = Jm.shape[0]
     lo = _bound_vector(lower, m, f"{label} lower")
     hi = _bound_vector(upper, m, f"{label} upper")
