@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from uvms_wbc.control.modes import MODES, Mode
+from uvms_wbc.control.modes import Mode
 from uvms_wbc.control.modes import mode as as_mode
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.observation import KinematicObservation
@@ -25,7 +25,7 @@ from uvms_wbc.validation import as_count, as_scalar
 if TYPE_CHECKING:
     from uvms_wbc.model import UVMS
 
-__all__ = ["ACTUATION", "MODES", "Mode", "WholeBodyController", "WholeBodyOutput"]
+__all__ = ["ACTUATION", "WholeBodyController", "WholeBodyOutput"]
 
 #: name of the top-priority level that keeps the vehicle's velocity off the directions its thrusters cannot push
 ACTUATION = "actuation"
