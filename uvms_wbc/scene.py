@@ -79,13 +79,27 @@ class Scene:
 
     @classmethod
     def default(cls, robot: UVMS | None = None, vision: str | Path | None = None,
-                initial_features=PAPER_S0, initial_joints=PAPER_Q0, **kwargs) -> Scene:
-        """The paper's set-up; the target is placed on the wall so that the UVMS at
-        :meth:`initial_configuration` sees the paper's initial features ``s = (0.263, 0.530, 0.502)``."""
+                initial_features=PAPER_S0, initial_joints=PAPER_Q0, *, initial_position=None,
+                initial_rpy=None, **kwargs) -> Scene:
+        """The set-up of ``vision`` (default: the paper's) for ``robot``, its vectors turned into the robot's
+        world convention (:meth:`VisionSetup.in_world`); the target is placed on the wall so that the UVMS at
+        :meth:`initial_configuration` sees ``initial_features`` ``s0 = (x_n, y_n, a_n)`` (default the paper's
+        ``(0.263, 0.530, 0.502)``).
+
+        Where the robot starts: at ``initial_position`` [m] in I and ``initial_rpy`` [rad] when a position is
+        given, the wall then moved along its normal to lie ``a_n`` in front of the camera; else the paper's
+        placement, the vehicle 2 m below the surface and moved along the wall's normal until the camera is
+        ``a_n`` from the wall the file places."""
         robot = robot if robot is not None else load_uvms()
-        setup = load_vision_config(vision)
-        s0 = np.asarray(initial_features, dtype=float)
-        q0 = _start_configuration(robot, setup, float(s0[2]), initial_joints)
+        setup = load_vision_config(vision).in_world(robot.params.world_frame)
+        s0 = as_vector(initial_features, 3, "initial_features")
+        if initial_position is None:
+            q0 = _start_configuration(robot, setup, float(s0[2]), initial_joints, initial_rpy)
+        else:
+            q0 = robot.configuration(position=initial_position, rpy=initial_rpy,
+                                     joints=np.asarray(initial_joints, float)[: robot.n_joints])
+            p_C = setup.mount.camera_pose(robot.ee_placement(q0)).translation
+            setup = setup.with_wall_through(p_C, float(s0[2]))
         T_I_C = setup.mount.camera_pose(robot.ee_placement(q0))
         R_I_A = plane_axes(setup.wall_normal_I, setup.target_x_axis_hint_I)
         centre = T_I_C.translation + R_I_A @ np.array([s0[0] - setup.tangential_offset[0],
@@ -191,10 +205,13 @@ class Scene:
         return self._offset_array
 
 
-def _start_configuration(robot: UVMS, setup: VisionSetup, a_n0: float, joints=PAPER_Q0) -> np.ndarray:
-    """Vehicle level at depth DEFAULT_DEPTH, joints at ``joints`` (the paper's q0), moved along the wall
-    normal so the camera is ``a_n0`` from the wall."""
-    q = robot.configuration(position=[0.0, 0.0, DEFAULT_DEPTH], joints=np.asarray(joints, float)[: robot.n_joints])
+def _start_configuration(robot: UVMS, setup: VisionSetup, a_n0: float, joints=PAPER_Q0, rpy=None) -> np.ndarray:
+    """The paper's placement: the vehicle DEFAULT_DEPTH [m] below the surface (in the robot's world convention),
+    at attitude ``rpy`` [rad] (default level), joints at ``joints`` (the paper's q0), moved along the wall's
+    normal so the camera is ``a_n0`` [m] from the wall."""
+    depth = DEFAULT_DEPTH if robot.params.world_frame == "NED" else -DEFAULT_DEPTH
+    q = robot.configuration(position=[0.0, 0.0, depth], rpy=rpy,
+                            joints=np.asarray(joints, float)[: robot.n_joints])
     p_C = setup.mount.camera_pose(robot.ee_placement(q)).translation
     gap = setup.wall_x_e - float(setup.wall_normal_I @ p_C)
     q[:3] += (gap - a_n0) * setup.wall_normal_I

@@ -164,7 +164,8 @@ def _make_scene(sc: Scenario, robot: UVMS) -> Scene:
     """The paper's set-up for this robot: its vision file, and the start seeing ``[initial]``'s features."""
     ini = sc.initial
     joints = ini.joints if ini.joints is not None else np.zeros(robot.n_joints)
-    return Scene.default(robot, vision=sc.model.vision, initial_features=ini.features, initial_joints=joints)
+    return Scene.default(robot, vision=sc.model.vision, initial_features=ini.features, initial_joints=joints,
+                         initial_position=ini.position, initial_rpy=ini.rpy)
 
 
 def _initial_configuration(sc: Scenario, robot: UVMS) -> np.ndarray:
@@ -175,7 +176,8 @@ def _initial_configuration(sc: Scenario, robot: UVMS) -> np.ndarray:
     if joints.size != robot.n_joints:
         raise ParameterError(f"{_where(sc)}.initial.joints: {joints.size} angles for a robot with "
                              f"{robot.n_joints} joints")
-    return robot.configuration(position=ini.position, rpy=ini.rpy, joints=joints)
+    position = ini.position if ini.position is not None else np.zeros(3)
+    return robot.configuration(position=position, rpy=ini.rpy, joints=joints)
 
 
 def _check_frame(robot: UVMS, spec, where: str) -> None:

@@ -1,7 +1,8 @@
 """Loader of the vision and contact set-up file ``models/vision.toml`` (the numbers; the scene builds the
 wall from them, and the force sensor is the scenario's ``[plant]``).
 
-Every section and key of the shipped file is required and no other is accepted; a missing, unknown
+Every section and key of the shipped file is required (but ``[world]``: its ``frame``, the convention the
+file's vectors in I are written in, defaults to ``"NED"``, the paper's) and no other is accepted; a missing, unknown
 or ill-typed key raises :class:`VisionConfigError` naming the file and the key (read with
 :class:`uvms_wbc.config_reader.Section`, like every data file of the package). The numbers and their
 sources are in the TOML file itself.
@@ -10,7 +11,7 @@ sources are in the TOML file itself.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,12 @@ from uvms_wbc.vision.exceptions import VisionConfigError
 from uvms_wbc.vision.moments import desired_area
 from uvms_wbc.vision.target import Target
 
+WORLD_FRAMES = ("NED", "ENU")
+"""The conventions of I a vision file may be written in (``[world] frame``; default ``"NED"``)."""
+
+#: NED <-> ENU: x and y exchanged, z negated (its own inverse).
+NED_ENU = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+
 
 @dataclass(frozen=True)
 class VisionSetup:
@@ -39,6 +46,8 @@ class VisionSetup:
         z_star: ``Z*`` [m]; tangential_offset: ``(o_x, o_y)`` [m] added to ``(x_n, y_n)``.
         contact_stiffness [N/m], contact_damping [N s/m]: the contact law (a change during a run is the
         scenario's: ``[contact_change]`` in its file).
+        world_frame: the convention the file's vectors in I are written in, ``"NED"`` (z down, the paper's
+        and the default) or ``"ENU"`` (z up); :meth:`in_world` turns them into a robot's convention.
         source: the file read.
     """
 
@@ -54,6 +63,7 @@ class VisionSetup:
     contact_stiffness: float
     contact_damping: float
     source: Path
+    world_frame: str = "NED"
 
     def make_target(self, center_I: ArrayLike) -> Target:
         """The target pattern centred at ``center_I`` [m], which must lie on the wall (1e-6 m)."""
@@ -64,6 +74,27 @@ class VisionSetup:
         return Target.square(
             c, self.wall_normal_I, self.target_side, self.target_x_axis_hint_I, self.target_extra_point
         )
+
+    def in_world(self, world_frame: str) -> VisionSetup:
+        """This set-up with its vectors in I (the wall's normal and the target's axis hint) written in
+        ``world_frame`` (``"NED"`` or ``"ENU"``), by the usual change of convention: x and y exchanged, z
+        negated (north-east-down to east-north-up and back, a proper rotation). The mount is in E and moves
+        with the robot: it is unchanged; so is the wall's offset along its (converted) normal."""
+        if world_frame not in WORLD_FRAMES:
+            raise ParameterError(f"world_frame must be one of {', '.join(WORLD_FRAMES)}, got {world_frame!r}")
+        if world_frame == self.world_frame:
+            return self
+        return replace(self, wall_normal_I=NED_ENU @ self.wall_normal_I,
+                       target_x_axis_hint_I=NED_ENU @ self.target_x_axis_hint_I, world_frame=world_frame)
+
+    def with_wall_through(self, point_I: ArrayLike, distance: float) -> VisionSetup:
+        """This set-up with its wall moved along its normal to lie ``distance`` [m] beyond ``point_I`` [m]
+        (in I): how a robot that keeps its own start sees the wall at the scenario's initial ``a_n``."""
+        p = as_vector(point_I, 3, "point_I")
+        d = float(distance)
+        if not np.isfinite(d) or d <= 0.0:
+            raise ParameterError(f"distance must be a finite number of metres > 0, got {distance!r}")
+        return replace(self, wall_x_e=float(self.wall_normal_I @ p) + d)
 
     def a_star(self, target: Target) -> float:
         """``a*`` of ``target`` at ``z_star`` (:func:`~uvms_wbc.vision.moments.desired_area`)."""
@@ -80,7 +111,8 @@ def default_config_path() -> Path:
 
 def load_vision_config(path: str | Path | None = None) -> VisionSetup:
     """Read and check a vision set-up file (default: :func:`default_config_path`); every key of the shipped
-    file is required and no other is accepted. Errors name the file and the key."""
+    file is required (but ``[world]``, default ``frame = "NED"``) and no other is accepted. Errors name the file
+    and the key."""
     file = default_config_path() if path is None else Path(path)
     try:
         root = Section(read_toml(file), str(file))
@@ -124,11 +156,17 @@ def _parse(root: Section, file: Path) -> VisionSetup:
     con = root.section("contact")
     stiffness, damping = con.number("stiffness", nonnegative=True), con.number("damping", nonnegative=True)
     con.finish()
+    world = root.section("world", required=False)
+    world_frame = "NED"
+    if world is not None:
+        world_frame = world.string("frame", default="NED", choices=WORLD_FRAMES)
+        world.finish()
     root.finish()
     setup = VisionSetup(
         camera=camera, mount=mount, wall_x_e=x_e, wall_normal_I=normal / n_norm,
         target_side=side, target_extra_point=extra, target_x_axis_hint_I=hint, z_star=z_star,
         tangential_offset=offset, contact_stiffness=stiffness, contact_damping=damping, source=file,
+        world_frame=world_frame,
     )
     try:
         setup.make_target(setup.wall_x_e * setup.wall_normal_I)  # the pattern and hint are valid

@@ -82,8 +82,11 @@ SECTIONS: dict[str, tuple[Key, ...]] = {
             doc="[s] overrides the model's thruster time constant (0: none; real thrusters: 0.05-0.2 s)"),
     ),
     "initial": (
-        Key("position", "vector", default=(0.0, 0.0, 0.0), size=3, range=POSITION,
-            doc="vehicle B in I [m], each coordinate within 10 km of the origin"),
+        Key("position", "vector", default=None, size=3, range=POSITION,
+            doc="vehicle B in I [m], each coordinate within 10 km of the origin (default: the origin; with "
+            "`features`, the paper's placement: 2 m below the surface, moved along the wall's normal until the "
+            "camera sees a_n). Given with `features`, the vehicle starts here and the wall is moved along its "
+            "normal to lie a_n in front of the camera"),
         Key("rpy_deg", "vector", default=(0.0, 0.0, 0.0), size=3, range=within(-360.0, 360.0, "deg"),
             doc="vehicle roll, pitch, yaw [deg] (ZYX)"),
         Key("joints", "vector", default=None, range=JOINT_ANGLE, min_len=1, max_len=MAX_JOINTS,
@@ -91,8 +94,8 @@ SECTIONS: dict[str, tuple[Key, ...]] = {
         Key("joints_deg", "vector", default=None, range=JOINT_ANGLE_DEG, min_len=1, max_len=MAX_JOINTS,
             doc="the same in degrees (give one of the two)"),
         Key("features", "vector", default=None, size=3, range=(TANGENTIAL_MOMENT, TANGENTIAL_MOMENT, NORMAL_MOMENT),
-            doc="the paper's start: the features (x_n, y_n, a_n) seen at t = 0 place the vehicle and the target "
-            "(vision set-up only; position is then ignored); x_n, y_n within 100 m, a_n > 0 (the wall in front "
+            doc="the features (x_n, y_n, a_n) seen at t = 0 (vision set-up only): they place the target, and the "
+            "vehicle or the wall (see `position`); x_n, y_n within 100 m, a_n > 0 (the wall in front "
             "of the camera) and at most 100 m"),
     ),
     "stack": (

@@ -55,10 +55,11 @@ class PlantSection:
 
 @dataclass(frozen=True)
 class Initial:
-    """``[initial]``: vehicle position [m] and attitude [rad] (roll, pitch, yaw), joints [rad] (``None`` = 0),
-    or the paper's start from ``features`` (vision set-up)."""
+    """``[initial]``: vehicle position [m] in I (``None``: the origin, or with ``features`` the paper's
+    placement) and attitude [rad] (roll, pitch, yaw), joints [rad] (``None`` = 0), and the features seen at
+    t = 0 (vision set-up: they place the target, and the vehicle or the wall)."""
 
-    position: np.ndarray
+    position: np.ndarray | None
     rpy: np.ndarray
     joints: np.ndarray | None = None
     features: np.ndarray | None = None
