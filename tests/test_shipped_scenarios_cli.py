@@ -35,9 +35,9 @@ def outputs(tmp_path_factory) -> tuple[Path, dict]:
         return folder, {key: f.result() for key, f in futures.items()}
 
 
-def test_the_shipped_scenarios_are_the_six():
+def test_the_shipped_scenarios_are_all_there():
     assert {"fixed-contact", "moving-contact", "gain-study", "transition", "transition-slow-thrusters",
-            "falcon-bravo7"} <= set(SCENARIOS)
+            "falcon-bravo7", "falcon-bravo7-contact", "collision-rock"} <= set(SCENARIOS)
 
 
 def _check_run_folder(run: Path, scenario: str) -> dict:

@@ -137,7 +137,9 @@ def test_every_shipped_scenario_parses():
     for name in names:
         sc = load_scenario(name)
         assert sc.name == name and sc.duration > 0
-        assert not sc.needs_vision or sc.stack.events[0].tasks == ("L_f",)     # the paper's: L_f enters first
+        if sc.needs_vision:                     # the force task enters first (the paper's L_f, or its like)
+            types = {t.name: t.type for t in sc.used_tasks}
+            assert [types[name] for name in sc.stack.events[0].tasks] == ["normal_force"]
     assert load_scenario("transition-slow-thrusters").plant.thruster_lag == 0.15
     assert load_scenario("gain-study").study.gain_factors == (1.0, 0.2, 5.0)
 
