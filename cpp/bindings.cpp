@@ -16,6 +16,7 @@
 #include "error_translator.hpp"
 #include "level_qp.hpp"
 #include "level_residual.hpp"
+#include "qp_pool.hpp"
 #include "linalg.hpp"
 
 namespace nb = nanobind;
@@ -219,6 +220,77 @@ NB_MODULE(_core, m) {
       .def("complementary", &LevelQP::complementary,
            "Does every clearly nonzero multiplier of the last solve sit on an active bound?");
 
+  nb::class_<uvms_wbc::QPPool>(m, "QPPool",
+                               "Warm-started LevelQP workspaces by (branch, index) and their retry policy (cpp/qp_pool.hpp): "
+                               "the cascade's own, for the weighted solver.")
+      .def(
+          "__init__",
+          [](uvms_wbc::QPPool* p, double eps_abs, int max_iter, double accept_tol) {
+            uvms_wbc::check_non_negative(eps_abs, "QPPool: eps_abs");
+            uvms_wbc::check_count(max_iter, 1, 1'000'000, "QPPool: max_iter");
+            uvms_wbc::check_non_negative(accept_tol, "QPPool: accept_tol");
+            new (p) uvms_wbc::QPPool(eps_abs, max_iter, accept_tol);
+          },
+          nb::arg("eps_abs"), nb::arg("max_iter"), nb::arg("accept_tol"))
+      .def(
+          "solve",
+          [](uvms_wbc::QPPool& p, const std::string& branch, int index, const Eigen::MatrixXd& H,
+             const Eigen::VectorXd& g, const Eigen::MatrixXd& C, const Eigen::VectorXd& l, const Eigen::VectorXd& u,
+             int s) {
+            const long k = H.rows();
+            const long nc = C.rows();
+            if (H.cols() != k || g.size() != k || (nc > 0 && C.cols() != k) || l.size() != nc || u.size() != nc)
+              throw uvms_wbc::ShapeError("QPPool.solve: H must be k x k, g (k,), C (nc, k), l and u (nc,); got H " +
+                                         std::to_string(H.rows()) + " x " + std::to_string(H.cols()) + ", g (" +
+                                         std::to_string(g.size()) + ",), C " + std::to_string(C.rows()) + " x " +
+                                         std::to_string(C.cols()) + ", l (" + std::to_string(l.size()) + ",), u (" +
+                                         std::to_string(u.size()) + ",)");
+            if (s < 0 || s > k || s > nc)
+              throw uvms_wbc::ShapeError("QPPool.solve: s must be in [0, min(k, nc)], got s = " + std::to_string(s) +
+                                         " for k = " + std::to_string(k) + ", nc = " + std::to_string(nc));
+            if (!H.allFinite() || !g.allFinite() || !C.allFinite())
+              throw uvms_wbc::NonFiniteError("QPPool.solve: H, g and C must be finite");
+            const int d = static_cast<int>(k) - s;
+            auto fill = [&](LevelQP& ws) {
+              ws.H = H;
+              ws.g = g;
+              if (nc > 0) {
+                ws.C = C;
+                ws.l = l;
+                ws.u = u;
+              }
+            };
+            int verdict = uvms_wbc::POOL_FAILED;
+            long iters = 0;
+            uvms_wbc::PoolFailure why;
+            Eigen::VectorXd x;
+            {
+              nb::gil_scoped_release release;
+              try {
+                x = p.run(uvms_wbc::QPPool::Key(branch, index), d, s, static_cast<int>(nc), fill, verdict, iters, why);
+              } catch (const uvms_wbc::QPFailed&) {
+                verdict = uvms_wbc::POOL_FAILED;
+              }
+            }
+            if (verdict == uvms_wbc::POOL_FAILED)
+              return nb::make_tuple(nb::none(), verdict, why.iterations, why.status, why.attempts, why.primal_residual,
+                                    why.dual_residual);
+            return nb::make_tuple(x, verdict, iters, 0, 0, 0.0, 0.0);
+          },
+          nb::arg("branch"), nb::arg("index"), nb::arg("H"), nb::arg("g"), nb::arg("C"), nb::arg("l"), nb::arg("u"),
+          nb::arg("s"),
+          "Solve the QP over x (k = d + s; the last s rows of C carry -I on the slacks) on the workspace of "
+          "(branch, index) under the retry policy. Returns (x, verdict, iterations, status, attempts, primal "
+          "residual, dual residual): verdict 0 solved, 1 inaccurate, -1 failed (x None; the rest say how).")
+      .def("clear", &uvms_wbc::QPPool::clear, "Drop every workspace (the next solves start cold).")
+      .def("__len__", &uvms_wbc::QPPool::size)
+      .def_ro("workspaces_built", &uvms_wbc::QPPool::workspaces_built)
+      .def_ro("qp_count", &uvms_wbc::QPPool::qp_count)
+      .def_ro("total_iterations", &uvms_wbc::QPPool::total_iterations)
+      .def_prop_ro("eps_abs", &uvms_wbc::QPPool::eps_abs)
+      .def_prop_ro("max_iter", &uvms_wbc::QPPool::max_iter)
+      .def_prop_ro("accept_tol", &uvms_wbc::QPPool::accept_tol);
+
   using uvms_wbc::Cascade;
   using uvms_wbc::CascadeState;
   // LAPACK's dgesdd from SciPy (a dependency of the package): the SVD the test oracle's svd
@@ -354,7 +426,7 @@ NB_MODULE(_core, m) {
           "Solve the levels (objects with J, lower, upper) below state; returns the new state.")
       .def("reset", &Cascade::reset, "Drop every level QP (the next solve starts cold).")
       .def_prop_ro("workspace_count", &Cascade::workspace_count)
-      .def_ro("workspaces_built", &Cascade::workspaces_built)
+      .def_prop_ro("workspaces_built", &Cascade::workspaces_built)
       .def_ro("held_rows_accepted", &Cascade::held_rows_accepted,
               "Levels solved in closed form with the binding rows above held (no QP), since construction.")
       .def_ro("active_set_accepted", &Cascade::active_set_accepted,

@@ -46,7 +46,7 @@ void LevelRows::assign(const double* J, const double* lower, const double* upper
 }
 
 Cascade::Cascade(int n_, const VectorXd& lb, const VectorXd& ub, bool has_bounds, const CascadeOptions& o)
-    : n(n_), opt(o), has_bounds_(has_bounds) {
+    : n(n_), opt(o), has_bounds_(has_bounds), pool_(o.eps_abs, o.max_iter, o.accept_tol) {
   z0_ = VectorXd::Zero(n);
   if (has_bounds_) {
     lb_ = lb;
@@ -70,7 +70,7 @@ CascadeState Cascade::begin() const {
 }
 
 void Cascade::reset() {
-  ws_.clear();
+  pool_.clear();
   chain_failed_.clear();
   held_sets_.clear();
 }

@@ -1,5 +1,5 @@
 // The strict-priority cascade (HWBC, paper Algorithm 1) in one call: null spaces, the certified closed-form
-// path, the warm-started level QPs (LevelQP) as the fallback, the retry policy, and the per-level log the
+// path, the warm-started level QPs (LevelQP, pooled by qp_pool.hpp with its retry policy) as the fallback, and the per-level log the
 // Python side reports. The formulation is the one uvms_wbc/solvers/hierarchical.py's module docstring
 // documents. Sources: cascade.cpp (orchestration), chain.cpp, held_rows.cpp, active_set.cpp, qp_pool.cpp, linalg.cpp.
 //
@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "level_qp.hpp"
+#include "qp_pool.hpp"
 
 namespace uvms_wbc {
 
@@ -103,8 +104,8 @@ class Cascade {
   CascadeState advance(const CascadeState& st, const std::vector<LevelRows>& levels, size_t count,
                        const std::string& branch, bool minimum_norm);
   void reset();
-  int workspace_count() const { return static_cast<int>(ws_.size()); }
-  long workspaces_built = 0;
+  int workspace_count() const { return pool_.size(); }
+  long workspaces_built() const { return pool_.workspaces_built; }
   long held_rows_accepted = 0;  // levels solved in closed form with binding rows held, since construction
   long active_set_accepted = 0;  // levels (own inequality rows) and final levels solved by the active set
   long active_set_warm = 0;      // of the active-set solves, those certified on the held set of the last call
@@ -149,19 +150,18 @@ class Cascade {
                   Eigen::VectorXd& y);
   bool active_set_level(const CascadeState& st, const LevelRows& level, const Key& key, Eigen::VectorXd& zq);
   bool active_set_final(const CascadeState& st, const std::string& branch, Eigen::VectorXd& z);
-  // qp_pool.cpp: the level and final QPs, the workspace pool and its retry policy
+  // qp_pool.cpp: the level and final QPs on the workspace pool (qp_pool.hpp: the pool and its retry policy)
   Eigen::VectorXd level_qp(CascadeState& st, const LevelRows& level, const Key& key, const Svd* dec, int& status,
                            long& iters);
   Eigen::VectorXd final_qp(CascadeState& st, const std::string& branch);
   template <class Fill>
   Eigen::VectorXd run(const Key& key, int d, int s, int nc, const Fill& fill, CascadeState& st, int index,
                       int& status, long& iters);
-  int verdict(const LevelQP& qp, const Eigen::VectorXd& x, int status) const;
 
   bool has_bounds_;
   Eigen::VectorXd lb_, ub_, lbt_, ubt_, z0_;
   std::vector<int> bounded_;
-  std::map<Key, std::unique_ptr<LevelQP>> ws_;
+  QPPool pool_;
   std::map<Key, bool> chain_failed_;
   std::map<Key, std::vector<signed char>> held_sets_;  // the certified held set of the last call, by key
   long held_ = 0;  // levels (and final levels) certified with held rows in this call

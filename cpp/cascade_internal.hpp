@@ -35,8 +35,7 @@ struct Cascade::Rows {
   Eigen::VectorXd lo, hi;
 };
 
-// Unwinds a cascade whose QP failed (the state's failure carries the details); thrown by Cascade::run, caught by
-// Cascade::advance_levels.
-struct QPFailed {};
+// A cascade whose QP failed unwinds with QPFailed (qp_pool.hpp; the state's failure carries the details), thrown
+// by Cascade::run, caught by Cascade::advance_levels.
 
 }  // namespace uvms_wbc

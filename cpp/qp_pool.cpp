@@ -1,9 +1,7 @@
-// The QP fallback of the cascade: a level's QP in the free coordinates (level_qp), the final minimum-norm QP
-// (final_qp), and the pool of warm-started LevelQP workspaces by (branch, level position) with its retry
-// policy and verdict (run, verdict): the kept workspace, then a fresh one, then one with ProxSuite's other
-// penalty-update rule; a max_iter stop with small residuals is kept as "inaccurate" if nothing better comes.
-// The policy is QPPool.run's (uvms_wbc/solvers/qp_pool.py), the QPs those of _level_qp and _final_qp of the
-// oracle tests/_python_cascade.py. ProxSuite stays behind LevelQP (level_qp.hpp).
+// The QP fallback of the cascade: a level's QP in the free coordinates (level_qp) and the final minimum-norm QP
+// (final_qp), solved on the pool of warm-started workspaces by (branch, level position) with its retry policy
+// (qp_pool.hpp, the one implementation; run keeps the state's counts and failure). The QPs are those of
+// _level_qp and _final_qp of the oracle tests/_python_cascade.py. ProxSuite stays behind LevelQP (level_qp.hpp).
 #include <cmath>
 #include <memory>
 #include <string>
@@ -14,78 +12,36 @@
 
 namespace uvms_wbc {
 
+static_assert(static_cast<int>(POOL_SOLVED) == LEVEL_SOLVED && static_cast<int>(POOL_INACCURATE) == LEVEL_INACCURATE,
+              "the pool's verdicts are the levels' statuses");
+
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
-
-int Cascade::verdict(const LevelQP& qp, const VectorXd& x, int status) const {
-  if (!std::isfinite(x.squaredNorm())) return -1;
-  const QPInfo in = qp.info();
-  if (status == status_solved()) return (in.iterations > 0 || qp.complementary()) ? LEVEL_SOLVED : -1;
-  if (status == status_max_iter() && opt.accept_tol > 0.0) {
-    const double tol = opt.accept_tol;
-    const bool gap_ok = std::abs(in.duality_gap) <= std::sqrt(tol) * (1.0 + std::abs(in.objective));
-    if (in.primal_residual <= tol && in.dual_residual <= tol && gap_ok) return LEVEL_INACCURATE;
-  }
-  return -1;
-}
 
 template <class Fill>
 VectorXd Cascade::run(const Key& key, int d, int s, int nc, const Fill& fill, CascadeState& st, int index,
                       int& status_out, long& iters) {
-  auto it = ws_.find(key);
-  LevelQP* ws = it == ws_.end() ? nullptr : it->second.get();
-  const bool warm = ws != nullptr && ws->d == d && ws->s == s && ws->nc == nc;
-  const int bcl_modes[3] = {-1, 1, 0};  // -1: the kept (warm) workspace
-  const int first = warm ? 0 : 1;
-  iters = 0;
-  std::unique_ptr<LevelQP> spare_ws;
-  VectorXd spare_x;
-  bool have_spare = false;
-  std::unique_ptr<LevelQP> fresh;
-  int status = 0;
-  for (int a = first; a < 3; ++a) {
-    if (bcl_modes[a] >= 0) {
-      fresh = std::make_unique<LevelQP>(d, s, nc, opt.eps_abs, opt.max_iter, bcl_modes[a] == 1);
-      ++workspaces_built;
-      ws = fresh.get();
-    }
-    fill(*ws);
-    ws->run();
-    const QPInfo in = ws->info();
-    status = in.status;
-    VectorXd x = ws->x();
-    ++st.qp_count;
-    st.total_iterations += in.iterations;
-    iters += in.iterations;
-    const int v = verdict(*ws, x, status);
-    if (v == LEVEL_SOLVED) {
-      if (fresh) ws_[key] = std::move(fresh);
-      status_out = LEVEL_SOLVED;
-      return x;
-    }
-    if (v == LEVEL_INACCURATE && !have_spare) {
-      have_spare = true;
-      spare_x = x;
-      if (fresh) spare_ws = std::move(fresh);  // else: the kept workspace is the spare
-    }
+  const long qps = pool_.qp_count, its = pool_.total_iterations;
+  PoolFailure why;
+  try {
+    VectorXd x = pool_.run(key, d, s, nc, fill, status_out, iters, why);
+    st.qp_count += pool_.qp_count - qps;
+    st.total_iterations += pool_.total_iterations - its;
+    return x;
+  } catch (const QPFailed&) {
+    st.qp_count += pool_.qp_count - qps;
+    st.total_iterations += pool_.total_iterations - its;
+    Failure& f = st.failure;
+    f.failed = true;
+    f.index = index;
+    f.branch = key.first;
+    f.status = why.status;
+    f.iterations = why.iterations;
+    f.attempts = why.attempts;
+    f.primal_residual = why.primal_residual;
+    f.dual_residual = why.dual_residual;
+    throw;
   }
-  if (have_spare) {
-    if (spare_ws) ws_[key] = std::move(spare_ws);
-    status_out = LEVEL_INACCURATE;
-    return spare_x;
-  }
-  const QPInfo in = ws->info();
-  Failure& f = st.failure;
-  f.failed = true;
-  f.index = index;
-  f.branch = key.first;
-  f.status = status;
-  f.iterations = iters;
-  f.attempts = 3 - first;
-  f.primal_residual = in.primal_residual;
-  f.dual_residual = in.dual_residual;
-  ws_.erase(key);
-  throw QPFailed{};
 }
 
 VectorXd Cascade::level_qp(CascadeState& st, const LevelRows& level, const Key& key, const Svd* dec, int& status,

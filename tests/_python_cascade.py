@@ -2,7 +2,7 @@
 
 This is the Python implementation of :class:`uvms_wbc.solvers.HierarchicalSolver` that the compiled cascade
 (``uvms_wbc._core.Cascade``) replaced, with the same formulation (the package module's docstring), the same
-level QPs (:class:`uvms_wbc.solvers.qp_pool.QPPool`, so a test can put the Python-bindings workspace in) and
+level QPs (the pool oracle :class:`_python_qp_pool.QPPool`, so a test can put the Python-bindings workspace in) and
 the same per-level log. :class:`PythonHierarchicalSolver` has the package class's interface (``solve``,
 ``begin``, ``advance``), :class:`PythonContinuousSolver` runs the CWBC steps on it.
 """
@@ -14,11 +14,11 @@ from typing import Any
 
 import numpy as np
 from _python_null_space import DEAD_ROW, ls_increment, merge_parallel_rows, numerical_rank, svd
+from _python_qp_pool import QPPool, Workspace
 
 from uvms_wbc.solvers.diagnostics import CLOSED_FORM, EMPTY, QP, SOLVED
 from uvms_wbc.solvers.hierarchical import HierarchicalSolver
 from uvms_wbc.solvers.level import Level
-from uvms_wbc.solvers.qp_pool import QPPool, Workspace
 from uvms_wbc.solvers.transitions import ContinuousSolver
 
 ROUND = 1e-12

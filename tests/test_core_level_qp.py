@@ -4,6 +4,7 @@ Python-bindings workspace it replaced (tests/_python_workspace.py), alone and in
 
 from __future__ import annotations
 
+import _python_qp_pool as qp_pool
 import numpy as np
 import pytest
 from _python_cascade import PythonContinuousSolver, PythonHierarchicalSolver
@@ -12,7 +13,6 @@ from hypothesis import given
 from test_solver_hierarchical import SETTINGS, stacks
 
 from uvms_wbc import _core
-from uvms_wbc.solvers import qp_pool
 
 
 def _random_qp(rng: np.random.Generator, d: int, s: int, nc: int, ws) -> None:  # type: ignore[no-untyped-def]

@@ -1,6 +1,8 @@
-"""The QP pool's retry policy and counters as its module documents them, on scripted workspaces (the pool's
-``workspace_class`` hook): which attempts run with which penalty rule, which answer is accepted ("solved",
-"inaccurate", a failure), what is kept for the next warm start, what is counted and what is raised."""
+"""The QP pool's retry policy and counters as cpp/qp_pool.hpp documents them, on scripted workspaces: through the
+Python oracle of the policy (tests/_python_qp_pool.py, its ``workspace_class`` hook; tests/test_compiled_qp_pool.py
+checks that the compiled pool answers as the oracle does): which attempts run with which penalty rule, which
+answer is accepted ("solved", "inaccurate", a failure), what is kept for the next warm start, what is counted
+and what is raised."""
 
 from __future__ import annotations
 
@@ -9,10 +11,10 @@ from typing import ClassVar
 
 import numpy as np
 import pytest
+from _python_qp_pool import QPPool
 from uvms_wbc._core import STATUS_MAX_ITER, STATUS_SOLVED
 
 from uvms_wbc.solvers.exceptions import IterationLimitError, SolverError
-from uvms_wbc.solvers.qp_pool import QPPool
 
 PRIMAL_INFEASIBLE = 2   # any status other than solved and max_iter
 

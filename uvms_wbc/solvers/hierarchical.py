@@ -64,13 +64,13 @@ Formulation (our choice; exact up to the tolerances below):
 - Warm start and failure policy: one ProxSuite ``dense.QP`` per (branch, level position), kept
   between calls and rebuilt only when its sizes change (free dimension, a level's row count, or the
   number of inequality rows above it): constant while the stack's structure is. A failed QP is
-  retried as :mod:`~uvms_wbc.solvers.qp_pool` describes (the same policy in the compiled core); if
+  retried as :mod:`~uvms_wbc.solvers.qp_pool` describes (one policy, cpp/qp_pool.hpp, for both solvers); if
   all attempts fail, :class:`IterationLimitError` or :class:`SolverError` is raised, naming the
   level: nothing is returned. (:class:`~uvms_wbc.solvers.transition_stack.TransitionStack` can hold
   the previous zeta instead, flagged.)
 - Implementation: the whole cascade of one call (null spaces, the certified closed-form path, the level
   QPs and their retry policy, the per-level log) runs in the compiled core (``uvms_wbc._core.Cascade``,
-  sources cpp/cascade.cpp, cpp/chain.cpp, cpp/held_rows.cpp, cpp/active_set.cpp, cpp/qp_pool.cpp,
+  sources cpp/cascade.cpp, cpp/chain.cpp, cpp/held_rows.cpp, cpp/active_set.cpp, cpp/qp_pool.cpp and .hpp,
   cpp/linalg.cpp); a level's ``J, lower, upper`` are copied straight into buffers it owns. A cascade state
   (``uvms_wbc._core.CascadeState``) is a value: :meth:`HierarchicalSolver.advance` leaves its input as is,
   so the CWBC transition steps branch below a shared solved prefix. A state knows the n of the solver

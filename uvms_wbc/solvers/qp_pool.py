@@ -1,62 +1,37 @@
-"""The per-level QP pool of the solvers: compiled ProxSuite dense QPs kept for warm starts, and the retry policy.
+"""The weighted solver's QP on the compiled pool of warm-started ProxSuite workspaces (``uvms_wbc._core.QPPool``,
+``cpp/qp_pool.hpp``): the pool and retry policy of the strict-priority cascade, written once, in C++.
 
-A workspace (:class:`Workspace`) is one ProxSuite dense QP of fixed sizes over ``x = (y, w)``: d free
-coordinates and s slacks, nc inequality rows (the last s carry ``-I`` on w), no equality block, no box. The
-pool keeps one per key (the cascade's ``(branch, level position)``, the weighted solver's one QP) and
-rebuilds it only when its sizes change.
+A QP is over ``x = (y, w)``: d free coordinates and s slacks, with nc inequality rows ``l <= C x <= u`` whose
+last s carry ``-I`` on w; no equality block, no box. The pool keeps one workspace per key and warm-starts it
+from its previous result; it is rebuilt only when the sizes change.
 
-Warm start: ``initial_guess`` is WARM_START_WITH_PREVIOUS_RESULT, set before ``init`` (changing it after
-``init`` segfaults ProxSuite 0.8); later calls use ``update`` + ``solve``.
-
-Failure policy (:meth:`QPPool.run`): a QP that ends in any status other than PROXQP_SOLVED (or with a
-non-finite x) is retried on a fresh workspace, then on one with ProxSuite's other penalty-update rule; a run
-stopped by ``max_iter`` with residuals below ``accept_tol`` (and a duality gap below ``sqrt(accept_tol)``
-relative) is used if nothing better comes, reported as ``"inaccurate"``. If all fail,
-:class:`IterationLimitError` (status MAX_ITER_REACHED) or :class:`SolverError` is raised, naming the level.
+Failure policy: a QP that ends in any status other than PROXQP_SOLVED (or with a non-finite x, or solved at
+once on stale multipliers that are not complementary) is retried on a fresh workspace, then on one with
+ProxSuite's other penalty-update rule; a run stopped by ``max_iter`` with residuals below ``accept_tol`` (and a
+duality gap below ``sqrt(accept_tol)`` relative) is used if nothing better comes, reported as ``"inaccurate"``.
+If all fail, :class:`IterationLimitError` (status MAX_ITER_REACHED) or :class:`SolverError` is raised, naming
+the level.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
-
 import numpy as np
 
+from uvms_wbc import _core
 from uvms_wbc._core import STATUS_MAX_ITER as _STATUS_MAX_ITER
-from uvms_wbc._core import STATUS_SOLVED as _STATUS_SOLVED
-from uvms_wbc._core import LevelQP, status_name
+from uvms_wbc._core import status_name
 from uvms_wbc.solvers.diagnostics import INACCURATE, SOLVED
 from uvms_wbc.solvers.exceptions import IterationLimitError, SolverError
 from uvms_wbc.solvers.options import MAX_ITER_LIMIT
 from uvms_wbc.validation import as_count, as_scalar
 
-Key = tuple[str, int | str]
+Key = tuple[str, int]
 
-
-class Workspace:
-    """One compiled ProxSuite dense QP of fixed sizes (no equality block, no box), see :class:`LevelQP`.
-
-    Variables ``x = (y, w)`` (d + s); the last s inequality rows carry ``-I`` on w (the slacks of
-    (42)) and H has ``I`` on the slack block. ``H, g, C, l, u`` are numpy views on the buffers the
-    compiled QP owns: the fill functions write the level's data straight into them.
-    """
-
-    __slots__ = ("C", "H", "diag", "g", "l", "qp", "sig", "u")
-
-    def __init__(self, d: int, s: int, nc: int, eps_abs: float, max_iter: int, bcl: bool = True) -> None:
-        self.sig = (d, s, nc)
-        qp = self.qp = LevelQP(d, s, nc, eps_abs, max_iter, bcl)
-        self.H, self.g = qp.H, qp.g
-        self.C, self.l, self.u = (qp.C, qp.l, qp.u) if nc else (None, None, None)
-        self.diag = (np.arange(d), np.arange(d))
-
-    def run(self) -> tuple[np.ndarray, int, int]:
-        """init (first call) or update, then solve; return a copy of x, the status and iterations."""
-        return self.qp.run()
+_VERDICTS = {0: SOLVED, 1: INACCURATE}
 
 
 class QPPool:
-    """Warm-started workspaces by key, and the retry policy of the module docstring.
+    """Warm-started workspaces by key under the retry policy of the module docstring.
 
     Args:
         eps_abs: ProxSuite absolute tolerance.
@@ -67,89 +42,50 @@ class QPPool:
     ``qp_count`` and ``total_iterations`` count every solve since construction (retries included).
     """
 
-    workspace_class: type = Workspace
-    """The class of new workspaces (tests may put another implementation of the same interface here)."""
-
     def __init__(self, eps_abs: float, max_iter: int, accept_tol: float) -> None:
         self.eps_abs = as_scalar(eps_abs, "QPPool: eps_abs", low=0.0)
         self.max_iter = as_count(max_iter, "QPPool: max_iter", low=1, high=MAX_ITER_LIMIT)
         self.accept_tol = as_scalar(accept_tol, "QPPool: accept_tol", low=0.0)
-        self._ws: dict[Key, Workspace] = {}
-        self.workspaces_built = 0
-        """ProxSuite QP objects built so far (``init`` calls): constant while the stack's sizes are."""
-        self.qp_count = 0
-        self.total_iterations = 0
+        self._pool = _core.QPPool(self.eps_abs, self.max_iter, self.accept_tol)
 
     def __len__(self) -> int:
-        return len(self._ws)
+        return len(self._pool)
 
     def clear(self) -> None:
         """Drop every workspace (the next solves start cold)."""
-        self._ws.clear()
+        self._pool.clear()
 
-    def run(
-        self, key: Key, d: int, s: int, nc: int, fill: Callable[[Workspace], None], name: str, index: int
-    ) -> tuple[np.ndarray, str, int]:
-        """Fill and solve the workspace of ``key`` (sizes ``d, s, nc``); on failure retry fresh, then with
-        the other penalty-update rule; fall back to an ``"inaccurate"`` run; else raise naming level
-        ``index`` (``name``). Returns x, the status (``"solved"`` or ``"inaccurate"``) and the iterations."""
-        ws = self._ws.get(key)
-        attempts: list[bool | None] = [None, True, False]  # None: the kept (warm) workspace
-        if ws is None or ws.sig != (d, s, nc):
-            attempts = [True, False]
-        iters = 0
-        spare: tuple[np.ndarray, Workspace] | None = None
-        status: int | None = None
-        for bcl in attempts:
-            if bcl is not None:
-                ws = self.workspace_class(d, s, nc, self.eps_abs, self.max_iter, bcl)
-                self.workspaces_built += 1
-            fill(ws)  # type: ignore[arg-type]
-            x, status, it = ws.run()  # type: ignore[union-attr]
-            self.qp_count += 1
-            self.total_iterations += it
-            iters += it
-            verdict = self._verdict(ws, x, status)  # type: ignore[arg-type]
-            if verdict == SOLVED:
-                self._ws[key] = ws  # type: ignore[assignment]
-                return x, SOLVED, iters
-            if verdict == INACCURATE and spare is None:
-                spare = (x, ws)  # type: ignore[assignment]
-        if spare is not None:
-            self._ws[key] = spare[1]
-            return spare[0], INACCURATE, iters
-        self._ws.pop(key, None)
+    @property
+    def workspaces_built(self) -> int:
+        """ProxSuite QP objects built so far (``init`` calls): constant while the problem's sizes are."""
+        return self._pool.workspaces_built
+
+    @property
+    def qp_count(self) -> int:
+        """QPs solved since construction, retries included."""
+        return self._pool.qp_count
+
+    @property
+    def total_iterations(self) -> int:
+        """ProxSuite iterations since construction."""
+        return self._pool.total_iterations
+
+    def solve(self, key: Key, H: np.ndarray, g: np.ndarray, C: np.ndarray, l: np.ndarray, u: np.ndarray,  # noqa: E741
+              s: int, name: str, index: int) -> tuple[np.ndarray, str, int]:
+        """Solve ``min 1/2 x'Hx + g'x`` s.t. ``l <= C x <= u`` (``x`` of size ``k = H.shape[0]``, its last ``s``
+        the slacks) on the workspace of ``key``. Returns x, the status (``"solved"`` or ``"inaccurate"``) and the
+        iterations over the attempts; raises naming level ``index`` (``name``) when every attempt fails."""
+        x, verdict, iters, status, attempts, primal, dual = self._pool.solve(key[0], key[1], H, g, C, l, u, s)
+        if verdict in _VERDICTS:
+            return x, _VERDICTS[verdict], iters
         cls = IterationLimitError if status == _STATUS_MAX_ITER else SolverError
-        qp = ws.qp  # type: ignore[union-attr]
         raise cls(
             f"ProxSuite failed on level {index} ({name!r}, branch {key[0]!r}): "
-            f"{status_name(status)} after {iters} iterations in {len(attempts)} attempts "
-            f"(max_iter={self.max_iter}, primal residual {qp.primal_residual:.2e}, "
-            f"dual residual {qp.dual_residual:.2e})",
+            f"{status_name(status)} after {iters} iterations in {attempts} attempts "
+            f"(max_iter={self.max_iter}, primal residual {primal:.2e}, dual residual {dual:.2e})",
             level_name=name,
             level_index=index,
             branch=key[0],
             status=status_name(status),
             iterations=iters,
         )
-
-    def _verdict(self, ws: Workspace, x: np.ndarray, status: int) -> str | None:
-        """``"solved"``, ``"inaccurate"`` (max_iter, but residuals below accept_tol) or None (failed)."""
-        if not math.isfinite(float(x @ x)):  # any NaN/Inf (or absurd magnitude) in x
-            return None
-        if status == _STATUS_SOLVED:
-            # the stale-multiplier exit happens without an iteration; an iterating run updates them
-            # (ProxSuite's residuals do not test complementarity, and a warm start can end at once,
-            # 0 iterations, SOLVED, with the previous multiplier on a row no longer active: the old
-            # x is then returned for new data; seen in transitions, caught by ``complementary``.)
-            return SOLVED if ws.qp.iterations > 0 or ws.qp.complementary() else None
-        if status == _STATUS_MAX_ITER and self.accept_tol > 0.0:
-            # On degenerate QPs (more active rows than free directions, seen after a few levels
-            # with active bounds) the multipliers grow like 1/tol and ProxSuite's duality gap stops
-            # closing although x has converged; accept small residuals with a loose relative gap.
-            qp = ws.qp
-            tol = self.accept_tol
-            gap_ok = abs(qp.duality_gap) <= math.sqrt(tol) * (1.0 + abs(qp.objective))
-            if qp.primal_residual <= tol and qp.dual_residual <= tol and gap_ok:
-                return INACCURATE
-        return None

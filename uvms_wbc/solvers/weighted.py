@@ -28,7 +28,7 @@ from uvms_wbc.solvers.exceptions import SolverOptionError
 from uvms_wbc.solvers.hierarchical import Bounds, bound_rows, check_bounds, check_levels, infer_n
 from uvms_wbc.solvers.level import Level
 from uvms_wbc.solvers.options import MAX_VARIABLES, SolverOptions
-from uvms_wbc.solvers.qp_pool import QPPool, Workspace
+from uvms_wbc.solvers.qp_pool import QPPool
 from uvms_wbc.validation import as_scalar, short_repr
 
 
@@ -88,34 +88,7 @@ class WeightedSolver:
             if lev.J_ineq is not None
         ]
         s = sum(j[0].shape[0] for j in JI)  # type: ignore[union-attr]
-        if self._bound_rows is not None:
-            B, blo, bhi = self._bound_rows
-            mb = B.shape[0]
-        else:
-            mb = 0
-
-        def fill(ws: Workspace) -> None:
-            H = ws.H
-            H[:n, :n] = 0.0
-            ws.g[:n] = 0.0
-            for J, b, w in JE:
-                if J is not None:
-                    WJ = J * w[:, None]
-                    H[:n, :n] += J.T @ WJ
-                    ws.g[:n] -= WJ.T @ b
-            H[ws.diag] += self.regularization
-            if mb:
-                ws.C[:mb, :n] = B  # type: ignore[index]
-                ws.l[:mb] = blo  # type: ignore[index]
-                ws.u[:mb] = bhi  # type: ignore[index]
-            r = 0
-            for J, lo, hi, w in JI:
-                m = J.shape[0]  # type: ignore[union-attr]
-                H[n + r : n + r + m, n + r : n + r + m] = np.diag(w)
-                ws.C[mb + r : mb + r + m, :n] = J  # type: ignore[index]
-                ws.l[mb + r : mb + r + m] = lo  # type: ignore[index]
-                ws.u[mb + r : mb + r + m] = hi  # type: ignore[index]
-                r += m
+        mb = 0 if self._bound_rows is None else self._bound_rows[0].shape[0]
 
         z = self._closed_form(JE, JI)
         if z is not None:
@@ -124,7 +97,8 @@ class WeightedSolver:
             return SolveResult(z, diag)
         pool = self.pool
         q0, i0 = pool.qp_count, pool.total_iterations
-        x, status, iters = pool.run(("weighted", 0), n, s, mb + s, fill, "<weighted>", 0)
+        H, g, C, lo, hi = self._qp(JE, JI, s, mb)
+        x, status, iters = pool.solve(("weighted", 0), H, g, C, lo, hi, s, "<weighted>", 0)
         z = x[:n] if self.bounds is None else np.clip(x[:n], self.bounds[0], self.bounds[1])
         diag = Diagnostics(
             levels,
@@ -137,6 +111,40 @@ class WeightedSolver:
             qp_count=pool.qp_count - q0,
         )
         return SolveResult(z, diag)
+
+    def _qp(self, JE: list, JI: list, s: int, mb: int) -> tuple[np.ndarray, ...]:
+        """The QP over ``x = (zeta, w)``: ``H, g`` of the weighted objective (+ regularisation), one slack per
+        inequality row weighted as its row, and ``l <= C x <= u``: the bound rows, then each inequality row with
+        ``-1`` on its slack."""
+        n = self.n
+        k = n + s
+        H = np.zeros((k, k))
+        g = np.zeros(k)
+        for J, b, w in JE:
+            if J is not None:
+                WJ = J * w[:, None]
+                H[:n, :n] += J.T @ WJ
+                g[:n] -= WJ.T @ b
+        H[np.arange(n), np.arange(n)] += self.regularization
+        C = np.zeros((mb + s, k))
+        lo = np.empty(mb + s)
+        hi = np.empty(mb + s)
+        if mb:
+            B, blo, bhi = self._bound_rows  # type: ignore[misc]
+            C[:mb, :n] = B
+            lo[:mb] = blo
+            hi[:mb] = bhi
+        r = 0
+        for J, lo_k, hi_k, w in JI:
+            m = J.shape[0]
+            rows, slack = slice(mb + r, mb + r + m), np.arange(n + r, n + r + m)
+            H[slack, slack] = w
+            C[rows, :n] = J
+            C[mb + r + np.arange(m), slack] = -1.0
+            lo[rows] = lo_k
+            hi[rows] = hi_k
+            r += m
+        return H, g, C, lo, hi
 
     def _closed_form(self, JE: list, JI: list) -> np.ndarray | None:
         """The unconstrained weighted least-squares point, if it satisfies every inequality row and bound.
