@@ -131,18 +131,20 @@ void load_levels(uvms_wbc::Cascade& c, const nb::sequence& levels) {
     if (g_level_type != nullptr && Py_TYPE(lev.ptr()) != reinterpret_cast<PyTypeObject*>(g_level_type)) {
       const int is = PyObject_IsInstance(lev.ptr(), g_level_type);
       if (is < 0) throw nb::python_error();
-      if (is == 0) throw nb::type_error("cascade: a stack entry is not a Level");
+      if (is == 0) throw uvms_wbc::ShapeError("cascade: stack entry " + std::to_string(i) + " is not a Level");
     }
-    // getattr with a default: an entry without the attributes (not a Level) must raise the TypeError below;
+    // getattr with a default: an entry without the attributes (not a Level) must raise the ShapeError below;
     // a failed lev.attr() throws nb::python_error, which ended the interpreter (std::terminate) here
     nb::object oJ = nb::getattr(lev, sJ, nb::none()), olo = nb::getattr(lev, slo, nb::none()),
                ohi = nb::getattr(lev, shi, nb::none());
     DoubleBuffer J, lo, hi;
     if (!J.get(oJ.ptr(), 2) || !lo.get(olo.ptr(), 1) || !hi.get(ohi.ptr(), 1))
-      throw nb::type_error("cascade: a level's J, lower, upper must be C-contiguous float64 arrays");
+      throw uvms_wbc::ShapeError("cascade: level " + std::to_string(i) +
+                                 "'s J, lower, upper must be C-contiguous float64 arrays");
     const Py_ssize_t m = J.shape(0);
     if (J.shape(1) != c.n || lo.shape(0) != m || hi.shape(0) != m)
-      throw nb::value_error("cascade: a level's J must have n columns and its bounds one entry per row");
+      throw uvms_wbc::ShapeError("cascade: level " + std::to_string(i) +
+                                 "'s J must have n columns and its bounds one entry per row");
     c.buffers[i].assign(J.data(), lo.data(), hi.data(), static_cast<int>(m), c.n);
   }
 }
@@ -352,13 +354,17 @@ NB_MODULE(_core, m) {
       "level_residual_norm",
       [](nb::handle level, nb::handle zeta) {
         static const nb::str sJ("J"), slo("lower"), shi("upper");
-        nb::object oJ = level.attr(sJ), olo = level.attr(slo), ohi = level.attr(shi);
+        nb::object oJ = nb::getattr(level, sJ, nb::none()), olo = nb::getattr(level, slo, nb::none()),
+                   ohi = nb::getattr(level, shi, nb::none());
         DoubleBuffer J, lo, hi, z;
         if (!J.get(oJ.ptr(), 2) || !lo.get(olo.ptr(), 1) || !hi.get(ohi.ptr(), 1) || !z.get(zeta.ptr(), 1))
-          throw nb::type_error("level_residual_norm: J, lower, upper and zeta must be C-contiguous float64 arrays");
+          throw uvms_wbc::ShapeError(
+              "level_residual_norm: the level's J, lower, upper and zeta must be C-contiguous float64 arrays");
         const Py_ssize_t rows = J.shape(0), n = J.shape(1);
         if (z.shape(0) != n || lo.shape(0) != rows || hi.shape(0) != rows)
-          throw nb::value_error("level_residual_norm: zeta must have n entries and the bounds one per row");
+          throw uvms_wbc::ShapeError("level_residual_norm: zeta must have n entries and the bounds one per row");
+        for (Py_ssize_t j = 0; j < n; ++j)
+          if (!std::isfinite(z.data()[j])) throw uvms_wbc::NonFiniteError("level_residual_norm: zeta must be finite");
         // row-major (rows, n) J, the bounds and zeta as flat buffers, read by the one kernel (level_residual.hpp)
         const double *pJ = J.data(), *plo = lo.data(), *phi = hi.data(), *pz = z.data();
         const long cols = static_cast<long>(n);
@@ -399,8 +405,13 @@ NB_MODULE(_core, m) {
       .def("__init__",
            [](Cascade* self, int n, const Eigen::VectorXd& lb, const Eigen::VectorXd& ub, bool has_bounds,
               const CascadeOptions& options) {
+             uvms_wbc::check_count(n, 1, 2000, "Cascade: n");   // MAX_VARIABLES (uvms_wbc/solvers/options.py)
              if (has_bounds && (lb.size() != n || ub.size() != n))
-               throw nb::value_error("cascade: bounds must have n entries");
+               throw uvms_wbc::ShapeError("Cascade: the bounds lb and ub must have n = " + std::to_string(n) +
+                                          " entries, got " + std::to_string(lb.size()) + " and " +
+                                          std::to_string(ub.size()));
+             if (has_bounds && (lb.hasNaN() || ub.hasNaN()))
+               throw uvms_wbc::NonFiniteError("Cascade: the bounds lb and ub must not hold NaN (+-inf: no bound)");
              new (self) Cascade(n, lb, ub, has_bounds, options);
            },
            nb::arg("n"), nb::arg("lb"), nb::arg("ub"), nb::arg("has_bounds"), nb::arg("options"),

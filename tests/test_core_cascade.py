@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from test_solver_hierarchical import SETTINGS, stacks
 
 from uvms_wbc import _core, _sim
+from uvms_wbc.exceptions import ShapeError
 from uvms_wbc.solvers import (
     ContinuousSolver,
     HierarchicalSolver,
@@ -198,7 +199,7 @@ def test_the_compiled_residual_norm_is_the_numpy_one(case, seed):
         assert lev.residual_norm(z) == _core.level_residual_norm(lev, z)
         np.testing.assert_allclose(_core.level_residual_norm(lev, z), want, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(r, want, rtol=1e-12, atol=1e-12)
-    with pytest.raises(TypeError, match="C-contiguous float64"):
+    with pytest.raises(ShapeError, match="C-contiguous float64"):
         _core.level_residual_norm(levels[0], np.zeros((n, 2))[:, 0])
     solver = HierarchicalSolver(n)           # the cascade's own: the top level's, at its answer
     state = solver.advance(solver.begin(), levels, "main", minimum_norm=True)
@@ -237,5 +238,5 @@ def test_the_engine_takes_its_settings_from_the_options_and_checks_the_bounds():
     assert engine.advance(engine.begin(), [box], "main", True).methods == [QP]
     other = _core.Cascade(2, np.zeros(2), np.zeros(2), False, o)
     assert other.advance(other.begin(), [box], "main", True).methods == [CLOSED_FORM]
-    with pytest.raises(ValueError, match="bounds must have n entries"):
+    with pytest.raises(ShapeError, match="bounds lb and ub must have n = "):
         _core.Cascade(2, np.zeros(3), np.zeros(2), True, o)

@@ -127,8 +127,10 @@ void bind_camera(nb::module_& m) {
           const std::string which = "level_residuals: level " + std::to_string(out.size());
           Matrix J;
           Vector lower, upper;
-          if (!nb::try_cast(level.attr("J"), J) || !nb::try_cast(level.attr("lower"), lower) ||
-              !nb::try_cast(level.attr("upper"), upper))
+          // getattr with a default: an entry without the attributes is named below, never a Python error thrown here
+          if (!nb::try_cast(nb::getattr(level, "J", nb::none()), J) ||
+              !nb::try_cast(nb::getattr(level, "lower", nb::none()), lower) ||
+              !nb::try_cast(nb::getattr(level, "upper", nb::none()), upper))
             throw ShapeError(which + ": J must be a float64 (m, n) array and lower, upper float64 (m,) arrays");
           const size_t m = J.shape(0);
           if (J.shape(1) != n || lower.shape(0) != m || upper.shape(0) != m)

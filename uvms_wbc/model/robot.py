@@ -25,7 +25,7 @@ from uvms_wbc.model import hydrodynamics as hydro
 from uvms_wbc.model.bounds import Bounds
 from uvms_wbc.model.parameters import ThrusterLayout, UVMSParameters
 from uvms_wbc.model.thrusters import ThrusterSet
-from uvms_wbc.validation import as_vector
+from uvms_wbc.validation import as_scalar, as_vector
 
 QUAT_TOL = 1e-6   # |1 - ||quaternion|| | accepted in a configuration
 
@@ -178,8 +178,16 @@ class UVMS:
         return np.concatenate([q[:3], pin.rpy.matrixToRpy(R), self._joint_angles(q)])
 
     def integrate(self, q, v, dt: float) -> np.ndarray:
-        """``q (+) v dt`` on the configuration manifold (SE(3) x R^n)."""
-        return pin.integrate(self.model, self.check_configuration(q), self.check_velocity(v) * float(dt))
+        """``q (+) v dt`` on the configuration manifold (SE(3) x R^n); ``dt`` [s] a finite number (negative: back
+        in time). Raises :class:`NonFiniteError` if the step overflows."""
+        with np.errstate(over="ignore", invalid="ignore"):     # an overflow is named below
+            step = self.check_velocity(v) * as_scalar(dt, "UVMS.integrate: dt")
+        if not np.all(np.isfinite(step)):
+            raise NonFiniteError("UVMS.integrate: v dt overflows (|v dt| beyond the largest float)")
+        out = pin.integrate(self.model, self.check_configuration(q), step)
+        if not np.all(np.isfinite(out)):
+            raise NonFiniteError("UVMS.integrate: the configuration q (+) v dt is not finite")
+        return out
 
     def difference(self, q0, q1) -> np.ndarray:
         """The velocity ``v`` (nv,) with ``integrate(q0, v, 1) = q1``."""
@@ -255,13 +263,20 @@ class UVMS:
     def kinetic_energy(self, q, v) -> float:
         """``v^T M v / 2`` [J], added mass included."""
         v = self.check_velocity(v)
-        return 0.5 * float(v @ self.mass_matrix(q) @ v)
+        with np.errstate(over="ignore", invalid="ignore"):     # an overflow is named below
+            e = 0.5 * float(v @ self.mass_matrix(q) @ v)
+        if not math.isfinite(e):
+            raise NonFiniteError(f"UVMS.kinetic_energy: v^T M v / 2 overflows (max |v_i| = {np.abs(v).max():.3g})")
+        return e
 
     def potential_energy(self, q) -> float:
         """Gravity plus buoyancy potential [J], zero at the origin of I."""
         q = self.check_configuration(q)
         rigid = pin.computePotentialEnergy(self.model, self.data, q)
-        return float(rigid - pin.computePotentialEnergy(self._water, self._water_data, q))
+        e = float(rigid - pin.computePotentialEnergy(self._water, self._water_data, q))
+        if not math.isfinite(e):
+            raise NonFiniteError(f"UVMS.potential_energy: not finite at the position {q[:3].tolist()} m")
+        return e
 
     def net_buoyancy(self) -> float:
         """Net upward force at rest [N]: total buoyancy minus total weight (positive floats up)."""

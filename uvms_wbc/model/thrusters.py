@@ -19,12 +19,13 @@ thrusters saturated; its ``wrench`` is what the thrusts deliver, ``B u``, never 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from uvms_wbc import _sim
-from uvms_wbc.exceptions import ThrusterAllocationError
+from uvms_wbc.exceptions import NonFiniteError, ThrusterAllocationError
 from uvms_wbc.model.parameters import ThrusterLayout
 from uvms_wbc.validation import as_vector
 
@@ -91,8 +92,13 @@ class ThrusterSet:
         return self.rank == 6
 
     def wrench(self, thrust: np.ndarray) -> np.ndarray:
-        """Body wrench in B produced by commands ``thrust`` (k,)."""
-        return self.matrix @ as_vector(thrust, self.count, "thrust")
+        """Body wrench in B produced by commands ``thrust`` (k,) [N]; raises :class:`NonFiniteError` if it
+        overflows."""
+        with np.errstate(over="ignore", invalid="ignore"):     # an overflow is named below
+            w = self.matrix @ as_vector(thrust, self.count, "thrust")
+        if not np.all(np.isfinite(w)):
+            raise NonFiniteError("ThrusterSet.wrench: the wrench of these thrusts overflows")
+        return w
 
     def actuated_projector(self) -> np.ndarray:
         """(6, 6) orthogonal projector onto the wrenches in B the thrusters can produce (range of B)."""
@@ -149,4 +155,5 @@ class ThrusterSet:
         if not converged:
             raise ThrusterAllocationError(f"thrust allocation did not converge in {_BVLS_MAX_ITER} active-set changes")
         achieved = self.matrix @ u
-        return Allocation(u, achieved, tau, sat, float(np.linalg.norm(achieved - tau)))
+        # hypot: the error of a huge request (1e200 N) is finite, where norm's squares overflow
+        return Allocation(u, achieved, tau, sat, math.hypot(*(achieved - tau)))

@@ -24,8 +24,10 @@ from uvms_wbc.observation import KinematicObservation, KinematicObserver
 from uvms_wbc.scene import Scene
 from uvms_wbc.sim.plant import Plant
 from uvms_wbc.sim.scenario import Event, Scenario
+from uvms_wbc.sim.scenario.limits import MAX_SEED
 from uvms_wbc.tasks import Task, TaskContext
 from uvms_wbc.tasks.plugins import load_plugins
+from uvms_wbc.validation import as_count, as_scalar
 
 #: the reference force [N] the sensor's SNR refers to when no force task sets one (the paper's f*)
 DEFAULT_SNR_REFERENCE = 10.0
@@ -111,8 +113,10 @@ def build_components(scenario: Scenario, controller: str | None = None, seed: in
     sc = scenario
     load_plugins(sc.plugins)          # their task types, in this process too (a sweep's worker, say)
     mode = as_mode(controller or sc.controller).value
-    seed = sc.seed if seed is None else int(seed)
-    duration = sc.duration if duration is None else float(duration)
+    # checked as the file's seed and duration are (the scenario's schema): the same errors as the command line's
+    seed = sc.seed if seed is None else as_count(seed, "Simulation: seed", low=0, high=MAX_SEED)
+    duration = sc.duration if duration is None else sc.check_duration(
+        as_scalar(duration, "Simulation: duration"), "Simulation: duration")
     robot = robot if robot is not None else load_robot(sc)
     model = perturbed_model(robot, sc.plant.model_error, seed=seed)
     scene = _make_scene(sc, robot) if sc.needs_vision else None

@@ -108,6 +108,9 @@ class Plant:
         dt = as_scalar(dt, "Plant.step: dt", low=0.0, low_open=True, high=MAX_STEP)
         tau = as_vector(tau, self.robot.nv, "Plant.step: tau")
         f = np.zeros(6)
+        if external is not None and not callable(external):
+            raise ParameterError(f"Plant.step: external must be None or a function (robot, v) -> wrench (6,), "
+                                 f"got a {type(external).__name__}")
         if external is not None:
             r, q = self._no_friction, self.core.q
             pin.computeJointJacobians(r.model, r.data, q)      # what frame_state reads

@@ -6,6 +6,7 @@ file that gives them.
 
 from __future__ import annotations
 
+import os
 import unicodedata
 from pathlib import Path
 
@@ -27,6 +28,9 @@ def builtin_scenarios() -> dict[str, Path]:
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """A shipped scenario by name (``fixed-contact``, ``moving-contact``, ``gain-study``, ``transition``, ...) or
     a TOML file by path."""
+    if not isinstance(name_or_path, str | os.PathLike):
+        raise ParameterError(f"load_scenario: expected a scenario name or a file path, got "
+                             f"{type(name_or_path).__name__} {name_or_path!r:.60}")
     shipped = builtin_scenarios()
     if str(name_or_path) in shipped:
         path = shipped[str(name_or_path)]
@@ -158,4 +162,6 @@ def _check_file_name(text: str, where: str) -> None:
 
 def parse_scenario(text: str, path: Path | None = None) -> Scenario:
     """A scenario from its TOML text (``path`` names it in errors, resolves ``extends`` and ``[model]``)."""
+    if not isinstance(text, str):
+        raise ParameterError(f"parse_scenario: expected the TOML text as a str, got {type(text).__name__}")
     return parse_table(raw_scenario(text, path), text, path)

@@ -221,15 +221,19 @@ class Scenario:
         return replace(self, tasks=tasks)
 
     def check_duration(self, duration: float, where: str = "duration") -> float:
-        """``duration`` [s] as a float if it is finite, > 0 and the run's record can hold it at this scenario's
-        record rate (:func:`~uvms_wbc.sim.scenario.limits.duration_problem`); else :class:`ParameterError`
-        naming ``where`` (the key, ``--duration``) and the memory the record would need."""
+        """``duration`` [s] as a float if it is finite, at least one recorded row long and the run's record can
+        hold it at this scenario's record rate (:func:`~uvms_wbc.sim.scenario.limits.duration_problem`); else
+        :class:`ParameterError` naming ``where`` (the key, ``--duration``) and the memory the record would need."""
         try:
             value = float(duration)
         except (TypeError, ValueError, OverflowError):
             raise ParameterError(f"{where}: expected a number of seconds, got {duration!r}") from None
         if not np.isfinite(value) or value <= 0.0:
             raise ParameterError(f"{where}: must be a finite number of seconds > 0, got {value:g}")
+        row = 1.0 / self.rates.record
+        if value < row:
+            raise ParameterError(f"{where}: {value:g} s is shorter than one recorded row ({row:g} s at "
+                                 f"rates.record = {self.rates.record:g} Hz): nothing would be recorded")
         problem = duration_problem(value, self.rates.record, max(len(self.used_tasks), 1), self.needs_vision)
         if problem is not None:
             raise ParameterError(f"{where}: {value:g} s: {problem}")
