@@ -21,6 +21,13 @@ def test_a_frame_is_found_by_name_or_by_a_valid_index_of_any_integer_type(robot)
                                atol=0)
 
 
+def test_every_frame_name_gives_the_index_pinocchio_gives(robot):
+    # names repeat across frame types (a link and the fixed joint that carries it): the first frame of a name
+    names = [f.name for f in robot.model.frames]
+    assert all(robot.frame_id(name) == robot.model.getFrameId(name) for name in names)
+    assert robot.frame_id(names[-1]) == len(names) - 1 or names.count(names[-1]) > 1
+
+
 @pytest.mark.parametrize("bad", [999, -1, 10**12, True, 1.0, None, "no_such_frame"])
 def test_a_bad_frame_is_named_before_pinocchio_reads_it(robot, bad):
     q = robot.neutral()

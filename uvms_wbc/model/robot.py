@@ -63,15 +63,22 @@ class UVMS:
         self._compiled: _sim.Dynamics | None = None        # built by _core_dynamics on first use
         self._zero = np.zeros(self.nv)
         self._neutral = pin.neutral(model)
+        # frame ids by name, as getFrameId gives them (the first frame of a name): read per task and step
+        self._frame_ids: dict[str, int] = {}
+        for i, f in enumerate(model.frames):
+            self._frame_ids.setdefault(f.name, i)
 
     # ------------------------------------------------------------------ frames
     def frame_id(self, frame: str | int) -> int:
         """The Pinocchio index of ``frame``: a frame's name, or an index checked to be one of the model's
         (``0 <= id < model.nframes``); anything else raises :class:`FrameNotFoundError` naming it."""
         if isinstance(frame, str):
-            if not self.model.existFrame(frame):
-                raise FrameNotFoundError(f"frame '{frame}' is not in the model (frames: {self._frame_names()})")
-            return self.model.getFrameId(frame)
+            fid = self._frame_ids.get(frame)
+            if fid is None:
+                if not self.model.existFrame(frame):
+                    raise FrameNotFoundError(f"frame '{frame}' is not in the model (frames: {self._frame_names()})")
+                fid = self._frame_ids[frame] = self.model.getFrameId(frame)   # a frame added to the model since
+            return fid
         if isinstance(frame, bool) or not isinstance(frame, int | np.integer):
             raise FrameNotFoundError(f"a frame is a name or an index, got {type(frame).__name__} {frame!r}")
         if not 0 <= int(frame) < self.model.nframes:
