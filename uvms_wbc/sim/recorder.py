@@ -8,11 +8,17 @@ Layout of ``run.h5`` (every dataset has one row per recorded step; ``K`` rows):
   file is refused by :func:`load_run`, naming the dataset, instead of being read as numbers), flushed to disk
   every ``flush_every`` rows, so a run that stops early (or dies) keeps what it had recorded up to the last
   flush;
-- file attributes: ``schema`` (this format's version), ``complete`` (False until the run ends normally),
+- file attributes: ``schema`` (this format's version), ``complete`` (a boolean, False until the run ends normally),
   ``stop_reason`` (why it ended), and whatever metadata the simulator passes (scenario text, seed,
   package version, ...), JSON-encoded when not a plain string or number.
 
 No pickle anywhere: every value is an array or a string.
+
+:func:`load_run` refuses, with a :class:`RunFileError` naming the file and the problem, what the recorder never
+writes: a channel that is a scalar or not real numbers, channels of different lengths beyond what a run
+stopped while writing a flush leaves (see :func:`load_run`), a ``t`` that is not finite, a
+``complete`` attribute that is not a boolean (and, for the replay and the plots, a ``t`` that does not increase:
+:func:`check_time`).
 
 A write that fails (disk full, quota, I/O error) raises :class:`RunFileWriteError` naming the cause; the
 datasets are cut back to the rows of the last good flush and the file is closed with ``complete = False``
@@ -25,7 +31,7 @@ from __future__ import annotations
 import contextlib
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -159,6 +165,17 @@ class RunRecorder:
             self._file.flush()
         except (OSError, RuntimeError) as exc:      # h5py: OSError from a write, RuntimeError from a flush
             self._fail(exc, kept)
+        except BaseException:
+            # an interrupt (Ctrl-C) between two channels' writes: every channel back to the last flush (else the
+            # closed file would hold channels a flush apart, one of them with a row resized but never written)
+            self._cut_back(kept)
+            raise
+
+    def _cut_back(self, kept: dict[str, int]) -> None:
+        """Every dataset back to its row count in ``kept`` (as far as the file still lets it be resized)."""
+        for name, ds in self._dsets.items():
+            with contextlib.suppress(OSError, RuntimeError, ValueError):
+                ds.resize(kept[name], axis=0)
 
     def _fail(self, exc: Exception, kept: dict[str, int]) -> None:
         """After a failed write: free the reserve, drop the rows that did not make it, raise the cause."""
@@ -230,6 +247,8 @@ class Run:
     path: Path
     arrays: dict[str, np.ndarray]
     attrs: dict[str, Any]
+    #: what the reader noticed and worked round (channels cut to the rows every channel has)
+    notes: list[str] = field(default_factory=list)
 
     def __getitem__(self, name: str) -> np.ndarray:
         try:
@@ -239,8 +258,8 @@ class Run:
 
     @property
     def complete(self) -> bool:
-        """Whether the run reached its end (the file's ``complete`` attribute)."""
-        return bool(self.attrs.get("complete", False))
+        """Whether the run reached its end (the file's ``complete`` attribute; absent: False)."""
+        return complete_flag(self.path, self.attrs)
 
     def __len__(self) -> int:
         return int(self.arrays["t"].shape[0]) if "t" in self.arrays else 0
@@ -248,7 +267,18 @@ class Run:
 
 def load_run(path: str | Path, require: tuple[str, ...] = ("t",)) -> Run:
     """Read a run file (or the ``run.h5`` inside a run folder); ``require`` names channels that must exist.
-    Rows are truncated to the shortest channel, so a run that stopped mid-flush still reads consistently."""
+
+    A run stopped while it wrote a flush (killed between two channels' writes) has channels one flush apart:
+    those written have the flush's rows, the others end at the flush before. It reads truncated to the rows
+    every channel has, with a note in :attr:`Run.notes` (see :func:`_common_rows`).
+
+    Raises:
+        RunFileError: the file is missing, not a run file, unreadable or damaged (checksum), a required channel
+            is missing, a channel is a scalar or not real numbers, a channel's length is off by more than that
+            flush, ``t`` is not one finite value per row (that it increases is :func:`check_time`'s, for the
+            replay and the plots), or ``complete`` is not a boolean. The message names the file and the channel
+            or attribute.
+    """
     path = Path(path)
     if path.is_dir():
         path = path / "run.h5"
@@ -256,6 +286,7 @@ def load_run(path: str | Path, require: tuple[str, ...] = ("t",)) -> Run:
         raise RunFileError(f"run file not found: {path}")
     import h5py  # as in RunRecorder: only where a file is read
 
+    flush_rows: dict[str, int] = {}
     try:
         with h5py.File(path, "r") as f:
             if f.attrs.get("schema") != SCHEMA:
@@ -263,24 +294,98 @@ def load_run(path: str | Path, require: tuple[str, ...] = ("t",)) -> Run:
             arrays = {}
             for name in f:
                 if isinstance(f[name], h5py.Dataset):
+                    ds = f[name]
                     try:
-                        arrays[name] = f[name][()]
+                        arrays[name] = ds[()]
                     except OSError as exc:
                         text = str(exc).lower()         # HDF5: "filter returned failure during read"
                         damaged = "fletcher32" in text or "filter returned failure" in text
                         what = "checksum mismatch" if damaged else str(exc).splitlines()[0]
                         raise RunFileError(f"{path}: dataset '{name}' is damaged ({what}): the file cannot be "
                                            "trusted; run it again") from None
+                    # the recorder's datasets are resizable along the rows, in chunks of one flush's rows
+                    resizable = ds.chunks is not None and ds.ndim > 0 and ds.maxshape[0] is None
+                    flush_rows[name] = int(ds.chunks[0]) if resizable else 0
             attrs = {key: _decode(value) for key, value in f.attrs.items()}
     except (OSError, KeyError) as exc:
         raise RunFileError(f"{path}: unreadable run file: {exc}") from exc
     missing = [name for name in require if name not in arrays]
     if missing:
         raise RunFileError(f"{path}: missing channel(s) {', '.join(missing)}")
+    for name, a in arrays.items():
+        if a.ndim == 0:
+            raise RunFileError(f"{path}: channel '{name}' is a scalar (shape ()): a channel has one row per "
+                               "recorded step")
+        kinds = "iuf" if name == "t" else "biuf"
+        if a.dtype.kind not in kinds:
+            raise RunFileError(f"{path}: channel '{name}' holds {a.dtype} values, not real numbers")
+    notes: list[str] = []
     if arrays:
-        k = min(a.shape[0] for a in arrays.values())
+        k = _common_rows(path, arrays, flush_rows, notes)
         arrays = {name: a[:k] for name, a in arrays.items()}
-    return Run(path, arrays, attrs)
+    if "t" in arrays:
+        check_time(path, arrays["t"], increasing=False)     # any numbers round-trip; a replay needs them to rise
+    complete_flag(path, attrs)
+    return Run(path, arrays, attrs, notes)
+
+
+def _common_rows(path: Path, arrays: dict[str, np.ndarray], flush_rows: dict[str, int], notes: list[str]) -> int:
+    """The rows every channel has, when the channels' lengths are those a run stopped mid-flush leaves (a note
+    in ``notes`` then); else :class:`RunFileError` naming the odd channel and both lengths.
+
+    The recorder writes a flush channel by channel (:meth:`RunRecorder._write`), each in whole flushes of
+    ``flush_every`` rows (the datasets' chunk rows; only the last flush of a run, at its end, is shorter). A
+    run killed during a write leaves each channel at the flush before or after it: lengths at most one flush
+    apart, the shorter ones ending on a whole flush. Anything else (a channel cut short, a stray dataset, a
+    dataset not written by the recorder of a different length) is damage, not a truncated run."""
+    ref = "t" if "t" in arrays else max(arrays, key=lambda name: arrays[name].shape[0])
+    rows = arrays[ref].shape[0]
+    block = flush_rows.get(ref, 0)
+    lengths = {name: a.shape[0] for name, a in arrays.items()}
+    hi, lo = max(lengths.values()), min(lengths.values())
+    for name, n in lengths.items():
+        short, far = min(n, rows), abs(n - rows)
+        cut_mid_flush = block > 0 and flush_rows.get(name) == block and far <= block and short % block == 0
+        if n != rows and not (cut_mid_flush and hi - lo <= block):
+            slack = (f"one flush, {block} rows, apart, the shorter ending on a whole flush" if block else
+                     "no rows apart: its datasets are not the recorder's")
+            raise RunFileError(f"{path}: channel '{name}' has {n} rows but '{ref}' has {rows} (a run stopped "
+                               f"while writing a flush leaves its channels {slack})")
+    if hi != lo:
+        shorter = [name for name, n in lengths.items() if n == lo]
+        longer = "t" if lengths.get("t") == hi else next(name for name, n in lengths.items() if n == hi)
+        names = ", ".join(f"'{name}'" for name in shorter)
+        notes.append(f"channel{'s' if len(shorter) > 1 else ''} {names} "
+                     f"{'have' if len(shorter) > 1 else 'has'} {lo} rows, '{longer}' has {hi}: the run stopped "
+                     f"while writing a flush; read to row {lo}")
+    return lo
+
+
+def check_time(path: str | Path, t: np.ndarray, increasing: bool = True) -> None:
+    """``t`` is one finite value per row and, with ``increasing``, each above the one before (as the simulator
+    writes it, what a replay or a plot needs), else :class:`RunFileError` naming the file and the first bad
+    row."""
+    if t.ndim != 1:
+        raise RunFileError(f"{path}: channel 't' has shape {t.shape}, expected (rows,)")
+    finite = np.isfinite(t)
+    if not finite.all():
+        bad = int(np.argmin(finite))
+        raise RunFileError(f"{path}: channel 't' is not finite at row {bad} ({t[bad]})")
+    rises = np.diff(t) > 0
+    if increasing and not rises.all():
+        bad = int(np.argmin(rises))
+        raise RunFileError(f"{path}: channel 't' does not increase at row {bad + 1} "
+                           f"({t[bad]:.6g} s then {t[bad + 1]:.6g} s)")
+
+
+def complete_flag(path: str | Path, attrs: Mapping[str, Any]) -> bool:
+    """The ``complete`` attribute (False when absent): a boolean, as the recorder writes it, else
+    :class:`RunFileError` (an array, a string such as ``"yes"``, a number)."""
+    value = attrs.get("complete", False)
+    if not isinstance(value, bool | np.bool_):
+        shown = repr(value) if len(repr(value)) <= 60 else f"{repr(value)[:57]}..."
+        raise RunFileError(f"{path}: attribute 'complete' is {shown} ({type(value).__name__}), not a boolean")
+    return bool(value)
 
 
 def _decode(value: Any) -> Any:

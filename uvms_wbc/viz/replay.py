@@ -43,11 +43,12 @@ import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
 from uvms_wbc.exceptions import ParameterError
+from uvms_wbc.sim.recorder import RunFileError
 from uvms_wbc.viz import scene_geometry as geo
 from uvms_wbc.viz.meshcat_server import start_visualizer
 from uvms_wbc.viz.overlay import inject_overlay, overlay_payload
-from uvms_wbc.viz.run_data import ReplayRun, RobotModels, frame_rows, load_replay_run
-from uvms_wbc.viz.scene_capture import AnimationCommand, CaptureWindow, Tracks
+from uvms_wbc.viz.run_data import ReplayRun, RobotModels, check_positions, frame_rows, load_replay_run
+from uvms_wbc.viz.scene_capture import AnimationCommand, CaptureWindow, Tracks, TrackValueError
 from uvms_wbc.viz.stack_state import StackState, stack_state
 
 DEFAULT_FPS = 30.0
@@ -95,8 +96,8 @@ def viewer_frame(run: ReplayRun, points_I: np.ndarray) -> tuple[np.ndarray, np.n
 
 def _camera_mount(run: ReplayRun) -> tuple[pin.SE3 | None, tuple[float, float, float, float] | None]:
     """``T_E_C`` and the normalized image bounds from the run's camera attributes (None when absent)."""
-    l_c = run.vector_attr("camera_l_c_E", 3)
-    quat = run.vector_attr("camera_quaternion_E_C", 4)
+    l_c = run.position_attr("camera_l_c_E")
+    quat = run.quaternion_attr("camera_quaternion_E_C")
     cam = run.attrs.get("camera")
     if l_c is None or quat is None:
         return None, None
@@ -158,14 +159,20 @@ def build_replay(run: str | Path | ReplayRun, vis: meshcat.Visualizer, fps: floa
         tool_ref = None
     elif tool_ref is None and run.has_vision:
         run.notes.append("channel 'p_tool_ref' missing: reference path not drawn")
-    wall_point = run.vector_attr("wall_point_I", 3)
-    wall_normal = run.vector_attr("wall_normal_I", 3)
+    wall_point = run.position_attr("wall_point_I")
+    wall_normal = run.direction_attr("wall_normal_I")        # unit; a zero normal is RunFileError
     targets = None
     if "target_points_I" in run.attrs:
         try:
             targets = np.asarray(run.attrs["target_points_I"], float).reshape(-1, 3)
         except (TypeError, ValueError):
             run.notes.append("attribute 'target_points_I' is not an (N, 3) list: targets not drawn")
+        else:
+            if not np.isfinite(targets).all():
+                run.notes.append("attribute 'target_points_I' is not finite: targets not drawn")
+                targets = None
+            else:
+                check_positions(run.path, "attribute 'target_points_I'", targets, rows=False)
     elif run.has_vision:
         run.notes.append("attribute 'target_points_I' missing: targets not drawn")
     T_E_C, bounds = _camera_mount(run)
@@ -191,7 +198,6 @@ def build_replay(run: str | Path | ReplayRun, vis: meshcat.Visualizer, fps: floa
 
     up_I = R_V_I.T @ np.array([0.0, 0.0, 1.0])
     if wall_point is not None and wall_normal is not None:
-        wall_normal = wall_normal / np.linalg.norm(wall_normal)
         wall_centre = targets.mean(axis=0) if targets is not None and len(targets) else centre
         geo.draw_wall(root["wall"], wall_point, wall_normal, wall_centre)
     if targets is not None and len(targets):
@@ -249,7 +255,10 @@ def build_replay(run: str | Path | ReplayRun, vis: meshcat.Visualizer, fps: floa
             if tool_ref is not None and np.all(np.isfinite(tool_ref[r])):
                 frame[f"{ROOT}/tool_ref"].set_transform(geo.homogeneous(p=tool_ref[r]))
             labels.animate(frame, r)
-    vis.window.send(AnimationCommand(anim, play=play, repetitions=1))
+    try:
+        vis.window.send(AnimationCommand(anim, play=play, repetitions=1))
+    except TrackValueError as exc:          # a value the checks of load_replay_run do not bound (a force ...)
+        raise RunFileError(f"{run.path}: cannot be replayed: {exc}") from None
     drawn = {geo.TOOL_PATH_COLOR: tool is not None, geo.TOOL_REF_PATH_COLOR: tool_ref is not None,
              geo.FORCE_COLOR: show_force, geo.FRUSTUM_COLOR: draw_camera,
              geo.TARGET_COLOR: targets is not None and len(targets) > 0}

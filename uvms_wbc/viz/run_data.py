@@ -1,10 +1,12 @@
 """A recorded run, checked for what a replay or a plot needs: :func:`load_replay_run`.
 
-Wraps :func:`uvms_wbc.sim.recorder.load_run` and adds the checks that the viewer and the plots rely on:
-the run has rows, ``t`` increases, ``q`` fits the robot of the run's ``urdf`` attribute, and the rows with a
-non-finite ``q`` (a run that diverged) are cut off. Every failure is a :class:`RunFileError` that names the
-file and what is missing or wrong. What is optional (a channel or attribute that only one drawing uses) is
-reported in :attr:`ReplayRun.notes` instead, and that drawing is skipped.
+Wraps :func:`uvms_wbc.sim.recorder.load_run` (which checks the rows and ``t``) and adds the checks that the
+viewer and the plots rely on: the run has rows, ``q`` fits the robot of the run's ``urdf`` attribute, the rows
+with a non-finite ``q`` (a run that diverged) are cut off, and in the rows kept the base quaternions are of unit
+norm (within :data:`QUATERNION_TOLERANCE`) and the positions (``q``'s, ``p_tool``, ``p_tool_ref``, ``p_ee``)
+within :data:`POSITION_BOUND` of the origin. Every failure is a :class:`RunFileError` that names the file and
+what is missing or wrong (the channel and its first bad row). What is optional (a channel or attribute that
+only one drawing uses) is reported in :attr:`ReplayRun.notes` instead, and that drawing is skipped.
 
 Frames: I is the inertial frame of the run (NED unless the run's ``world_frame`` attribute says ``"ENU"``),
 positions in metres, forces in newtons, times in seconds.
@@ -20,12 +22,21 @@ import numpy as np
 import pinocchio as pin
 
 from uvms_wbc.model.loader import mesh_package_dirs, parsed_geometry, parsed_model
-from uvms_wbc.sim.recorder import Run, RunFileError, load_run
+from uvms_wbc.sim.recorder import Run, RunFileError, check_time, load_run
+from uvms_wbc.tasks.frame_position_task import POSITION
 
 #: Channels without which nothing can be replayed.
 REQUIRED_CHANNELS = ("t", "q")
 #: Attributes a run with the vision/force set-up writes (the wall, the target, the camera mount).
 VISION_ATTRS = ("wall_point_I", "wall_normal_I", "target_points_I", "camera_l_c_E", "camera_quaternion_E_C")
+#: [m] every coordinate of a position in a run is within this of the origin (the scenarios' bound, 10 km)
+POSITION_BOUND = float(POSITION.high)
+#: how far from 1 the norm of a recorded unit quaternion may be (a loose bound: they are unit to rounding)
+QUATERNION_TOLERANCE = 1e-3
+#: a direction (the wall's normal) shorter than this is no direction
+MIN_DIRECTION_NORM = 1e-12
+#: channels of positions in I [m], (rows, 3), checked against POSITION_BOUND (NaN rows are gaps, kept)
+POSITION_CHANNELS = ("p_tool", "p_tool_ref", "p_ee")
 
 
 @dataclass
@@ -131,6 +142,38 @@ class ReplayRun:
             return None
         return value
 
+    def position_attr(self, name: str, size: int = 3) -> np.ndarray | None:
+        """:meth:`vector_attr` of a position (or positions, ``size`` a multiple of 3) [m]: a coordinate beyond
+        :data:`POSITION_BOUND` is :class:`RunFileError`."""
+        value = self.vector_attr(name, size)
+        if value is not None:
+            check_positions(self.path, f"attribute '{name}'", value.reshape(-1, 3), rows=False)
+        return value
+
+    def direction_attr(self, name: str) -> np.ndarray | None:
+        """:meth:`vector_attr` of a direction (3 entries), normalized: one shorter than
+        :data:`MIN_DIRECTION_NORM` is :class:`RunFileError` (it would be drawn as NaN)."""
+        value = self.vector_attr(name, 3)
+        if value is None:
+            return None
+        norm = safe_norm(value)
+        if not norm >= MIN_DIRECTION_NORM:
+            raise RunFileError(f"{self.path}: attribute '{name}' {value.tolist()} has norm {norm:.3g}: not a "
+                               f"direction (norm below {MIN_DIRECTION_NORM:g})")
+        unit = value / np.max(np.abs(value))          # first to about 1: no overflow in the norm
+        return unit / np.linalg.norm(unit)
+
+    def quaternion_attr(self, name: str) -> np.ndarray | None:
+        """:meth:`vector_attr` of a unit quaternion (4 entries): a norm off 1 by more than
+        :data:`QUATERNION_TOLERANCE` is :class:`RunFileError`."""
+        value = self.vector_attr(name, 4)
+        if value is not None:
+            norm = safe_norm(value)
+            if not abs(norm - 1.0) <= QUATERNION_TOLERANCE:
+                raise RunFileError(f"{self.path}: attribute '{name}' {value.tolist()} has norm {norm:.6g}, not 1 "
+                                   f"(within {QUATERNION_TOLERANCE:g}): not a unit quaternion")
+        return value
+
     # ------------------------------------------------------------------ robot
     def robot_models(self) -> RobotModels:
         """The robot of the run: its ``urdf`` attribute with a free-flyer root and VISUAL geometry, or the
@@ -182,9 +225,12 @@ def load_replay_run(run_dir: str | Path) -> ReplayRun:
     """Read and check a run folder (or its ``run.h5``) for replay and plotting.
 
     Raises:
-        RunFileError: the folder or ``run.h5`` is missing, the file is not a readable run file, a required
-            channel (``t``, ``q``) is missing, the run has no rows, ``q`` is not (rows, nq) or holds no finite
-            row, or ``t`` does not increase. The message names the file and what was wrong.
+        RunFileError: the folder or ``run.h5`` is missing, the file is not a readable run file or is
+            inconsistent (:func:`~uvms_wbc.sim.recorder.load_run`: a required channel (``t``, ``q``) missing,
+            channels of different lengths, ``t`` not finite ...), ``t`` does not increase, the run has no rows, ``q``
+            is not (rows, nq) or holds no finite row, or, in the rows replayed, a base quaternion is not of
+            unit norm or a position is beyond :data:`POSITION_BOUND`. The message names the file and what was
+            wrong.
     """
     path = Path(run_dir)
     if not path.exists():
@@ -192,7 +238,7 @@ def load_replay_run(run_dir: str | Path) -> ReplayRun:
     if path.is_dir() and not (path / "run.h5").is_file():
         present = sorted(p.name for p in path.iterdir())[:10]
         raise RunFileError(f"{path}: no run.h5 in the run folder (it holds: {', '.join(present) or 'nothing'})")
-    run = load_run(path, require=REQUIRED_CHANNELS)
+    run = load_run(path, require=REQUIRED_CHANNELS)          # t: one finite value per row
     file = run.path
     recorded = len(run)
     if recorded == 0:
@@ -201,22 +247,57 @@ def load_replay_run(run_dir: str | Path) -> ReplayRun:
     if q.ndim != 2 or q.shape[1] < 7:
         raise RunFileError(f"{file}: channel 'q' has shape {q.shape}, expected (rows, nq >= 7)")
     t = run["t"]
-    if t.ndim != 1:
-        raise RunFileError(f"{file}: channel 't' has shape {t.shape}, expected (rows,)")
+    check_time(file, t)                                      # ... each above the one before
     notes: list[str] = []
-    good = np.isfinite(q).all(axis=1) & np.isfinite(t)
+    good = np.isfinite(q).all(axis=1)
     rows = recorded if good.all() else int(np.argmin(good))
     if rows == 0:
-        raise RunFileError(f"{file}: the first row of 'q' or 't' is not finite: nothing to replay")
+        raise RunFileError(f"{file}: the first row of 'q' is not finite: nothing to replay")
     if rows < recorded:
-        notes.append(f"rows {rows}..{recorded - 1} have a non-finite q or t: replay stops at t = {t[rows - 1]:.3f} s")
-    if rows > 1 and not np.all(np.diff(t[:rows]) > 0):
-        bad = int(np.argmin(np.diff(t[:rows]) > 0))
-        raise RunFileError(f"{file}: channel 't' does not increase at row {bad + 1} "
-                           f"({t[bad]:.6g} s then {t[bad + 1]:.6g} s)")
+        notes.append(f"rows {rows}..{recorded - 1} have a non-finite q: replay stops at t = {t[rows - 1]:.3f} s")
+    notes += run.notes
     arrays = {name: a[:rows] for name, a in run.arrays.items()}
-    trimmed = Run(run.path, arrays, run.attrs)
+    check_quaternions(file, "q", arrays["q"][:, 3:7], "base quaternion (x, y, z, w)")
+    check_positions(file, "channel 'q'", arrays["q"][:, :3])
+    for name in POSITION_CHANNELS:
+        a = arrays.get(name)
+        if a is not None and a.ndim == 2 and a.shape[1] == 3:
+            check_positions(file, f"channel '{name}'", a)
+    trimmed = Run(run.path, arrays, run.attrs, list(run.notes))
     return ReplayRun(trimmed, rows, recorded, notes)
+
+
+def safe_norm(v: np.ndarray, axis: int | None = None) -> np.ndarray | float:
+    """The Euclidean norm of ``v`` (along ``axis``), without overflow for entries up to the largest float (the
+    norm is then that large, or inf); NaN where ``v`` holds NaN."""
+    scale = np.max(np.abs(v), axis=axis, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        unit = np.where(scale > 0, v / np.where(scale > 0, scale, 1.0), 0.0)
+        norm = np.squeeze(scale, axis=axis) * np.sqrt(np.sum(unit * unit, axis=axis))
+    return float(norm) if np.ndim(norm) == 0 else norm
+
+
+def check_quaternions(file: Path, name: str, quat: np.ndarray, what: str) -> None:
+    """Each row of ``quat`` (rows, 4) of unit norm within :data:`QUATERNION_TOLERANCE`, else
+    :class:`RunFileError` naming channel ``name`` and its first bad row (NaN rows are left to the caller)."""
+    norm = safe_norm(quat, axis=1)
+    bad = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise RunFileError(f"{file}: channel '{name}' row {i}: {what} {quat[i].tolist()} has norm {norm[i]:.6g}, "
+                           f"not 1 (within {QUATERNION_TOLERANCE:g})")
+
+
+def check_positions(file: Path, what: str, p: np.ndarray, rows: bool = True) -> None:
+    """Every coordinate of the positions ``p`` (rows, 3) [m] within :data:`POSITION_BOUND` of the origin (NaN
+    is a gap, left to the caller), else :class:`RunFileError` naming ``what`` (``channel 'q'``) and, with
+    ``rows``, its first bad row."""
+    bad = (np.abs(p) > POSITION_BOUND).any(axis=1)
+    if bad.any():
+        i = int(np.argmax(bad))
+        where = f"{what} row {i}: position" if rows else what
+        raise RunFileError(f"{file}: {where} {p[i].tolist() if rows else p.reshape(-1).tolist()} m is beyond "
+                           f"{POSITION_BOUND:g} m of the origin (each coordinate within ±{POSITION_BOUND:g} m)")
 
 
 def frame_rows(t: np.ndarray, fps: float) -> np.ndarray:

@@ -33,6 +33,13 @@ POSITION_STEP = 1e-4
 """[m] the positions of the animation's keys are rounded to this step (0.1 mm)."""
 UNIT_STEP = 1e-5
 """[-] quaternions, scales and other vectors of the animation are rounded to this step."""
+MAX_KEY_VALUE = 1e12
+"""Every value of the animation's vector keys is finite and within this (positions within 10 km, quaternions and
+scales of order 1): beyond it, :class:`TrackValueError` (rounding would overflow, float32 would hold inf)."""
+
+
+class TrackValueError(ValueError):
+    """A vector key of an animation is not finite or beyond :data:`MAX_KEY_VALUE` (damaged input drawn)."""
 
 
 class _Keys:
@@ -120,8 +127,11 @@ class Tracks:
             if self.poses.get(path):
                 frames = np.array([f for f, _ in self.poses[path]], int)
                 T = np.stack([m for _, m in self.poses[path]])
-                tracks.append(self._track("position", "vector3", frames, T[:, :3, 3], POSITION_STEP))
-                tracks.append(self._track("quaternion", "quaternion", frames, _quaternions(T[:, :3, :3]), UNIT_STEP))
+                tracks.append(self._track(path, "position", "vector3", frames, T[:, :3, 3], POSITION_STEP))
+                self._check(path, "rotation", frames, T[:, :3, :3].reshape(len(frames), 9))
+                tracks.append(
+                    self._track(path, "quaternion", "quaternion", frames, _quaternions(T[:, :3, :3]), UNIT_STEP)
+                )
             for prop, (jstype, keys) in self.properties.get(path, {}).items():
                 frames = np.array([f for f, _ in keys], int)
                 values = [v for _, v in keys]
@@ -134,14 +144,28 @@ class Tracks:
                         }
                     )
                 else:
-                    tracks.append(self._track(prop, jstype, frames, np.asarray(values, float), UNIT_STEP))
+                    tracks.append(self._track(path, prop, jstype, frames, np.asarray(values, float), UNIT_STEP))
             out.append({"path": path, "clip": {"fps": self.fps, "name": "default", "tracks": tracks}})
         return out
 
-    def _track(self, prop: str, jstype: str, frames: np.ndarray, values: np.ndarray, step: float) -> dict:
-        """A track of vector keys, rounded to ``step`` unless exact."""
+    def _track(self, path: str, prop: str, jstype: str, frames: np.ndarray, values: np.ndarray, step: float) -> dict:
+        """A track of vector keys, rounded to ``step`` unless exact (values checked first, :meth:`_check`)."""
+        self._check(path, prop, frames, values)
         values = values if self.exact else np.round(values / step) * step
         return {"name": f".{prop}", "type": jstype, "keys": _Keys(frames, values, self.exact)}
+
+    @staticmethod
+    def _check(path: str, prop: str, frames: np.ndarray, values: np.ndarray) -> None:
+        """Every value finite and within :data:`MAX_KEY_VALUE`, else :class:`TrackValueError` naming the node,
+        the property and the first bad frame."""
+        values = values.reshape(len(frames), -1)
+        bad = ~(np.abs(values) <= MAX_KEY_VALUE).all(axis=1)  # NaN compares False: bad too
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise TrackValueError(
+                f"node {path} {prop} at frame {int(frames[i])} is {values[i].tolist()}: not "
+                f"finite within {MAX_KEY_VALUE:g}"
+            )
 
 
 class AnimationCommand:
