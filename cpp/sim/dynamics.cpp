@@ -10,12 +10,17 @@
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
 #include <stdexcept>
+#include <utility>
 
 #include "model_io.hpp"
 
 namespace uvms_wbc {
 
 struct Dynamics::Impl {
+  // The data are built in place from their models (a Data copied or assigned copies Eigen's LLT members, whose
+  // status field is left unset until a factorisation: an invalid enum load, reported under the sanitizer).
+  Impl(pinocchio::Model m, pinocchio::Model w)
+      : model(std::move(m)), water(std::move(w)), data(model), water_data(water) {}
   pinocchio::Model model, water;
   pinocchio::Data data, water_data;
   std::vector<HydroElement> elements;
@@ -30,16 +35,15 @@ struct Dynamics::Impl {
 
 Dynamics::Dynamics(const std::string& model, const std::string& water, std::vector<HydroElement> elements,
                    Eigen::VectorXd friction, bool damping, bool friction_on)
-    : impl_(std::make_unique<Impl>()), friction_(std::move(friction)), damping_(damping), friction_on_(friction_on) {
+    : impl_(std::make_unique<Impl>(model_from_string(model), model_from_string(water))),
+      friction_(std::move(friction)),
+      damping_(damping),
+      friction_on_(friction_on) {
   Impl& m = *impl_;
-  m.model = model_from_string(model);
-  m.water = model_from_string(water);
   if (m.water.nv != m.model.nv || m.water.njoints != m.model.njoints)
     throw std::invalid_argument("the displaced-water model does not have the rigid-body model's joints");
   if (friction_.size() != m.model.nv - 6)
     throw std::invalid_argument("joint friction must have nv - 6 entries");
-  m.data = pinocchio::Data(m.model);
-  m.water_data = pinocchio::Data(m.water);
   m.elements = std::move(elements);
   for (const auto& e : m.elements) {
     if (e.joint < 1 || e.joint >= m.model.njoints) throw std::invalid_argument("hydrodynamic element on no joint");
