@@ -144,17 +144,24 @@ def bound_rows(bounds: tuple[np.ndarray, np.ndarray] | None, n: int
     return np.eye(n)[idx], lb[idx], ub[idx]
 
 
-def infer_n(levels: Sequence[Level], n: int | None) -> int:
-    """The number of variables: ``n`` if given, else the column count of the levels (all must agree)."""
-    if n is None:
-        if not levels:
-            raise StackError("cannot infer n from an empty stack; pass n")
-        n = levels[0].n
+def infer_n(levels: Sequence[Level], n: int | None, where: str = "") -> int:
+    """The number of variables: ``n`` if given, else the column count of the levels (all must agree).
+
+    ``n`` must be an integer in ``[1, MAX_VARIABLES]`` (not ``True``, not ``2.0``), the rule of the solvers'
+    constructors; ``where`` (the public function) prefixes the errors."""
+    at = f"{where}: " if where else ""
     for k, lev in enumerate(levels):
         if not isinstance(lev, Level):
-            raise StackError(f"stack entry {k} is a {type(lev).__name__}, not a Level")
+            raise StackError(f"{at}stack entry {k} is a {type(lev).__name__}, not a Level")
+    if n is None:
+        if not levels:
+            raise StackError(f"{at}cannot infer n from an empty stack; pass n")
+        n = levels[0].n
+    elif isinstance(n, bool | np.bool_) or not isinstance(n, int | np.integer) or not 1 <= n <= MAX_VARIABLES:
+        raise ShapeError(f"{at}n must be an integer in [1, {MAX_VARIABLES}], got {type(n).__name__} {short_repr(n)}")
+    for k, lev in enumerate(levels):
         if lev.n != n:
-            raise ShapeError(f"level {k} ({lev.name!r}) has {lev.n} columns, expected n = {n}")
+            raise ShapeError(f"{at}level {k} ({lev.name!r}) has {lev.n} columns, expected n = {n}")
     return int(n)
 
 
@@ -339,5 +346,5 @@ def solve_hierarchy(
     For diagnostics, or to reuse workspaces across control steps, use ``HierarchicalSolver.solve``.
     """
     levels = as_sequence(levels, "solve_hierarchy: levels")
-    n = infer_n(levels, n)
+    n = infer_n(levels, n, "solve_hierarchy")
     return HierarchicalSolver(n, bounds, **options).solve(levels).zeta

@@ -21,7 +21,27 @@ from uvms_wbc.exceptions import UvmsWbcError
 from uvms_wbc.solvers.diagnostics import Diagnostics, SolveResult
 from uvms_wbc.solvers.exceptions import SolverError, SolverOptionError, StackError, UnknownLevelError
 from uvms_wbc.solvers.level import Level
-from uvms_wbc.validation import as_scalar
+from uvms_wbc.validation import as_scalar, short_repr
+
+
+def level_name(name: object, where: str) -> str:
+    """``name`` as a level name: a non-empty string (a ``numpy.str_`` too), else :class:`StackError` naming
+    ``where``."""
+    if type(name) is not str:
+        if not isinstance(name, str):
+            raise StackError(f"{where}: a level name must be a non-empty string, got {type(name).__name__} "
+                             f"{short_repr(name)}")
+        name = str(name)
+    if not name:
+        raise StackError(f"{where}: a level name must be a non-empty string, got ''")
+    return name
+
+
+def check_levels_by_name(levels_by_name: object, where: str) -> None:
+    """Raise :class:`StackError` unless ``levels_by_name`` is a mapping (level name -> :class:`Level`)."""
+    if not isinstance(levels_by_name, Mapping):
+        raise StackError(f"{where}: levels_by_name must be a mapping of level name -> Level (a dict), got "
+                         f"{type(levels_by_name).__name__} {short_repr(levels_by_name)}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -51,7 +71,11 @@ class QueuedStack:
     """
 
     def __init__(self, names: Sequence[str], *, on_failure: str = "raise") -> None:
-        names = [str(x) for x in names]
+        where = f"{type(self).__name__}: names"
+        if isinstance(names, str | bytes) or not hasattr(names, "__iter__"):
+            raise StackError(f"{where} must be a sequence of level names (highest first), got "
+                             f"{type(names).__name__} {short_repr(names)}")
+        names = [level_name(x, f"{where}[{k}]") for k, x in enumerate(names)]
         if len(set(names)) != len(names):
             raise StackError(f"duplicate level names in {names}")
         if on_failure not in ("raise", "hold"):
@@ -111,7 +135,7 @@ class QueuedStack:
     def add(self, name: str, index: int, duration: float, t: float | None = None) -> None:
         """Insert level ``name`` at position ``index`` (0 = top) over ``duration`` [s], from time ``t`` [s]
         (default: the next step)."""
-        name = str(name)
+        name = level_name(name, f"{type(self).__name__}.add: name")
         if name in self._projected:
             raise StackError(f"level {name!r} is already in the stack {self._projected}")
         if isinstance(index, bool | np.bool_) or not isinstance(index, int | np.integer):
@@ -125,14 +149,15 @@ class QueuedStack:
 
     def remove(self, name: str, duration: float, t: float | None = None) -> None:
         """Remove level ``name`` over ``duration`` [s], from time ``t`` [s]."""
-        name = str(name)
+        name = level_name(name, f"{type(self).__name__}.remove: name")
         self._known(name)
         self._queue.append(Request("remove", name, "", -1, self._duration(duration), self._time(t)))
         self._projected.remove(name)
 
     def swap(self, name_a: str, name_b: str, duration: float, t: float | None = None) -> None:
         """Exchange the priorities of levels ``name_a`` and ``name_b`` over ``duration`` [s], from time ``t``."""
-        a, b = str(name_a), str(name_b)
+        where = f"{type(self).__name__}.swap"
+        a, b = level_name(name_a, f"{where}: name_a"), level_name(name_b, f"{where}: name_b")
         self._known(a)
         self._known(b)
         if a == b:
@@ -181,6 +206,7 @@ class QueuedStack:
     # ------------------------------------------------------------------ solving
     def levels(self, names: Sequence[str], levels_by_name: Mapping[str, Level]) -> list[Level]:
         """The levels of ``names`` from ``levels_by_name`` (each renamed to its key if it differs)."""
+        check_levels_by_name(levels_by_name, f"{type(self).__name__}.step")
         out = []
         missing = []
         for nm in names:

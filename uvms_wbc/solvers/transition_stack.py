@@ -13,7 +13,7 @@ from uvms_wbc.solvers.activation import Activation, get_activation, transition_a
 from uvms_wbc.solvers.diagnostics import SolveResult
 from uvms_wbc.solvers.hierarchical import Bounds
 from uvms_wbc.solvers.level import Level
-from uvms_wbc.solvers.stack_requests import QueuedStack, Request
+from uvms_wbc.solvers.stack_requests import QueuedStack, Request, check_levels_by_name
 from uvms_wbc.solvers.transitions import ContinuousSolver
 
 
@@ -108,6 +108,7 @@ class TransitionStack(QueuedStack):
     def step(self, t: float, levels_by_name: Mapping[str, Level]) -> SolveResult:
         """Solve the stack at time ``t`` [s] with the current levels; advance any transition."""
         t = self.step_time(t)
+        check_levels_by_name(levels_by_name, "TransitionStack.step")   # before a transition starts or time moves on
         if self._running is not None and t < self._t_last:
             raise ParameterError(f"step: t = {t:g} s is before the previous step's t = {self._t_last:g} s inside "
                                  f"the running transition ({self.transition}): time must not go backwards")

@@ -41,10 +41,12 @@ from typing import Any
 
 import numpy as np
 
+from uvms_wbc.exceptions import UvmsWbcError
 from uvms_wbc.solvers.diagnostics import Diagnostics, SolveResult
 from uvms_wbc.solvers.exceptions import SolverOptionError, StackError
 from uvms_wbc.solvers.hierarchical import Bounds, CascadeState, HierarchicalSolver, infer_n
 from uvms_wbc.solvers.level import Level
+from uvms_wbc.validation import as_scalar, as_sequence, short_repr
 
 
 # ---------------------------------------------------------------------- transition levels
@@ -87,11 +89,33 @@ def _blended(level: Level, anchor: np.ndarray, beta: float, open_scale: float) -
     return Level.unchecked(level.J, lo, hi, level.name)
 
 
-def _check_alpha(alpha: float) -> float:
-    a = float(alpha)
-    if not math.isfinite(a) or a < 0.0 or a > 1.0:
-        raise SolverOptionError(f"alpha must be in [0, 1], got {alpha!r}")
-    return a
+def _check_alpha(alpha: float, where: str) -> float:
+    """``alpha`` as a float in [0, 1]; anything else a :class:`SolverOptionError` naming ``where``."""
+    try:
+        return as_scalar(alpha, f"{where}: alpha", low=0.0, high=1.0)
+    except UvmsWbcError as e:
+        raise SolverOptionError(str(e)) from None
+
+
+def _check_index(index: int, high: int, size: int, where: str, what: str) -> int:
+    """``index`` as an int in ``[0, high]`` (``size``: the stack's length, for the message): an integer (not
+    ``True``, not ``1.0``), else :class:`StackError` naming ``where`` and the index (``what``)."""
+    if isinstance(index, bool | np.bool_) or not isinstance(index, int | np.integer):
+        raise StackError(f"{where}: {what} must be an integer position in the stack, got {type(index).__name__} "
+                         f"{short_repr(index)}")
+    index = int(index)
+    if not 0 <= index <= high:
+        want = f"an integer in [0, {high}] is expected" if high >= 0 else "no position is valid"
+        raise StackError(f"{where}: {what} {index} out of range for a stack of {size} levels ({want})")
+    return index
+
+
+def _as_levels(levels: Sequence[Level], where: str) -> list[Level]:
+    """``levels`` as a list (a generator read once)."""
+    seq = as_sequence(levels, f"{where}: levels")
+    if isinstance(seq, str | bytes):
+        raise StackError(f"{where}: levels is a string ({short_repr(seq)}), not a sequence of Level")
+    return list(seq)
 
 
 class ContinuousSolver(HierarchicalSolver):
@@ -104,18 +128,19 @@ class ContinuousSolver(HierarchicalSolver):
 
     def __init__(self, n: int, bounds: Bounds = None, *, open_scale: float = 1.0, **options: Any) -> None:
         super().__init__(n, bounds, **options)
-        if not math.isfinite(open_scale) or open_scale <= 0.0:
-            raise SolverOptionError(f"open_scale must be a finite number > 0, got {open_scale!r}")
+        try:
+            open_scale = as_scalar(open_scale, "ContinuousSolver: open_scale", low=0.0, low_open=True)
+        except UvmsWbcError as e:
+            raise SolverOptionError(str(e)) from None
         self.open_scale = float(open_scale)
 
     # ------------------------------------------------------------------ Algorithm 2 and its reverse
     def insert(self, levels: Sequence[Level], index: int, new_level: Level, alpha: float) -> SolveResult:
         """Insert ``new_level`` at position ``index`` (0 = top) of ``levels``, at ``alpha``."""
         t0 = time.perf_counter()
-        alpha = _check_alpha(alpha)
-        levels = list(levels)
-        if not 0 <= index <= len(levels):
-            raise StackError(f"insert index {index} out of range for a stack of {len(levels)} levels")
+        alpha = _check_alpha(alpha, "ContinuousSolver.insert")
+        levels = _as_levels(levels, "ContinuousSolver.insert")
+        index = _check_index(index, len(levels), len(levels), "ContinuousSolver.insert", "insert index")
         self.check([*levels, new_level])
         res = self._insert(levels, index, new_level, alpha, "main", "cwbc")
         shown = [*levels[:index], new_level, *levels[index:]]
@@ -124,10 +149,9 @@ class ContinuousSolver(HierarchicalSolver):
     def remove(self, levels: Sequence[Level], index: int, alpha: float) -> SolveResult:
         """Remove the level at position ``index`` of ``levels``, at ``alpha``."""
         t0 = time.perf_counter()
-        alpha = _check_alpha(alpha)
-        levels = list(levels)
-        if not 0 <= index < len(levels):
-            raise StackError(f"remove index {index} out of range for a stack of {len(levels)} levels")
+        alpha = _check_alpha(alpha, "ContinuousSolver.remove")
+        levels = _as_levels(levels, "ContinuousSolver.remove")
+        index = _check_index(index, len(levels) - 1, len(levels), "ContinuousSolver.remove", "remove index")
         self.check(levels)
         rest = levels[:index] + levels[index + 1 :]
         res = self._insert(rest, index, levels[index], 1.0 - alpha, "cwbc-base", "main")
@@ -147,10 +171,9 @@ class ContinuousSolver(HierarchicalSolver):
     def swap(self, levels: Sequence[Level], i: int, alpha: float) -> SolveResult:
         """Levels ``i`` and ``i + 1`` of ``levels`` trade places, at ``alpha``."""
         t0 = time.perf_counter()
-        alpha = _check_alpha(alpha)
-        levels = list(levels)
-        if not 0 <= i < len(levels) - 1:
-            raise StackError(f"swap index {i} out of range for a stack of {len(levels)} levels")
+        alpha = _check_alpha(alpha, "ContinuousSolver.swap")
+        levels = _as_levels(levels, "ContinuousSolver.swap")
+        i = _check_index(i, len(levels) - 2, len(levels), "ContinuousSolver.swap", "swap index i")
         self.check(levels)
         li, lj = levels[i], levels[i + 1]
         rest = levels[i + 2 :]
@@ -218,7 +241,10 @@ def solve_insert(
     **options: Any,
 ) -> np.ndarray:
     """CWBC insertion (Algorithm 2): zeta at ``alpha`` while ``new_level`` enters at ``index``."""
-    n = infer_n([*levels, new_level], n)
+    levels = _as_levels(levels, "solve_insert")
+    _check_alpha(alpha, "solve_insert")
+    _check_index(index, len(levels), len(levels), "solve_insert", "insert index")
+    n = infer_n([*levels, new_level], n, "solve_insert")
     return ContinuousSolver(n, bounds, **options).insert(levels, index, new_level, alpha).zeta
 
 
@@ -231,7 +257,10 @@ def solve_remove(
     **options: Any,
 ) -> np.ndarray:
     """CWBC removal: zeta at ``alpha`` while the level at ``index`` leaves (``alpha = 1``: gone)."""
-    n = infer_n(levels, n)
+    levels = _as_levels(levels, "solve_remove")
+    _check_alpha(alpha, "solve_remove")
+    _check_index(index, len(levels) - 1, len(levels), "solve_remove", "remove index")
+    n = infer_n(levels, n, "solve_remove")
     return ContinuousSolver(n, bounds, **options).remove(levels, index, alpha).zeta
 
 
@@ -244,5 +273,8 @@ def solve_swap(
     **options: Any,
 ) -> np.ndarray:
     """CWBC priority swap (Algorithm 3): zeta at ``alpha`` while levels ``i`` and ``i + 1`` trade places."""
-    n = infer_n(levels, n)
+    levels = _as_levels(levels, "solve_swap")
+    _check_alpha(alpha, "solve_swap")
+    _check_index(i, len(levels) - 2, len(levels), "solve_swap", "swap index i")
+    n = infer_n(levels, n, "solve_swap")
     return ContinuousSolver(n, bounds, **options).swap(levels, i, alpha).zeta

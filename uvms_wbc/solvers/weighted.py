@@ -22,33 +22,54 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from uvms_wbc.exceptions import NonFiniteError, ShapeError, UvmsWbcError
+from uvms_wbc.exceptions import DTypeError, NonFiniteError, ShapeError, UvmsWbcError
 from uvms_wbc.solvers.diagnostics import CLOSED_FORM, QP, SOLVED, Diagnostics, SolveResult
 from uvms_wbc.solvers.exceptions import SolverOptionError
 from uvms_wbc.solvers.hierarchical import Bounds, bound_rows, check_bounds, check_levels, infer_n
 from uvms_wbc.solvers.level import Level
 from uvms_wbc.solvers.options import MAX_VARIABLES, SolverOptions
 from uvms_wbc.solvers.qp_pool import QPPool
-from uvms_wbc.validation import as_scalar, short_repr
+from uvms_wbc.validation import as_scalar, as_sequence, as_vector, short_repr
 
 
-def _row_weights(levels: Sequence[Level], weights: Sequence[float | ArrayLike]) -> list[np.ndarray]:
-    """One positive weight per row of every level."""
+def _row_weights(levels: Sequence[Level], weights: Sequence[float | ArrayLike], where: str) -> list[np.ndarray]:
+    """One positive weight per row of every level: a real number > 0 per level, or a vector of such with one
+    entry per row; ``where`` names the function in the errors."""
+    weights = as_sequence(weights, f"{where}: weights")
+    if isinstance(weights, str | bytes):
+        raise DTypeError(f"{where}: weights is a string ({short_repr(weights)}): one number or vector per level "
+                         "is needed")
     if len(weights) != len(levels):
-        raise ShapeError(f"got {len(weights)} weights for {len(levels)} levels")
+        raise ShapeError(f"{where}: got {len(weights)} weights for {len(levels)} levels")
     out = []
     for k, (lev, w) in enumerate(zip(levels, weights, strict=True)):
-        arr = np.asarray(w, dtype=float)
-        if arr.ndim == 0:
-            arr = np.full(lev.rows, float(arr))
-        if arr.shape != (lev.rows,):
-            raise ShapeError(f"weight of level {k} ({lev.name!r}) must be a scalar or shape ({lev.rows},)")
-        if not np.all(np.isfinite(arr)):
-            raise NonFiniteError(f"weight of level {k} ({lev.name!r}) is not finite")
+        name = f"{where}: weights[{k}] (level {lev.name!r})"
+        if isinstance(w, int | float | np.integer | np.floating | np.bool_) or (
+            isinstance(w, np.ndarray) and w.ndim == 0 and w.dtype.kind in "biuf"
+        ):  # one weight for the level's rows (True is not a weight: as_scalar refuses it)
+            arr = np.full(lev.rows, as_scalar(w, name))
+        else:  # a vector (None, strings and complex numbers raise DTypeError here)
+            arr = as_vector(w, lev.rows, name)
         if np.any(arr <= 0.0):
-            raise SolverOptionError(f"weight of level {k} ({lev.name!r}) must be > 0")
+            raise SolverOptionError(f"{name} must be > 0, got {short_repr(w)}")
         out.append(arr)
     return out
+
+
+def _overflow_error(JE: list, levels: Sequence[Level] | None, what: str) -> NonFiniteError:
+    """The error of a weighted objective that overflowed float64, naming the first level whose rows overflow
+    on their own (else the weights' scale)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k, (J, b, w) in enumerate(JE):
+            if J is not None:
+                WJ = J * w[:, None]
+                if not (np.isfinite(J.T @ WJ).all() and np.isfinite(WJ.T @ b).all()):
+                    name = f" ({levels[k].name!r})" if levels is not None and k < len(levels) else ""
+                    return NonFiniteError(f"WeightedSolver.solve: the weighted rows of level {k}{name} overflow "
+                                          f"float64 in the {what} (weight * J^2 or weight * J * b is not finite): "
+                                          "scale the weights or the rows down")
+    return NonFiniteError(f"WeightedSolver.solve: the weighted rows overflow float64 in the {what} (their sum is "
+                          "not finite): scale the weights down")
 
 
 class WeightedSolver:
@@ -65,7 +86,7 @@ class WeightedSolver:
         except UvmsWbcError as e:
             raise SolverOptionError(f"regularization must be a finite number >= 0: {e}") from None
         if not isinstance(n, int | np.integer) or isinstance(n, bool) or not 1 <= n <= MAX_VARIABLES:
-            raise ShapeError(f"n must be an integer in [1, {MAX_VARIABLES}], got {short_repr(n)}")
+            raise ShapeError(f"WeightedSolver: n must be an integer in [1, {MAX_VARIABLES}], got {short_repr(n)}")
         checked = SolverOptions.from_keywords(options)           # the cascade's settings, checked as it checks them
         self.n = int(n)
         self.bounds = check_bounds(bounds, self.n)
@@ -78,8 +99,9 @@ class WeightedSolver:
     def solve(self, levels: Sequence[Level], weights: Sequence[float | ArrayLike]) -> SolveResult:
         """Minimise the weighted sum of the levels' squared residuals."""
         t0 = time.perf_counter()
+        levels = as_sequence(levels, "WeightedSolver.solve: levels")   # a generator is read once
         check_levels(levels, self.n)
-        w_rows = _row_weights(levels, weights)
+        w_rows = _row_weights(levels, weights, "WeightedSolver.solve")
         n = self.n
         JE = [(lev.J_eq, lev.b_eq, w[lev.equality_rows]) for lev, w in zip(levels, w_rows, strict=True)]
         JI = [
@@ -90,14 +112,14 @@ class WeightedSolver:
         s = sum(j[0].shape[0] for j in JI)  # type: ignore[union-attr]
         mb = 0 if self._bound_rows is None else self._bound_rows[0].shape[0]
 
-        z = self._closed_form(JE, JI)
+        z = self._closed_form(JE, JI, levels)
         if z is not None:
             diag = Diagnostics(levels, z, [CLOSED_FORM] * len(levels), [SOLVED] * len(levels), [0] * len(levels),
                                solve_time=time.perf_counter() - t0, total_iterations=0, qp_count=0)
             return SolveResult(z, diag)
         pool = self.pool
         q0, i0 = pool.qp_count, pool.total_iterations
-        H, g, C, lo, hi = self._qp(JE, JI, s, mb)
+        H, g, C, lo, hi = self._qp(JE, JI, s, mb, levels)
         x, status, iters = pool.solve(("weighted", 0), H, g, C, lo, hi, s, "<weighted>", 0)
         z = x[:n] if self.bounds is None else np.clip(x[:n], self.bounds[0], self.bounds[1])
         diag = Diagnostics(
@@ -112,19 +134,23 @@ class WeightedSolver:
         )
         return SolveResult(z, diag)
 
-    def _qp(self, JE: list, JI: list, s: int, mb: int) -> tuple[np.ndarray, ...]:
+    def _qp(self, JE: list, JI: list, s: int, mb: int, levels: Sequence[Level] | None = None
+            ) -> tuple[np.ndarray, ...]:
         """The QP over ``x = (zeta, w)``: ``H, g`` of the weighted objective (+ regularisation), one slack per
         inequality row weighted as its row, and ``l <= C x <= u``: the bound rows, then each inequality row with
-        ``-1`` on its slack."""
+        ``-1`` on its slack. An objective that overflows float64 raises :class:`NonFiniteError`."""
         n = self.n
         k = n + s
         H = np.zeros((k, k))
         g = np.zeros(k)
-        for J, b, w in JE:
-            if J is not None:
-                WJ = J * w[:, None]
-                H[:n, :n] += J.T @ WJ
-                g[:n] -= WJ.T @ b
+        with np.errstate(over="ignore", invalid="ignore"):
+            for J, b, w in JE:
+                if J is not None:
+                    WJ = J * w[:, None]
+                    H[:n, :n] += J.T @ WJ
+                    g[:n] -= WJ.T @ b
+        if not (np.isfinite(H).all() and np.isfinite(g).all()):
+            raise _overflow_error(JE, levels, "QP's objective")
         H[np.arange(n), np.arange(n)] += self.regularization
         C = np.zeros((mb + s, k))
         lo = np.empty(mb + s)
@@ -146,20 +172,24 @@ class WeightedSolver:
             r += m
         return H, g, C, lo, hi
 
-    def _closed_form(self, JE: list, JI: list) -> np.ndarray | None:
+    def _closed_form(self, JE: list, JI: list, levels: Sequence[Level] | None = None) -> np.ndarray | None:
         """The unconstrained weighted least-squares point, if it satisfies every inequality row and bound.
 
         There the slacks are zero and the bounds inactive, so it is the QP's optimum too (the QP's objective
-        is the least-squares one plus terms that vanish there): no QP needed. ``None`` when it does not.
+        is the least-squares one plus terms that vanish there): no QP needed. ``None`` when it does not. Normal
+        equations that overflow float64 raise :class:`NonFiniteError` (their answer would be silently wrong).
         """
         n = self.n
         H = self.regularization * np.eye(n)
         g = np.zeros(n)
-        for J, b, w in JE:
-            if J is not None:
-                WJ = J * w[:, None]
-                H += J.T @ WJ
-                g += WJ.T @ b
+        with np.errstate(over="ignore", invalid="ignore"):
+            for J, b, w in JE:
+                if J is not None:
+                    WJ = J * w[:, None]
+                    H += J.T @ WJ
+                    g += WJ.T @ b
+        if not (np.isfinite(H).all() and np.isfinite(g).all()):
+            raise _overflow_error(JE, levels, "normal equations")
         try:
             z = np.linalg.solve(H, g)
         except np.linalg.LinAlgError:
@@ -185,5 +215,6 @@ def solve_weighted(
 
     ``options`` go to :class:`WeightedSolver` (``regularization``, ``eps_abs``, ``max_iter``, ...).
     """
-    n = infer_n(levels, n)
+    levels = as_sequence(levels, "solve_weighted: levels")   # a generator is read once
+    n = infer_n(levels, n, "solve_weighted")
     return WeightedSolver(n, bounds, **options).solve(levels, weights).zeta

@@ -167,12 +167,11 @@ def build_replay(run: str | Path | ReplayRun, vis: meshcat.Visualizer, fps: floa
             targets = np.asarray(run.attrs["target_points_I"], float).reshape(-1, 3)
         except (TypeError, ValueError):
             run.notes.append("attribute 'target_points_I' is not an (N, 3) list: targets not drawn")
-        else:
-            if not np.isfinite(targets).all():
-                run.notes.append("attribute 'target_points_I' is not finite: targets not drawn")
-                targets = None
-            else:
-                check_positions(run.path, "attribute 'target_points_I'", targets, rows=False)
+        if targets is not None and not np.isfinite(targets).all():
+            run.notes.append("attribute 'target_points_I' is not finite: targets not drawn")
+            targets = None
+        elif targets is not None:
+            check_positions(run.path, "attribute 'target_points_I'", targets, rows=False)
     elif run.has_vision:
         run.notes.append("attribute 'target_points_I' missing: targets not drawn")
     T_E_C, bounds = _camera_mount(run)
