@@ -69,10 +69,17 @@ install(TARGETS _sim LIBRARY DESTINATION uvms_wbc)
 option(UVMS_WBC_SANITIZE "build _core and _sim with -fsanitize=address,undefined" OFF)
 if(UVMS_WBC_SANITIZE)
   foreach(target _core _sim)
+    # nonnull-attribute recoverable, so that .ci/ubsan.supp can suppress nanobind's memcpy(NULL, NULL, 0) (only
+    # a recoverable check can be suppressed); every other report still stops the run
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
-      -fno-sanitize-recover=undefined)
+      -fno-sanitize-recover=undefined -fsanitize-recover=nonnull-attribute)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endforeach()
+  # Under -fsanitize=address Eigen switches to its own aligned allocator (EIGEN_MALLOC_ALREADY_ALIGNED 0, which
+  # stores an offset before each block), while the wheel's Pinocchio library, built without it, allocates its
+  # Eigen members with plain malloc: a block made by one and freed by the other is a false heap-buffer-overflow.
+  # glibc's malloc aligns to 16 bytes, which is _sim's Eigen alignment (no -march=native), so keep plain malloc.
+  target_compile_definitions(_sim PRIVATE EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 # The robot models and the example scripts (and the example plugin's scenario file) ship inside the package
 # (found as uvms_wbc/_models by uvms_wbc.package_data and as uvms_wbc/_examples by `uvms-wbc examples`).
