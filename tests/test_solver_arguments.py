@@ -269,3 +269,15 @@ def test_the_whole_body_controller_still_drives_its_stack_with_names_and_tasks(m
     for t in (0.7, 0.8, 0.9):
         out = wbc.step(t, None)
     assert out.active == ("b",)
+
+
+@pytest.mark.parametrize("n", [True, False, 0, 2001, 3.0])
+def test_a_weighted_solver_of_a_bad_size_is_refused(n):
+    with pytest.raises(ShapeError, match="WeightedSolver: n must be an integer"):
+        WeightedSolver(n)
+
+
+def test_the_largest_weighted_solver_is_allowed_and_a_0d_weight_is_one_number():
+    assert WeightedSolver(2000).n == 2000                    # MAX_VARIABLES itself
+    lev = Level.equality(np.eye(2), [1.0, -2.0], "E")
+    np.testing.assert_allclose(solve_weighted([lev], [np.array(2.0)], regularization=0.0), [1.0, -2.0], atol=1e-9)

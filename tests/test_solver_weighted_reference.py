@@ -42,6 +42,15 @@ def test_a_one_sided_bound_with_a_rank_deficient_task():
     np.testing.assert_allclose(z, [0.5, 1.5], atol=1e-5)
 
 
+def test_bounds_on_some_variables_only_hold_those_and_leave_the_others_free():
+    # min |z - (3, -3, 1)|^2 with z0 <= 1 and z1 >= -1 (two bound rows for three variables), z2 free: (1, -1, 1)
+    eq = Level.equality(np.eye(3), [3.0, -3.0, 1.0], "E")
+    res = WeightedSolver(3, ([-math.inf, -1.0, -math.inf], [1.0, math.inf, math.inf]), regularization=0.0).solve(
+        [eq], [1.0])
+    np.testing.assert_allclose(res.zeta, [1.0, -1.0, 1.0], atol=1e-6)
+    assert res.diagnostics.qp_count >= 1                     # the least-squares point is outside: the QP decided
+
+
 @pytest.mark.parametrize("w1, w2", [(1.0, 1.0), (1.0, 4.0), (3.0, 0.5)])
 def test_a_slacked_inequality_trades_against_the_equality_by_its_weight(w1, w2):
     # min w1 |z - 1|^2 + w2 s^2 with z1 + z2 + z3 - s <= 1: by symmetry z_i = c = (w1 + w2) / (w1 + 3 w2)
