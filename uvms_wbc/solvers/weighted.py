@@ -56,7 +56,7 @@ def _row_weights(levels: Sequence[Level], weights: Sequence[float | ArrayLike], 
     return out
 
 
-def _overflow_error(JE: list, levels: Sequence[Level] | None, what: str) -> NonFiniteError:
+def _overflow_error(JE: list, levels: Sequence[Level]) -> NonFiniteError:
     """The error of a weighted objective that overflowed float64, naming the first level whose rows overflow
     on their own (else the weights' scale)."""
     with np.errstate(over="ignore", invalid="ignore"):
@@ -64,12 +64,29 @@ def _overflow_error(JE: list, levels: Sequence[Level] | None, what: str) -> NonF
             if J is not None:
                 WJ = J * w[:, None]
                 if not (np.isfinite(J.T @ WJ).all() and np.isfinite(WJ.T @ b).all()):
-                    name = f" ({levels[k].name!r})" if levels is not None and k < len(levels) else ""
-                    return NonFiniteError(f"WeightedSolver.solve: the weighted rows of level {k}{name} overflow "
-                                          f"float64 in the {what} (weight * J^2 or weight * J * b is not finite): "
-                                          "scale the weights or the rows down")
-    return NonFiniteError(f"WeightedSolver.solve: the weighted rows overflow float64 in the {what} (their sum is "
-                          "not finite): scale the weights down")
+                    return NonFiniteError(f"WeightedSolver.solve: the weighted rows of level {k} "
+                                          f"({levels[k].name!r}) overflow float64 in the normal equations "
+                                          "(weight * J^2 or weight * J * b is not finite): scale the weights or "
+                                          "the rows down")
+    return NonFiniteError("WeightedSolver.solve: the weighted rows overflow float64 in the normal equations (their "
+                          "sum is not finite): scale the weights down")
+
+
+def _normal_equations(JE: list, levels: Sequence[Level], n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``S = sum_k J_k^T W_k J_k`` (n, n) and ``c = sum_k J_k^T W_k b_k`` (n,) of the levels' weighted equality
+    rows, formed once per solve for the closed form and the QP alike. Sums that overflow float64 raise
+    :class:`NonFiniteError` naming the level (an answer from them would be silently wrong)."""
+    S = np.zeros((n, n))
+    c = np.zeros(n)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for J, b, w in JE:
+            if J is not None:
+                WJ = J * w[:, None]
+                S += J.T @ WJ
+                c += WJ.T @ b
+    if not (np.isfinite(S).all() and np.isfinite(c).all()):
+        raise _overflow_error(JE, levels)
+    return S, c
 
 
 class WeightedSolver:
@@ -112,14 +129,15 @@ class WeightedSolver:
         s = sum(j[0].shape[0] for j in JI)  # type: ignore[union-attr]
         mb = 0 if self._bound_rows is None else self._bound_rows[0].shape[0]
 
-        z = self._closed_form(JE, JI, levels)
+        S, c = _normal_equations(JE, levels, n)
+        z = self._closed_form(S, c, JI)
         if z is not None:
             diag = Diagnostics(levels, z, [CLOSED_FORM] * len(levels), [SOLVED] * len(levels), [0] * len(levels),
                                solve_time=time.perf_counter() - t0, total_iterations=0, qp_count=0)
             return SolveResult(z, diag)
         pool = self.pool
         q0, i0 = pool.qp_count, pool.total_iterations
-        H, g, C, lo, hi = self._qp(JE, JI, s, mb, levels)
+        H, g, C, lo, hi = self._qp(S, c, JI, s, mb)
         x, status, iters = pool.solve(("weighted", 0), H, g, C, lo, hi, s, "<weighted>", 0)
         z = x[:n] if self.bounds is None else np.clip(x[:n], self.bounds[0], self.bounds[1])
         diag = Diagnostics(
@@ -134,23 +152,16 @@ class WeightedSolver:
         )
         return SolveResult(z, diag)
 
-    def _qp(self, JE: list, JI: list, s: int, mb: int, levels: Sequence[Level] | None = None
-            ) -> tuple[np.ndarray, ...]:
-        """The QP over ``x = (zeta, w)``: ``H, g`` of the weighted objective (+ regularisation), one slack per
-        inequality row weighted as its row, and ``l <= C x <= u``: the bound rows, then each inequality row with
-        ``-1`` on its slack. An objective that overflows float64 raises :class:`NonFiniteError`."""
+    def _qp(self, S: np.ndarray, c: np.ndarray, JI: list, s: int, mb: int) -> tuple[np.ndarray, ...]:
+        """The QP over ``x = (zeta, w)``: ``H, g`` of the weighted objective (the normal equations ``S, c``
+        + regularisation), one slack per inequality row weighted as its row, and ``l <= C x <= u``: the bound
+        rows, then each inequality row with ``-1`` on its slack."""
         n = self.n
         k = n + s
         H = np.zeros((k, k))
         g = np.zeros(k)
-        with np.errstate(over="ignore", invalid="ignore"):
-            for J, b, w in JE:
-                if J is not None:
-                    WJ = J * w[:, None]
-                    H[:n, :n] += J.T @ WJ
-                    g[:n] -= WJ.T @ b
-        if not (np.isfinite(H).all() and np.isfinite(g).all()):
-            raise _overflow_error(JE, levels, "QP's objective")
+        H[:n, :n] = S
+        g[:n] = -c
         H[np.arange(n), np.arange(n)] += self.regularization
         C = np.zeros((mb + s, k))
         lo = np.empty(mb + s)
@@ -172,24 +183,15 @@ class WeightedSolver:
             r += m
         return H, g, C, lo, hi
 
-    def _closed_form(self, JE: list, JI: list, levels: Sequence[Level] | None = None) -> np.ndarray | None:
-        """The unconstrained weighted least-squares point, if it satisfies every inequality row and bound.
+    def _closed_form(self, S: np.ndarray, c: np.ndarray, JI: list) -> np.ndarray | None:
+        """The unconstrained weighted least-squares point (the normal equations ``S, c`` + regularisation), if it
+        satisfies every inequality row and bound.
 
         There the slacks are zero and the bounds inactive, so it is the QP's optimum too (the QP's objective
-        is the least-squares one plus terms that vanish there): no QP needed. ``None`` when it does not. Normal
-        equations that overflow float64 raise :class:`NonFiniteError` (their answer would be silently wrong).
+        is the least-squares one plus terms that vanish there): no QP needed. ``None`` when it does not.
         """
-        n = self.n
-        H = self.regularization * np.eye(n)
-        g = np.zeros(n)
-        with np.errstate(over="ignore", invalid="ignore"):
-            for J, b, w in JE:
-                if J is not None:
-                    WJ = J * w[:, None]
-                    H += J.T @ WJ
-                    g += WJ.T @ b
-        if not (np.isfinite(H).all() and np.isfinite(g).all()):
-            raise _overflow_error(JE, levels, "normal equations")
+        H = S + self.regularization * np.eye(self.n)
+        g = c
         try:
             z = np.linalg.solve(H, g)
         except np.linalg.LinAlgError:
