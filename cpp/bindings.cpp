@@ -229,7 +229,7 @@ NB_MODULE(_core, m) {
           "__init__",
           [](uvms_wbc::QPPool* p, double eps_abs, int max_iter, double accept_tol) {
             uvms_wbc::check_non_negative(eps_abs, "QPPool: eps_abs");
-            uvms_wbc::check_count(max_iter, 1, 1'000'000, "QPPool: max_iter");
+            uvms_wbc::check_count(max_iter, 1, uvms_wbc::kMaxIter, "QPPool: max_iter");
             uvms_wbc::check_non_negative(accept_tol, "QPPool: accept_tol");
             new (p) uvms_wbc::QPPool(eps_abs, max_iter, accept_tol);
           },

@@ -56,7 +56,7 @@ int checked_sizes(int d, int s, int nc, double eps_abs, int max_iter) {
     throw ParameterError("LevelQP: a dense QP of " + std::to_string(n) + " variables and " + std::to_string(nc) +
                          " rows is too large (at most " + std::to_string(kMaxEntries) + " matrix entries)");
   check_non_negative(eps_abs, "LevelQP: eps_abs");
-  check_count(max_iter, 1, 1'000'000, "LevelQP: max_iter");
+  check_count(max_iter, 1, kMaxIter, "LevelQP: max_iter");
   return d;
 }
 

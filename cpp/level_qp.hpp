@@ -26,6 +26,9 @@ struct QPInfo {
   double objective;
 };
 
+/// The most ProxSuite iterations one QP may be given (MAX_ITER_LIMIT of uvms_wbc/solvers/options.py).
+constexpr int kMaxIter = 1'000'000;
+
 /// Name of a ProxSuite status integer ("PROXQP_SOLVED", ...).
 const char* status_name(int status);
 int status_solved();
