@@ -98,9 +98,9 @@ class Scene:
         else:
             q0 = robot.configuration(position=initial_position, rpy=initial_rpy,
                                      joints=np.asarray(initial_joints, float)[: robot.n_joints])
-            p_C = setup.mount.camera_pose(robot.ee_placement(q0)).translation
-            setup = setup.with_wall_through(p_C, float(s0[2]))
         T_I_C = setup.mount.camera_pose(robot.ee_placement(q0))
+        if initial_position is not None:                 # the robot keeps its start: the wall comes to it
+            setup = setup.with_wall_through(T_I_C.translation, float(s0[2]))
         R_I_A = plane_axes(setup.wall_normal_I, setup.target_x_axis_hint_I)
         centre = T_I_C.translation + R_I_A @ np.array([s0[0] - setup.tangential_offset[0],
                                                        s0[1] - setup.tangential_offset[1], s0[2]])
