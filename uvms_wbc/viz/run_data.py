@@ -156,7 +156,7 @@ class ReplayRun:
         value = self.vector_attr(name, 3)
         if value is None:
             return None
-        norm = safe_norm(value)
+        norm = float(_norm(value))
         if not norm >= MIN_DIRECTION_NORM:
             raise RunFileError(f"{self.path}: attribute '{name}' {value.tolist()} has norm {norm:.3g}: not a "
                                f"direction (norm below {MIN_DIRECTION_NORM:g})")
@@ -168,7 +168,7 @@ class ReplayRun:
         :data:`QUATERNION_TOLERANCE` is :class:`RunFileError`."""
         value = self.vector_attr(name, 4)
         if value is not None:
-            norm = safe_norm(value)
+            norm = float(_norm(value))
             if not abs(norm - 1.0) <= QUATERNION_TOLERANCE:
                 raise RunFileError(f"{self.path}: attribute '{name}' {value.tolist()} has norm {norm:.6g}, not 1 "
                                    f"(within {QUATERNION_TOLERANCE:g}): not a unit quaternion")
@@ -267,20 +267,17 @@ def load_replay_run(run_dir: str | Path) -> ReplayRun:
     return ReplayRun(trimmed, rows, recorded, notes)
 
 
-def safe_norm(v: np.ndarray, axis: int | None = None) -> np.ndarray | float:
-    """The Euclidean norm of ``v`` (along ``axis``), without overflow for entries up to the largest float (the
-    norm is then that large, or inf); NaN where ``v`` holds NaN."""
-    scale = np.max(np.abs(v), axis=axis, keepdims=True)
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        unit = np.where(scale > 0, v / np.where(scale > 0, scale, 1.0), 0.0)
-        norm = np.squeeze(scale, axis=axis) * np.sqrt(np.sum(unit * unit, axis=axis))
-    return float(norm) if np.ndim(norm) == 0 else norm
+def _norm(v: np.ndarray, axis: int | None = None) -> np.ndarray:
+    """The Euclidean norm of ``v`` (along ``axis``) by ``hypot``: no overflow for entries up to the largest
+    float (a norm beyond it is inf, silently); NaN where ``v`` holds NaN."""
+    with np.errstate(over="ignore"):
+        return np.hypot.reduce(v, axis=axis)
 
 
 def check_quaternions(file: Path, name: str, quat: np.ndarray, what: str) -> None:
     """Each row of ``quat`` (rows, 4) of unit norm within :data:`QUATERNION_TOLERANCE`, else
     :class:`RunFileError` naming channel ``name`` and its first bad row (NaN rows are left to the caller)."""
-    norm = safe_norm(quat, axis=1)
+    norm = _norm(quat, axis=1)
     bad = np.abs(norm - 1.0) > QUATERNION_TOLERANCE
     if bad.any():
         i = int(np.argmax(bad))
