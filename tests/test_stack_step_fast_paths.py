@@ -4,16 +4,20 @@ refusals (each with its named error), and work done once where it was done twice
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from uvms_wbc.control.whole_body import WholeBodyController
-from uvms_wbc.exceptions import NonFiniteError, QuaternionNormError, ShapeError
+from uvms_wbc.exceptions import FrameNotFoundError, NonFiniteError, QuaternionNormError, ShapeError
 from uvms_wbc.observation import KinematicObserver
 from uvms_wbc.scene import Scene
+from uvms_wbc.sim.components import load_robot
+from uvms_wbc.sim.references import References
 from uvms_wbc.sim.run_record import level_statuses
+from uvms_wbc.sim.scenario import load_scenario
 from uvms_wbc.small_arrays import norm
 from uvms_wbc.solvers import BoundsOrderError, HierarchicalSolver, Level
-from uvms_wbc.tasks import PostureTask, TangentialMomentsTask
+from uvms_wbc.tasks import NormalMomentTask, PostureTask, TangentialMomentsTask
 from uvms_wbc.tasks.task import Reference, task_level
 from uvms_wbc.vision import feature_jacobian, features, image_jacobian, image_points
 
@@ -291,3 +295,60 @@ def test_an_equality_level_holds_the_reference_law_and_leaves_the_kept_error_alo
     task._last_error = (obs, 1.0, np.full(robot.n_joints, np.nan))
     with pytest.raises(NonFiniteError):
         task.level(obs, 1.0)
+
+
+# ---------------------------------------------------------------- the record's and the observation's kept values
+def test_joint_angles_are_pinocchios_difference_to_the_last_bit_with_and_without_continuous_joints(robot):
+    falcon = load_robot(load_scenario("falcon-bravo7"))       # three continuous joints: (cos, sin) pairs
+    assert robot.model.nq == robot.model.nv + 1 and falcon.model.nq > falcon.model.nv + 1
+    rng = np.random.default_rng(7)
+    for uvms in (robot, falcon):
+        for _ in range(200):
+            q = uvms.integrate(uvms.configuration(), rng.normal(size=uvms.nv) * 3.0, 1.0)
+            ref = pin.neutral(uvms.model)
+            ref[:7] = q[:7]
+            expected = pin.difference(uvms.model, ref, q)[6:]
+            assert np.array_equal(uvms.joint_angles(q), expected)
+            assert np.array_equal(uvms.pose_vector(q)[6:], expected)
+
+
+def test_a_frame_read_by_index_again_is_the_kept_one_and_a_bad_index_is_still_refused(robot):
+    obs = KinematicObserver(robot).observe(robot.configuration(), np.zeros(robot.nv))
+    fid = robot.ee_frame_id
+    first = obs.placement(fid)
+    assert obs.placement(fid) is first and obs.placement(robot.ee_frame) is first
+    J = obs.jacobian(fid)
+    assert obs.jacobian(fid) is J and obs.jacobian(robot.ee_frame) is J
+    assert obs.local_jacobian(fid) is obs.local_jacobian(robot.ee_frame) and obs.local_jacobian(fid) is not J
+    np.testing.assert_allclose(J, robot.frame_jacobian(robot.configuration(), fid), rtol=0, atol=1e-14)
+    for bad in (robot.model.nframes, -1, 10**6):
+        with pytest.raises(FrameNotFoundError, match="frame index"):
+            obs.placement(bad)
+        with pytest.raises(FrameNotFoundError, match="frame index"):
+            obs.jacobian(bad)
+
+
+def test_the_records_references_are_kept_while_the_tasks_return_the_same_arrays(robot):
+    scene = Scene.default(robot)
+    xy = TangentialMomentsTask(np.array([0.01, -0.02]), name="ps")
+    moving = TangentialMomentsTask(lambda t: np.array([0.01 * t, 0.0]), name="ps")
+    normal = NormalMomentTask(0.3, name="pn")
+    quat = np.array([0.5, 0.5, 0.5, 0.5])
+    refs = References({"ps": xy, "pn": normal}, scene)
+    s_ref = refs.features(0.0)
+    np.testing.assert_array_equal(s_ref, [0.01, -0.02, 0.3])
+    assert refs.features(1.0) is s_ref and not s_ref.flags.writeable
+    tip = refs.tool(s_ref, quat)
+    assert refs.tool(s_ref, quat) is tip and not tip.flags.writeable
+    assert not np.array_equal(refs.tool(s_ref, quat.copy() * [1, 1, 1, -1] / 1.0), tip)   # another attitude
+    kept = scene.offset
+    try:
+        scene.offset = np.asarray(kept) + np.array([0.05, 0.0])   # a replaced offset moves the tip
+        assert refs.tool(s_ref, quat) is not tip
+        np.testing.assert_allclose(np.linalg.norm(refs.tool(s_ref, quat) - tip), 0.05, atol=1e-12)
+    finally:
+        scene.offset = kept
+    refs = References({"ps": moving, "pn": normal}, scene)      # a reference of time: a new s* per time
+    np.testing.assert_array_equal(refs.features(2.0), [0.02, 0.0, 0.3])
+    np.testing.assert_array_equal(refs.features(3.0), [0.03, 0.0, 0.3])
+    assert np.isnan(References({}, scene).features(0.0)).all()

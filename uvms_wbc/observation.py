@@ -72,6 +72,10 @@ class KinematicObservation:
 
     def placement(self, frame: str | int) -> pin.SE3:
         """Placement of ``frame`` in I."""
+        if type(frame) is int:                   # an index read before (so checked then): the kept placement
+            kept = self._placements.get(frame)
+            if kept is not None:
+                return kept
         fid = self.frame_id(frame)
         if fid not in self._placements:
             data = self._data()
@@ -85,13 +89,18 @@ class KinematicObservation:
 
     def jacobian(self, frame: str | int) -> np.ndarray:
         """(6, nv) ``[p_dot; omega] = J zeta`` of ``frame``'s origin, both in I (LOCAL_WORLD_ALIGNED)."""
-        return self._jacobian(self.frame_id(frame), True)
+        return self._jacobian(frame, True)
 
     def local_jacobian(self, frame: str | int) -> np.ndarray:
         """(6, nv) the same twist expressed in the frame itself (LOCAL)."""
-        return self._jacobian(self.frame_id(frame), False)
+        return self._jacobian(frame, False)
 
-    def _jacobian(self, fid: int, world: bool) -> np.ndarray:
+    def _jacobian(self, frame: str | int, world: bool) -> np.ndarray:
+        if type(frame) is int:                   # an index read before (so checked then): the kept Jacobian
+            kept = self._jacobians.get((frame, world))
+            if kept is not None:
+                return kept
+        fid = self.frame_id(frame)
         key = (fid, world)
         if key not in self._jacobians:
             data = self._data()

@@ -73,6 +73,7 @@ class Scene:
         self._Jc = self.mount.twist_matrix
         self._R_E_C, self._l_c_E = self.mount.R_E_C, self.mount.l_c_E      # constant: read once
         self._offset_of: object = None                                     # what _offset_array was made from
+        self._scales: tuple[object, object, float, float] | None = None    # (a_star, z_star, both checked)
         self._offset_array: np.ndarray | None = None
         self._camera_core_of: tuple | None = None      # (target, camera, their compiled observation)
         self._q0 = None if start is None else robot.check_configuration(start).copy()   # see initial_configuration
@@ -171,7 +172,7 @@ class Scene:
         :class:`~uvms_wbc.vision.TargetNotVisibleError` (which points, or the camera's distance to the plane)
         or :class:`~uvms_wbc.vision.DegenerateTargetError` (the points coincide)."""
         T_I_E = base.T_I_E                       # a Pinocchio placement of the checked state: finite
-        a_star, z_star = check_positive(self.a_star, "a_star"), check_positive(self.z_star, "z_star")
+        a_star, z_star = self._checked_scales()
         offset = self._offset()
         seen = self._camera_core().observe(T_I_E.rotation, T_I_E.translation, base.J_m_E, a_star, z_star,
                                            offset is not None, _NO_OFFSET if offset is None else offset)
@@ -196,6 +197,14 @@ class Scene:
                                        camera.z_min, MIN_RAY_Z, MIN_AREA)
             kept = self._camera_core_of = (target, camera, core)
         return kept[2]
+
+    def _checked_scales(self) -> tuple[float, float]:
+        """``a_star`` and ``z_star`` [m], checked positive, checked again only when either is replaced."""
+        kept = self._scales
+        if kept is None or kept[0] is not self.a_star or kept[1] is not self.z_star:
+            kept = self._scales = (self.a_star, self.z_star, check_positive(self.a_star, "a_star"),
+                                   check_positive(self.z_star, "z_star"))
+        return kept[2], kept[3]
 
     def _offset(self) -> np.ndarray | None:
         """``offset`` as a checked (2,) array, made again only when the attribute is replaced."""

@@ -63,6 +63,9 @@ class UVMS:
         self._compiled: _sim.Dynamics | None = None        # built by _core_dynamics on first use
         self._zero = np.zeros(self.nv)
         self._neutral = pin.neutral(model)
+        # nq = nv + 1: besides the free flyer's quaternion every joint is a vector space (revolute, prismatic), whose
+        # difference is q1 - q0; a continuous joint's (cos, sin) pair needs pin.difference
+        self._vector_joints = model.nq == model.nv + 1
         # frame ids by name, as getFrameId gives them (the first frame of a name): read per task and step
         self._frame_ids: dict[str, int] = {}
         for i, f in enumerate(model.frames):
@@ -171,6 +174,8 @@ class UVMS:
 
     def _joint_angles(self, q: np.ndarray) -> np.ndarray:
         """:meth:`joint_angles` of a checked ``q``."""
+        if self._vector_joints:               # every joint a vector space: what pin.difference computes there
+            return q[7:] - self._neutral[7:]
         ref = self._neutral.copy()
         ref[:7] = q[:7]
         return pin.difference(self.model, ref, q)[6:]

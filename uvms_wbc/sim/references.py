@@ -37,15 +37,24 @@ class References:
         self._unit_reference: tuple[np.ndarray, np.ndarray] | None = None   # (E's reference, normalised)
         self._tool_lever_I: tuple[np.ndarray, np.ndarray] | None = None     # (that, the tool lever in I)
         self._offset3: tuple[object, np.ndarray] | None = None              # (scene.offset, as a 3-vector)
+        self._features: tuple[object, object, np.ndarray] | None = None     # (the two references, s*)
+        self._tool: tuple[object, object, object, np.ndarray] | None = None  # (s*, E's reference, offset, tip)
 
     def features(self, t: float) -> np.ndarray:
         """``s*(t)`` (3,) = (x_n*, y_n*, a_n*): the tangential task's reference and the normal-moment task's
-        a_n* [m] (NaN where absent)."""
+        a_n* [m] (NaN where absent); read-only, the same array again while both tasks return the same arrays."""
+        xy = self._tangential.reference(t) if self._tangential is not None else None
+        a = self._normal.reference(t) if self._normal is not None else None
+        kept = self._features
+        if kept is not None and kept[0] is xy and kept[1] is a:
+            return kept[2]
         out = _NAN3.copy()
-        if self._tangential is not None:
-            out[:2] = self._tangential.reference(t)
-        if self._normal is not None:
-            out[2] = self._normal.reference(t)[0]
+        if xy is not None:
+            out[:2] = xy
+        if a is not None:
+            out[2] = a[0]
+        out.setflags(write=False)
+        self._features = (xy, a, out)
         return out
 
     def ee_quaternion(self, t: float) -> np.ndarray:
@@ -71,12 +80,16 @@ class References:
     def tool(self, s_ref: np.ndarray, quat_ref: np.ndarray) -> np.ndarray:
         """Tool-tip position in I [m] (3,) at which the camera would see the features ``s_ref`` with E at the
         attitude ``quat_ref`` (w, x, y, z); NaN when the quaternion is not finite (no task sets it). Needs the
-        scene."""
+        scene. Read-only, the same array again for the same ``s_ref`` and ``quat_ref`` arrays (constant
+        references)."""
+        scene = self._scene
+        offset = scene.offset
+        kept = self._tool
+        if kept is not None and kept[0] is s_ref and kept[1] is quat_ref and kept[2] is offset:
+            return kept[3]
         w, x, y, z = quat_ref.tolist()
         if not math.isfinite(w + x + y + z):      # a NaN or an infinity in the quaternion (no task sets it)
             return np.full(3, np.nan)
-        scene = self._scene
-        offset = scene.offset
         kept = self._offset3
         if kept is None or kept[0] is not offset:          # (x_n, y_n) offset as a 3-vector, made once per offset
             kept = self._offset3 = (offset, np.array([offset[0], offset[1], 0.0]))
@@ -85,4 +98,7 @@ class References:
         if kept is None or kept[0] is not quat_ref:       # the lever in I, again while the reference stays
             R_I_E = pin.Quaternion(w, x, y, z).toRotationMatrix()
             kept = self._tool_lever_I = (quat_ref, R_I_E @ self._tool_lever_E)
-        return p_C + kept[1]
+        tip = p_C + kept[1]
+        tip.setflags(write=False)
+        self._tool = (s_ref, quat_ref, offset, tip)
+        return tip

@@ -163,6 +163,8 @@ class RunRecord:
         self._level_index = {name: i for i, name in enumerate(c.level_names)}
         # the tasks whose error norm the record keeps (every equality task but the force task), by name
         self._recorded_errors: tuple[tuple[str, Task], ...] = recorded_error_tasks(c)
+        self._error_tasks = tuple(task for _, task in self._recorded_errors)
+        self._phase_codes = {name: i for i, name in enumerate(PHASES)}        # the phase channel's numbers
 
     @property
     def count(self) -> int:
@@ -196,13 +198,14 @@ class RunRecord:
 
     def _add_row(self, block: RowBlock, i: int, t: float) -> None:
         """Row ``i`` of ``block``, at ``t`` [s]; the block's observation is reused for the row of its stack
-        step (its kinematics are this row's), the others observe again."""
+        step (its kinematics are this row's), the others observe again. Each value is written straight into
+        its channel's row (q, v, ... are views of the compiled loop's block: copied in)."""
         c, rows, k = self._components, self._rows, self._count
-        q, v, f_meas = block.q[i], block.v[i], float(block.force_measured[i])
+        q, f_meas = block.q[i], float(block.force_measured[i])
         wbc_out, zeta_ref = block.wbc_out, block.zeta_ref
         obs = block.obs if block.steps[i] == block.stack_step else None
         if obs is None:
-            obs = c.observe(q, v, f_meas)
+            obs = c.observe(q, block.v[i], f_meas)
         ee = obs.T_I_E
         quat = pin.Quaternion(ee.rotation)
         residual, status, position = rows["level_residual"][k], rows["level_status"][k], rows["level_position"][k]
@@ -211,24 +214,36 @@ class RunRecord:
         position.fill(-1)
         if wbc_out is not None:
             level_rows(self._level_index, wbc_out, zeta_ref, residual, status, position)
+            rows["alpha"][k] = wbc_out.alpha
+            rows["phase"][k] = self._phase_codes.get(wbc_out.phase, 0)
+        else:
+            rows["alpha"][k] = np.nan
+            rows["phase"][k] = 0
         # the task errors the levels of this step were built from (Task.error keeps them), else computed now
         errors = rows["task_error"][k]
-        for j, (_, task) in enumerate(self._recorded_errors):
+        for j, task in enumerate(self._error_tasks):
             errors[j] = norm(task.error(obs, t))
-        row = dict(t=t, q=q, v=v, zeta_ref=zeta_ref, tau=block.tau[i], thrust=block.thrust[i],
-                   alpha=wbc_out.alpha if wbc_out is not None else np.nan, quat_ee=[quat.w, quat.x, quat.y, quat.z],
-                   p_ee=ee.translation,
-                   phase=PHASES.index(wbc_out.phase) if wbc_out is not None and wbc_out.phase in PHASES else 0)
+        rows["t"][k] = t
+        rows["q"][k] = q
+        rows["v"][k] = block.v[i]
+        rows["zeta_ref"][k] = zeta_ref
+        rows["tau"][k] = block.tau[i]
+        rows["thrust"][k] = block.thrust[i]
+        rows["quat_ee"][k] = (quat.w, quat.x, quat.y, quat.z)
+        rows["p_ee"][k] = ee.translation
         if c.scene is not None:
             refs = self._references
             s_ref = refs.features(t)
             quat_ref = refs.ee_quaternion(t)
-            row.update(s=obs.s, s_ref=s_ref, force_true=float(block.force_true[i]), force_measured=f_meas,
-                       force_raw=float(block.force_raw[i]), force_ref=c.force_ref,
-                       quat_ee_ref=quat_ref, p_tool=obs.position(c.robot.tool_frame_id),
-                       p_tool_ref=refs.tool(s_ref, quat_ref))
-        for name, value in row.items():
-            rows[name][k] = value           # copied in (q, v, ... are views of the compiled loop's block)
+            rows["s"][k] = obs.s
+            rows["s_ref"][k] = s_ref
+            rows["force_true"][k] = block.force_true[i]
+            rows["force_measured"][k] = f_meas
+            rows["force_raw"][k] = block.force_raw[i]
+            rows["force_ref"][k] = c.force_ref
+            rows["quat_ee_ref"][k] = quat_ref
+            rows["p_tool"][k] = obs.position(c.robot.tool_frame_id)
+            rows["p_tool_ref"][k] = refs.tool(s_ref, quat_ref)
         self._count = k + 1
         recorder = self.recorder
         if recorder is not None and self._count - self._written >= recorder.flush_every:
@@ -264,20 +279,21 @@ def level_rows(index: Mapping[str, int], wbc_out: WholeBodyOutput, zeta_ref: np.
     holds it (the module's rule); so have the other levels while it blends. A fallback marks every level."""
     blending = getattr(wbc_out, "blending", ())
     order = (getattr(wbc_out, "blend_stack", ()) or wbc_out.active) if blending else wbc_out.active
-    active = [(j, name) for j, name in enumerate(order) if name in index]
+    active = [(j, index[name], name) for j, name in enumerate(order) if name in index]
     if not active:
         return
     diagnostics = wbc_out.diagnostics
-    fallback = bool(getattr(diagnostics, "fallback", False))
-    statuses = {} if fallback else level_statuses(diagnostics)
     levels = wbc_out.levels
-    norms = _sim.level_residuals([levels[name] for _, name in active], zeta_ref).tolist()
-    for (j, name), r in zip(active, norms, strict=True):
-        i = index[name]
-        residual[i] = r
-        position[i] = j
-        status[i] = (STATUS["fallback"] if fallback else STATUS["blending"] if name in blending
-                     else STATUS.get(statuses.get(name, "solved"), 0))
+    columns = [i for _, i, _ in active]
+    residual[columns] = _sim.level_residuals([levels[name] for _, _, name in active], zeta_ref)
+    position[columns] = [j for j, _, _ in active]
+    if getattr(diagnostics, "fallback", False):
+        status[columns] = STATUS["fallback"]
+        return
+    statuses = level_statuses(diagnostics)
+    blended = STATUS["blending"]
+    status[columns] = [blended if name in blending else STATUS.get(statuses.get(name, "solved"), 0)
+                       for _, _, name in active]
 
 
 def level_statuses(diagnostics: Any) -> dict[str, str]:
@@ -287,4 +303,7 @@ def level_statuses(diagnostics: Any) -> dict[str, str]:
     names, statuses = getattr(diagnostics, "names", None), getattr(diagnostics, "statuses", None)
     if names is None or statuses is None:
         return {r.name: r.status for r in diagnostics.levels} if diagnostics is not None else {}
-    return {name: statuses[i] if i < len(statuses) else "" for i, name in enumerate(names)}
+    out = dict(zip(names, statuses, strict=False))     # (a status beyond the names is not a level's)
+    if len(statuses) < len(names):          # levels the solver gave no status: "" as their reports say
+        out.update((name, "") for name in names[len(statuses):])
+    return out
