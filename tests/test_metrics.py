@@ -217,3 +217,78 @@ def test_the_trailing_mean_grows_over_the_first_window_and_empty_windows_are_nan
     empty = force_metrics(T, step, 10.0, 20.0)          # insertion after the end of the run
     for key in ("rmse", "overshoot", "transition_overshoot", "t_end", "rise_time"):
         assert np.isnan(empty[key]), key
+
+
+# ---------------------------------------------------------------- every stack's metrics, by hand
+def test_last_stay_is_the_last_entry_and_the_row_it_left_at():
+    from uvms_wbc.sim.metrics import last_stay
+
+    assert last_stay([False, False]) is None and last_stay([]) is None
+    assert last_stay([True, True, False, True, True, False, False]) == (3, 5)
+    assert last_stay([False, True, True]) == (1, 3)                 # stayed to the end
+    assert last_stay([True]) == (0, 1)
+    assert last_stay([True, False, False, True]) == (3, 4)
+
+
+def test_task_metrics_of_an_exponential_decay_from_its_entry():
+    from uvms_wbc.sim.metrics import task_metrics
+
+    t = np.arange(0.0, 10.0, 0.01)
+    inside = t >= 2.0
+    e = np.where(inside, np.exp(-(t - 2.0)), 5.0)               # 5 outside the stack, then e^-(t - 2)
+    m = task_metrics(t, e, inside, tolerance=0.01)
+    # in the band from the first sample after the last one outside: e^-(t - 2) <= 0.01 at t - 2 >= ln 100
+    assert m["settling_time"] == pytest.approx(np.log(100.0), abs=0.011)
+    assert m["entered_at"] == pytest.approx(2.0) and "left_at" not in m and m["tolerance"] == 0.01
+    assert m["rms_error"] == pytest.approx(np.sqrt(np.mean(e[inside] ** 2)), rel=1e-12)
+    assert m["final_error"] == e[-1]
+    # removed at t = 4 s: the stay ends there, the error need only settle before it
+    inside_until = inside & (t < 4.0)
+    m = task_metrics(t, e, inside_until, tolerance=0.5, hold=1.0)
+    assert m["left_at"] == pytest.approx(4.0)
+    assert m["settling_time"] == pytest.approx(np.log(2.0), abs=0.011)
+    assert np.isnan(task_metrics(t, e, inside, tolerance=None)["settling_time"])
+    never = task_metrics(t, e, np.zeros_like(inside), tolerance=0.01)
+    assert never["entered_at"] is None and np.isnan(never["rms_error"]) and np.isnan(never["settling_time"])
+    assert np.isnan(task_metrics(t[:0], e[:0], inside[:0], tolerance=0.1)["final_error"])
+
+
+def test_the_command_jump_is_the_largest_step_of_any_component_within_the_window():
+    from uvms_wbc.sim.metrics import max_command_jump
+
+    t = np.arange(0.0, 1.0, 0.1)
+    z = np.zeros((t.size, 3))
+    z[4:, 1] = 0.5                       # a step of 0.5 between rows 3 and 4 (t = 0.4)
+    z[7:, 2] = -2.0                      # and of 2 between rows 6 and 7 (t = 0.7)
+    assert max_command_jump(t, z, 0.35, 0.45) == 0.5
+    assert max_command_jump(t, z, 0.4, 0.4) == 0.5               # the window's ends belong to it
+    assert max_command_jump(t, z, 0.0, 1.0) == 2.0
+    assert max_command_jump(t, z, 0.5, 0.6) == 0.0
+    assert max_command_jump(t, z, 0.7 + 1e-12, 0.9) == 2.0        # the rows' times rounded
+    assert np.isnan(max_command_jump(t, z, 0.0, 0.05))            # only the first row: no step
+    assert np.isnan(max_command_jump(t, z, 2.0, 3.0))
+
+
+def test_the_saturated_fraction_counts_rows_with_any_thruster_at_either_limit():
+    from uvms_wbc.sim.metrics import saturated_fraction
+
+    lower, upper = np.array([-10.0, -5.0]), np.array([10.0, 5.0])
+    u = np.array([[0.0, 0.0], [10.0, 0.0], [0.0, -5.0 + 1e-7], [9.9, 4.9], [-10.0, 5.0]])
+    assert saturated_fraction(u, lower, upper) == 3 / 5
+    assert saturated_fraction(u, lower, upper, tol=0.2) == 4 / 5
+    assert np.isnan(saturated_fraction(np.zeros((0, 2)), lower, upper))
+    assert np.isnan(saturated_fraction(np.zeros((4, 0)), lower[:0], upper[:0]))
+    assert np.isnan(saturated_fraction(np.zeros(4), lower, upper))
+
+
+def test_task_tolerances_take_the_scenarios_value_over_the_types_default():
+    from uvms_wbc.sim.metrics import task_tolerances
+
+    class Banded:
+        settling_tolerance = 0.02
+
+    class Unbanded:
+        settling_tolerance = None
+
+    out = task_tolerances({"a": Banded(), "b": Unbanded(), "c": Banded(), "d": object()}, {"c": 1, "b": 0.5})
+    assert out == {"a": 0.02, "b": 0.5, "c": 1.0, "d": None} and type(out["c"]) is float

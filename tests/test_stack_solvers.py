@@ -75,3 +75,42 @@ def test_diagnostics_are_an_immutable_value_with_the_infeasible_level_set_when_m
             setattr(d, name, value)
     copy = d.replaced(alpha=1.0, phase="direct", transition="add far")
     assert (copy.phase, copy.alpha, copy.infeasible, d.phase) == ("direct", 1.0, ("far",), "steady")
+
+
+def test_diagnostics_replaced_keep_every_field_but_the_stack_changes_and_default_to_nothing_done():
+    from uvms_wbc.solvers import Diagnostics
+
+    levels = [LEVELS["A"], LEVELS["B"]]
+    zeta = np.array([1.0, 2.0, 0.0])
+    d = Diagnostics(levels, zeta, ["direct", "qp"], ["solved", "inaccurate"], [0, 7], solve_time=2e-5,
+                    total_iterations=7, qp_count=1, fallback=True, message="held", infeasible=("A",))
+    reports = d.levels                                        # computed once, then shared by the copy
+    out = d.replaced(alpha=0.25, phase="insert", transition="insert C at 1")
+    assert (out.alpha, out.phase, out.transition) == (0.25, "insert", "insert C at 1")
+    assert (out.solve_time, out.total_iterations, out.qp_count, out.fallback, out.message, out.infeasible) == (
+        2e-5, 7, 1, True, "held", ("A",))
+    assert out.names == ("A", "B") and out.statuses == ("solved", "inaccurate") and out.levels is reports
+    np.testing.assert_array_equal(out.residual_norms, [0.0, 0.0])
+    assert [r.iterations for r in out.levels] == [0, 7] and [r.method for r in out.levels] == ["direct", "qp"]
+    assert d.phase == "steady" and d.alpha is None                       # the original is unchanged
+    bare = Diagnostics(levels, zeta, [], [], [])
+    assert (bare.solve_time, bare.total_iterations, bare.qp_count, bare.fallback, bare.message) == (
+        0.0, 0, 0, False, "")
+    assert bare.as_dict()["levels"][1] == {"name": "B", "rows": 1, "residual_norm": 0.0, "method": "",
+                                           "status": "", "iterations": 0}
+    assert repr(out) == ("Diagnostics(phase='insert', alpha=0.250, qp_count=1, iterations=7, time=20.0 us, "
+                         "fallback=True, infeasible=('A',))")
+    assert "alpha=None" in repr(bare)
+    with pytest.raises(AttributeError, match="immutable"):
+        d.alpha = 0.5
+
+
+def test_solver_options_from_keywords_refuse_an_unknown_name_and_take_the_iteration_limit_itself():
+    from uvms_wbc.solvers.options import MAX_ITER_LIMIT, SolverOptions
+
+    with pytest.raises(SolverOptionError, match=r"unknown solver option\(s\) \['dampin'\].*damping"):
+        SolverOptions.from_keywords({"dampin": 0.1})
+    assert SolverOptions.from_keywords({"max_iter": MAX_ITER_LIMIT}).max_iter == MAX_ITER_LIMIT
+    with pytest.raises(SolverOptionError, match="max_iter"):
+        SolverOptions(max_iter=MAX_ITER_LIMIT + 1)
+    assert SolverOptions.from_keywords({}) == SolverOptions()

@@ -270,3 +270,71 @@ def test_a_lower_bound_applies_to_zeta_under_a_velocity_cost():
         wbc = WholeBodyController([small], ["small"], mode, n=N, bounds=bounds, velocity_cost=np.full(N, 9.0),
                                   weights={"small": 1.0})
         np.testing.assert_allclose(wbc.step(0.0, None).zeta, -2.0, atol=1e-6)
+
+
+# ---------------------------------------------------------------- a robot's controller
+def _falcon():
+    from uvms_wbc.sim.components import load_robot
+    from uvms_wbc.sim.scenario import load_scenario
+
+    return load_robot(load_scenario("falcon-bravo7"))
+
+
+def test_for_robot_takes_the_robots_bounds_and_actuation_and_the_tasks_weights(robot):
+    from uvms_wbc.observation import KinematicObserver
+    from uvms_wbc.tasks import PostureTask, VehicleAttitudeTask
+
+    falcon = _falcon()
+    posture = PostureTask(np.full(falcon.n_joints, 0.2), weight=3.0, name="posture")
+    attitude = VehicleAttitudeTask(weight=0.5, name="attitude")
+    by_list = WholeBodyController.for_robot(falcon, [posture, attitude], [attitude, "posture"], "owbc",
+                                            transition_duration=0.4)
+    by_map = WholeBodyController.for_robot(falcon, {"posture": posture, "attitude": attitude},
+                                           ["attitude", posture], "owbc")
+    for wbc in (by_list, by_map):
+        assert wbc.tasks == {"posture": posture, "attitude": attitude} and wbc.n == falcon.nv
+        np.testing.assert_array_equal(wbc.bounds[0], falcon.bounds.velocity_lower)
+        np.testing.assert_array_equal(wbc.bounds[1], falcon.bounds.velocity_upper)
+        assert wbc.has_actuation_level and wbc.active == (ACTUATION, "attitude", "posture")
+        assert wbc.weights == {"posture": 3.0, "attitude": 0.5, ACTUATION: ACTUATION_WEIGHT_FACTOR * 3.0}
+    assert by_list.transition_duration == 0.4 and by_map.transition_duration == 1.0
+    given = WholeBodyController.for_robot(falcon, [posture, attitude], ["posture"], "owbc",
+                                          weights={"posture": 1.0, "attitude": 2.0})
+    assert given.weights["attitude"] == 2.0 and given.weights[ACTUATION] == ACTUATION_WEIGHT_FACTOR * 2.0
+    # a hull whose thrusters span the six axes (the paper's vehicle): no actuation level
+    paper = WholeBodyController.for_robot(robot, [PostureTask(np.zeros(6))], ["posture"], "hwbc")
+    assert not paper.has_actuation_level and paper.active == ("posture",)
+    out = by_list.step(0.0, KinematicObserver(falcon).observe(falcon.neutral(), np.zeros(falcon.nv)))
+    assert out.levels[ACTUATION].name == ACTUATION
+    U = falcon.thrusters.unactuated_basis
+    np.testing.assert_allclose(U.T @ out.zeta[:6], 0.0, atol=1e-5)     # OWBC: the actuation level's weight
+
+
+def test_a_blended_insertion_names_its_level_and_the_stack_it_goes_to():
+    tasks = _tasks()
+    wbc = WholeBodyController(tasks, ["a"], "cwbc", n=N, velocity_cost=np.full(N, 4.0))
+    wbc.add("b", duration=0.5, t=0.0)
+    wbc.step(0.0, None)                           # the transition's first step (alpha 0)
+    out = wbc.step(0.25, None)
+    assert out.blending == ("b",) and out.blend_stack == ("a", "b") and 0.0 < out.alpha < 1.0
+    assert [report.name for report in out.diagnostics.levels] == list(out.diagnostics.names)
+    assert set(out.diagnostics.names) <= {"a", "b"} and "a" in out.diagnostics.names
+    after = wbc.step(0.7, None)
+    assert after.blending == () and after.blend_stack == () and after.active == ("a", "b")
+    with pytest.raises(ParameterError, match="duration"):
+        wbc.remove("b", duration=-0.1)
+    wbc.remove("b", duration=0.0, t=0.8)          # a zero duration is a switch at once
+    assert wbc.step(0.8, None).active == ("a",)
+
+
+def test_add_defaults_to_the_bottom_after_the_queued_requests_and_refuses_a_stranger():
+    tasks = _tasks()
+    wbc = WholeBodyController(tasks, [], "hwbc", n=N, actuation=np.eye(6)[:, :1])
+    wbc.add("a", t=0.0)
+    wbc.add("b", t=0.0)
+    assert wbc.step(0.0, None).active == (ACTUATION, "a", "b")
+    from uvms_wbc.tasks import PostureTask
+
+    stranger = PostureTask(np.zeros(1), name="a")      # a task, but not the controller's "a"
+    with pytest.raises(ParameterError, match="another task object"):
+        wbc.add(stranger)
