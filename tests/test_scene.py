@@ -197,3 +197,15 @@ def test_a_lost_target_is_named_by_the_compiled_observer_as_by_features(scene):
         scene.features(q_away)
     assert str(err.value) == str(numpy_err.value) and "behind" in str(err.value)
     assert (err.value.behind, err.value.outside) == (numpy_err.value.behind, numpy_err.value.outside)
+
+
+def test_a_replaced_a_star_or_z_star_is_used_by_the_next_observation(robot):
+    own, q, v = _fresh(robot)
+    before = own.observe(q, v).s                      # the scales checked and kept for this observation
+    own.a_star = own.a_star * 4.0                     # a_n = z* sqrt(a* / a): doubled
+    np.testing.assert_allclose(own.observe(q, v).s[2], 2.0 * before[2], rtol=1e-12)
+    own.z_star = own.z_star * 0.5                     # and halved again; x_n, y_n scale with a_n
+    np.testing.assert_allclose(own.observe(q, v).s, before, rtol=1e-12, atol=1e-15)
+    own.z_star = -1.0
+    with pytest.raises(ParameterError, match="z_star"):
+        own.observe(q, v)

@@ -148,3 +148,11 @@ def test_a_reference_function_is_copied_as_floats_and_its_size_and_rate_checked(
         Reference(lambda t: np.zeros(2), 2, "r", rate=lambda t: np.zeros(3)).rate(0.0)
     with pytest.raises(ShapeError, match="d/dt r"):
         Reference(lambda t: np.zeros(2), 2, "r", rate=lambda t: [7.0]).rate(0.0)
+
+
+def test_the_default_bounds_add_the_feed_forward_at_the_steps_time(obs):
+    task = RowsWithRate(reference=lambda t: np.array([0.1 * t, 0.0]), rate=lambda t: np.array([0.1, t]))
+    lower, upper = Task.bounds(task, obs, 3.0)
+    expected = 2.0 * (np.array([0.3, 0.0]) - obs.joint_angles[:2]) + [0.1, 3.0]
+    np.testing.assert_allclose(lower, expected, rtol=0, atol=1e-15)
+    assert lower is upper
