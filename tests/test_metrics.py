@@ -292,3 +292,18 @@ def test_task_tolerances_take_the_scenarios_value_over_the_types_default():
 
     out = task_tolerances({"a": Banded(), "b": Unbanded(), "c": Banded(), "d": object()}, {"c": 1, "b": 0.5})
     assert out == {"a": 0.02, "b": 0.5, "c": 1.0, "d": None} and type(out["c"]) is float
+
+
+def test_the_edges_of_the_jump_window_the_one_row_record_and_the_hold_of_a_task():
+    from uvms_wbc.sim.metrics import max_command_jump, saturated_fraction, task_metrics
+
+    t = np.arange(0.0, 0.5, 0.1)
+    z = np.zeros((t.size, 2))
+    z[1:, 0] = 0.3                           # the step between the first two rows
+    assert max_command_jump(t, z, 0.0, 0.15) == pytest.approx(0.3)
+    assert saturated_fraction(np.array([[10.0, 0.0]]), np.array([-10.0, -5.0]), np.array([10.0, 5.0])) == 1.0
+    tt = np.arange(0.0, 3.0, 0.01)
+    e = np.where(tt < 2.2, 1.0, 0.0)          # in the band 0.8 s before the end
+    inside = np.ones_like(tt, bool)
+    assert np.isnan(task_metrics(tt, e, inside, tolerance=0.1)["settling_time"])        # held less than 1 s
+    assert task_metrics(tt, e, inside, tolerance=0.1, hold=0.5)["settling_time"] == pytest.approx(2.2, abs=0.011)
