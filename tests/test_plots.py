@@ -230,3 +230,48 @@ def test_the_workers_write_every_figure_of_the_run_beside_the_replay(runs, tmp_p
         _not_blank(folder / name)
     assert (folder / "replay.html").stat().st_size > 0.5e6
     assert len(lines) == 1 and lines[0].startswith(f"outputs: {len(FIGURES)} figures (") and "replay.html" in lines[0]
+
+
+def test_deferred_outputs_finish_in_the_runs_order_and_a_comparison_waits_for_them(runs, tmp_path, monkeypatch):
+    """run_outputs(defer=True): each call writes the replay and leaves the figures to the workers; finish()
+    waits for them and reports one line per run, in the order of the calls; without workers it finishes at
+    once. compare() finishes a deferred writer before it returns, also when a run raises."""
+    import shutil
+
+    from uvms_wbc.sim import experiments
+    from uvms_wbc.sim.scenario import load_scenario
+    from uvms_wbc.viz.outputs import run_outputs
+
+    folders = [tmp_path / "first", tmp_path / "second"]
+    for folder in folders:
+        shutil.copytree(runs["CWBC"], folder)
+        for png in folder.glob("*.png"):
+            png.unlink()
+    lines: list[str] = []
+    writer = run_outputs(plots=True, replay=True, say=lines.append, report=lines.append, parallel=True, defer=True)
+    assert writer.defer
+    for folder in folders:
+        writer(folder)
+        assert (folder / "replay.html").stat().st_size > 0.5e6        # written in this process, before returning
+    writer.finish()
+    assert len(lines) == 2 and all(line.startswith(f"outputs: {len(FIGURES)} figures (") for line in lines)
+    for folder in folders:
+        assert sorted(p.name for p in folder.glob("*.png")) == sorted(FIGURES)
+    assert not run_outputs(plots=True, replay=True, parallel=False, defer=True).defer    # nothing to wait for
+
+    calls: list[str] = []
+
+    class Writer:
+        def __call__(self, run_dir):
+            calls.append("started")
+
+        def finish(self):
+            calls.append("finished")
+
+    def failing_run(*args, **kwargs):
+        raise RuntimeError("a bug in a run")
+
+    monkeypatch.setattr(experiments, "run_one", failing_run)
+    with pytest.raises(RuntimeError, match="a bug in a run"):
+        experiments.compare(load_scenario("transition"), tmp_path / "cmp", figures=Writer())
+    assert calls == ["finished"]

@@ -85,11 +85,12 @@ def _default_out(name: str) -> Path:
     return Path("runs") / name
 
 
-def _outputs(args: argparse.Namespace):
-    """The figure writers for run and compare (the command line wires viz into sim's runs)."""
+def _outputs(args: argparse.Namespace, defer: bool = False):
+    """The figure writers for run and compare (the command line wires viz into sim's runs); ``defer``: a
+    comparison's, whose figures of one run are drawn while the next is simulated."""
     from uvms_wbc.viz.outputs import comparison_output, run_outputs
 
-    return run_outputs(not args.no_plots, not args.no_replay), comparison_output(not args.no_plots)
+    return run_outputs(not args.no_plots, not args.no_replay, defer=defer), comparison_output(not args.no_plots)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -130,7 +131,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else _default_out(scenario.name)
     controllers = (tuple(c.strip().lower() for c in args.controllers.split(","))
                    if getattr(args, "controllers", None) else None)
-    figures, comparison = _outputs(args)
+    figures, comparison = _outputs(args, defer=True)
     with run_folder.claim(out, runs=cases(scenario, controllers)) as replaced:
         if replaced:
             print(f"uvms-wbc: note: {run_folder.describe(replaced, out)}", file=sys.stderr)

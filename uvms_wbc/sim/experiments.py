@@ -57,25 +57,32 @@ def compare(scenario: Scenario, out_dir: Path, *, controllers: tuple[str, ...] |
             seed: int | None = None, duration: float | None = None, progress: bool = False,
             figures: RunFigures | None = None, comparison_figure: ComparisonFigure | None = None) -> dict:
     """Run every case into ``out_dir/<label>/`` and write ``table.json`` and ``table.md`` (and, with
-    ``comparison_figure``, the comparison's figures into ``out_dir``)."""
+    ``comparison_figure``, the comparison's figures into ``out_dir``). A ``figures`` writer with a ``finish()``
+    (deferred outputs, :class:`uvms_wbc.viz.outputs.RunOutputs`) may still be drawing one run's figures while
+    the next run is simulated; it is finished before this returns, also when a run raises."""
     out_dir = Path(out_dir)
     rows: dict[str, dict] = {}
     failures: dict[str, str] = {}
-    for label, (sc, controller) in cases(scenario, controllers).items():
-        try:
-            result = run_one(sc, controller, out_dir / label, seed=seed, duration=duration, progress=progress,
-                             figures=figures)
-            rows[label] = _row(label, controller, sc, result.metrics)
-        except SimulationError as exc:
-            failures[label] = str(exc)
-            metrics_path = out_dir / label / "metrics.json"
-            metrics = strict_json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
-            rows[label] = _row(label, controller, sc, metrics)
-    table = {"scenario": scenario.name, "rows": rows, "failures": failures}
-    (out_dir / "table.json").write_text(strict_json.dumps(table, indent=2))
-    (out_dir / "table.md").write_text(format_table(table))
-    if comparison_figure is not None and rows:
-        comparison_figure({label: out_dir / label for label in rows}, out_dir)
+    try:
+        for label, (sc, controller) in cases(scenario, controllers).items():
+            try:
+                result = run_one(sc, controller, out_dir / label, seed=seed, duration=duration, progress=progress,
+                                 figures=figures)
+                rows[label] = _row(label, controller, sc, result.metrics)
+            except SimulationError as exc:
+                failures[label] = str(exc)
+                metrics_path = out_dir / label / "metrics.json"
+                metrics = strict_json.loads(metrics_path.read_text()) if metrics_path.is_file() else {}
+                rows[label] = _row(label, controller, sc, metrics)
+        table = {"scenario": scenario.name, "rows": rows, "failures": failures}
+        (out_dir / "table.json").write_text(strict_json.dumps(table, indent=2))
+        (out_dir / "table.md").write_text(format_table(table))
+        if comparison_figure is not None and rows:
+            comparison_figure({label: out_dir / label for label in rows}, out_dir)
+    finally:
+        finish = getattr(figures, "finish", None)     # figures still being drawn (deferred outputs): wait for them
+        if finish is not None:
+            finish()
     return table
 
 

@@ -92,52 +92,61 @@ def warn(message: str) -> None:
     print(f"uvms-wbc: warning: {message}", file=sys.stderr)
 
 
-def run_outputs(plots: bool = True, replay: bool = True, say: Callable[[str], None] = warn,
-                report: Callable[[str], None] | None = print, parallel: bool | None = None
-                ) -> Callable[[Path], None] | None:
-    """``f(run_dir)`` writing the PNG figures and/or ``replay.html`` (``None`` if neither is wanted), and
-    reporting one line through ``report`` (what was written, the replay's size, the time it took).
+class RunOutputs:
+    """Writes a run folder's PNG figures and/or ``replay.html`` when called with it (see :func:`run_outputs`).
 
-    ``parallel`` (default: with both outputs and two cores or more) draws the figures in a worker process while
-    the replay is written (the module doc). The run file is the result: an output that fails is reported
-    through ``say`` (one line naming the output and the error) and the others are still written; nothing is
-    raised."""
-    if not plots and not replay:
-        return None
-    if parallel is None:
-        parallel = plots and replay and cores() >= 2
-    pool = _pool() if parallel else None
+    ``defer``: the call starts the figures in the workers, writes the replay and returns; :meth:`finish` waits for
+    them and reports. A comparison so draws one run's figures while the next run is simulated. Without
+    ``defer`` each call finishes its outputs before it returns."""
 
-    def write(run_dir: Path) -> None:
-        start = time.perf_counter()
-        figures: list[Path] = []
-        pending: list[Future] = []
-        took = {"figures": float("nan"), "replay": float("nan")}
-        if plots and pool is not None:
+    def __init__(self, plots: bool, replay: bool, say: Callable[[str], None], report: Callable[[str], None] | None,
+                 pool: ProcessPoolExecutor | None, defer: bool = False):
+        self.plots, self.replay, self.say, self.report = plots, replay, say, report
+        self._pool = pool
+        self.defer = defer
+        self._open: list[_Started] = []
+
+    def __call__(self, run_dir: Path) -> None:
+        self._open.append(self._start(Path(run_dir)))
+        if not self.defer:
+            self.finish()
+
+    def finish(self) -> None:
+        """Wait for every started output (in the order of the runs) and report each run's line."""
+        while self._open:
+            self._end(self._open.pop(0))
+
+    def _start(self, run_dir: Path) -> _Started:
+        started = _Started(run_dir, time.perf_counter())
+        if self.plots and self._pool is not None:
             try:
                 # absolute: the workers were started earlier and need not share this process's folder
-                folder = Path(run_dir).resolve()
-                pending = [pool.submit(_figures_in_worker, folder, group) for group in GROUPS]
+                folder = run_dir.resolve()
+                started.pending = [self._pool.submit(_figures_in_worker, folder, group) for group in GROUPS]
             except RuntimeError:            # the workers are gone (shut down or broken): draw them here
-                pending = []
-        if plots and not pending:
+                started.pending = []
+        if self.plots and not started.pending:
             began = time.perf_counter()
             try:
-                figures = plot_run(run_dir)
+                started.figures = plot_run(run_dir)
             except Exception as exc:          # any failure of an output: the run and its other outputs stand
-                say(f"{run_dir}: the figures not written ({type(exc).__name__}: {exc})")
-            took["figures"] = time.perf_counter() - began
-        page = None
-        if replay:
+                self.say(f"{run_dir}: the figures not written ({type(exc).__name__}: {exc})")
+            started.took["figures"] = time.perf_counter() - began
+        if self.replay:
             began = time.perf_counter()
             try:
-                page = write_replay_html(run_dir)
+                started.page = write_replay_html(run_dir)
             except Exception as exc:
-                say(f"{run_dir}: replay.html not written ({type(exc).__name__}: {exc})")
-            took["replay"] = time.perf_counter() - began
-        if pending:
+                self.say(f"{run_dir}: replay.html not written ({type(exc).__name__}: {exc})")
+            started.took["replay"] = time.perf_counter() - began
+        return started
+
+    def _end(self, started: _Started) -> None:
+        run_dir, took = started.run_dir, started.took
+        figures = started.figures
+        if started.pending:
             figures, messages, errors, times = [], [], [], []
-            for job, group in zip(pending, GROUPS, strict=True):
+            for job, group in zip(started.pending, GROUPS, strict=True):
                 try:
                     paths, said, error, took_s = job.result()
                 except Exception as exc:          # the worker died: draw its figures here
@@ -155,15 +164,45 @@ def run_outputs(plots: bool = True, replay: bool = True, say: Callable[[str], No
             for message in messages:
                 warnings.warn(message, RuntimeWarning, stacklevel=2)
             for error in errors:
-                say(f"{run_dir}: the figures not written ({error})")
-        if report is not None:
-            parts = [f"{len(figures)} figures ({took['figures']:.2f} s)"] if plots else []
+                self.say(f"{run_dir}: the figures not written ({error})")
+        if self.report is not None:
+            parts = [f"{len(figures)} figures ({took['figures']:.2f} s)"] if self.plots else []
+            page = started.page
             if isinstance(page, Path) and page.is_file():
                 parts.append(f"replay.html {_size(page.stat().st_size)} ({took['replay']:.2f} s)")
             if parts:
-                report(f"outputs: {', '.join(parts)} in {time.perf_counter() - start:.2f} s")
+                self.report(f"outputs: {', '.join(parts)} in {time.perf_counter() - started.start:.2f} s")
 
-    return write
+
+class _Started:
+    """The outputs of one run folder under way: the figure jobs, what was written here, the times [s]."""
+
+    def __init__(self, run_dir: Path, start: float):
+        self.run_dir, self.start = run_dir, start
+        self.pending: list[Future] = []
+        self.figures: list[Path] = []
+        self.page: Path | None = None
+        self.took = {"figures": float("nan"), "replay": float("nan")}
+
+
+def run_outputs(plots: bool = True, replay: bool = True, say: Callable[[str], None] = warn,
+                report: Callable[[str], None] | None = print, parallel: bool | None = None, *,
+                defer: bool = False) -> RunOutputs | None:
+    """``f(run_dir)`` writing the PNG figures and/or ``replay.html`` (``None`` if neither is wanted), and
+    reporting one line through ``report`` (what was written, the replay's size, the time it took from the
+    call).
+
+    ``parallel`` (default: with both outputs and two cores or more) draws the figures in worker processes while
+    the replay is written (the module doc); ``defer`` (with them) leaves the figures drawing when the call
+    returns, until :meth:`RunOutputs.finish`. The run file is the result: an output that fails is reported
+    through ``say`` (one line naming the output and the error) and the others are still written; nothing is
+    raised."""
+    if not plots and not replay:
+        return None
+    if parallel is None:
+        parallel = plots and replay and cores() >= 2
+    pool = _pool() if parallel else None
+    return RunOutputs(plots, replay, say, report, pool, defer=defer and pool is not None)
 
 
 def comparison_output(plots: bool = True, say: Callable[[str], None] = warn
