@@ -7,7 +7,8 @@ figures, so processes, not threads). The workers are started when :func:`run_out
 run, and import matplotlib and set it up then, while the run is simulated; they are kept for the next run of
 the process (a comparison's) and end with it. They come from a fork server (a fresh interpreter given this
 process's ``sys.path``, so the same ``uvms_wbc``, that imports the figure modules once and forks the workers
-from that single-threaded state), never forked from this process, which may hold threads.
+from that single-threaded state), never forked from this process, which may hold threads. They are launched
+from a thread of this process, so that the fork server's imports do not hold up the run.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import atexit
 import os
 import sys
+import threading
 import time
 import warnings
 from collections.abc import Callable
@@ -74,13 +76,25 @@ def _pool() -> ProcessPoolExecutor | None:
             context = multiprocessing.get_context("forkserver")
             context.set_forkserver_preload(PRELOAD)
             _POOL = ProcessPoolExecutor(WORKERS, mp_context=context, initializer=_warm_up)
-            for _ in range(WORKERS):
-                _POOL.submit(int)       # start them now: they warm up while the caller simulates
+            # started now, from a thread: launching a worker waits for the fork server's imports (about a
+            # second), which the caller spends simulating instead
+            threading.Thread(target=_start_workers, args=(_POOL,), name="uvms-wbc figure workers",
+                             daemon=True).start()
         except (OSError, RuntimeError, ValueError):
             _POOL = None
             return None
         atexit.register(_POOL.shutdown, wait=False, cancel_futures=True)
     return _POOL
+
+
+def _start_workers(pool: ProcessPoolExecutor) -> None:
+    """Launch the pool's workers (a job each). A pool that cannot start breaks, and a figure job then fails to
+    be submitted or to run: :class:`RunOutputs` draws those figures in its own process."""
+    try:
+        for _ in range(WORKERS):
+            pool.submit(int)
+    except (OSError, RuntimeError, ValueError):
+        pass
 
 
 def _size(nbytes: int) -> str:
