@@ -3,10 +3,10 @@
     python -m uvms_wbc.bench.user_runs [--quick]      # this section alone, as Markdown
 
 - a run with all outputs: ``uvms-wbc run moving-contact --controller cwbc --duration D`` for two durations
-  (5 s and 30 s); the real-time factor by the slope, ``(D2 - D1) / (wall2 - wall1)``, is what a longer run
-  costs per simulated second (the loop and the outputs that grow with the run), the fixed cost (start-up,
-  set-up, outputs' constant part) falls out; the ``outputs: ...`` line of each run gives its outputs' time
-  and ``replay.html``'s size;
+  (15 s and 30 s, :data:`DURATIONS`); the real-time factor by the slope, ``(D2 - D1) / (wall2 - wall1)``, is
+  what a longer run costs per simulated second (the loop and the outputs that grow with the run), the fixed
+  cost (start-up, set-up, outputs' constant part) falls out; the ``outputs: ...`` line of each run gives its
+  outputs' time and ``replay.html``'s size;
 - the default ``uvms-wbc run`` (the Sec. 5.4 comparison: two 30 s runs with outputs and the comparison's
   table and figures), its wall time against the 60 s it simulates;
 - start-up: ``python -c "import uvms_wbc"`` and ``uvms-wbc --help`` as processes (best of three), and the
@@ -30,9 +30,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-DURATIONS = (5.0, 30.0)
-QUICK_DURATIONS = (2.0, 6.0)
-"""[s] simulated by the two runs whose wall times give the slope (quick: shorter, the default run skipped)."""
+DURATIONS = (15.0, 30.0)
+QUICK_DURATIONS = (15.0, 25.0)
+"""[s] simulated by the two runs whose wall times give the slope (quick: shorter, the default run skipped).
+The figure workers start while a run simulates (about 1.5 s here): a run that ends sooner waits for them, so
+its fixed cost is larger than a longer run's, and a slope from it would count that difference as speed (5 s
+and 30 s runs gave 28x here for a loop of 17x). Both runs are long enough that the workers are ready."""
 SLOPE_GOAL = 20.0
 DEFAULT_RUN_GOAL = 6.0
 

@@ -139,6 +139,8 @@ class RunOutputs:
                 started.pending = [self._pool.submit(_figures_in_worker, folder, group) for group in GROUPS]
             except RuntimeError:            # the workers are gone (shut down or broken): draw them here
                 started.pending = []
+            for job in started.pending:     # when each was done (a deferred one is collected later)
+                job.add_done_callback(lambda _, done=started.done: done.append(time.perf_counter()))
         if self.plots and not started.pending:
             began = time.perf_counter()
             try:
@@ -153,6 +155,7 @@ class RunOutputs:
             except Exception as exc:
                 self.say(f"{run_dir}: replay.html not written ({type(exc).__name__}: {exc})")
             started.took["replay"] = time.perf_counter() - began
+        started.done.append(time.perf_counter())
         return started
 
     def _end(self, started: _Started) -> None:
@@ -169,6 +172,7 @@ class RunOutputs:
                         paths = plot_run(run_dir, only=group)
                     except Exception as inner:
                         error = f"{type(inner).__name__}: {inner} (after the figure worker failed: {exc})"
+                    started.done.append(time.perf_counter())
                 figures += paths
                 messages += [m for m in said if m not in messages]
                 errors += [error] if error is not None and error not in errors else []
@@ -184,8 +188,8 @@ class RunOutputs:
             page = started.page
             if isinstance(page, Path) and page.is_file():
                 parts.append(f"replay.html {_size(page.stat().st_size)} ({took['replay']:.2f} s)")
-            if parts:
-                self.report(f"outputs: {', '.join(parts)} in {time.perf_counter() - started.start:.2f} s")
+            if parts:       # from the call to the last output written (not to this report, which may come later)
+                self.report(f"outputs: {', '.join(parts)} in {max(started.done) - started.start:.2f} s")
 
 
 class _Started:
@@ -197,6 +201,7 @@ class _Started:
         self.figures: list[Path] = []
         self.page: Path | None = None
         self.took = {"figures": float("nan"), "replay": float("nan")}
+        self.done: list[float] = []     # perf_counter() as each part was written (the figure jobs, this process)
 
 
 def run_outputs(plots: bool = True, replay: bool = True, say: Callable[[str], None] = warn,
