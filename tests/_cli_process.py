@@ -28,10 +28,11 @@ def run_cli(*args: str, cwd: Path, timeout: float = 300.0) -> subprocess.Complet
                           timeout=timeout, check=False)
 
 
-def start_cli(*args: str, cwd: Path) -> subprocess.Popen:
-    """``uvms-wbc ARGS`` started in ``cwd`` and left running."""
+def start_cli(*args: str, cwd: Path, new_session: bool = False) -> subprocess.Popen:
+    """``uvms-wbc ARGS`` started in ``cwd`` and left running (``new_session``: in a process group of its own,
+    which a signal can then reach whole, as a terminal's Ctrl-C does)."""
     return subprocess.Popen(cli_command(*args), cwd=cwd, env=cli_env(), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=new_session)
 
 
 def files_under(folder: Path) -> set[str]:

@@ -4,6 +4,7 @@ output folder that already holds a run."""
 from __future__ import annotations
 
 import errno
+import os
 import re
 import signal
 import subprocess
@@ -36,11 +37,18 @@ def _wait_for_rows(run_file, proc) -> None:
     raise AssertionError(f"the run never wrote rows (exit {proc.poll()}): {proc.stderr.read() if proc.stderr else ''}")
 
 
-def test_ctrl_c_stops_the_run_cleanly_and_marks_the_file_interrupted(tmp_path):
+@pytest.mark.parametrize("group", [False, True], ids=["the-process", "its-process-group"])
+def test_ctrl_c_stops_the_run_cleanly_and_marks_the_file_interrupted(tmp_path, group):
+    """SIGINT to the run's process, and to its whole process group as a terminal's Ctrl-C sends it (the figure
+    workers get it too and leave it to the run: no traceback of theirs)."""
     out = tmp_path / "run"
-    proc = start_cli("run", "transition", "--duration", "300", "--out", str(out), "--quiet", cwd=tmp_path)
+    proc = start_cli("run", "transition", "--duration", "300", "--out", str(out), "--quiet", cwd=tmp_path,
+                     new_session=group)
     _wait_for_rows(out / "run.h5", proc)
-    proc.send_signal(signal.SIGINT)
+    if group:
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=WAIT)
     assert proc.returncode == 130, stderr
     assert "Traceback" not in stderr and len(stderr.strip().splitlines()) == 1

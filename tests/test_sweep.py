@@ -218,6 +218,39 @@ def test_failed_cases_are_recorded_and_a_second_run_skips_what_is_there(tmp_path
     saved = json.loads((tmp_path / "sweep.json").read_text())
     assert [r["seed"] for r in saved["rows"]] == [1, 2, 3, 4]
     assert saved["summary"][0]["metrics"]["overshoot"]["mean"] == pytest.approx(2.5)   # seeds 1 and 4
+    _box_plots_in_the_workers_are_those_drawn_here(again, tmp_path)
+
+
+def _box_plots_in_the_workers_are_those_drawn_here(table, tmp_path):
+    """The box plots shared out between the figure workers: the same files as drawn in this process, in the
+    metrics' order; a share whose worker job fails is drawn here, and said."""
+    from concurrent.futures import Future
+
+    from uvms_wbc.viz import outputs
+    from uvms_wbc.viz.sweep_plots import plot_sweep, sweep_metrics
+
+    here = [p.name for p in plot_sweep(table, tmp_path / "here")]
+    assert here == [f"sweep_{m}.png" for m in sweep_metrics(table)] and len(here) >= 2
+    assert outputs.figure_workers() is not None
+    there = outputs.sweep_figures(table, tmp_path / "workers")
+    assert [p.name for p in there] == here
+    for name in here:
+        assert (tmp_path / "workers" / name).stat().st_size > 1000
+
+    class Failing:
+        def submit(self, *args, **kwargs):
+            job = Future()
+            job.set_exception(RuntimeError("the worker died"))
+            return job
+
+    said = []
+    kept, outputs._POOL = outputs._POOL, Failing()
+    try:
+        again = outputs.sweep_figures(table, tmp_path / "fallback", say=said.append)
+    finally:
+        outputs._POOL = kept
+    assert [p.name for p in again] == here and len(said) == outputs.WORKERS
+    assert all("redrawn here after a figure worker failed (RuntimeError: the worker died)" in s for s in said)
 
 
 # ---------------------------------------------------------------- the command line: bad input

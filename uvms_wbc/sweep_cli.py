@@ -65,6 +65,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     controllers = [c.strip().lower() for c in args.controllers.split(",")] if args.controllers else None
     out = Path(args.out) if args.out else Path("runs") / f"sweep-{scenario.name}"
     import_in_background(("uvms_wbc.viz.sweep_plots",))          # while the cases run: the box plots' imports
+    from uvms_wbc.viz.outputs import figure_workers, sweep_figures
+
+    figure_workers()                          # and the workers that draw them, started while the cases run
     try:
         table = run_sweep(scenario, grid, seeds=seeds, controllers=controllers, duration=duration, out_dir=out,
                           scheduler=args.scheduler, jobs=jobs, progress=not args.quiet,
@@ -75,9 +78,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         return INTERRUPTED
     plots = []
     if table["rows"]:
-        from uvms_wbc.viz.sweep_plots import plot_sweep
-
-        plots = plot_sweep(table, out)
+        plots = sweep_figures(table, out)
     md = format_sweep(table)
     print(md[: md.index("### Every case")] if "### Every case" in md else md)
     c = table["counts"]

@@ -38,9 +38,14 @@ def cores() -> int:
 
 
 def _warm_up() -> None:
-    """The worker's start: matplotlib imported and set up once (backend, style, font cache)."""
+    """The worker's start: Ctrl-C left to the parent (a terminal sends it to the whole process group; the parent
+    stops the run, keeps its file and shuts the workers down, which would otherwise each print a
+    KeyboardInterrupt traceback), then matplotlib imported and set up once (backend, style, font cache)."""
+    import signal
+
     from uvms_wbc.viz.plot_style import warm_up
 
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     warm_up()
 
 
@@ -78,8 +83,9 @@ def _pool() -> ProcessPoolExecutor | None:
             _POOL = ProcessPoolExecutor(WORKERS, mp_context=context, initializer=_warm_up)
             # started now, from a thread: launching a worker waits for the fork server's imports (about a
             # second), which the caller spends simulating instead
-            threading.Thread(target=_start_workers, args=(_POOL,), name="uvms-wbc figure workers",
-                             daemon=True).start()
+            # not a daemon: an exit waits for the launch to end (a process that ended while a worker was being
+            # forked would leave that worker a traceback on stderr)
+            threading.Thread(target=_start_workers, args=(_POOL,), name="uvms-wbc figure workers").start()
         except (OSError, RuntimeError, ValueError):
             _POOL = None
             return None
@@ -89,7 +95,15 @@ def _pool() -> ProcessPoolExecutor | None:
 
 def _start_workers(pool: ProcessPoolExecutor) -> None:
     """Launch the pool's workers (a job each). A pool that cannot start breaks, and a figure job then fails to
-    be submitted or to run: :class:`RunOutputs` draws those figures in its own process."""
+    be submitted or to run: :class:`RunOutputs` draws those figures in its own process.
+
+    SIGINT is blocked in this thread, and so in the fork server it starts and the workers that server forks
+    (a signal mask is inherited through fork and exec): a Ctrl-C sent to the process group while the server
+    imports the figure modules would end it with a traceback. The parent handles Ctrl-C."""
+    import signal
+
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         for _ in range(WORKERS):
             pool.submit(int)
@@ -240,3 +254,36 @@ def comparison_output(plots: bool = True, say: Callable[[str], None] = warn
             return None
 
     return write
+
+
+def figure_workers() -> ProcessPoolExecutor | None:
+    """The process's figure workers, launched now if they are not yet (from a thread: this returns at once), or
+    ``None`` on a single core or where they cannot start. A sweep starts them before its cases for its box
+    plots."""
+    return _pool() if cores() >= 2 else None
+
+
+def sweep_figures(table: dict, out_dir: Path, say: Callable[[str], None] = warn) -> list[Path]:
+    """A sweep's box plots (:func:`uvms_wbc.viz.sweep_plots.plot_sweep`) into ``out_dir``, the metrics shared
+    out between the figure workers when they run (else drawn here); one that fails in a worker is drawn here.
+    Returns the paths in the metrics' order."""
+    from uvms_wbc.viz.sweep_plots import plot_sweep, sweep_metrics
+
+    metrics = sweep_metrics(table)
+    pool = _POOL if cores() >= 2 else None
+    if pool is None or len(metrics) < 2:
+        return plot_sweep(table, out_dir)
+    shares = [metrics[i::WORKERS] for i in range(WORKERS)]
+    try:
+        jobs = [pool.submit(plot_sweep, table, Path(out_dir).resolve(), share) for share in shares]
+    except RuntimeError:                  # the workers are gone: draw them here
+        return plot_sweep(table, out_dir)
+    paths: list[Path] = []
+    for job, share in zip(jobs, shares, strict=True):
+        try:
+            paths += job.result()
+        except Exception as exc:          # the worker died or failed: these figures here
+            say(f"{out_dir}: box plots redrawn here after a figure worker failed ({type(exc).__name__}: {exc})")
+            paths += plot_sweep(table, out_dir, share)
+    order = {f"sweep_{m}.png": i for i, m in enumerate(metrics)}
+    return sorted(paths, key=lambda p: order.get(Path(p).name, len(order)))

@@ -15,6 +15,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from uvms_wbc.sim.sweep_stats import metric_label
+from uvms_wbc.viz.plot_style import PNG_COMPRESSION
 
 DPI = 120
 
@@ -24,15 +25,24 @@ def _group_label(entry: dict, keys: list[str]) -> str:
     return f"{entry['label']}\n{values}" if values else entry["label"]
 
 
-def plot_sweep(table: dict, out_dir: str | Path) -> list[Path]:
-    """Write ``sweep_<metric>.png`` for every metric of the summary (one with no finite value in any case says
-    so on its figure); return the paths."""
+def sweep_metrics(table: dict) -> list[str]:
+    """The metrics :func:`plot_sweep` draws, one figure each, in their order."""
+    groups = table["summary"]
+    return list(groups[0]["metrics"]) if groups else []
+
+
+def plot_sweep(table: dict, out_dir: str | Path, only: list[str] | None = None) -> list[Path]:
+    """Write ``sweep_<metric>.png`` for every metric of the summary (``only``: those of them; one with no
+    finite value in any case says so on its figure); return the paths. ``out_dir`` is made if needed."""
     out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
     keys = table["keys"]
     groups = table["summary"]
     done = [r for r in table["rows"] if r["status"] == "done"]
     paths = []
-    for metric in groups[0]["metrics"] if groups else ():
+    for metric in sweep_metrics(table):
+        if only is not None and metric not in only:
+            continue
         data, labels = [], []
         for g in groups:
             rows = [r for r in done if r["label"] == g["label"] and all(r[k] == g[k] for k in keys)]
@@ -55,6 +65,6 @@ def plot_sweep(table: dict, out_dir: str | Path) -> list[Path]:
         ax.grid(True, axis="y", alpha=0.3)
         fig.tight_layout()
         path = out / f"sweep_{metric}.png"
-        fig.savefig(path)
+        fig.savefig(path, pil_kwargs={"compress_level": PNG_COMPRESSION})
         paths.append(path)
     return paths
