@@ -1,5 +1,6 @@
 """What the command line writes next to a run file: the figures and the offline replay (callbacks for
-:func:`uvms_wbc.sim.experiments.run_one` and :func:`~uvms_wbc.sim.experiments.compare`).
+:func:`uvms_wbc.sim.experiments.run_one` and :func:`~uvms_wbc.sim.experiments.compare`), and a sweep's box plots
+(:func:`sweep_figures`), on the same figure workers.
 
 With both wanted and two cores or more, the figures are drawn in two worker processes (the stack's figures in
 one, the paper's in the other) while this process writes ``replay.html`` (matplotlib is not thread-safe across
