@@ -226,12 +226,13 @@ def _box_plots_in_the_workers_are_those_drawn_here(table, tmp_path):
     metrics' order; a share whose worker job fails is drawn here, and said."""
     from concurrent.futures import Future
 
+    from uvms_wbc.viz import figure_workers as workers
     from uvms_wbc.viz import outputs
     from uvms_wbc.viz.sweep_plots import plot_sweep, sweep_metrics
 
     here = [p.name for p in plot_sweep(table, tmp_path / "here")]
     assert here == [f"sweep_{m}.png" for m in sweep_metrics(table)] and len(here) >= 2
-    assert outputs.figure_workers() is not None
+    assert workers.figure_workers() is not None and workers.running() is not None
     there = outputs.sweep_figures(table, tmp_path / "workers")
     assert [p.name for p in there] == here
     for name in here:
@@ -244,12 +245,12 @@ def _box_plots_in_the_workers_are_those_drawn_here(table, tmp_path):
             return job
 
     said = []
-    kept, outputs._POOL = outputs._POOL, Failing()
+    kept, workers._POOL = workers._POOL, Failing()
     try:
         again = outputs.sweep_figures(table, tmp_path / "fallback", say=said.append)
     finally:
-        outputs._POOL = kept
-    assert [p.name for p in again] == here and len(said) == outputs.WORKERS
+        workers._POOL = kept
+    assert [p.name for p in again] == here and len(said) == workers.WORKERS
     assert all("redrawn here after a figure worker failed (RuntimeError: the worker died)" in s for s in said)
 
 

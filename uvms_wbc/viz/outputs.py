@@ -1,61 +1,29 @@
 """What the command line writes next to a run file: the figures and the offline replay (callbacks for
 :func:`uvms_wbc.sim.experiments.run_one` and :func:`~uvms_wbc.sim.experiments.compare`), and a sweep's box plots
-(:func:`sweep_figures`), on the same figure workers.
+(:func:`sweep_figures`), drawn on the process's figure workers (:mod:`uvms_wbc.viz.figure_workers`).
 
-With both wanted and two cores or more, the figures are drawn in two worker processes (the stack's figures in
+With both wanted and two cores or more, a run's figures are drawn in the two workers (the stack's figures in
 one, the paper's in the other) while this process writes ``replay.html`` (matplotlib is not thread-safe across
-figures, so processes, not threads). The workers are started when :func:`run_outputs` is called, before the
-run, and import matplotlib and set it up then, while the run is simulated; they are kept for the next run of
-the process (a comparison's) and end with it. They come from a fork server (a fresh interpreter given this
-process's ``sys.path``, so the same ``uvms_wbc``, that imports the figure modules once and forks the workers
-from that single-threaded state), never forked from this process, which may hold threads. They are launched
-from a thread of this process, so that the fork server's imports do not hold up the run.
+figures, so processes, not threads). The workers are launched when :func:`run_outputs` is called, before the
+run, and set matplotlib up while the run is simulated; they are kept for the next run of the process (a
+comparison's) and end with it.
 """
 
 from __future__ import annotations
 
-import atexit
-import os
 import sys
-import threading
 import time
 import warnings
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 
+from uvms_wbc.viz import figure_workers as workers
 from uvms_wbc.viz.plots import FIGURES, PAPER_FIGURES, STACK_FIGURES, plot_comparisons, plot_run
 from uvms_wbc.viz.replay import write_replay_html
 
-_POOL: ProcessPoolExecutor | None = None
-
-
-def cores() -> int:
-    """The cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):  # pragma: no cover - not on Linux
-        return os.cpu_count() or 1
-
-
-def _warm_up() -> None:
-    """The worker's start: Ctrl-C left to the parent (a terminal sends it to the whole process group; the parent
-    stops the run, keeps its file and shuts the workers down, which would otherwise each print a
-    KeyboardInterrupt traceback), then matplotlib imported and set up once (backend, style, font cache)."""
-    import signal
-
-    from uvms_wbc.viz.plot_style import warm_up
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    warm_up()
-
-
-WORKERS = 2
-"""Figure workers: the stack's figures and the paper's, about the same work each."""
 GROUPS = (tuple(STACK_FIGURES), tuple(PAPER_FIGURES))
 """The figures each worker draws (by file name)."""
-PRELOAD = ["uvms_wbc.viz.plots", "matplotlib.figure", "matplotlib.backends.backend_agg", "h5py"]
-"""What the fork server imports once for every worker."""
 
 
 def _figures_in_worker(run_dir: Path, only: tuple[str, ...] | None = None
@@ -70,46 +38,6 @@ def _figures_in_worker(run_dir: Path, only: tuple[str, ...] | None = None
         except Exception as exc:          # reported by the parent, as a failure in the parent would be
             return [], [str(w.message) for w in caught], f"{type(exc).__name__}: {exc}", time.perf_counter() - start
     return paths, [str(w.message) for w in caught], None, time.perf_counter() - start
-
-
-def _pool() -> ProcessPoolExecutor | None:
-    """The figure workers (started on the first call), or None where they cannot start."""
-    global _POOL
-    if _POOL is None:
-        import multiprocessing
-
-        try:
-            context = multiprocessing.get_context("forkserver")
-            context.set_forkserver_preload(PRELOAD)
-            _POOL = ProcessPoolExecutor(WORKERS, mp_context=context, initializer=_warm_up)
-            # started now, from a thread: launching a worker waits for the fork server's imports (about a
-            # second), which the caller spends simulating instead
-            # not a daemon: an exit waits for the launch to end (a process that ended while a worker was being
-            # forked would leave that worker a traceback on stderr)
-            threading.Thread(target=_start_workers, args=(_POOL,), name="uvms-wbc figure workers").start()
-        except (OSError, RuntimeError, ValueError):
-            _POOL = None
-            return None
-        atexit.register(_POOL.shutdown, wait=False, cancel_futures=True)
-    return _POOL
-
-
-def _start_workers(pool: ProcessPoolExecutor) -> None:
-    """Launch the pool's workers (a job each). A pool that cannot start breaks, and a figure job then fails to
-    be submitted or to run: :class:`RunOutputs` draws those figures in its own process.
-
-    SIGINT is blocked in this thread, and so in the fork server it starts and the workers that server forks
-    (a signal mask is inherited through fork and exec): a Ctrl-C sent to the process group while the server
-    imports the figure modules would end it with a traceback. The parent handles Ctrl-C."""
-    import signal
-
-    if hasattr(signal, "pthread_sigmask"):
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        for _ in range(WORKERS):
-            pool.submit(int)
-    except (OSError, RuntimeError, ValueError):
-        pass
 
 
 def _size(nbytes: int) -> str:
@@ -234,8 +162,8 @@ def run_outputs(plots: bool = True, replay: bool = True, say: Callable[[str], No
     if not plots and not replay:
         return None
     if parallel is None:
-        parallel = plots and replay and cores() >= 2
-    pool = _pool() if parallel else None
+        parallel = plots and replay and workers.cores() >= 2
+    pool = workers.figure_workers() if parallel else None
     return RunOutputs(plots, replay, say, report, pool, defer=defer and pool is not None)
 
 
@@ -257,13 +185,6 @@ def comparison_output(plots: bool = True, say: Callable[[str], None] = warn
     return write
 
 
-def figure_workers() -> ProcessPoolExecutor | None:
-    """The process's figure workers, launched now if they are not yet (from a thread: this returns at once), or
-    ``None`` on a single core or where they cannot start. A sweep starts them before its cases for its box
-    plots."""
-    return _pool() if cores() >= 2 else None
-
-
 def sweep_figures(table: dict, out_dir: Path, say: Callable[[str], None] = warn) -> list[Path]:
     """A sweep's box plots (:func:`uvms_wbc.viz.sweep_plots.plot_sweep`) into ``out_dir``, the metrics shared
     out between the figure workers when they run (else drawn here); one that fails in a worker is drawn here.
@@ -271,10 +192,10 @@ def sweep_figures(table: dict, out_dir: Path, say: Callable[[str], None] = warn)
     from uvms_wbc.viz.sweep_plots import plot_sweep, sweep_metrics
 
     metrics = sweep_metrics(table)
-    pool = _POOL if cores() >= 2 else None
+    pool = workers.running()
     if pool is None or len(metrics) < 2:
         return plot_sweep(table, out_dir)
-    shares = [metrics[i::WORKERS] for i in range(WORKERS)]
+    shares = [metrics[i::workers.WORKERS] for i in range(workers.WORKERS)]
     try:
         jobs = [pool.submit(plot_sweep, table, Path(out_dir).resolve(), share) for share in shares]
     except RuntimeError:                  # the workers are gone: draw them here
