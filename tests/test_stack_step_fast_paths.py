@@ -340,7 +340,7 @@ def test_the_records_references_are_kept_while_the_tasks_return_the_same_arrays(
     assert refs.features(1.0) is s_ref and not s_ref.flags.writeable
     tip = refs.tool(s_ref, quat)
     assert refs.tool(s_ref, quat) is tip and not tip.flags.writeable
-    assert not np.array_equal(refs.tool(s_ref, quat.copy() * [1, 1, 1, -1] / 1.0), tip)   # another attitude
+    assert not np.array_equal(refs.tool(s_ref, quat * [1, 1, 1, -1]), tip)   # another attitude
     kept = scene.offset
     try:
         scene.offset = np.asarray(kept) + np.array([0.05, 0.0])   # a replaced offset moves the tip

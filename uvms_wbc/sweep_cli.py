@@ -65,10 +65,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     controllers = [c.strip().lower() for c in args.controllers.split(",")] if args.controllers else None
     out = Path(args.out) if args.out else Path("runs") / f"sweep-{scenario.name}"
     import_in_background(("uvms_wbc.viz.sweep_plots",))          # while the cases run: the box plots' imports
-    from uvms_wbc.viz.figure_workers import figure_workers
+    from uvms_wbc.viz.figure_workers import cores, figure_workers
     from uvms_wbc.viz.outputs import sweep_figures
 
-    figure_workers()                          # and the workers that draw them, started while the cases run
+    if cores() >= 2:
+        figure_workers()                      # and the workers that draw them, started while the cases run
     try:
         table = run_sweep(scenario, grid, seeds=seeds, controllers=controllers, duration=duration, out_dir=out,
                           scheduler=args.scheduler, jobs=jobs, progress=not args.quiet,

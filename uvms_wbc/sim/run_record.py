@@ -39,6 +39,7 @@ from uvms_wbc.tasks import Task
 
 #: the stack's phases, as the ``phase`` channel numbers them
 PHASES = ("steady", "insert", "remove", "swap", "direct")
+_PHASE_CODES = {name: i for i, name in enumerate(PHASES)}     # the phase channel's numbers, by phase
 #: the ``level_status`` channel's codes (-1: the level is not in the stack; ``blending``: CWBC is blending it in,
 #: out or past a neighbour, its status in that solve not recorded)
 STATUS = {"solved": 0, "inaccurate": 1, "fallback": 2, "blending": 3}
@@ -164,7 +165,6 @@ class RunRecord:
         # the tasks whose error norm the record keeps (every equality task but the force task), by name
         self._recorded_errors: tuple[tuple[str, Task], ...] = recorded_error_tasks(c)
         self._error_tasks = tuple(task for _, task in self._recorded_errors)
-        self._phase_codes = {name: i for i, name in enumerate(PHASES)}        # the phase channel's numbers
 
     @property
     def count(self) -> int:
@@ -215,7 +215,7 @@ class RunRecord:
         if wbc_out is not None:
             level_rows(self._level_index, wbc_out, zeta_ref, residual, status, position)
             rows["alpha"][k] = wbc_out.alpha
-            rows["phase"][k] = self._phase_codes.get(wbc_out.phase, 0)
+            rows["phase"][k] = _PHASE_CODES.get(wbc_out.phase, 0)
         else:
             rows["alpha"][k] = np.nan
             rows["phase"][k] = 0

@@ -86,11 +86,11 @@ def _start_workers(pool: ProcessPoolExecutor) -> None:
 
 def figure_workers() -> ProcessPoolExecutor | None:
     """The process's figure workers, launched now if they are not yet (from a thread: this returns at once), or
-    ``None`` on a single core or where they cannot start. A sweep starts them before its cases for its box
-    plots."""
-    return _pool() if cores() >= 2 else None
+    ``None`` where they cannot start. The callers launch them on two cores or more (:func:`cores`): the run
+    outputs when they draw in parallel, a sweep before its cases for its box plots."""
+    return _pool()
 
 
 def running() -> ProcessPoolExecutor | None:
-    """The figure workers if :func:`figure_workers` launched them (on two cores or more), else ``None``."""
-    return _POOL if cores() >= 2 else None
+    """The figure workers if :func:`figure_workers` launched them, else ``None`` (nothing is launched here)."""
+    return _POOL
