@@ -8,11 +8,12 @@ repetitions) and each stage's share of the whole loop's time:
 
 - observation: ``Simulation.observe`` (joint kinematics, frames, camera, image points, reprojection, moments and
   their Jacobians; the measured force);
-- levels: every ``Task.level`` call of the whole-body step (Jacobians, errors, references, the ``Level``);
+- levels: the compiled levels of the shipped tasks (``LevelKernels.levels``, with the observation's arrays they
+  read) and every ``Task.level`` call of the whole-body step (Jacobians, errors, references, the ``Level``);
 - whole-body rest: ``WholeBodyController.step`` minus its levels and minus the solver;
 - solver: ``TransitionStack.step`` / ``WeightedSolver.solve`` (the cascade, not this stage's subject);
-- events: the stack events' checks (``Simulation._due``);
-- record: the 100 Hz row (``Simulation._record``).
+- events: the stack events' checks (``Schedule.apply_due``);
+- record: the 100 Hz rows (``RunRecord.add``).
 
 "observation + levels" is the figure the 100 Hz Python side is held to (<= 350 us on the paper's stack). Between
 two stack steps the run's 1 kHz loop (ten plant steps) evicts much of what the caches held; the script also
@@ -37,10 +38,13 @@ from collections.abc import Callable
 import numpy as np
 
 from uvms_wbc.control.whole_body import WholeBodyController
+from uvms_wbc.sim.run_record import RunRecord
 from uvms_wbc.sim.scenario import load_scenario
+from uvms_wbc.sim.schedule import Schedule
 from uvms_wbc.sim.simulator import Simulation
 from uvms_wbc.solvers import TransitionStack, WeightedSolver
 from uvms_wbc.tasks import Task
+from uvms_wbc.tasks.compiled_levels import LevelKernels
 
 STAGES = ("observation", "levels", "whole-body rest", "solver", "events", "record")
 GOAL_US = 350.0
@@ -73,9 +77,9 @@ class StageTimer:
 
 
 def _patch(timer: StageTimer) -> list[tuple[object, str, object]]:
-    targets = [(Simulation, "observe", "observation"), (Task, "level", "levels"),
+    targets = [(Simulation, "observe", "observation"), (Task, "level", "levels"), (LevelKernels, "levels", "levels"),
                (WholeBodyController, "step", "whole-body"), (TransitionStack, "step", "solver"),
-               (WeightedSolver, "solve", "solver"), (Simulation, "_due", "events"), (Simulation, "_record", "record")]
+               (WeightedSolver, "solve", "solver"), (Schedule, "apply_due", "events"), (RunRecord, "add", "record")]
     saved = []
     for owner, name, stage in targets:
         original = owner.__dict__[name]
@@ -119,15 +123,18 @@ def measure(scenario: str, controller: str, duration: float | None, clock: str =
 
 
 def replay(sim: Simulation, states: list, tick: Callable[[], float]) -> float:
-    """Seconds per state for the observation and every task's level, the states replayed one after the other
-    (times: one stack period apart from 0)."""
+    """Seconds per state for the observation and every task's level (as the whole-body step builds them: the
+    compiled ones in one call, the others in Python), the states replayed one after the other (times: one stack
+    period apart from 0)."""
     dt = 1.0 / sim.scenario.rates.stack
-    tasks = list(sim.tasks.values())
+    kernels = LevelKernels(sim.tasks)
     start = tick()
     for k, (q, v, force) in enumerate(states):
         obs = sim.observe(q, v, force)
-        for task in tasks:
-            task.level(obs, k * dt)
+        built = kernels.levels(obs, k * dt, sim.robot.nv)
+        for name, task in sim.tasks.items():
+            if name not in built:
+                task.level(obs, k * dt)
     return (tick() - start) / max(1, len(states))
 
 

@@ -94,6 +94,7 @@ void check_plant_state(const Eigen::VectorXd& q, const Eigen::VectorXd& v, const
 }  // namespace
 
 void bind_camera(nb::module_& m);   // bindings_camera.cpp
+void bind_levels(nb::module_& m);   // bindings_levels.cpp
 
 NB_MODULE(_sim, m) {
   register_error_translator();
@@ -439,5 +440,6 @@ NB_MODULE(_sim, m) {
           nb::arg("pose_lower"), nb::arg("pose_upper"), nb::arg("speed_limit"));
 
   bind_camera(m);
+  bind_levels(m);
 
 }

@@ -20,6 +20,7 @@ from uvms_wbc.observation import KinematicObservation
 from uvms_wbc.solvers import Level
 from uvms_wbc.solvers.stack_solvers import make_stack_solver
 from uvms_wbc.tasks import Task
+from uvms_wbc.tasks.compiled_levels import LevelKernels
 from uvms_wbc.validation import as_count, as_scalar
 
 if TYPE_CHECKING:
@@ -146,6 +147,8 @@ class WholeBodyController:
             if self._actuation is not None:
                 weights[ACTUATION] = ACTUATION_WEIGHT_FACTOR * max(weights.values(), default=1.0)
             self.weights = weights
+        # the shipped tasks' levels, built in one compiled call per step (the others in Python, on first read)
+        self._kernels = LevelKernels(self.tasks)
         # the mode names the stack solver (weighted, direct, continuous): one protocol, no flags here
         self._stack = make_stack_solver(mode.value, [*top, *stack], n, bounds, weights=self.weights,
                                         activation=activation, **solver_options)
@@ -224,7 +227,8 @@ class WholeBodyController:
 
     def step(self, t: float, obs: KinematicObservation) -> WholeBodyOutput:
         """zeta* at time ``t`` [s] for the observation ``obs``."""
-        levels = StepLevels(self._level_names, lambda name: self._level(name, obs, t))
+        built = self._kernels.levels(obs, t, self.n) if self._kernels else {}
+        levels = StepLevels(self._level_names, lambda name: built.get(name) or self._level(name, obs, t))
         solved = levels if self._scale is None else StepLevels(self._level_names, lambda name: Level(
             levels[name].J * self._scale, levels[name].lower, levels[name].upper, name))
         result = self._stack.step(t, solved)

@@ -9,6 +9,7 @@ import numpy as np
 from uvms_wbc.config_reader import Key, within
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.observation import VisionForceObservation
+from uvms_wbc.tasks.compiled_levels import kernel
 from uvms_wbc.tasks.registry import register_task
 from uvms_wbc.tasks.task import Task, TaskContext
 
@@ -47,6 +48,7 @@ class FieldOfViewTask(Task):
         self._lo = np.array([x_lo, y_lo]) + buffer
         self._hi = np.array([x_hi, y_hi]) - buffer
         self._tiled: tuple[np.ndarray, np.ndarray] | None = None
+        self._corners = np.concatenate([self._lo, self._hi])      # the kernel's (x_lo, y_lo, x_hi, y_hi)
 
     @classmethod
     def build(cls, context: TaskContext, *, buffer: float, **values: Any) -> Task:
@@ -60,6 +62,9 @@ class FieldOfViewTask(Task):
         lo, hi = self._rows(xy.size)
         return self.gain * (lo - xy), self.gain * (hi - xy)
 
+    def kernel_input(self, obs: VisionForceObservation, t: float) -> tuple:
+        return _KERNEL, self.gain, self._corners, obs.image_xy, obs.J_image
+
     def _rows(self, size: int) -> tuple[np.ndarray, np.ndarray]:
         """The image bounds repeated for ``size / 2`` points, (x_lo + d, y_lo + d, ...) and the upper ones."""
         kept = self._tiled
@@ -69,3 +74,6 @@ class FieldOfViewTask(Task):
                 rows.setflags(write=False)
             self._tiled = kept
         return kept
+
+
+_KERNEL = kernel("field_of_view")

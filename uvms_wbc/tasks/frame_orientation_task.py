@@ -10,6 +10,7 @@ import pinocchio as pin
 from uvms_wbc.config_reader import Key, within
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.observation import KinematicObservation
+from uvms_wbc.tasks.compiled_levels import kernel, no_cap
 from uvms_wbc.tasks.registry import register_task
 from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
 
@@ -66,7 +67,8 @@ class FrameOrientationTask(Task):
         super().__init__(name, gain, max_rate, weight)
         self.frame = frame
         self.reference = Reference(quaternion, 4, f"{name} quaternion")
-        self._unit: tuple[np.ndarray, pin.Quaternion] | None = None     # the last reference, normalised
+        # the last reference, normalised: as a Pinocchio quaternion and as the kernel's (w, x, y, z)
+        self._unit: tuple[np.ndarray, pin.Quaternion, np.ndarray] | None = None
 
     @classmethod
     def build(cls, context: TaskContext, **values: Any) -> Task:
@@ -77,11 +79,23 @@ class FrameOrientationTask(Task):
     def _frame(self, obs: KinematicObservation):
         return self.frame if self.frame is not None else obs.robot.ee_frame_id
 
-    def compute_error(self, obs: KinematicObservation, t: float) -> np.ndarray:
+    def _unit_reference(self, t: float) -> tuple[np.ndarray, pin.Quaternion, np.ndarray]:
         ref = self.reference(t)        # the same array while the reference stays (constant, or the same t)
         if self._unit is None or self._unit[0] is not ref:
-            self._unit = (ref, _unit_pin_quaternion(ref))
-        return _quaternion_error(self._unit[1], obs.placement(self._frame(obs)).rotation)
+            unit = ref / np.linalg.norm(ref)
+            self._unit = (ref, pin.Quaternion(*unit), unit)
+        return self._unit
+
+    def compute_error(self, obs: KinematicObservation, t: float) -> np.ndarray:
+        return _quaternion_error(self._unit_reference(t)[1], obs.placement(self._frame(obs)).rotation)
 
     def compute_jacobian(self, obs: KinematicObservation) -> np.ndarray:
         return obs.jacobian(self._frame(obs))[3:6]
+
+    def kernel_input(self, obs: KinematicObservation, t: float) -> tuple:
+        frame = self._frame(obs)
+        return (_KERNEL, self.gain, no_cap(self.max_rate), self._unit_reference(t)[2],
+                obs.placement(frame).rotation, obs.jacobian(frame))
+
+
+_KERNEL = kernel("orientation")

@@ -10,6 +10,7 @@ import numpy as np
 from uvms_wbc.config_reader import Key, above
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.observation import VisionForceObservation
+from uvms_wbc.tasks.compiled_levels import kernel, no_cap
 from uvms_wbc.tasks.registry import register_task
 from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
 
@@ -69,3 +70,10 @@ class NormalForceTask(Task):
 
     def compute_jacobian(self, obs: VisionForceObservation) -> np.ndarray:
         return obs.J_sa[2:3] if self.row == "a_n" else -obs.J_tool_n
+
+    def kernel_input(self, obs: VisionForceObservation, t: float) -> tuple:
+        return (_KERNEL, self.gain, no_cap(self.max_rate), self.reference(t), obs.force,
+                self.compute_jacobian(obs))
+
+
+_KERNEL = kernel("normal_force")

@@ -11,6 +11,7 @@ from numpy.typing import ArrayLike
 
 from uvms_wbc.config_reader import Key, within
 from uvms_wbc.observation import VisionForceObservation
+from uvms_wbc.tasks.compiled_levels import kernel, no_cap
 from uvms_wbc.tasks.registry import register_task
 from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
 
@@ -79,3 +80,10 @@ class TangentialMomentsTask(Task):
 
     def compute_jacobian(self, obs: VisionForceObservation) -> np.ndarray:
         return obs.J_sa[0:2]
+
+    def kernel_input(self, obs: VisionForceObservation, t: float) -> tuple:
+        return (_KERNEL, self.gain, no_cap(self.max_rate), self.reference(t), self.feedforward(t), obs.s,
+                obs.J_sa)
+
+
+_KERNEL = kernel("tangential_moments")

@@ -159,6 +159,17 @@ class Task(ABC):
         self._last_error = (obs, t, e)
         return e
 
+    def keep_error(self, obs: KinematicObservation, t: float, e: np.ndarray) -> None:
+        """``e`` as :meth:`error`'s answer for ``obs`` and ``t`` (the compiled levels computed it with the level)."""
+        self._last_error = (obs, t, e)
+
+    def kernel_input(self, obs: KinematicObservation, t: float) -> tuple:
+        """The compiled level kernel's input for this task at ``obs`` and ``t`` [s]
+        (:mod:`uvms_wbc.tasks.compiled_levels`): its kind, gain, rate cap and the observation's arrays it reads.
+        Only the shipped task types have one; the base class has none, and its tasks build their levels in
+        Python."""
+        raise NotImplementedError(f"{type(self).__name__} has no compiled level kernel")
+
     def bounds(self, obs: KinematicObservation, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) of ``J zeta``; equality tasks: both ``lambda e + feedforward``."""
         target = self.saturate(self.gain * self.error(obs, t)) + self.feedforward(t)

@@ -10,6 +10,7 @@ import numpy as np
 
 from uvms_wbc.config_reader import Key, Range, within
 from uvms_wbc.observation import KinematicObservation
+from uvms_wbc.tasks.compiled_levels import kernel, no_cap
 from uvms_wbc.tasks.registry import register_task
 from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
 
@@ -54,3 +55,9 @@ class VehicleAttitudeTask(Task):
         J = np.zeros((2, obs.v.size))
         J[:, 3:6] = euler_rate_rows(obs.eta[3], obs.eta[4])
         return J
+
+    def kernel_input(self, obs: KinematicObservation, t: float) -> tuple:
+        return _KERNEL, self.gain, no_cap(self.max_rate), self.reference(t), obs.eta
+
+
+_KERNEL = kernel("vehicle_attitude")
