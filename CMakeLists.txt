@@ -55,9 +55,10 @@ install(TARGETS _core LIBRARY DESTINATION uvms_wbc)
 # heavy translation units). No -march=native here: the module shares Eigen objects with the wheel's library,
 # which was built without it, and mixed SIMD flags can change their memory layout.
 find_package(pinocchio 4.1.0 EXACT CONFIG REQUIRED)
-nanobind_add_module(_sim NB_STATIC NOMINSIZE cpp/sim/bindings_sim.cpp cpp/sim/bindings_camera.cpp cpp/sim/bindings_levels.cpp
-  cpp/sim/dynamics.cpp cpp/sim/model_io.cpp cpp/sim/plant.cpp cpp/sim/velocity_controller.cpp cpp/sim/allocation.cpp cpp/sim/inner_loop.cpp
-  cpp/sim/camera.cpp cpp/sim/task_levels.cpp)
+nanobind_add_module(_sim NB_STATIC NOMINSIZE cpp/sim/bindings_sim.cpp cpp/sim/bindings_camera.cpp
+  cpp/sim/bindings_levels.cpp cpp/sim/bindings_frames.cpp cpp/sim/dynamics.cpp cpp/sim/model_io.cpp cpp/sim/plant.cpp
+  cpp/sim/velocity_controller.cpp cpp/sim/allocation.cpp cpp/sim/inner_loop.cpp cpp/sim/camera.cpp
+  cpp/sim/task_levels.cpp)
 target_link_libraries(_sim PRIVATE pinocchio::pinocchio_default Eigen3::Eigen)
 # Pinocchio's libraries from the environment the module is installed in (site-packages/cmeel.prefix/lib),
 # without importing `pinocchio` first.

@@ -161,7 +161,7 @@ def test_the_kernel_refuses_inputs_not_of_its_form_and_names_a_bad_width():
 
 def test_the_controller_solves_the_kernels_levels(scene):
     """A whole-body step reads the compiled levels: its levels are those of the tasks' Python path, and its
-    zeta the same as a controller whose tasks take that path (a subclass of each, which has no kernel)."""
+    zeta that of a controller whose tasks take that path (a subclass of each, which has no kernel)."""
     from uvms_wbc.control.whole_body import WholeBodyController
 
     def python_copy(task):
@@ -180,7 +180,9 @@ def test_the_controller_solves_the_kernels_levels(scene):
     slow = WholeBodyController.for_robot(scene.robot, slow_tasks, stack, mode="hwbc")
     for k, obs in enumerate(_states(scene, 10, seed=11)):
         a, b = fast.step(0.1 * k, obs), slow.step(0.1 * k, obs)
-        np.testing.assert_array_equal(a.zeta, b.zeta)
+        # the same levels' values; the cascade's vectorised kernels may round a last bit differently on arrays at
+        # other addresses (why the simulator quantizes zeta*)
+        np.testing.assert_allclose(a.zeta, b.zeta, rtol=0, atol=1e-13)
         for name in stack:
             assert isinstance(a.levels[name], Level)
             np.testing.assert_array_equal(a.levels[name].J, b.levels[name].J)

@@ -3,8 +3,10 @@
 :class:`KinematicObservation` is what any robot gives: ``q``, ``v`` (= zeta), the pose ``eta`` and, by frame
 name, frame placements in I and their Jacobians, world-aligned (LOCAL_WORLD_ALIGNED: the frame origin's linear
 velocity and the frame's angular velocity, both in I) or local. The joint kinematics are computed once, when the
-observation is made (``pin.computeJointJacobians``, as Pinocchio does for a control step); each frame is then
-read lazily, on first use, and cached.
+observation is made, in one compiled call (:func:`uvms_wbc._sim.kinematic_view`: ``computeJointJacobians`` as
+Pinocchio does for a control step, the pose and the end-effector's and the tool's placements and Jacobians, the
+arrays Pinocchio's Python functions give, bit for bit); any other frame is read lazily, on first use, from
+Pinocchio's Python functions, and cached.
 
 :class:`VisionForceObservation` extends it with the paper's camera, image and contact-force quantities; the
 scene (:meth:`uvms_wbc.scene.Scene.observe`) builds it, and only when a task of the stack needs it. A task says
@@ -20,18 +22,25 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from uvms_wbc import _sim
+
 if TYPE_CHECKING:
     from uvms_wbc.model import UVMS
 
 
 class KinematicObserver:
     """Makes :class:`KinematicObservation` objects for one robot, on a Pinocchio ``Data`` of its own (the
-    plant's ``robot.data`` is left alone)."""
+    plant's ``robot.data`` is left alone). The pose and the end-effector's and tool's frames come from the robot's
+    compiled model (:meth:`UVMS._core_dynamics`: the model as it was when that was built, as the robot's
+    dynamics are)."""
 
     def __init__(self, robot: UVMS):
         self.robot = robot
         self.data = robot.model.createData()
         self._stamp = 0          # which observation's kinematics self.data holds
+        self._core = robot._core_dynamics()
+        #: the frames every observation reads from the compiled call, the end-effector first (LOCAL too)
+        self.frames = tuple(dict.fromkeys(f for f in (robot.ee_frame_id, robot.tool_frame_id) if f is not None))
 
     def observe(self, q, v) -> KinematicObservation:
         """The observation at ``(q, v)``: joint kinematics and Jacobians computed now."""
@@ -54,10 +63,23 @@ class KinematicObservation:
         self.q = robot.check_configuration(q)
         self.v = robot.check_velocity(v)
         self._observer = observer
-        self._stamp = observer._compute(self.q)
+        self._stamp = -1         # the observer's data do not hold these kinematics: computed there on first use
+        frames, nv = observer.frames, robot.nv
+        # read-only views of one buffer: eta, then per frame R, p, its world-aligned Jacobian (and E's local one)
+        values = np.frombuffer(_sim.kinematic_view(observer._core, self.q, frames, frames[0]))
+        self._eta: np.ndarray | None = values[:nv]
         self._placements: dict[int, pin.SE3] = {}
+        self._views: dict[int, tuple[np.ndarray, np.ndarray]] = {}      # (R, p) of the compiled call's frames
         self._jacobians: dict[tuple[int, bool], np.ndarray] = {}
-        self._eta: np.ndarray | None = None
+        pos, block = nv, 6 * nv
+        for fid in frames:
+            self._views[fid] = (values[pos:pos + 9].reshape(3, 3), values[pos + 9:pos + 12])
+            pos += 12
+            self._jacobians[(fid, True)] = values[pos:pos + block].reshape(6, nv)
+            pos += block
+            if fid == frames[0]:
+                self._jacobians[(fid, False)] = values[pos:pos + block].reshape(6, nv)
+                pos += block
 
     # ------------------------------------------------------------------ frames
     def frame_id(self, frame: str | int) -> int:
@@ -78,14 +100,24 @@ class KinematicObservation:
                 return kept
         fid = self.frame_id(frame)
         if fid not in self._placements:
-            data = self._data()
-            pin.updateFramePlacement(self.robot.model, data, fid)
-            self._placements[fid] = data.oMf[fid].copy()
+            view = self._views.get(fid)
+            if view is not None:
+                self._placements[fid] = pin.SE3(*view)
+            else:
+                data = self._data()
+                pin.updateFramePlacement(self.robot.model, data, fid)
+                self._placements[fid] = data.oMf[fid].copy()
         return self._placements[fid]
 
     def position(self, frame: str | int) -> np.ndarray:
         """(3,) origin of ``frame`` in I [m]."""
-        return self.placement(frame).translation
+        view = self._views.get(frame) if type(frame) is int else None
+        return view[1] if view is not None else self.placement(frame).translation
+
+    def rotation(self, frame: str | int) -> np.ndarray:
+        """(3, 3) rotation of ``frame`` in I (its axes' directions as columns)."""
+        view = self._views.get(frame) if type(frame) is int else None
+        return view[0] if view is not None else self.placement(frame).rotation
 
     def jacobian(self, frame: str | int) -> np.ndarray:
         """(6, nv) ``[p_dot; omega] = J zeta`` of ``frame``'s origin, both in I (LOCAL_WORLD_ALIGNED)."""

@@ -171,17 +171,23 @@ class Scene:
         through is refused there too, in the words of :func:`~uvms_wbc.vision.features`: raises
         :class:`~uvms_wbc.vision.TargetNotVisibleError` (which points, or the camera's distance to the plane)
         or :class:`~uvms_wbc.vision.DegenerateTargetError` (the points coincide)."""
-        T_I_E = base.T_I_E                       # a Pinocchio placement of the checked state: finite
+        ee = base.robot.ee_frame_id              # E's placement at the checked state: finite
         a_star, z_star = self._checked_scales()
         offset = self._offset()
-        seen = self._camera_core().observe(T_I_E.rotation, T_I_E.translation, base.J_m_E, a_star, z_star,
+        seen = self._camera_core().observe(base.rotation(ee), base.position(ee), base.J_m_E, a_star, z_star,
                                            offset is not None, _NO_OFFSET if offset is None else offset)
         if seen[0]:
             status, message, behind, outside = seen
             if status == _sim.CAMERA_POINTS_COINCIDE:
                 raise DegenerateTargetError(message)
             raise TargetNotVisibleError(message, behind, outside)
-        _, R_I_C, p_I_C, s, xy, J_sa, J_image = seen
+        # read-only views of one buffer: R_I_C, p_I_C, s, the N image points, J_sa, J_image
+        values, points, nv = np.frombuffer(seen[1]), seen[2], base.v.size
+        end = 15 + 2 * points
+        R_I_C, p_I_C, s = values[:9].reshape(3, 3), values[9:12], values[12:15]
+        xy = values[15:end].reshape(points, 2)
+        J_sa = values[end:end + 3 * nv].reshape(3, nv)
+        J_image = values[end + 3 * nv:].reshape(2 * points, nv)
         if force is None:
             force = self.contact_force(base.q, base.v)
         return VisionForceObservation._of_camera(base, R_I_C=R_I_C, p_I_C=p_I_C, s=s, J_sa=J_sa, image_xy=xy,

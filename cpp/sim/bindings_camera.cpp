@@ -100,12 +100,23 @@ void bind_camera(nb::module_& m) {
             check_positive(z_star, "CameraObserver.observe: z_star");
             CameraView v = c.observe(R_I_E, p_I_E, J_m_E, a_star, z_star, has_offset, offset);
             if (v.status != CAMERA_SEEN) return refusal(v, c.z_min());
-            return nb::make_tuple(v.status, std::move(v.R_I_C), std::move(v.p_I_C), std::move(v.s),
-                                  std::move(v.xy), std::move(v.J_sa), std::move(v.J_image));
+            // one buffer (numpy's per-array export costs more than the camera's arithmetic)
+            std::vector<double> out;
+            out.reserve(static_cast<size_t>(15 + v.xy.size() + v.J_sa.size() + v.J_image.size()));
+            for (int i = 0; i < 3; ++i)
+              for (int j = 0; j < 3; ++j) out.push_back(v.R_I_C(i, j));
+            out.insert(out.end(), v.p_I_C.data(), v.p_I_C.data() + 3);
+            out.insert(out.end(), v.s.data(), v.s.data() + 3);
+            for (const RowMatrix* block : {&v.xy, &v.J_sa, &v.J_image})   // row-major: their data in order
+              out.insert(out.end(), block->data(), block->data() + block->size());
+            return nb::make_tuple(v.status, nb::bytes(reinterpret_cast<const char*>(out.data()),
+                                                      out.size() * sizeof(double)),
+                                  static_cast<long>(v.xy.rows()));
           },
           nb::arg("R_I_E"), nb::arg("p_I_E"), nb::arg("J_m_E"), nb::arg("a_star"), nb::arg("z_star"),
           nb::arg("has_offset"), nb::arg("offset"),
-          "(0, R_I_C, p_I_C, s, xy, J_sa, J_image) when the target is seen; else (status, message, behind, "
+          "(0, data, N) when the target is seen, data the float64 bytes of R_I_C (3, 3), p_I_C (3,), s (3,), "
+          "xy (N, 2), J_sa (3, nv) and J_image (2N, nv), each row-major; else (status, message, behind, "
           "outside): the status (camera_status_text), the message naming the points and values, the indices of "
           "the points behind the camera (or whose ray misses A) and of those outside the image.");
   m.def("camera_status_text", &camera_status_text, nb::arg("status"),

@@ -95,6 +95,7 @@ void check_plant_state(const Eigen::VectorXd& q, const Eigen::VectorXd& v, const
 
 void bind_camera(nb::module_& m);   // bindings_camera.cpp
 void bind_levels(nb::module_& m);   // bindings_levels.cpp
+void bind_frames(nb::module_& m);   // bindings_frames.cpp
 
 NB_MODULE(_sim, m) {
   register_error_translator();
@@ -441,5 +442,6 @@ NB_MODULE(_sim, m) {
 
   bind_camera(m);
   bind_levels(m);
+  bind_frames(m);
 
 }

@@ -114,6 +114,22 @@ void Dynamics::frame(int id, FrameState& out) {
                               pinocchio::LOCAL_WORLD_ALIGNED, out.jacobian);
 }
 
+void Dynamics::append_frame(int id, bool local, std::vector<double>& out) {
+  Impl& m = *impl_;
+  const auto fid = static_cast<pinocchio::FrameIndex>(id);
+  const auto& oMf = pinocchio::updateFramePlacement(m.model, m.data, fid);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) out.push_back(oMf.rotation()(i, j));
+  for (int i = 0; i < 3; ++i) out.push_back(oMf.translation()[i]);
+  for (const auto frame : {pinocchio::LOCAL_WORLD_ALIGNED, pinocchio::LOCAL}) {
+    if (frame == pinocchio::LOCAL && !local) break;
+    m.Je.setZero(6, m.model.nv);
+    pinocchio::getFrameJacobian(m.model, m.data, fid, frame, m.Je);
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < m.model.nv; ++j) out.push_back(m.Je(i, j));
+  }
+}
+
 Eigen::VectorXd Dynamics::pose(const Eigen::VectorXd& q) const {
   const pinocchio::Model& model = impl_->model;
   Eigen::VectorXd ref = pinocchio::neutral(model);

@@ -206,8 +206,8 @@ class RunRecord:
         obs = block.obs if block.steps[i] == block.stack_step else None
         if obs is None:
             obs = c.observe(q, block.v[i], f_meas)
-        ee = obs.T_I_E
-        quat = pin.Quaternion(ee.rotation)
+        ee = c.robot.ee_frame_id
+        quat = pin.Quaternion(obs.rotation(ee))
         residual, status, position = rows["level_residual"][k], rows["level_status"][k], rows["level_position"][k]
         residual.fill(np.nan)
         status.fill(-1)
@@ -230,7 +230,7 @@ class RunRecord:
         rows["tau"][k] = block.tau[i]
         rows["thrust"][k] = block.thrust[i]
         rows["quat_ee"][k] = (quat.w, quat.x, quat.y, quat.z)
-        rows["p_ee"][k] = ee.translation
+        rows["p_ee"][k] = obs.position(ee)
         if c.scene is not None:
             refs = self._references
             s_ref = refs.features(t)

@@ -87,7 +87,7 @@ class FrameOrientationTask(Task):
         return self._unit
 
     def compute_error(self, obs: KinematicObservation, t: float) -> np.ndarray:
-        return _quaternion_error(self._unit_reference(t)[1], obs.placement(self._frame(obs)).rotation)
+        return _quaternion_error(self._unit_reference(t)[1], obs.rotation(self._frame(obs)))
 
     def compute_jacobian(self, obs: KinematicObservation) -> np.ndarray:
         return obs.jacobian(self._frame(obs))[3:6]
@@ -95,7 +95,7 @@ class FrameOrientationTask(Task):
     def kernel_input(self, obs: KinematicObservation, t: float) -> tuple:
         frame = self._frame(obs)
         return (_KERNEL, self.gain, no_cap(self.max_rate), self._unit_reference(t)[2],
-                obs.placement(frame).rotation, obs.jacobian(frame))
+                obs.rotation(frame), obs.jacobian(frame))
 
 
 _KERNEL = kernel("orientation")
