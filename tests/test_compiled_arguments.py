@@ -153,7 +153,7 @@ def test_inner_loop_refuses_a_huge_or_backward_step_count_at_once(robot, loop):
     with pytest.raises(ParameterError, match=r"alpha"):
         lp.set_sensor(True, 1.0, True, 1.5)
     out = lp.advance(0, 20, 20, zeta, np.zeros(0))  # a good call still runs: 20 steps, rows at 0 and 10
-    assert out["status"] == 0 and out["next_step"] == 20 and out["steps"].tolist() == [0, 10]
+    assert out["status"] == 0 and out["next_step"] == 20 and out["steps"] == [0, 10]
 
 
 def test_inner_loop_and_controller_construction_check_their_settings(robot, plant, loop):

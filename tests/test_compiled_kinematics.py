@@ -11,7 +11,7 @@ import pytest
 from conftest import random_state
 
 from uvms_wbc import _sim
-from uvms_wbc.exceptions import NonFiniteError, ParameterError, ShapeError
+from uvms_wbc.exceptions import NonFiniteError, ParameterError, QuaternionNormError, ShapeError
 from uvms_wbc.observation import KinematicObserver
 
 
@@ -36,6 +36,8 @@ def test_the_compiled_frames_and_pose_are_pinocchios_bits(robot):
             np.testing.assert_array_equal(obs.rotation(fid), M.rotation)
             np.testing.assert_array_equal(obs.position(fid), M.translation)
             np.testing.assert_array_equal(obs.placement(fid).homogeneous, M.homogeneous)
+            quat = pin.Quaternion(M.rotation)
+            np.testing.assert_array_equal(obs.quaternion(fid), [quat.w, quat.x, quat.y, quat.z])
             np.testing.assert_array_equal(obs.jacobian(fid), J_world)
             assert not obs.jacobian(fid).flags.writeable
             if fid == robot.ee_frame_id:
@@ -55,6 +57,8 @@ def test_another_frame_is_read_from_pinocchio_after_the_compiled_call(robot):
         M, J_world, J_local = _python_frames(robot, q, fid)
         np.testing.assert_array_equal(obs.placement(fid).homogeneous, M.homogeneous)
         np.testing.assert_array_equal(obs.rotation(fid), M.rotation)
+        quat = pin.Quaternion(M.rotation)
+        np.testing.assert_array_equal(obs.quaternion(fid), [quat.w, quat.x, quat.y, quat.z])
         np.testing.assert_array_equal(obs.jacobian(fid), J_world)
         np.testing.assert_array_equal(obs.local_jacobian(fid), J_local)
 
@@ -73,5 +77,22 @@ def test_kinematic_view_names_bad_arguments(robot):
     with pytest.raises(ParameterError, match="frame id"):
         _sim.kinematic_view(core, q, [-1], -1)
     values = np.frombuffer(_sim.kinematic_view(core, q, [robot.ee_frame_id, 0], 0))
-    assert values.size == robot.nv + 2 * (12 + 6 * robot.nv) + 6 * robot.nv    # frame 0 with its LOCAL one
+    assert values.size == robot.nv + 2 * (16 + 6 * robot.nv) + 6 * robot.nv    # frame 0 with its LOCAL one
     np.testing.assert_array_equal(values[-12 * robot.nv:-6 * robot.nv], 0.0)   # the world frame: no motion
+
+
+def test_pose_vectors_are_each_rows_pose_vector_and_name_bad_rows(robot):
+    rng = np.random.default_rng(9)
+    qs = np.array([random_state(robot, rng)[0] for _ in range(40)])
+    np.testing.assert_array_equal(robot.pose_vectors(qs), np.array([robot.pose_vector(q) for q in qs]))
+    assert robot.pose_vectors(qs[:0]).shape == (0, robot.nv)
+    with pytest.raises(ShapeError, match="qs"):
+        robot.pose_vectors(qs[:, :-1])
+    bad = qs.copy()
+    bad[3, 0] = np.inf
+    with pytest.raises(NonFiniteError, match="qs"):
+        robot.pose_vectors(bad)
+    bad = qs.copy()
+    bad[5, 3:7] *= 1.1
+    with pytest.raises(QuaternionNormError, match=r"qs\[5"):
+        robot.pose_vectors(bad)

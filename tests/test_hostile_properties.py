@@ -231,7 +231,7 @@ def test_inner_loop_advance_raises_a_named_error_or_runs_the_steps_asked(robot, 
         _named(err)
         return
     event("answer")
-    assert out["next_step"] == k1 and out["steps"].tolist() == list(range(k0, k1))
+    assert out["next_step"] == k1 and out["steps"] == list(range(k0, k1))
 
 
 @FAST

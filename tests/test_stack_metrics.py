@@ -104,7 +104,7 @@ def _fake_run(controller: str, every_record: int = 10):
             "level_residual": residual, "task_error": errors, "thrust": np.zeros((k, 2))}
     record = SimpleNamespace(column=rows.__getitem__, error_names=("hold", "reach"),
                              tolerances={"hold": 1e-2, "reach": 1e-3})
-    robot = SimpleNamespace(pose_vector=lambda q: np.zeros(6),
+    robot = SimpleNamespace(pose_vectors=lambda qs: np.zeros((len(qs), 6)),
                             thrusters=SimpleNamespace(min_thrust=np.array([-1.0, -1.0]),
                                                       max_thrust=np.array([1.0, 1.0])))
     event = SimpleNamespace(label="insert reach", duration=1.0)

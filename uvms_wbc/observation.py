@@ -69,12 +69,13 @@ class KinematicObservation:
         values = np.frombuffer(_sim.kinematic_view(observer._core, self.q, frames, frames[0]))
         self._eta: np.ndarray | None = values[:nv]
         self._placements: dict[int, pin.SE3] = {}
-        self._views: dict[int, tuple[np.ndarray, np.ndarray]] = {}      # (R, p) of the compiled call's frames
+        # (R, p, quaternion (w, x, y, z)) of the compiled call's frames
+        self._views: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._jacobians: dict[tuple[int, bool], np.ndarray] = {}
         pos, block = nv, 6 * nv
         for fid in frames:
-            self._views[fid] = (values[pos:pos + 9].reshape(3, 3), values[pos + 9:pos + 12])
-            pos += 12
+            self._views[fid] = (values[pos:pos + 9].reshape(3, 3), values[pos + 9:pos + 12], values[pos + 12:pos + 16])
+            pos += 16
             self._jacobians[(fid, True)] = values[pos:pos + block].reshape(6, nv)
             pos += block
             if fid == frames[0]:
@@ -102,7 +103,7 @@ class KinematicObservation:
         if fid not in self._placements:
             view = self._views.get(fid)
             if view is not None:
-                self._placements[fid] = pin.SE3(*view)
+                self._placements[fid] = pin.SE3(view[0], view[1])
             else:
                 data = self._data()
                 pin.updateFramePlacement(self.robot.model, data, fid)
@@ -118,6 +119,15 @@ class KinematicObservation:
         """(3, 3) rotation of ``frame`` in I (its axes' directions as columns)."""
         view = self._views.get(frame) if type(frame) is int else None
         return view[0] if view is not None else self.placement(frame).rotation
+
+    def quaternion(self, frame: str | int) -> np.ndarray:
+        """(4,) the unit quaternion (w, x, y, z) of ``frame``'s rotation in I (as ``pinocchio.Quaternion`` makes it
+        from the rotation matrix)."""
+        view = self._views.get(frame) if type(frame) is int else None
+        if view is not None:
+            return view[2]
+        quat = pin.Quaternion(self.rotation(frame))
+        return np.array([quat.w, quat.x, quat.y, quat.z])
 
     def jacobian(self, frame: str | int) -> np.ndarray:
         """(6, nv) ``[p_dot; omega] = J zeta`` of ``frame``'s origin, both in I (LOCAL_WORLD_ALIGNED)."""

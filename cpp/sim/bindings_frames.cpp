@@ -26,7 +26,7 @@ void bind_frames(nb::module_& m) {
                                  std::to_string(d.nframes() - 1) + ")");
         const int nv = d.nv();
         std::vector<double> out;
-        out.reserve(static_cast<size_t>(nv) * (1 + 12 * frames.size()) + 12 * frames.size());
+        out.reserve(static_cast<size_t>(nv) * (1 + 12 * frames.size()) + 16 * frames.size());
         const Eigen::VectorXd eta = d.pose(q);
         out.insert(out.end(), eta.data(), eta.data() + nv);
         d.kinematics(q);
@@ -35,7 +35,23 @@ void bind_frames(nb::module_& m) {
       },
       nb::arg("dynamics"), nb::arg("q"), nb::arg("frames"), nb::arg("local"),
       "The joint kinematics at q (pinocchio.computeJointJacobians) and, as float64 bytes: eta (nv,) "
-      "(Dynamics.pose), then per frame of `frames` its rotation in I (3, 3) and origin (3,), its "
+      "(Dynamics.pose), then per frame of `frames` its rotation in I (3, 3), origin (3,) and quaternion (w, x, y, z), its "
       "LOCAL_WORLD_ALIGNED Jacobian (6, nv) and, for the frame `local` (-1: none), its LOCAL Jacobian (6, nv); "
       "every matrix row-major.");
+  m.def(
+      "pose_rows",
+      [](const Dynamics& d, nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu> qs) {
+        if (qs.shape(1) != static_cast<size_t>(d.nq()))
+          throw ShapeError("pose_rows: q rows must have " + std::to_string(d.nq()) + " entries, got " +
+                           std::to_string(qs.shape(1)));
+        const Eigen::Index rows = static_cast<Eigen::Index>(qs.shape(0));
+        using Rows = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+        const Eigen::Map<const Rows> Q(qs.data(), rows, d.nq());
+        check_finite_array(Q, "pose_rows: q");
+        Rows out(rows, d.nv());
+        for (Eigen::Index i = 0; i < rows; ++i) out.row(i) = d.pose(Q.row(i).transpose()).transpose();
+        return out;
+      },
+      nb::arg("dynamics"), nb::arg("q"),
+      "eta (Dynamics.pose) of every row of q (rows, nq): (rows, nv).");
 }

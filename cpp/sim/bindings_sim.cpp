@@ -409,8 +409,9 @@ NB_MODULE(_sim, m) {
               rep = l.advance(k0, k1, total, zeta_ref, noise.data(), static_cast<int>(noise.shape(0)), check_bounds,
                               rows);
             }
-            Eigen::Matrix<int64_t, Eigen::Dynamic, 1> steps(static_cast<Eigen::Index>(rows.steps.size()));
-            for (size_t i = 0; i < rows.steps.size(); ++i) steps[static_cast<Eigen::Index>(i)] = rows.steps[i];
+            nb::list steps;
+            for (long k : rows.steps) steps.append(k);
+            const std::vector<double> values = rows.packed();   // one buffer: numpy's per-array export costs more
             nb::dict out;
             out["next_step"] = rep.next_step;
             out["status"] = rep.status;
@@ -419,18 +420,15 @@ NB_MODULE(_sim, m) {
             out["plant_s"] = rep.plant_s;
             out["sensor_s"] = rep.sensor_s;
             out["steps"] = steps;
-            out["q"] = rows.q;
-            out["v"] = rows.v;
-            out["tau"] = rows.tau;
-            out["thrust"] = rows.thrust;
-            out["force_true"] = rows.force_true;
-            out["force_measured"] = rows.force_measured;
-            out["force_raw"] = rows.force_raw;
+            out["widths"] = nb::make_tuple(rows.q.cols(), rows.v.cols(), rows.tau.cols(), rows.thrust.cols());
+            out["rows"] = nb::bytes(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(double));
             return out;
           },
           nb::arg("k0"), nb::arg("k1"), nb::arg("total"), nb::arg("zeta_ref"), nb::arg("noise"),
           nb::arg("check_bounds") = false,
-          "Steps k0 .. k1 - 1, then the start of k1: a dict of the report and the recorded rows.")
+          "Steps k0 .. k1 - 1, then the start of k1: a dict of the report and the recorded rows: steps (their "
+          "plant steps, a list), widths (of q, v, tau, thrust) and rows, the float64 bytes of q, v, tau and thrust "
+          "(rows x width each, row-major), then force_true, force_measured and force_raw (rows each).")
       .def(
           "set_bounds",
           [](InnerLoop& l, Eigen::VectorXd lo, Eigen::VectorXd hi, Eigen::VectorXd speed) {

@@ -121,6 +121,8 @@ void Dynamics::append_frame(int id, bool local, std::vector<double>& out) {
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) out.push_back(oMf.rotation()(i, j));
   for (int i = 0; i < 3; ++i) out.push_back(oMf.translation()[i]);
+  const Eigen::Quaterniond quat(oMf.rotation());      // as pinocchio.Quaternion(R) makes it
+  out.insert(out.end(), {quat.w(), quat.x(), quat.y(), quat.z()});
   for (const auto frame : {pinocchio::LOCAL_WORLD_ALIGNED, pinocchio::LOCAL}) {
     if (frame == pinocchio::LOCAL && !local) break;
     m.Je.setZero(6, m.model.nv);

@@ -52,8 +52,8 @@ class Dynamics {
   void kinematics(const Eigen::VectorXd& q);
   // Frame `id` from the kinematics the last compute() or kinematics() left.
   void frame(int id, FrameState& out);
-  // The same kinematics' frame `id` appended to out: its placement in I (R row-major, then p), its
-  // LOCAL_WORLD_ALIGNED Jacobian (6, nv, row-major) and, with `local`, its LOCAL one.
+  // The same kinematics' frame `id` appended to out: its placement in I (R row-major, then p), R's unit
+  // quaternion (w, x, y, z), its LOCAL_WORLD_ALIGNED Jacobian (6, nv, row-major) and, with `local`, its LOCAL one.
   void append_frame(int id, bool local, std::vector<double>& out);
   // eta = [x, y, z, roll, pitch, yaw, joint angles] (uvms_wbc.model.robot.UVMS.pose_vector): Euler ZYX of the
   // base quaternion, the joints relative to zero (continuous joints unwrapped to (-pi, pi]).

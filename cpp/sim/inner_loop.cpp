@@ -6,6 +6,16 @@
 
 namespace uvms_wbc {
 
+std::vector<double> RowBlock::packed() const {
+  std::vector<double> out;
+  for (const Eigen::MatrixXd* m : {&q, &v, &tau, &thrust})
+    for (Eigen::Index i = 0; i < m->rows(); ++i)
+      for (Eigen::Index j = 0; j < m->cols(); ++j) out.push_back((*m)(i, j));
+  for (const Eigen::VectorXd* f : {&force_true, &force_measured, &force_raw})
+    out.insert(out.end(), f->data(), f->data() + f->size());
+  return out;
+}
+
 namespace {
 using Clock = std::chrono::steady_clock;
 double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }

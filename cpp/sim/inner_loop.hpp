@@ -28,6 +28,8 @@ struct RowBlock {
   std::vector<long> steps;
   Eigen::MatrixXd q, v, tau, thrust;  // one row per recorded step
   Eigen::VectorXd force_true, force_measured, force_raw;
+  // q, v, tau and thrust (rows x width each, row-major), then force_true, force_measured and force_raw.
+  std::vector<double> packed() const;
 };
 
 struct LoopReport {

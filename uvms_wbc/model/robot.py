@@ -25,7 +25,7 @@ from uvms_wbc.model import hydrodynamics as hydro
 from uvms_wbc.model.bounds import Bounds
 from uvms_wbc.model.parameters import ThrusterLayout, UVMSParameters
 from uvms_wbc.model.thrusters import ThrusterSet
-from uvms_wbc.validation import as_scalar, as_vector
+from uvms_wbc.validation import as_matrix, as_scalar, as_vector
 
 QUAT_TOL = 1e-6   # |1 - ||quaternion|| | accepted in a configuration
 
@@ -183,6 +183,17 @@ class UVMS:
     def pose_vector(self, q) -> np.ndarray:
         """``eta = [x, y, z, roll, pitch, yaw, q_1..q_n]`` (the paper's pose, Euler ZYX)."""
         return self._pose_vector(self.check_configuration(q))
+
+    def pose_vectors(self, qs) -> np.ndarray:
+        """:meth:`pose_vector` of every row of ``qs`` (rows, nq): (rows, nv), in one compiled pass (the same
+        bits). Raises :class:`ShapeError` or :class:`NonFiniteError` naming a bad ``qs``."""
+        qs = np.ascontiguousarray(as_matrix(qs, (None, self.nq), "qs"), dtype=float)
+        norms = np.linalg.norm(qs[:, 3:7], axis=1)
+        bad = np.flatnonzero(np.abs(norms - 1.0) > QUAT_TOL)
+        if bad.size:
+            raise QuaternionNormError(f"qs[{bad[0]}, 3:7] (base quaternion x, y, z, w) has norm {norms[bad[0]]:.9g}, "
+                                      "not 1")
+        return _sim.pose_rows(self._core_dynamics(), qs)
 
     def _pose_vector(self, q: np.ndarray) -> np.ndarray:
         """:meth:`pose_vector` of a checked ``q``."""

@@ -75,7 +75,7 @@ def run_metrics(components: RunComponents, record: RunRecord, end: RunEnd) -> di
         m = task_metrics(t, errors[:, j], status[:, column[name]] >= 0, record.tolerances.get(name))
         m["unit"] = type(c.tasks[name]).error_unit
         out["tasks"][name] = m
-    rp = np.degrees(np.array([c.robot.pose_vector(q)[3:5] for q in record.column("q")]))
+    rp = np.degrees(c.robot.pose_vectors(record.column("q"))[:, 3:5])
     out["roll_pitch_range_deg"] = {"roll": [float(rp[:, 0].min()), float(rp[:, 0].max())],
                                    "pitch": [float(rp[:, 1].min()), float(rp[:, 1].max())]}
     out["vehicle"] = {"roll_range_deg": out["roll_pitch_range_deg"]["roll"],

@@ -136,9 +136,17 @@ class RowBlock:
     @classmethod
     def from_inner_loop(cls, block: Mapping[str, Any], zeta_ref: np.ndarray, wbc_out: WholeBodyOutput | None,
                         obs: KinematicObservation | None, stack_step: int) -> RowBlock:
-        """The rows of a block of the compiled loop (:meth:`uvms_wbc._sim.InnerLoop.advance`)."""
-        return cls(block["steps"], block["q"], block["v"], block["tau"], block["thrust"], block["force_true"],
-                   block["force_measured"], block["force_raw"], zeta_ref, wbc_out, obs, stack_step)
+        """The rows of a block of the compiled loop (:meth:`uvms_wbc._sim.InnerLoop.advance`): read-only views
+        of its one buffer."""
+        steps = block["steps"]
+        n = len(steps)
+        values = np.frombuffer(block["rows"])
+        channels, pos = [], 0
+        for width in block["widths"]:
+            channels.append(values[pos:pos + n * width].reshape(n, width))
+            pos += n * width
+        forces = values[pos:].reshape(3, n)
+        return cls(steps, *channels, forces[0], forces[1], forces[2], zeta_ref, wbc_out, obs, stack_step)
 
 
 class RunRecord:
@@ -162,6 +170,7 @@ class RunRecord:
         self._written = 0                               # how many of them are in the run file
         self._references = references if references is not None else References(c.tasks, c.scene)
         self._level_index = {name: i for i, name in enumerate(c.level_names)}
+        self._level_columns: dict[tuple[str, ...], tuple] = {}         # level_rows' columns by stack order
         # the tasks whose error norm the record keeps (every equality task but the force task), by name
         self._recorded_errors: tuple[tuple[str, Task], ...] = recorded_error_tasks(c)
         self._error_tasks = tuple(task for _, task in self._recorded_errors)
@@ -207,13 +216,12 @@ class RunRecord:
         if obs is None:
             obs = c.observe(q, block.v[i], f_meas)
         ee = c.robot.ee_frame_id
-        quat = pin.Quaternion(obs.rotation(ee))
         residual, status, position = rows["level_residual"][k], rows["level_status"][k], rows["level_position"][k]
         residual.fill(np.nan)
         status.fill(-1)
         position.fill(-1)
         if wbc_out is not None:
-            level_rows(self._level_index, wbc_out, zeta_ref, residual, status, position)
+            level_rows(self._level_index, wbc_out, zeta_ref, residual, status, position, self._level_columns)
             rows["alpha"][k] = wbc_out.alpha
             rows["phase"][k] = _PHASE_CODES.get(wbc_out.phase, 0)
         else:
@@ -229,7 +237,7 @@ class RunRecord:
         rows["zeta_ref"][k] = zeta_ref
         rows["tau"][k] = block.tau[i]
         rows["thrust"][k] = block.thrust[i]
-        rows["quat_ee"][k] = (quat.w, quat.x, quat.y, quat.z)
+        rows["quat_ee"][k] = obs.quaternion(ee)
         rows["p_ee"][k] = obs.position(ee)
         if c.scene is not None:
             refs = self._references
@@ -271,29 +279,37 @@ class RunRecord:
 
 
 def level_rows(index: Mapping[str, int], wbc_out: WholeBodyOutput, zeta_ref: np.ndarray, residual: np.ndarray,
-               status: np.ndarray, position: np.ndarray) -> None:
+               status: np.ndarray, position: np.ndarray, cache: dict | None = None) -> None:
     """The per-level channels of one row (``index``: each level's column, by name): every level in the stack's
     residual ``||w||``, ``w = J zeta_ref - clip(J zeta_ref, lower, upper)`` (compiled:
     :func:`uvms_wbc._sim.level_residuals`), solve status and place in the stack. A level being blended
     (``wbc_out.blending``) has the status ``blending`` and its place in ``wbc_out.blend_stack``, the stack that
-    holds it (the module's rule); so have the other levels while it blends. A fallback marks every level."""
+    holds it (the module's rule); so have the other levels while it blends. A fallback marks every level.
+    ``cache``: a dict this function keeps each stack order's columns in (the run's record passes its own)."""
     blending = getattr(wbc_out, "blending", ())
     order = (getattr(wbc_out, "blend_stack", ()) or wbc_out.active) if blending else wbc_out.active
-    active = [(j, index[name], name) for j, name in enumerate(order) if name in index]
-    if not active:
+    key = order if type(order) is tuple else tuple(order)
+    kept = cache.get(key) if cache is not None else None
+    if kept is None:      # the stack's levels that have a column: their names, columns and places in the stack
+        active = [(j, index[name], name) for j, name in enumerate(order) if name in index]
+        kept = (tuple(name for _, _, name in active), np.array([i for _, i, _ in active], dtype=np.intp),
+                np.array([j for j, _, _ in active], dtype=position.dtype))
+        if cache is not None:
+            cache[key] = kept
+    names, columns, places = kept
+    if not names:
         return
     diagnostics = wbc_out.diagnostics
     levels = wbc_out.levels
-    columns = [i for _, i, _ in active]
-    residual[columns] = _sim.level_residuals([levels[name] for _, _, name in active], zeta_ref)
-    position[columns] = [j for j, _, _ in active]
+    residual[columns] = _sim.level_residuals([levels[name] for name in names], zeta_ref)
+    position[columns] = places
     if getattr(diagnostics, "fallback", False):
         status[columns] = STATUS["fallback"]
         return
     statuses = level_statuses(diagnostics)
     blended = STATUS["blending"]
     status[columns] = [blended if name in blending else STATUS.get(statuses.get(name, "solved"), 0)
-                       for _, _, name in active]
+                       for name in names]
 
 
 def level_statuses(diagnostics: Any) -> dict[str, str]:
