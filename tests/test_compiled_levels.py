@@ -15,11 +15,14 @@ from uvms_wbc.solvers import Level
 from uvms_wbc.tasks import (
     FieldOfViewTask,
     FrameOrientationTask,
+    FramePositionTask,
+    JointLimitsTask,
     NormalForceTask,
     NormalMomentTask,
     OrientationTask,
     PostureTask,
     TangentialMomentsTask,
+    Task,
     VehicleAttitudeTask,
 )
 from uvms_wbc.tasks.compiled_levels import KERNELS, LevelKernels, has_kernel
@@ -31,10 +34,16 @@ def scene(robot):
     return Scene.default(robot)
 
 
+INEQUALITIES = ("fov", "limits", "limits_tight", "limits_crossed")
+
+
 def _tasks(scene, cap: float | None) -> dict:
     """One task of every kernel (two of some: the force task on both rows, an orientation of another frame),
     each with the rate cap ``cap``."""
     value, rate = circle([0.01, -0.02], 0.03, 0.4, 0.3)
+    robot = scene.robot
+    arm_link = next(f.name for i, f in enumerate(robot.model.frames)
+                    if f.parentJoint > 3 and i not in (robot.ee_frame_id, robot.tool_frame_id))
     tasks = [
         FieldOfViewTask(scene.camera, buffer=0.15, gain=0.8, name="fov"),
         NormalForceTask(10.0, gain=0.004, max_rate=cap, name="force_a_n"),
@@ -46,6 +55,15 @@ def _tasks(scene, cap: float | None) -> dict:
         TangentialMomentsTask(value, gain=1.5, max_rate=cap, name="tangential"),
         TangentialMomentsTask(value, gain=1.5, max_rate=cap, rate=rate, name="tangential_ff"),
         VehicleAttitudeTask((0.05, -0.1), gain=1.0, max_rate=cap, name="attitude"),
+        FramePositionTask(scene.robot.model.frames[scene.robot.ee_frame_id].name, lambda t: [0.1 * t, 0.2, -0.3],
+                          gain=0.9, max_rate=cap, name="ee_position"),
+        FramePositionTask(arm_link, [0.5, 0.1, 0.0], gain=0.9, max_rate=cap, name="link_position"),
+        PostureTask(np.linspace(-0.5, 0.5, scene.robot.n_joints), gain=0.6, max_rate=cap, name="posture"),
+        JointLimitsTask(scene.robot, name="limits"),
+        # wide buffers: rows that push back, some at the rate limits, and (buffer 3 beyond half the range) rows
+        # whose two bounds cross and are swapped
+        JointLimitsTask(scene.robot, joints=[0, 2, 5], buffer=2.0, gain=0.5, name="limits_tight"),
+        JointLimitsTask(scene.robot, joints=[1, 4], buffer=3.0, gain=0.5, name="limits_crossed"),
     ]
     return {task.name: task for task in tasks}
 
@@ -78,7 +96,7 @@ def test_every_kernel_gives_the_python_levels_bits_on_random_states(scene, cap):
         t = 0.37 * k
         got = kernels.levels(obs, t, scene.robot.nv)
         assert set(got) == set(tasks), k
-        errors = {name: task.error(obs, t) for name, task in tasks.items() if name != "fov"}
+        errors = {name: task.error(obs, t) for name, task in tasks.items() if name not in INEQUALITIES}
         for name, task in tasks.items():
             task._last_error = None                     # the Python path computes the error again
             want = task.level(obs, t)
@@ -87,16 +105,17 @@ def test_every_kernel_gives_the_python_levels_bits_on_random_states(scene, cap):
                 x, y = getattr(level, part), getattr(want, part)
                 assert _same(x, y), (k, name, part, x - y)
                 assert not x.flags.writeable and x.flags.c_contiguous, (name, part)
-            assert (level.lower is level.upper) == (name != "fov")
-            if name != "fov":
+            assert (level.lower is level.upper) == (name not in INEQUALITIES)
+            if name not in INEQUALITIES:
                 assert _same(errors[name], task.error(obs, t)), (k, name)
                 capped += cap is not None and np.linalg.norm(want.lower) >= 0.999 * cap
     assert (capped > 0) == (cap == 0.05)
 
 
 def test_a_task_the_kernel_cannot_take_goes_its_own_way(scene, robot):
-    """A subclass that changes its error, a task type without a kernel, a non-finite gain, a reference function
-    that fails: none of them is in the kernels' answer; their own path builds the level or raises its error."""
+    """A subclass that changes its error, a task type without a kernel (duck-typed), a non-finite gain, a
+    reference function that fails: none of them is in the kernels' answer; their own path builds the level or
+    raises its error."""
 
     class Shifted(NormalMomentTask):
         def compute_error(self, obs, t):
@@ -105,18 +124,26 @@ def test_a_task_the_kernel_cannot_take_goes_its_own_way(scene, robot):
     class Renamed(NormalMomentTask):       # a subclass that changes nothing keeps the kernel
         pass
 
+    class Plugin(Task):                     # a task type of its own: no kernel
+        def compute_jacobian(self, obs):
+            return np.ones((1, obs.v.size))
+
+        def compute_error(self, obs, t):
+            return np.full(1, 0.5)
+
     def failing(t):
         raise ParameterError("no reference at this time")
 
     nan_gain = NormalMomentTask(0.4, name="nan_gain")
     nan_gain.gain = float("nan")
     tasks = {"shifted": Shifted(0.4, name="shifted"), "renamed": Renamed(0.4, name="renamed"),
-             "posture": PostureTask(robot.n_joints * [0.0], name="posture"), "nan_gain": nan_gain,
+             "plugin": Plugin("plugin", gain=2.0), "nan_gain": nan_gain,
              "failing": TangentialMomentsTask(failing, name="failing")}
-    assert not has_kernel(Shifted) and has_kernel(Renamed) and not has_kernel(PostureTask)
+    assert not has_kernel(Shifted) and has_kernel(Renamed) and not has_kernel(Plugin)
     obs = next(_states(scene, 1, seed=5))
     got = LevelKernels(tasks).levels(obs, 0.0, robot.nv)
     assert set(got) == {"renamed"}
+    assert tasks["plugin"].level(obs, 0.0).lower[0] == 1.0
     shifted = tasks["shifted"].level(obs, 0.0)
     assert shifted.lower[0] == pytest.approx(got["renamed"].lower[0] + 0.7 * 0.01)
     with pytest.raises(NonFiniteError):

@@ -105,6 +105,59 @@ bool append_level(const nb::tuple& in, long nv, std::vector<double>& out, LevelS
       shape = {m, 0, false};
       return true;
     }
+    case KERNEL_FRAME_POSITION: {   // (kind, gain, max_rate, ref (3,), p (3,), J (6, nv))
+      if (size != 6 || !as_double(in[2], max_rate) || !view_of(in[3], 1, 3, a, k1) || !view_of(in[4], 1, 3, b, k2) ||
+          !view_of(in[5], 6, nv, c, k3))
+        return false;
+      const double e[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+      append_rows(c, 0, 3, out);
+      append_target(e, 3, gain, max_rate, nullptr, out);
+      out.insert(out.end(), e, e + 3);
+      shape = {3, 3, true};
+      return true;
+    }
+    case KERNEL_POSTURE: {          // (kind, gain, max_rate, ref (n,), joint angles (n,))
+      if (size != 5 || !as_double(in[2], max_rate) || !view_of(in[4], 1, -1, b, k2) || b.cols > nv ||
+          !view_of(in[3], 1, b.cols, a, k1))
+        return false;
+      const long n = b.cols;
+      std::vector<double> e(static_cast<size_t>(n));
+      std::vector<long> joints(static_cast<size_t>(n));
+      for (long i = 0; i < n; ++i) {
+        e[i] = a[i] - b[i];
+        joints[i] = i;
+      }
+      append_joint_rows(joints.data(), n, n, nv, out);
+      append_target(e.data(), n, gain, max_rate, nullptr, out);
+      out.insert(out.end(), e.begin(), e.end());
+      shape = {n, n, true};
+      return true;
+    }
+    case KERNEL_JOINT_LIMITS: {     // (kind, gain, buffer, (q_lo, q_hi, v_lo, v_hi) (4, k), joints (k,) int64, q (n,))
+      double buffer = 0.0;
+      nb::ndarray<const int64_t, nb::ndim<1>, nb::device::cpu> index;
+      if (size != 6 || !as_double(in[2], buffer) || !view_of(in[3], 4, -1, a, k1) ||
+          !nb::try_cast(in[4], index, false) || static_cast<long>(index.shape(0)) != a.cols ||
+          !view_of(in[5], 1, -1, b, k2) || b.cols > nv)
+        return false;
+      const long count = a.cols, n = b.cols;
+      std::vector<long> joints(static_cast<size_t>(count));
+      for (long i = 0; i < count; ++i) {
+        joints[i] = static_cast<long>(index.data()[i * index.stride(0)]);
+        if (joints[i] < 0 || joints[i] >= n) return false;
+      }
+      append_joint_rows(joints.data(), count, n, nv, out);
+      std::vector<double> lower(static_cast<size_t>(count)), upper(static_cast<size_t>(count));
+      for (long i = 0; i < count; ++i) {
+        const double q = b[joints[i]];
+        lower[i] = nan_max(gain * ((a(0, i) + buffer) - q), a(2, i));
+        upper[i] = nan_min(gain * ((a(1, i) - buffer) - q), a(3, i));
+      }
+      for (long i = 0; i < count; ++i) out.push_back(nan_min(lower[i], upper[i]));
+      for (long i = 0; i < count; ++i) out.push_back(nan_max(lower[i], upper[i]));
+      shape = {count, 0, false};
+      return true;
+    }
     default:
       return false;
   }
@@ -142,5 +195,6 @@ void bind_levels(nb::module_& m) {
       "per task (m, ne, equality), or None for an input not of its kernel's form or a level that is not finite "
       "(that task's Python path builds it, or says what is wrong).");
   m.attr("TASK_KERNELS") = nb::make_tuple("orientation", "tangential_moments", "normal_moment", "normal_force",
-                                          "vehicle_attitude", "field_of_view");
+                                          "vehicle_attitude", "field_of_view", "frame_position", "posture",
+                                          "joint_limits");
 }

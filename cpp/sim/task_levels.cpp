@@ -54,4 +54,12 @@ void append_euler_rate_rows(double roll, double pitch, long nv, std::vector<doub
     for (long j = 0; j < nv; ++j) out.push_back(j >= 3 && j < 6 ? row[j - 3] : 0.0);
 }
 
+void append_joint_rows(const long* joints, long count, long n, long nv, std::vector<double>& out) {
+  for (long i = 0; i < count; ++i)
+    for (long j = 0; j < nv; ++j) out.push_back(j == nv - n + joints[i] ? 1.0 : 0.0);
+}
+
+double nan_max(double a, double b) { return std::isnan(a) || std::isnan(b) ? std::nan("") : (a < b ? b : a); }
+double nan_min(double a, double b) { return std::isnan(a) || std::isnan(b) ? std::nan("") : (b < a ? b : a); }
+
 }  // namespace uvms_wbc

@@ -15,8 +15,11 @@ enum TaskKernel : int {
   KERNEL_NORMAL_FORCE = 3,    // J zeta = -lambda (f* - f): 1 row
   KERNEL_ATTITUDE = 4,        // [roll_dot, pitch_dot] = lambda ([roll*, pitch*] - [roll, pitch]): 2 rows
   KERNEL_FIELD_OF_VIEW = 5,   // lambda (lo - xy) <= J_image zeta <= lambda (hi - xy): 2 rows per point
+  KERNEL_FRAME_POSITION = 6,  // p_dot = J[:3] zeta = lambda (p* - p): 3 rows
+  KERNEL_POSTURE = 7,         // q_dot = lambda (q* - q) on every joint: n rows
+  KERNEL_JOINT_LIMITS = 8,    // a velocity damper on the chosen joints' positions and rates: one row each
 };
-constexpr int KERNEL_COUNT = 6;
+constexpr int KERNEL_COUNT = 9;
 
 // A read-only float64 matrix with numpy's element strides (a vector is one row).
 struct ArrayView {
@@ -48,5 +51,13 @@ void quaternion_error(const ArrayView& ref, const ArrayView& R, double out[3]);
 // (2, nv) rows of ZYX Euler rates [roll_dot, pitch_dot] = T(roll, pitch) omega_B on the base's angular velocity
 // zeta[3:6], zeros elsewhere, appended row-major.
 void append_euler_rate_rows(double roll, double pitch, long nv, std::vector<double>& out);
+
+// The joint-rate rows of the joint angles `joints` (indices into the n joint angles): row i has a one at column
+// nv - n + joints[i], zeros elsewhere; appended row-major.
+void append_joint_rows(const long* joints, long count, long n, long nv, std::vector<double>& out);
+
+// numpy's maximum and minimum: NaN if either is NaN.
+double nan_max(double a, double b);
+double nan_min(double a, double b);
 
 }  // namespace uvms_wbc

@@ -8,6 +8,7 @@ import numpy as np
 
 from uvms_wbc.config_reader import Key, within
 from uvms_wbc.observation import KinematicObservation
+from uvms_wbc.tasks.compiled_levels import kernel, no_cap
 from uvms_wbc.tasks.registry import register_task
 from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
 
@@ -49,3 +50,10 @@ class FramePositionTask(Task):
 
     def compute_jacobian(self, obs: KinematicObservation) -> np.ndarray:
         return obs.jacobian(self.frame)[:3]
+
+    def kernel_input(self, obs: KinematicObservation, t: float) -> tuple:
+        return (_KERNEL, self.gain, no_cap(self.max_rate), self.reference(t), obs.position(self.frame),
+                obs.jacobian(self.frame))
+
+
+_KERNEL = kernel("frame_position")

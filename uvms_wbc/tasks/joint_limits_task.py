@@ -11,6 +11,7 @@ from uvms_wbc.config_reader import Key, within
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.model import UVMS, Bounds
 from uvms_wbc.observation import KinematicObservation
+from uvms_wbc.tasks.compiled_levels import kernel
 from uvms_wbc.tasks.registry import register_task
 from uvms_wbc.tasks.task import Task, TaskContext
 
@@ -67,6 +68,7 @@ class JointLimitsTask(Task):
         self._q_lo, self._q_hi = bounds.pose_lower[sel], bounds.pose_upper[sel]
         self._v_lo, self._v_hi = bounds.velocity_lower[sel], bounds.velocity_upper[sel]
         self._n = n
+        self._limits = np.array([self._q_lo, self._q_hi, self._v_lo, self._v_hi])     # the kernel's rows
 
     @classmethod
     def build(cls, context: TaskContext, *, joints, buffer, name: str, gain: float,
@@ -81,8 +83,14 @@ class JointLimitsTask(Task):
         J[np.arange(self.joints.size), nv - self._n + self.joints] = 1.0
         return J
 
+    def kernel_input(self, obs: KinematicObservation, t: float) -> tuple:
+        return _KERNEL, self.gain, self.buffer, self._limits, self.joints, obs.joint_angles
+
     def bounds(self, obs: KinematicObservation, t: float) -> tuple[np.ndarray, np.ndarray]:
         q = obs.joint_angles[self.joints]
         lower = np.maximum(self.gain * (self._q_lo + self.buffer - q), self._v_lo)
         upper = np.minimum(self.gain * (self._q_hi - self.buffer - q), self._v_hi)
         return np.minimum(lower, upper), np.maximum(lower, upper)
+
+
+_KERNEL = kernel("joint_limits")

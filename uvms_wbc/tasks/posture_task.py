@@ -10,6 +10,7 @@ import numpy as np
 from uvms_wbc.config_reader import Key, within
 from uvms_wbc.exceptions import ParameterError
 from uvms_wbc.observation import KinematicObservation
+from uvms_wbc.tasks.compiled_levels import kernel, no_cap
 from uvms_wbc.tasks.registry import register_task
 from uvms_wbc.tasks.task import Reference, ReferenceLike, Task, TaskContext
 
@@ -66,3 +67,9 @@ class PostureTask(Task):
 
     def compute_jacobian(self, obs: KinematicObservation) -> np.ndarray:
         return joint_rows(obs.v.size, obs.joint_angles.size)
+
+    def kernel_input(self, obs: KinematicObservation, t: float) -> tuple:
+        return _KERNEL, self.gain, no_cap(self.max_rate), self.reference(t), obs.joint_angles
+
+
+_KERNEL = kernel("posture")
