@@ -77,9 +77,9 @@ class OracleSimulation(Simulation):
                     self.timing["controller"] += time.perf_counter() - t0
                 if k % self.every_record == 0:
                     f_raw = self.sensor.raw if self.sensor is not None else np.nan
-                    record.add(RowBlock([k], q[None], v[None], ctrl.tau[None], ctrl.thrust[None],
-                                        np.array([f_true]), np.array([f_meas]), np.array([f_raw]), zeta_ref,
-                                        wbc_out, obs, stack_step))
+                    record.add(RowBlock.from_channels([k], self.dt, q[None], v[None], ctrl.tau[None],
+                                                      ctrl.thrust[None], np.array([f_true]), np.array([f_meas]),
+                                                      np.array([f_raw]), zeta_ref, wbc_out, obs, stack_step))
                 t0 = time.perf_counter()
                 f_d = paper_disturbance(t, A, w)
                 if scene is not None:

@@ -411,7 +411,7 @@ NB_MODULE(_sim, m) {
             }
             nb::list steps;
             for (long k : rows.steps) steps.append(k);
-            const std::vector<double> values = rows.packed();   // one buffer: numpy's per-array export costs more
+            const std::vector<double> values = rows.packed(l.dt(), zeta_ref);   // one buffer, the record's rows
             nb::dict out;
             out["next_step"] = rep.next_step;
             out["status"] = rep.status;
@@ -427,8 +427,8 @@ NB_MODULE(_sim, m) {
           nb::arg("k0"), nb::arg("k1"), nb::arg("total"), nb::arg("zeta_ref"), nb::arg("noise"),
           nb::arg("check_bounds") = false,
           "Steps k0 .. k1 - 1, then the start of k1: a dict of the report and the recorded rows: steps (their "
-          "plant steps, a list), widths (of q, v, tau, thrust) and rows, the float64 bytes of q, v, tau and thrust "
-          "(rows x width each, row-major), then force_true, force_measured and force_raw (rows each).")
+          "plant steps, a list), widths (of q, v, tau, thrust) and rows, the float64 bytes of the rows one after "
+          "the other, each t [s], q, v, zeta_ref, tau, thrust, force_true, force_measured, force_raw.")
       .def(
           "set_bounds",
           [](InnerLoop& l, Eigen::VectorXd lo, Eigen::VectorXd hi, Eigen::VectorXd speed) {

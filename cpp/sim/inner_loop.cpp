@@ -6,13 +6,18 @@
 
 namespace uvms_wbc {
 
-std::vector<double> RowBlock::packed() const {
+std::vector<double> RowBlock::packed(double dt, const Eigen::VectorXd& zeta_ref) const {
   std::vector<double> out;
-  for (const Eigen::MatrixXd* m : {&q, &v, &tau, &thrust})
-    for (Eigen::Index i = 0; i < m->rows(); ++i)
+  for (size_t r = 0; r < steps.size(); ++r) {
+    const auto i = static_cast<Eigen::Index>(r);
+    out.push_back(static_cast<double>(steps[r]) * dt);      // as Python's int * float
+    for (const Eigen::MatrixXd* m : {&q, &v})
       for (Eigen::Index j = 0; j < m->cols(); ++j) out.push_back((*m)(i, j));
-  for (const Eigen::VectorXd* f : {&force_true, &force_measured, &force_raw})
-    out.insert(out.end(), f->data(), f->data() + f->size());
+    out.insert(out.end(), zeta_ref.data(), zeta_ref.data() + zeta_ref.size());
+    for (const Eigen::MatrixXd* m : {&tau, &thrust})
+      for (Eigen::Index j = 0; j < m->cols(); ++j) out.push_back((*m)(i, j));
+    out.insert(out.end(), {force_true[i], force_measured[i], force_raw[i]});
+  }
   return out;
 }
 

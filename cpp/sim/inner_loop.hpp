@@ -28,8 +28,9 @@ struct RowBlock {
   std::vector<long> steps;
   Eigen::MatrixXd q, v, tau, thrust;  // one row per recorded step
   Eigen::VectorXd force_true, force_measured, force_raw;
-  // q, v, tau and thrust (rows x width each, row-major), then force_true, force_measured and force_raw.
-  std::vector<double> packed() const;
+  // Row after row: t = step * dt [s], q, v, zeta_ref, tau, thrust, force_true, force_measured, force_raw (the
+  // record's order, uvms_wbc.sim.run_record.PACKED).
+  std::vector<double> packed(double dt, const Eigen::VectorXd& zeta_ref) const;
 };
 
 struct LoopReport {
@@ -59,6 +60,7 @@ class InnerLoop {
                      bool check_bounds, RowBlock& rows);
   ControlStep last;        // the last control step
   const Plant& plant() const { return plant_; }
+  double dt() const { return dt_; }   // the plant step [s]
 
  private:
   void sample(const double* noise, int count, int& used);

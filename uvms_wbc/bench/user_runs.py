@@ -3,7 +3,7 @@
     python -m uvms_wbc.bench.user_runs [--quick]      # this section alone, as Markdown
 
 - a run with all outputs: ``uvms-wbc run moving-contact --controller cwbc --duration D`` for two durations
-  (15 s and 30 s, :data:`DURATIONS`); the real-time factor by the slope, ``(D2 - D1) / (wall2 - wall1)``, is
+  (60 s and 120 s, :data:`DURATIONS`); the real-time factor by the slope, ``(D2 - D1) / (wall2 - wall1)``, is
   what a longer run costs per simulated second (the loop and the outputs that grow with the run), the fixed
   cost (start-up, set-up, outputs' constant part) falls out; the ``outputs: ...`` line of each run gives its
   outputs' time and ``replay.html``'s size;
@@ -30,12 +30,13 @@ import time
 from pathlib import Path
 from typing import Any
 
-DURATIONS = (15.0, 30.0)
-QUICK_DURATIONS = (15.0, 25.0)
+DURATIONS = (60.0, 120.0)
+QUICK_DURATIONS = (45.0, 60.0)
 """[s] simulated by the two runs whose wall times give the slope (quick: shorter, the default run skipped).
 The figure workers start while a run simulates (about 1.5 s here): a run that ends sooner waits for them, so
 its fixed cost is larger than a longer run's, and a slope from it would count that difference as speed (5 s
-and 30 s runs gave 28x here for a loop of 17x). Both runs are long enough that the workers are ready."""
+and 30 s runs gave 28x here for a loop of 17x; 15 s and 30 s gave 396x once the loop ran 23x, both waiting).
+Both runs simulate for longer than the workers take to start (45 s takes about 2 s at 23x)."""
 SLOPE_GOAL = 20.0
 DEFAULT_RUN_GOAL = 6.0
 

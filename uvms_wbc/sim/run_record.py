@@ -18,9 +18,11 @@ outside the stack has -1, -1 and NaN.
 from __future__ import annotations
 
 import contextlib
+import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -29,6 +31,7 @@ import pinocchio as pin
 from uvms_wbc import _sim
 from uvms_wbc._version import __version__
 from uvms_wbc.control.whole_body import ACTUATION, WholeBodyOutput
+from uvms_wbc.exceptions import ShapeError
 from uvms_wbc.observation import KinematicObservation
 from uvms_wbc.sim.components import RunComponents
 from uvms_wbc.sim.metrics import task_tolerances
@@ -114,39 +117,74 @@ def run_attributes(components: RunComponents, tolerances: Mapping[str, float | N
     return out
 
 
+#: the channels of the compiled loop's rows, in their order in each row (:meth:`uvms_wbc._sim.InnerLoop.advance`):
+#: a run record keeps them side by side in one array, each channel a view of its columns
+PACKED = ("t", "q", "v", "zeta_ref", "tau", "thrust", "force_true", "force_measured", "force_raw")
+
+
+@functools.lru_cache(maxsize=64)
+def packed_columns(nq: int, nv: int, thrusters: int) -> tuple[Mapping[str, int | slice], int]:
+    """Each :data:`PACKED` channel's columns in a row (an index for a scalar channel, a slice for a vector
+    one; read-only, the same mapping for the same sizes) and the row's width, for a robot of ``nq``, ``nv``
+    and ``thrusters``."""
+    widths = {"t": None, "q": nq, "v": nv, "zeta_ref": nv, "tau": nv, "thrust": thrusters, "force_true": None,
+              "force_measured": None, "force_raw": None}      # None: a scalar channel
+    out: dict[str, int | slice] = {}
+    pos = 0
+    for name in PACKED:
+        width = widths[name]
+        out[name] = pos if width is None else slice(pos, pos + width)
+        pos += 1 if width is None else width
+    return MappingProxyType(out), pos
+
+
 @dataclass(frozen=True, slots=True)
 class RowBlock:
     """The rows of one stretch between two stack steps: row ``i`` is plant step ``steps[i]``, with the plant's
-    state and inputs there, and every row shares the stack's output of the stretch (``zeta_ref`` (nv,), the
-    whole-body output, and ``obs``, the observation at plant step ``stack_step``, reused for that row)."""
+    state and inputs there (``rows``: (rows, width), the :data:`PACKED` channels side by side, as
+    :func:`packed_columns` lays them out; :meth:`channel` reads one), and every row shares the stack's output
+    of the stretch (``zeta_ref`` (nv,), the whole-body output, and ``obs``, the observation at plant step
+    ``stack_step``, reused for that row)."""
 
     steps: Sequence[int]
-    q: np.ndarray                   # (rows, nq)
-    v: np.ndarray                   # (rows, nv)
-    tau: np.ndarray                 # (rows, nv) generalized forces [N, N m]
-    thrust: np.ndarray              # (rows, thrusters) [N]
-    force_true: np.ndarray          # (rows,) true normal contact force [N]
-    force_measured: np.ndarray      # (rows,) the sensor's reading, filtered [N]
-    force_raw: np.ndarray           # (rows,) before its filter [N]
+    rows: np.ndarray
+    columns: Mapping[str, int | slice]
     zeta_ref: np.ndarray
     wbc_out: WholeBodyOutput | None
     obs: KinematicObservation | None = None
     stack_step: int = -1
 
+    def channel(self, name: str) -> np.ndarray:
+        """Channel ``name`` of :data:`PACKED` (``q`` (rows, nq), ``force_measured`` (rows,), ...)."""
+        return self.rows[:, self.columns[name]]
+
     @classmethod
     def from_inner_loop(cls, block: Mapping[str, Any], zeta_ref: np.ndarray, wbc_out: WholeBodyOutput | None,
                         obs: KinematicObservation | None, stack_step: int) -> RowBlock:
-        """The rows of a block of the compiled loop (:meth:`uvms_wbc._sim.InnerLoop.advance`): read-only views
-        of its one buffer."""
+        """The rows of a block of the compiled loop (:meth:`uvms_wbc._sim.InnerLoop.advance`): a read-only
+        view of its one buffer."""
         steps = block["steps"]
+        nq, nv, _, thrusters = block["widths"]
+        columns, width = packed_columns(nq, nv, thrusters)
+        rows = np.frombuffer(block["rows"]).reshape(len(steps), width)
+        return cls(steps, rows, columns, zeta_ref, wbc_out, obs, stack_step)
+
+    @classmethod
+    def from_channels(cls, steps: Sequence[int], dt: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                      thrust: np.ndarray, force_true: np.ndarray, force_measured: np.ndarray,
+                      force_raw: np.ndarray, zeta_ref: np.ndarray, wbc_out: WholeBodyOutput | None,
+                      obs: KinematicObservation | None = None, stack_step: int = -1) -> RowBlock:
+        """The rows from one array per channel (``q`` (rows, nq), ..., ``force_raw`` (rows,)), at the plant steps
+        ``steps`` of ``dt`` [s]: what the compiled loop hands over, built in Python."""
         n = len(steps)
-        values = np.frombuffer(block["rows"])
-        channels, pos = [], 0
-        for width in block["widths"]:
-            channels.append(values[pos:pos + n * width].reshape(n, width))
-            pos += n * width
-        forces = values[pos:].reshape(3, n)
-        return cls(steps, *channels, forces[0], forces[1], forces[2], zeta_ref, wbc_out, obs, stack_step)
+        columns, width = packed_columns(q.shape[1], v.shape[1], thrust.shape[1])
+        rows = np.empty((n, width))
+        values = {"t": np.array([int(k) * dt for k in steps]), "q": q, "v": v, "zeta_ref": np.tile(zeta_ref, (n, 1)),
+                  "tau": tau, "thrust": thrust, "force_true": force_true, "force_measured": force_measured,
+                  "force_raw": force_raw}
+        for name in PACKED:
+            rows[:, columns[name]] = values[name]
+        return cls(list(steps), rows, columns, zeta_ref, wbc_out, obs, stack_step)
 
 
 class RunRecord:
@@ -164,8 +202,13 @@ class RunRecord:
         self.recorder = (RunRecorder(path, layout, run_attributes(c, self.tolerances)) if path is not None
                          else None)
         rows = -(-steps // c.every_record)
-        self._rows: dict[str, np.ndarray] = {name: np.empty((rows, *shape), dtype)
-                                             for name, (shape, dtype) in layout.items()}
+        r = c.robot
+        self._columns, width = packed_columns(r.nq, r.nv, r.thrusters.count if r.thrusters is not None else 0)
+        # the compiled loop's channels side by side, as its rows come (one copy per block), each a view here
+        self._packed = np.empty((rows, width))
+        self._rows: dict[str, np.ndarray] = {
+            name: self._packed[:, self._columns[name]] if name in self._columns else np.empty((rows, *shape), dtype)
+            for name, (shape, dtype) in layout.items()}
         self._count = 0
         self._written = 0                               # how many of them are in the run file
         self._references = references if references is not None else References(c.tasks, c.scene)
@@ -201,6 +244,11 @@ class RunRecord:
 
     def add(self, block: RowBlock) -> None:
         """The block's rows; each goes to the run file (if any) a flush's worth at a time."""
+        if block.columns is not self._columns and block.columns != self._columns:
+            raise ShapeError(f"run record: the block's rows are laid out as {dict(block.columns)}, the record's as "
+                             f"{dict(self._columns)} (another robot's?)")
+        k = self._count
+        self._packed[k:k + len(block.steps)] = block.rows          # the compiled loop's channels, in one copy
         dt = self._components.dt
         for i, kr in enumerate(block.steps):
             self._add_row(block, i, int(kr) * dt)
@@ -208,13 +256,12 @@ class RunRecord:
     def _add_row(self, block: RowBlock, i: int, t: float) -> None:
         """Row ``i`` of ``block``, at ``t`` [s]; the block's observation is reused for the row of its stack
         step (its kinematics are this row's), the others observe again. Each value is written straight into
-        its channel's row (q, v, ... are views of the compiled loop's block: copied in)."""
+        its channel's row (the compiled loop's channels are in already: :meth:`add`)."""
         c, rows, k = self._components, self._rows, self._count
-        q, f_meas = block.q[i], float(block.force_measured[i])
         wbc_out, zeta_ref = block.wbc_out, block.zeta_ref
         obs = block.obs if block.steps[i] == block.stack_step else None
         if obs is None:
-            obs = c.observe(q, block.v[i], f_meas)
+            obs = c.observe(block.channel("q")[i], block.channel("v")[i], float(block.channel("force_measured")[i]))
         ee = c.robot.ee_frame_id
         residual, status, position = rows["level_residual"][k], rows["level_status"][k], rows["level_position"][k]
         residual.fill(np.nan)
@@ -231,12 +278,6 @@ class RunRecord:
         errors = rows["task_error"][k]
         for j, task in enumerate(self._error_tasks):
             errors[j] = norm(task.error(obs, t))
-        rows["t"][k] = t
-        rows["q"][k] = q
-        rows["v"][k] = block.v[i]
-        rows["zeta_ref"][k] = zeta_ref
-        rows["tau"][k] = block.tau[i]
-        rows["thrust"][k] = block.thrust[i]
         rows["quat_ee"][k] = obs.quaternion(ee)
         rows["p_ee"][k] = obs.position(ee)
         if c.scene is not None:
@@ -245,9 +286,6 @@ class RunRecord:
             quat_ref = refs.ee_quaternion(t)
             rows["s"][k] = obs.s
             rows["s_ref"][k] = s_ref
-            rows["force_true"][k] = block.force_true[i]
-            rows["force_measured"][k] = f_meas
-            rows["force_raw"][k] = block.force_raw[i]
             rows["force_ref"][k] = c.force_ref
             rows["quat_ee_ref"][k] = quat_ref
             rows["p_tool"][k] = obs.position(c.robot.tool_frame_id)
