@@ -59,16 +59,25 @@ class StepLevels(Mapping[str, Level]):
     """The levels of one step by name, each built on first use by ``make(name)`` and kept: a solve reads only
     the levels of its stack (and of a task it is inserting), so a task outside the stack costs nothing."""
 
-    def __init__(self, names: Sequence[str], make: Callable[[str], Level]):
+    def __init__(self, names: Sequence[str], make: Callable[[str], Level], built: dict[str, Level] | None = None):
         self._names = tuple(names)
         self._make = make
-        self._built: dict[str, Level] = {}
+        #: the levels built so far (``built``: some already made, by name, among ``names``; the mapping is kept)
+        self._built: dict[str, Level] = built if built is not None else {}
 
     def __getitem__(self, name: str) -> Level:
         level = self._built.get(name)
         if level is None:
             if name not in self._names:
                 raise KeyError(name)
+            level = self._built[name] = self._make(name)
+        return level
+
+    def get(self, name: str, default: Level | None = None) -> Level | None:
+        level = self._built.get(name)
+        if level is None:
+            if name not in self._names:
+                return default
             level = self._built[name] = self._make(name)
         return level
 
@@ -227,8 +236,8 @@ class WholeBodyController:
 
     def step(self, t: float, obs: KinematicObservation) -> WholeBodyOutput:
         """zeta* at time ``t`` [s] for the observation ``obs``."""
-        built = self._kernels.levels(obs, t, self.n) if self._kernels else {}
-        levels = StepLevels(self._level_names, lambda name: built.get(name) or self._level(name, obs, t))
+        built = self._kernels.levels(obs, t, self.n) if self._kernels else None
+        levels = StepLevels(self._level_names, lambda name: self._level(name, obs, t), built)
         solved = levels if self._scale is None else StepLevels(self._level_names, lambda name: Level(
             levels[name].J * self._scale, levels[name].lower, levels[name].upper, name))
         result = self._stack.step(t, solved)
