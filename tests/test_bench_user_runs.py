@@ -49,3 +49,25 @@ def test_the_slope_and_the_fixed_cost_of_two_runs(monkeypatch):
     assert [g["met"] for g in goals] == [True, False]  # 20x meets >= 20x; 5x misses >= 6x
     text = user_runs.format_section(result)
     assert "| 5 | 3.00 | 6.00 | 1.7 | 0.50 | 1.0 |" in text and "**20.0x**" in text and "**12.00 s**" in text
+
+
+def test_a_longer_run_that_was_not_slower_gives_no_slope(monkeypatch):
+    """The timings' spread larger than the difference of two runs: no slope, the goal not measured (a negative
+    real-time factor was once reported as missed)."""
+    walls = {"45": 4.3, "60": 4.2}
+
+    def fake(args, cwd):
+        d = args[args.index("--duration") + 1]
+        user_runs.CPU["last"] = walls[d]
+        return walls[d], "outputs: 9 figures (0.3 s), replay.html 1.0 MB (0.2 s) in 0.5 s\n"
+
+    monkeypatch.setattr(user_runs, "_timed", fake)
+    got = user_runs.measure_runs(".", (45.0, 60.0))
+    assert got["slope_rtf"] is None and got["fixed_s"] is None and got["cpu_slope_rtf"] is None
+    (goal,) = user_runs.goals({"slope": got})
+    assert goal["met"] is None and goal["measured"] is None and "not slower" in goal["detail"]
+    text = user_runs.format_section({"startup": {"import_process_s": 0.5, "help_process_s": 0.6, "import_s": 0.4,
+                                                 "sim_imports_s": 0.2, "setup_s": 0.1}, "slope": got,
+                                     "default_run": None, "cores": 2, "load_average_start": 0.5,
+                                     "load_average_end": 0.7})
+    assert "**-**" in text and "none: the longer run was not slower" in text

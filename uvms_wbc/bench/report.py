@@ -264,6 +264,7 @@ def evaluate_goals(report: dict[str, Any]) -> list[dict[str, Any]]:
 
         for g in user_goals(report["user_runs"]):
             goals.append(_goal(g["goal"], g["target"], g["measured"], g["met"],
+                               "not measured" if g["measured"] is None else
                                f"{g['measured']:.1f}x instead of {g['target']}", g["detail"],
                                "see the section 'A user's commands': the fixed cost per run (start-up, set-up, "
                                "outputs' constant part) and the outputs' share of each run"))

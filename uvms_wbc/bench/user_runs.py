@@ -31,12 +31,14 @@ from pathlib import Path
 from typing import Any
 
 DURATIONS = (60.0, 120.0)
-QUICK_DURATIONS = (45.0, 60.0)
+QUICK_DURATIONS = (45.0, 90.0)
 """[s] simulated by the two runs whose wall times give the slope (quick: shorter, the default run skipped).
 The figure workers start while a run simulates (about 1.5 s here): a run that ends sooner waits for them, so
 its fixed cost is larger than a longer run's, and a slope from it would count that difference as speed (5 s
 and 30 s runs gave 28x here for a loop of 17x; 15 s and 30 s gave 396x once the loop ran 23x, both waiting).
-Both runs simulate for longer than the workers take to start (45 s takes about 2 s at 23x)."""
+Both runs simulate for longer than the workers take to start (45 s takes about 2 s at 23x), and the quick pair
+stays 45 s apart: with one run of each, a smaller difference (15 s, 0.7 s of wall time) drowned in the outputs'
+own spread and once gave a negative slope."""
 SLOPE_GOAL = 20.0
 DEFAULT_RUN_GOAL = 6.0
 
@@ -140,14 +142,21 @@ def measure_runs(cwd: str, durations: tuple[float, float], repeats: int = 1) -> 
                 best[d] = {"duration": d, "wall_s": wall, "cpu_s": CPU["last"], **_outputs_line(out)}
     runs = [best[d] for d in durations]
     (a, b) = runs
-    slope = (b["duration"] - a["duration"]) / (b["wall_s"] - a["wall_s"])
+    longer = b["duration"] - a["duration"]
+    # None where the longer run was not slower: the spread of the timings, not a speed (no slope to give)
+    slope = longer / (b["wall_s"] - a["wall_s"]) if b["wall_s"] > a["wall_s"] else None
     return {
         "runs": runs,
         "slope_rtf": slope,
-        "cpu_slope_rtf": (b["duration"] - a["duration"]) / (b["cpu_s"] - a["cpu_s"]),
-        "fixed_s": a["wall_s"] - a["duration"] / slope,
+        "cpu_slope_rtf": longer / (b["cpu_s"] - a["cpu_s"]) if b["cpu_s"] > a["cpu_s"] else None,
+        "fixed_s": a["wall_s"] - a["duration"] / slope if slope is not None else None,
         "command": "uvms-wbc run moving-contact --controller cwbc --duration D --out DIR --quiet",
     }
+
+
+def _factor(x: float | None) -> str:
+    """A real-time factor as the report prints it ("-" where there is none)."""
+    return "-" if x is None else f"{x:.1f}x"
 
 
 def measure_default_run(cwd: str) -> dict[str, Any]:
@@ -193,9 +202,10 @@ def goals(result: dict[str, Any]) -> list[dict[str, Any]]:
             "goal": f"a run with all outputs >= {SLOPE_GOAL:g}x real time by the slope",
             "target": f">= {SLOPE_GOAL:g}x",
             "measured": slope["slope_rtf"],
-            "met": slope["slope_rtf"] >= SLOPE_GOAL,
+            "met": None if slope["slope_rtf"] is None else slope["slope_rtf"] >= SLOPE_GOAL,   # None: not measured
             "detail": f"{runs[0]['duration']:g} s in {runs[0]['wall_s']:.2f} s, {runs[1]['duration']:g} s in "
-            f"{runs[1]['wall_s']:.2f} s; fixed cost {slope['fixed_s']:.2f} s",
+            f"{runs[1]['wall_s']:.2f} s; " + (f"fixed cost {slope['fixed_s']:.2f} s" if slope["fixed_s"] is not None
+                                               else "the longer run was not slower: no slope (the timings' spread)"),
         }
     ]
     default = result.get("default_run")
@@ -233,10 +243,12 @@ def format_section(result: dict[str, Any]) -> str:
             f"{size} |"
         )
     lines.append(
-        f"\nReal-time factor by the slope: **{slope['slope_rtf']:.1f}x** (fixed cost "
-        f"{slope['fixed_s']:.2f} s per run); by CPU time (user + system of the processes the command waited "
+        f"\nReal-time factor by the slope: **{_factor(slope['slope_rtf'])}** ("
+        + (f"fixed cost {slope['fixed_s']:.2f} s per run" if slope["fixed_s"] is not None
+           else "none: the longer run was not slower")
+        + "); by CPU time (user + system of the processes the command waited "
         "for: the figure workers and their fork server are not among them, so where they ran this is an upper "
-        f"bound): {slope.get('cpu_slope_rtf', float('nan')):.1f}x.\n"
+        f"bound): {_factor(slope.get('cpu_slope_rtf'))}.\n"
     )
     d = result.get("default_run")
     if d:
