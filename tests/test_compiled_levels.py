@@ -213,3 +213,22 @@ def test_the_controller_solves_the_kernels_levels(scene):
         for name in stack:
             assert isinstance(a.levels[name], Level)
             np.testing.assert_array_equal(a.levels[name].J, b.levels[name].J)
+
+
+def test_a_run_of_the_paper_stack_builds_no_level_in_python(monkeypatch):
+    """The closed loop takes the compiled levels for every shipped task of the Sec. 5.2 stack: a run with
+    ``Task.level`` (the Python path) made to fail completes, with the same run file as without."""
+    from uvms_wbc.sim.scenario import load_scenario
+    from uvms_wbc.sim.simulator import Simulation
+
+    scenario = load_scenario("moving-contact")
+    want = Simulation(scenario, "cwbc", duration=0.5).run().arrays
+
+    def python_path(self, obs, t):
+        raise AssertionError(f"{self.name}: built in Python")
+
+    monkeypatch.setattr(Task, "level", python_path)
+    got = Simulation(scenario, "cwbc", duration=0.5).run()
+    assert got.complete
+    for name, rows in want.items():
+        np.testing.assert_array_equal(got.arrays[name], rows, err_msg=name)
