@@ -97,10 +97,14 @@ def test_every_kernel_gives_the_python_levels_bits_on_random_states(scene, cap):
         got = kernels.levels(obs, t, scene.robot.nv)
         assert set(got) == set(tasks), k
         errors = {name: task.error(obs, t) for name, task in tasks.items() if name not in INEQUALITIES}
+        # the errors are the kernel's (read-only views of its buffer), kept for this observation and time: the
+        # record and the events read them without computing them again
+        assert not any(e.flags.writeable for e in errors.values())
         for name, task in tasks.items():
             task._last_error = None                     # the Python path computes the error again
             want = task.level(obs, t)
             level = got[name]
+            assert level.name == name
             for part in ("J", "lower", "upper"):
                 x, y = getattr(level, part), getattr(want, part)
                 assert _same(x, y), (k, name, part, x - y)
@@ -136,9 +140,10 @@ def test_a_task_the_kernel_cannot_take_goes_its_own_way(scene, robot):
 
     nan_gain = NormalMomentTask(0.4, name="nan_gain")
     nan_gain.gain = float("nan")
-    tasks = {"shifted": Shifted(0.4, name="shifted"), "renamed": Renamed(0.4, name="renamed"),
-             "plugin": Plugin("plugin", gain=2.0), "nan_gain": nan_gain,
-             "failing": TangentialMomentsTask(failing, name="failing")}
+    # the ones left out first: a good one after them is still built
+    tasks = {"failing": TangentialMomentsTask(failing, name="failing"), "nan_gain": nan_gain,
+             "shifted": Shifted(0.4, name="shifted"), "plugin": Plugin("plugin", gain=2.0),
+             "renamed": Renamed(0.4, name="renamed")}
     assert not has_kernel(Shifted) and has_kernel(Renamed) and not has_kernel(Plugin)
     obs = next(_states(scene, 1, seed=5))
     got = LevelKernels(tasks).levels(obs, 0.0, robot.nv)

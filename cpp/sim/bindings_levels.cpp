@@ -32,7 +32,10 @@ bool view_of(nb::handle h, long rows, long cols, ArrayView& v, AnyDoubles& keep)
   return (rows < 0 || v.rows == rows) && (cols < 0 || v.cols == cols);
 }
 
-bool as_double(nb::handle h, double& x) { return nb::try_cast(h, x, false) || (nb::isinstance<nb::int_>(h) && nb::try_cast(h, x)); }
+// `h` as a double: a float, or an int converted.
+bool as_double(nb::handle h, double& x) {
+  return nb::try_cast(h, x, false) || (nb::isinstance<nb::int_>(h) && nb::try_cast(h, x));
+}
 
 // One task's level appended to out (false: an input not of the kernel's form, nothing appended).
 bool append_level(const nb::tuple& in, long nv, std::vector<double>& out, LevelShape& shape) {

@@ -12,6 +12,7 @@ reference of the wrong size): those go the task's own way, which names what is w
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Mapping
 
 import numpy as np
@@ -31,7 +32,7 @@ KERNELS: dict[str, int] = {name: i for i, name in enumerate(_sim.TASK_KERNELS)}
 #: kernel input takes the kernel; one that replaces any of them takes its own path
 _LEVEL_METHODS = ("level", "bounds", "error", "compute_error", "compute_jacobian", "saturate", "feedforward",
                   "kernel_input")
-_owners: dict[type, bool] = {}
+_owners: weakref.WeakKeyDictionary[type, bool] = weakref.WeakKeyDictionary()   # has_kernel's answers by class
 
 
 def kernel(name: str) -> int:
