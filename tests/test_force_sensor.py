@@ -200,3 +200,27 @@ def test_a_sample_period_without_a_filter_is_accepted():
     sensor = ForceSensor(snr_db=math.inf, dt=0.01)
     assert sensor.measure(2.5) == 2.5 and sensor.alpha is None
     assert isinstance(sensor.raw, float) and sensor.raw == 2.5          # a scalar reads as a float, noise or not
+
+
+def test_the_noise_is_one_stream_across_blocks_scalar_samples_and_a_reset():
+    """Block draws that cross the sensor's drawing ahead (DRAW_BLOCK numbers per generator call), scalar and
+    vector samples in between: one stream, the seed's generator's numbers in order, read-only; a reset
+    restarts it."""
+    from uvms_wbc.force_sensor import DRAW_BLOCK
+
+    sensor = ForceSensor(snr_db=10.0, seed=42)
+    stream = np.random.default_rng(42).standard_normal(3 * DRAW_BLOCK)
+    sizes = [DRAW_BLOCK - 3, 5, 1, DRAW_BLOCK + 7, 2]
+    got, used = [], 0
+    for size in sizes:
+        block = sensor.standard_normals(size)
+        assert not block.flags.writeable
+        got.append(block.copy())
+        used += size
+        got.append(np.atleast_1d(sensor.measure(0.0)) / sensor.noise_std)     # one scalar sample
+        used += 1
+    got.append(np.asarray(sensor.measure(np.zeros(3))) / sensor.noise_std)   # a 3-channel sample
+    used += 3
+    np.testing.assert_allclose(np.concatenate(got), stream[:used], rtol=1e-15, atol=0)
+    sensor.reset()
+    np.testing.assert_array_equal(sensor.standard_normals(10), stream[:10])

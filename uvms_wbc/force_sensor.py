@@ -27,6 +27,10 @@ from numpy.typing import ArrayLike
 
 from uvms_wbc.exceptions import NonFiniteError, ParameterError, ShapeError
 
+#: how many numbers the noise generator is asked for at a time (a second of samples at 4 kHz; 32 kB)
+DRAW_BLOCK = 4096
+_NO_DRAWS = np.zeros(0)
+
 
 class ForceSensor:
     """Noisy (and optionally filtered) force measurement.
@@ -73,6 +77,7 @@ class ForceSensor:
         self._cutoff_hz = None if cutoff_hz is None else float(cutoff_hz)
         self._dt = None if dt is None else float(dt)
         self._rng = np.random.default_rng(seed)
+        self._draws, self._next = _NO_DRAWS, 0       # the stream's numbers drawn ahead, and the first unused
         self._raw: float | np.ndarray = float("nan")
         self._state: np.ndarray | None = None
 
@@ -112,7 +117,7 @@ class ForceSensor:
         f = np.asarray(true_force, dtype=float)
         if not np.all(np.isfinite(f)):
             raise NonFiniteError("true_force holds NaN or Inf")
-        y = f + self._sigma * self._rng.standard_normal(f.shape) if self._sigma > 0.0 else f.copy()
+        y = f + self._sigma * self.standard_normals(f.size).reshape(f.shape) if self._sigma > 0.0 else f.copy()
         self._raw = float(y) if y.ndim == 0 else y.copy()
         if self._alpha is not None:
             if self._state is None:
@@ -129,15 +134,23 @@ class ForceSensor:
     def standard_normals(self, count: int) -> np.ndarray:
         """The next ``count`` draws of the noise generator, as :meth:`measure` would take them one per scalar
         sample (none, and the generator untouched, when the sensor has no noise): for a caller that applies
-        ``y = f + sigma w`` itself (the compiled inner loop). One block draw gives the numbers of ``count``
-        scalar draws."""
+        ``y = f + sigma w`` itself (the compiled inner loop); read-only. The generator is called for
+        :data:`DRAW_BLOCK` numbers at a time, which are the numbers of as many scalar draws."""
         if self._sigma == 0.0:
             return np.zeros(0)
-        return self._rng.standard_normal(int(count))
+        count = int(count)
+        first, draws = self._next, self._draws
+        if first + count > draws.size:       # drawn ahead in blocks: one generator call per DRAW_BLOCK numbers
+            draws = np.concatenate([draws[first:], self._rng.standard_normal(max(DRAW_BLOCK, count))])
+            draws.setflags(write=False)
+            self._draws, first = draws, 0
+        self._next = first + count
+        return draws[first:first + count]
 
     def reset(self) -> None:
         """Forget the filter state and restart the noise sequence from the seed."""
         self._rng = np.random.default_rng(self._seed)
+        self._draws, self._next = _NO_DRAWS, 0
         self._state = None
         self._raw = float("nan")
 
