@@ -66,6 +66,7 @@ class Diagnostics:
         "_iterations",
         "_levels",
         "_methods",
+        "_names",
         "_reports",
         "_statuses",
         "_zeta",
@@ -105,6 +106,7 @@ class Diagnostics:
         put(self, "_statuses", tuple(statuses))
         put(self, "_iterations", tuple(iterations))
         put(self, "_reports", None)
+        put(self, "_names", None)
         put(self, "solve_time", solve_time)
         put(self, "total_iterations", total_iterations)
         put(self, "qp_count", qp_count)
@@ -154,7 +156,9 @@ class Diagnostics:
     @property
     def names(self) -> tuple[str, ...]:
         """Level names, highest priority first."""
-        return tuple(lev.name for lev in self._levels)
+        if self._names is None:            # made once, on first access (a cache, not a change of value)
+            object.__setattr__(self, "_names", tuple(lev.name for lev in self._levels))
+        return self._names
 
     @property
     def statuses(self) -> tuple[str, ...]:
