@@ -113,3 +113,30 @@ def test_the_refusals_are_worded_by_the_compiled_observer(scene):
     depth = float(t.normal_I @ (t.centroid_I - far - T_I_E.rotation @ scene._l_c_E))     # C's distance, not E's
     assert status == 1 and message == (f"the camera is on the far side of the target plane (distance {depth:.4g} m "
                                        "along the normal)")
+
+
+def test_observe_reads_any_layout_alike_and_names_bad_arguments(scene):
+    """The camera call reads its arrays through their strides: a row-major, a column-major, a read-only view and
+    a list give the same bytes; a wrong shape, a non-number or None is a ShapeError naming the argument."""
+    from uvms_wbc.exceptions import NonFiniteError, ShapeError
+
+    robot = scene.robot
+    observer = KinematicObserver(robot)
+    base = observer.observe(scene.initial_configuration(), np.zeros(robot.nv))
+    ee = robot.ee_frame_id
+    core = scene._camera_core()
+    R, p, J = base.rotation(ee), base.position(ee), base.J_m_E
+    want = core.observe(np.array(R), np.array(p), np.array(J), 0.3, 0.3, True, np.array([0.01, -0.02]))
+    assert want[0] == 0
+    for args in ((np.asfortranarray(R), p, np.asfortranarray(J)), (R, p, J), (R.tolist(), p.tolist(), J.tolist()),
+                 (R.T.copy().T, p[::1], J[:, ::1])):
+        got = core.observe(*args, 0.3, 0.3, True, [0.01, -0.02])
+        assert got[0] == 0 and got[1] == want[1] and got[2] == want[2]
+    for bad, name in (((R[:2], p, J), "R_I_E"), ((R, p[:2], J), "p_I_E"), ((R, p, J[:5]), "J_m_E"),
+                      ((R, p, "J"), "J_m_E"), ((None, p, J), "R_I_E"), ((R, p, J[:, :0]), "J_m_E")):
+        with pytest.raises(ShapeError, match=name):
+            core.observe(*bad, 0.3, 0.3, False, np.zeros(2))
+    with pytest.raises(ShapeError, match="offset"):
+        core.observe(R, p, J, 0.3, 0.3, True, np.zeros(3))
+    with pytest.raises(NonFiniteError, match="J_m_E"):
+        core.observe(R, p, np.full_like(J, np.nan), 0.3, 0.3, False, np.zeros(2))

@@ -19,6 +19,48 @@ using namespace uvms_wbc;
 namespace {
 
 using Doubles = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Strided = nb::ndarray<const double, nb::device::cpu>;     // any layout
+
+std::string shape_text(const Strided& a) {
+  std::string out = "(";
+  for (size_t i = 0; i < a.ndim(); ++i) out += (i ? ", " : "") + std::to_string(a.shape(i));
+  return out + (a.ndim() == 1 ? ",)" : ")");
+}
+
+// `h` as a float64 array: as it is when it is one, else numpy.asarray(h, float64) (held in `kept`); anything
+// that is not an array of real numbers is a ShapeError naming `what`.
+Strided strided(nb::handle h, nb::object& kept, const char* what) {
+  Strided a;
+  if (nb::try_cast(h, a, false)) return a;
+  static nb::object asarray = nb::module_::import_("numpy").attr("asarray");
+  try {
+    kept = asarray(h, "float64");
+  } catch (nb::python_error&) {
+    kept = nb::none();
+  }
+  if (!kept.is_valid() || kept.is_none() || !nb::try_cast(kept, a, false))
+    throw ShapeError(std::string("CameraObserver.observe: ") + what + " must be an array of real numbers, got " +
+                     nb::cast<std::string>(nb::str(nb::handle(h.type()).attr("__name__"))));
+  return a;
+}
+
+// `a` (rows x cols; a vector: (rows,) or (rows, 1); cols Eigen::Dynamic: any width) copied into an Eigen
+// matrix, read through its strides; a ShapeError naming `what` for any other shape.
+template <int Rows, int Cols>
+Eigen::Matrix<double, Rows, Cols> copied(const Strided& a, const char* what) {
+  const bool vector = Cols == 1 && a.ndim() == 1;
+  const size_t cols = vector ? 1 : (a.ndim() == 2 ? a.shape(1) : 0);
+  if (!(vector || a.ndim() == 2) || a.shape(0) != static_cast<size_t>(Rows) || cols == 0 ||
+      (Cols != Eigen::Dynamic && cols != static_cast<size_t>(Cols)))
+    throw ShapeError(std::string("CameraObserver.observe: ") + what + " must be (" + std::to_string(Rows) +
+                     (Cols == 1 ? ",)" : Cols == Eigen::Dynamic ? ", nv)" : ", " + std::to_string(Cols) + ")") +
+                     ", got " + shape_text(a));
+  Eigen::Matrix<double, Rows, Cols> out(Rows, static_cast<Eigen::Index>(cols));
+  const int64_t rs = a.stride(0), cs = vector ? 0 : a.stride(1);
+  for (Eigen::Index i = 0; i < Rows; ++i)
+    for (Eigen::Index j = 0; j < out.cols(); ++j) out(i, j) = a.data()[i * rs + j * cs];
+  return out;
+}
 nb::list indices(const std::vector<long>& v) {
   nb::list out;
   for (long i : v) out.append(i);
@@ -86,12 +128,18 @@ void bind_camera(nb::module_& m) {
            nb::arg("min_area"))
       .def(
           "observe",
-          [](const CameraObserver& c, const Eigen::Matrix3d& R_I_E, const Eigen::Vector3d& p_I_E,
-             const Eigen::MatrixXd& J_m_E, double a_star, double z_star, bool has_offset,
-             const Eigen::Vector2d& offset) {
-            if (J_m_E.rows() != 6 || J_m_E.cols() < 1)
-              throw ShapeError("CameraObserver.observe: J_m_E must be (6, nv), got (" + std::to_string(J_m_E.rows()) +
-                               ", " + std::to_string(J_m_E.cols()) + ")");
+          [](const CameraObserver& c, nb::handle R_in, nb::handle p_in, nb::handle J_in, double a_star,
+             double z_star, bool has_offset, nb::handle offset_in) {
+            // copied from the arrays as they are laid out (nanobind's Eigen conversion of a row-major or
+            // read-only array cost three times the camera's own arithmetic)
+            nb::object kept[4];
+            const Eigen::Matrix3d R_I_E = copied<3, 3>(strided(R_in, kept[0], "R_I_E"), "R_I_E");
+            const Eigen::Vector3d p_I_E = copied<3, 1>(strided(p_in, kept[1], "p_I_E"), "p_I_E");
+            const Eigen::Vector2d offset = copied<2, 1>(strided(offset_in, kept[2], "offset"), "offset");
+            const Strided J_arg = strided(J_in, kept[3], "J_m_E");
+            if (J_arg.ndim() != 2 || J_arg.shape(0) != 6 || J_arg.shape(1) < 1)
+              throw ShapeError("CameraObserver.observe: J_m_E must be (6, nv), got " + shape_text(J_arg));
+            const Eigen::MatrixXd J_m_E = copied<6, Eigen::Dynamic>(J_arg, "J_m_E");
             check_finite_array(R_I_E, "CameraObserver.observe: R_I_E");
             check_finite_array(p_I_E, "CameraObserver.observe: p_I_E");
             check_finite_array(J_m_E, "CameraObserver.observe: J_m_E");
@@ -113,8 +161,8 @@ void bind_camera(nb::module_& m) {
                                                       out.size() * sizeof(double)),
                                   static_cast<long>(v.xy.rows()));
           },
-          nb::arg("R_I_E"), nb::arg("p_I_E"), nb::arg("J_m_E"), nb::arg("a_star"), nb::arg("z_star"),
-          nb::arg("has_offset"), nb::arg("offset"),
+          nb::arg("R_I_E").none(), nb::arg("p_I_E").none(), nb::arg("J_m_E").none(), nb::arg("a_star"),
+          nb::arg("z_star"), nb::arg("has_offset"), nb::arg("offset").none(),
           "(0, data, N) when the target is seen, data the float64 bytes of R_I_C (3, 3), p_I_C (3,), s (3,), "
           "xy (N, 2), J_sa (3, nv) and J_image (2N, nv), each row-major; else (status, message, behind, "
           "outside): the status (camera_status_text), the message naming the points and values, the indices of "
