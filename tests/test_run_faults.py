@@ -23,16 +23,23 @@ pytestmark = pytest.mark.slow   # real processes, signals and a filling disk
 WAIT = 300.0        # [s] patience for a subprocess to reach a state (not a measured time)
 
 
+def _rows_written(run_file) -> int:
+    """How many rows the run file holds now, read beside the process writing it (0 while it cannot be read: the
+    file is created, its datasets made and its rows flushed in steps, and a read between two may fail). The
+    file's size is no such sign: it grows when the datasets are made, before any row."""
+    try:
+        with h5py.File(run_file, "r", locking=False) as f:
+            return int(f["t"].shape[0]) if "t" in f else 0
+    except Exception:                  # (h5py's errors on a file another process is writing: try again)
+        return 0
+
+
 def _wait_for_rows(run_file, proc) -> None:
-    """Until the run file exists and has grown past its first size (one flush of rows done)."""
+    """Until the run file holds rows (one flush done)."""
     deadline = time.monotonic() + WAIT
-    first = None
     while time.monotonic() < deadline and proc.poll() is None:
-        if run_file.is_file():
-            size = run_file.stat().st_size
-            first = size if first is None else first
-            if size > first:
-                return
+        if run_file.is_file() and _rows_written(run_file) > 0:
+            return
         time.sleep(0.05)
     raise AssertionError(f"the run never wrote rows (exit {proc.poll()}): {proc.stderr.read() if proc.stderr else ''}")
 
