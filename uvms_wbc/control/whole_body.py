@@ -66,11 +66,9 @@ class StepLevels(Mapping[str, Level]):
         self._built: dict[str, Level] = built if built is not None else {}
 
     def __getitem__(self, name: str) -> Level:
-        level = self._built.get(name)
+        level = self.get(name)
         if level is None:
-            if name not in self._names:
-                raise KeyError(name)
-            level = self._built[name] = self._make(name)
+            raise KeyError(name)
         return level
 
     def get(self, name: str, default: Level | None = None) -> Level | None:

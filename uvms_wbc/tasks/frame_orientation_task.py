@@ -25,10 +25,14 @@ def quaternion_error(q_ref_wxyz: np.ndarray, R_I_F: np.ndarray) -> np.ndarray:
     return _quaternion_error(_unit_pin_quaternion(q_ref_wxyz), R_I_F)
 
 
+def _unit(q_wxyz: np.ndarray) -> np.ndarray:
+    """``q / |q|``, (w, x, y, z)."""
+    return q_wxyz / np.linalg.norm(q_wxyz)
+
+
 def _unit_pin_quaternion(q_wxyz: np.ndarray) -> pin.Quaternion:
     """``q / |q|`` as a Pinocchio quaternion (built from (w, x, y, z))."""
-    w, x, y, z = q_wxyz / np.linalg.norm(q_wxyz)
-    return pin.Quaternion(w, x, y, z)
+    return pin.Quaternion(*_unit(q_wxyz))
 
 
 def _quaternion_error(ref: pin.Quaternion, R_I_F: np.ndarray) -> np.ndarray:
@@ -82,7 +86,7 @@ class FrameOrientationTask(Task):
     def _unit_reference(self, t: float) -> tuple[np.ndarray, pin.Quaternion, np.ndarray]:
         ref = self.reference(t)        # the same array while the reference stays (constant, or the same t)
         if self._unit is None or self._unit[0] is not ref:
-            unit = ref / np.linalg.norm(ref)
+            unit = _unit(ref)
             self._unit = (ref, pin.Quaternion(*unit), unit)
         return self._unit
 
