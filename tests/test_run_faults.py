@@ -70,7 +70,9 @@ def test_ctrl_c_stops_the_run_cleanly_and_marks_the_file_interrupted(tmp_path, g
 
 def test_a_second_run_into_a_folder_in_use_is_refused_and_the_first_is_intact(tmp_path):
     out = tmp_path / "run"
-    first = start_cli("run", "transition", "--duration", "300", "--out", str(out), "--quiet", "--no-plots",
+    # 600 s: long enough to be still running when the second command has started and been refused (a 300 s run
+    # takes about 12 s at 25x real time, and on a loaded machine it once finished first)
+    first = start_cli("run", "transition", "--duration", "600", "--out", str(out), "--quiet", "--no-plots",
                       "--no-replay", cwd=tmp_path)
     try:
         _wait_for_rows(out / "run.h5", first)
